@@ -1,0 +1,73 @@
+"""Result files shared by every engine: DIR/summary.json and DIR/timeseries.csv."""
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+TIMESERIES_COLUMNS = ("step", "time", "kinetic_energy", "bond_energy", "contact_energy", "dissipated_energy",
+                      "external_work", "broken_bonds", "unbalanced_force")
+
+
+class NumericalError(RuntimeError):
+    """The simulation produced a non-finite value; the run stops rather than write garbage."""
+
+
+class TimeSeries:
+    """Rows appended and flushed one at a time, so a run that stops keeps what it wrote."""
+
+    def __init__(self, path: Path | None, tracked: list[int]):
+        self.columns = list(TIMESERIES_COLUMNS) + [f"{c}_{k}" for k in tracked for c in ("x", "y", "z")]
+        self.rows: list[list[float]] = []
+        self._file = None
+        if path is not None:
+            self._file = open(path, "w", newline="")
+            self._writer = csv.writer(self._file)
+            self._writer.writerow(self.columns)
+
+    def append(self, row: list[float]) -> None:
+        self.rows.append(row)
+        if self._file is not None:
+            self._writer.writerow([f"{v:.17g}" if isinstance(v, float) else v for v in row])
+            self._file.flush()
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+    def column(self, name: str) -> np.ndarray:
+        k = self.columns.index(name)
+        return np.array([r[k] for r in self.rows], dtype=float)
+
+
+def rotation_vector(quat: np.ndarray) -> np.ndarray:
+    """Rotation vectors (rad) of unit quaternions [w, x, y, z], shape (n, 3)."""
+    w = np.clip(quat[:, 0], -1.0, 1.0)
+    v = quat[:, 1:]
+    s = np.linalg.norm(v, axis=1)
+    angle = 2.0 * np.arctan2(s, w)
+    angle = np.where(angle > np.pi, angle - 2.0 * np.pi, angle)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        axis = np.where(s[:, None] > 0, v / np.where(s > 0, s, 1.0)[:, None], 0.0)
+    return axis * angle[:, None]
+
+
+def _clean(value):
+    """JSON has no inf/nan: write them as strings a reader can turn back."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if isinstance(value, np.generic):
+        return _clean(value.item())
+    return value
+
+
+def write_summary(path: Path, summary: dict) -> None:
+    path.write_text(json.dumps(_clean(summary), indent=1) + "\n")

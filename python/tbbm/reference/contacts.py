@@ -1,0 +1,119 @@
+"""Hertz-Mindlin no-slip contacts with CDT rolling friction (docs/bond-algorithm.md section 6).
+
+Vectorised over contacts; the tangential history (shear displacement) is carried from step to
+step by pair key i * n + j.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .bond import cross, dot, scatter_add
+
+
+def effective_moduli(young: float, poisson: float) -> tuple[float, float]:
+    """E* and G* (Pa) for two particles of one material."""
+    e_star = 1.0 / (2.0 * (1.0 - poisson ** 2) / young)
+    g_star = 1.0 / (2.0 * 2.0 * (2.0 - poisson) * (1.0 + poisson) / young)
+    return e_star, g_star
+
+
+def restitution_beta(restitution: float) -> float:
+    """beta = ln e / sqrt(ln^2 e + pi^2) (<= 0), the damping ratio term of EDEM's Hertz-Mindlin."""
+    log_e = np.log(restitution)
+    return float(log_e / np.sqrt(log_e ** 2 + np.pi ** 2))
+
+
+@dataclass
+class ContactState:
+    keys: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    shear: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    energy: float = 0.0  # elastic energy stored in the contacts now, J
+
+
+def candidate_pairs(pos: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """All pairs (i < j) whose spheres overlap or touch, (nc, 2)."""
+    from scipy.spatial import cKDTree
+
+    pairs = cKDTree(pos).query_pairs(2.0 * float(radius.max()), output_type="ndarray")
+    if len(pairs) == 0:
+        return np.zeros((0, 2), dtype=np.int64)
+    pairs = np.sort(pairs, axis=1)
+    d = np.linalg.norm(pos[pairs[:, 1]] - pos[pairs[:, 0]], axis=1)
+    return pairs[d < radius[pairs[:, 0]] + radius[pairs[:, 1]]]
+
+
+def contact_step(state: ContactState, pairs: np.ndarray, overlap0: np.ndarray, pos, vel, angvel, radius,
+                 mass, material: dict, dt: float, rolling: bool):
+    """Forces of all touching non-bonded pairs; returns (force, moment, work_in, sum of |force|, count)
+    with work_in the energy (J) the particles gave the contacts this step (stored or dissipated)."""
+    n = len(pos)
+    force = np.zeros((n, 3))
+    moment = np.zeros((n, 3))
+    i, j = pairs[:, 0], pairs[:, 1]
+    chord = pos[j] - pos[i]
+    d = np.linalg.norm(chord, axis=1)
+    delta = radius[i] + radius[j] - d - overlap0
+    touch = delta > 0
+    keys = i[touch] * n + j[touch]
+    order = np.argsort(keys)  # sorted keys let the next step find each pair's history
+    sel = np.flatnonzero(touch)[order]
+    i, j, chord, d, delta, keys = i[sel], j[sel], chord[sel], d[sel], delta[sel], keys[order]
+    shear = np.zeros((len(keys), 3))
+    if len(state.keys) and len(keys):
+        where = np.searchsorted(state.keys, keys)
+        where = np.minimum(where, len(state.keys) - 1)
+        found = state.keys[where] == keys
+        shear[found] = state.shear[where[found]]
+    if len(keys) == 0:
+        state.keys, state.shear, state.energy = keys, shear, 0.0
+        return force, moment, 0.0, 0.0, 0
+    nrm = chord / d[:, None]
+    e_star, g_star = effective_moduli(material["young"], material["poisson"])
+    r_star = radius[i] * radius[j] / (radius[i] + radius[j])
+    m_star = mass[i] * mass[j] / (mass[i] + mass[j])
+    beta = restitution_beta(material["restitution"])
+    s_n = 2.0 * e_star * np.sqrt(r_star * delta)
+    s_t = 8.0 * g_star * np.sqrt(r_star * delta)
+    c_n = -2.0 * np.sqrt(5.0 / 6.0) * beta * np.sqrt(s_n * m_star)
+    c_t = -2.0 * np.sqrt(5.0 / 6.0) * beta * np.sqrt(s_t * m_star)
+    lever_i = radius[i] - 0.5 * delta
+    lever_j = radius[j] - 0.5 * delta
+    u = (vel[j] - lever_j[:, None] * cross(angvel[j], nrm)) - (vel[i] + lever_i[:, None] * cross(angvel[i], nrm))
+    u_n = dot(u, nrm)
+    u_t = u - u_n[:, None] * nrm
+    f_n = np.maximum(0.0, (4.0 / 3.0) * e_star * np.sqrt(r_star) * delta ** 1.5 - c_n * u_n)
+    # turn the stored shear displacement into the new tangent plane, keeping its length
+    s_len = np.linalg.norm(shear, axis=1)
+    s_proj = shear - dot(shear, nrm)[:, None] * nrm
+    p_len = np.linalg.norm(s_proj, axis=1)
+    shear = np.where(p_len[:, None] > 0, s_proj * (s_len / np.where(p_len > 0, p_len, 1.0))[:, None], 0.0)
+    shear = shear + u_t * dt
+    f_t = -s_t[:, None] * shear - c_t[:, None] * u_t
+    f_t_len = np.linalg.norm(f_t, axis=1)
+    limit = material["friction"] * f_n
+    slide = f_t_len > limit
+    if slide.any():
+        scale = limit[slide] / f_t_len[slide]
+        f_t[slide] *= scale[:, None]
+        shear[slide] = -f_t[slide] / s_t[slide, None]
+    f_j = f_n[:, None] * nrm + f_t
+    scatter_add(force, j, f_j)
+    scatter_add(force, i, -f_j)
+    scatter_add(moment, i, cross(lever_i[:, None] * nrm, -f_t))
+    scatter_add(moment, j, cross(-lever_j[:, None] * nrm, f_t))
+    work = -float(np.einsum("ki,ki->", f_j, u)) * dt
+    if rolling and material["rolling_friction"] > 0:
+        for end in (i, j):
+            w = angvel[end]
+            w_len = np.linalg.norm(w, axis=1)
+            spin = w_len > 0
+            tau = np.zeros_like(w)
+            tau[spin] = -(material["rolling_friction"] * f_n[spin] * radius[end][spin] / w_len[spin])[:, None] * w[spin]
+            scatter_add(moment, end, tau)
+            work -= float(np.einsum("ki,ki->", tau, w)) * dt
+    state.keys, state.shear = keys, shear
+    state.energy = float(np.sum((8.0 / 15.0) * e_star * np.sqrt(r_star) * delta ** 2.5
+                                + 0.5 * s_t * dot(shear, shear)))
+    return force, moment, work, float(np.sum(np.sqrt(dot(f_j, f_j)))), len(keys)

@@ -1,0 +1,252 @@
+"""The reference engine: runs a Scene with the NumPy bond and contact laws (docs/bond-algorithm.md)."""
+from __future__ import annotations
+
+import math
+import time as wallclock
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..effects import active_effects, bond_pairs
+from ..output import NumericalError, TimeSeries, rotation_vector, write_summary
+from ..scene import Scene, SceneError
+from .bond import FAILURE_MODES, BondState, bond_energy, bond_energy_modes, bond_step, bond_stresses, create_bonds
+from .contacts import ContactState, candidate_pairs, contact_step
+from .bond import cross, dot
+from .timestep import network_bond_time_step, paper_bond_time_step, rayleigh_time_step
+
+
+@dataclass
+class Prepared:
+    """Everything decided before the first step: bonds, effects, time step, step count."""
+    scene: Scene
+    bonds: BondState
+    effects: dict
+    time_steps: dict
+    dt: float
+    steps: int
+
+
+def critical_time_steps(scene: Scene, bonds: BondState, effects: dict) -> dict:
+    """Rayleigh (if contacts), the paper's per-bond and the network bound, and their minimum (s)."""
+    steps = {"rayleigh": math.inf, "paper_bond": math.inf, "network_bond": math.inf}
+    if effects["contacts"]:
+        mat = scene.material
+        steps["rayleigh"] = rayleigh_time_step(float(scene.radius.min()), mat["density"], mat["young"], mat["poisson"])
+    if effects["bonds"]:
+        steps["paper_bond"] = paper_bond_time_step(bonds.a, bonds.b, bonds.terms, scene.mass, scene.inertia)
+        steps["network_bond"] = network_bond_time_step(bonds.a, bonds.b, bonds.terms, scene.mass, scene.inertia,
+                                                       scene.blocked)
+    # Non-viscous damping can scale a force by (1 + alpha): the stiffness it sees, so the step shrinks.
+    steps["damping_factor"] = 1.0 / math.sqrt(1.0 + scene.simulation["damping"])
+    steps["critical"] = min(steps["rayleigh"], steps["paper_bond"], steps["network_bond"]) * steps["damping_factor"]
+    return steps
+
+
+def resolve_time_step(simulation: dict, critical: float) -> float:
+    """dt = xi x critical (eq 40) for "auto"; an explicit dt above the critical step is refused."""
+    if simulation["dt"] == "auto":
+        if not math.isfinite(critical):
+            raise SceneError("simulation.dt", "auto", "nothing limits the step (no bonds, no contacts): give dt in s")
+        return simulation["dt_safety"] * critical
+    dt = simulation["dt"]
+    if dt > critical:
+        raise SceneError("simulation.dt", dt, f"is above the critical time step {critical:.6g} s")
+    return dt
+
+
+def prepare(scene: Scene) -> Prepared:
+    """Build bonds and decide effects and dt; raises SceneError before anything runs."""
+    pairs = bond_pairs(scene)
+    length = np.linalg.norm(scene.pos[pairs[:, 1]] - scene.pos[pairs[:, 0]], axis=1) if len(pairs) else []
+    for k, dist in enumerate(length):
+        if dist == 0:
+            raise SceneError("bond.pairs", pairs[k].tolist(), "joins two particles at the same centre")
+    effects = active_effects(scene, pairs)
+    bonds = create_bonds(pairs, scene.pos, scene.radius, scene.bond, scene.simulation["seed"])
+    time_steps = critical_time_steps(scene, bonds, effects)
+    dt = resolve_time_step(scene.simulation, time_steps["critical"])
+    sim = scene.simulation
+    steps = sim["steps"] if sim["steps"] is not None else int(math.ceil(sim["duration"] / dt - 1e-9))
+    return Prepared(scene, bonds, effects, time_steps, dt, steps)
+
+
+def _damp(force: np.ndarray, vel: np.ndarray, inv_mass: np.ndarray, dt: float, alpha: float) -> np.ndarray:
+    """Non-viscous damping per component, sign taken at the mid-step velocity estimate (YADE's form)."""
+    predicted = vel + 0.5 * dt * force * inv_mass[:, None]
+    return force * (1.0 - alpha * np.sign(force * predicted))
+
+
+def _turn(quat: np.ndarray, angvel: np.ndarray, dt: float) -> np.ndarray:
+    """q <- quat(angle |w| dt about w) q, renormalised."""
+    angle = np.linalg.norm(angvel, axis=1) * dt
+    with np.errstate(invalid="ignore", divide="ignore"):
+        axis = np.where(angle[:, None] > 0, angvel * dt / np.where(angle > 0, angle, 1.0)[:, None], 0.0)
+    dw, dv = np.cos(0.5 * angle), axis * np.sin(0.5 * angle)[:, None]
+    w, v = quat[:, :1], quat[:, 1:]
+    new = np.concatenate([dw[:, None] * w - dot(dv, v)[:, None],
+                          dw[:, None] * v + w * dv + cross(dv, v)], axis=1)
+    return new / np.linalg.norm(new, axis=1, keepdims=True)
+
+
+def bond_records(bonds: BondState) -> list[dict]:
+    """Per-bond result records of summary.json (same keys for every engine)."""
+    if len(bonds.a) == 0:
+        return []
+    stress = bond_stresses(bonds.force_local, bonds.section)
+    energy = bond_energy_modes(bonds.force_local, bonds.terms).sum(axis=1)
+    records = []
+    for k in range(len(bonds.a)):
+        f = int(bonds.failure[k])
+        records.append({
+            "i": int(bonds.a[k]), "j": int(bonds.b[k]), "intact": f == 0, "failure": FAILURE_MODES[f],
+            "failure_time": None if f == 0 else float(bonds.failure_time[k]),
+            "failure_pos": None if f == 0 else bonds.failure_pos[k].tolist(),
+            "force_local": bonds.force_local[k].tolist(), "stress": stress[k].tolist(),
+            "strength": bonds.strength[k].tolist(), "energy": float(energy[k]) if f == 0 else 0.0,
+            "length0": float(bonds.length0[k])})
+    return records
+
+
+def _unbalanced_force(net: np.ndarray, free: np.ndarray, scale_sum: float, scale_count: int) -> float:
+    """YADE's unbalanced-force ratio: mean |net force| over movable particles / mean interaction force."""
+    movable = free.any(axis=1)
+    if scale_count == 0 or not movable.any():
+        return 0.0
+    residual = net * free
+    mean_net = float(np.mean(np.sqrt(dot(residual, residual))[movable]))
+    return mean_net / max(scale_sum / scale_count, 1e-300)
+
+
+def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None, progress=None) -> dict:
+    """Run the scene; write DIR/summary.json and DIR/timeseries.csv when `out` is given.
+
+    Returns the summary dict; the time series is in summary["_timeseries"] (not written to JSON).
+    Raises NumericalError (after writing what it has) if a non-finite value appears.
+    """
+    prep = prepared or prepare(scene)
+    bonds, effects, dt = prep.bonds, prep.effects, prep.dt
+    sim, material = scene.simulation, scene.material
+    n = scene.n_particles
+    pos, vel, angvel = scene.pos.copy(), scene.velocity.copy(), scene.angular_velocity.copy()
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    inv_mass, inv_inertia = 1.0 / scene.mass, 1.0 / scene.inertia
+    free_t, free_r = ~scene.blocked[:, :3], ~scene.blocked[:, 3:]
+    gravity = np.array(sim["gravity"])
+    contacts = ContactState()
+    bond_keys = bonds.a * n + bonds.b
+    tracked = scene.output["track"]
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+    series = TimeSeries(out / "timeseries.csv" if out is not None else None, tracked)
+    dissipated = external_work = 0.0
+    alpha = sim["damping"]
+    start = wallclock.perf_counter()
+    status, step = "completed", 0
+    force = moment = np.zeros((n, 3))
+
+    def row(step_no, unbalanced):
+        kinetic = 0.5 * float(np.sum(scene.mass * dot(vel, vel))
+                              + np.sum(scene.inertia * dot(angvel, angvel)))
+        values = [step_no, step_no * dt, kinetic, bond_energy(bonds), contacts.energy, dissipated, external_work,
+                  int(np.sum(~bonds.intact)), unbalanced]
+        values += [float(pos[k, c]) for k in tracked for c in range(3)]
+        if not all(math.isfinite(v) for v in values[:8]):
+            raise NumericalError(f"non-finite value at step {step_no} (time {step_no * dt:.6g} s)")
+        series.append(values)
+
+    try:
+        row(0, math.nan)
+        for step in range(1, prep.steps + 1):
+            t = (step - 1) * dt
+            force = np.zeros((n, 3))
+            moment = np.zeros((n, 3))
+            scale_sum, scale_count = 0.0, 0  # interaction force magnitudes, for the unbalanced ratio
+            if effects["bonds"]:
+                fb, mb, newly, mag, cnt = bond_step(bonds, pos, vel, angvel, dt, t)
+                scale_sum += mag
+                scale_count += cnt
+                force += fb
+                moment += mb
+                if newly.any():  # the strain energy of a broken bond is released, not kept
+                    dissipated += float(bond_energy_modes(bonds.force_local[newly], bonds.terms[newly]).sum())
+            if effects["contacts"]:
+                cand = candidate_pairs(pos, scene.radius)
+                keys = cand[:, 0] * n + cand[:, 1]
+                intact_keys = bond_keys[bonds.intact]
+                cand = cand[~np.isin(keys, intact_keys)]
+                keys = cand[:, 0] * n + cand[:, 1]
+                overlap0 = np.zeros(len(cand))
+                was_bonded = np.isin(keys, bond_keys)
+                if was_bonded.any():
+                    overlap0[was_bonded] = bonds.overlap0[np.searchsorted(bond_keys, keys[was_bonded])]
+                before = contacts.energy
+                fc, mc, work, mag, cnt = contact_step(contacts, cand, overlap0, pos, vel, angvel, scene.radius,
+                                                      scene.mass, material, dt, effects["rolling_friction"])
+                scale_sum += mag
+                scale_count += cnt
+                force += fc
+                moment += mc
+                dissipated += work - (contacts.energy - before)
+            loaded = (t < scene.load_until)[:, None]
+            f_ext = np.where(loaded, scene.force, 0.0)
+            m_ext = np.where(loaded, scene.moment, 0.0)
+            force += f_ext
+            moment += m_ext
+            loaded_count = int(np.count_nonzero(np.any(f_ext != 0, axis=1)))
+            scale_sum += float(np.sum(np.sqrt(dot(f_ext, f_ext))))
+            scale_count += loaded_count
+            if alpha > 0 and t < sim["damping_until"]:
+                damped_f = _damp(force, vel, inv_mass, dt, alpha)
+                damped_m = _damp(moment, angvel, inv_inertia, dt, alpha)
+            else:
+                damped_f, damped_m = force, moment
+            acc = (damped_f * inv_mass[:, None] + gravity) * free_t
+            alpha_rot = damped_m * inv_inertia[:, None] * free_r
+            vel_new = vel + acc * dt
+            angvel_new = angvel + alpha_rot * dt
+            v_mid, w_mid = 0.5 * (vel + vel_new), 0.5 * (angvel + angvel_new)
+            external_work += float(np.sum(f_ext * v_mid) + np.sum(m_ext * w_mid)
+                                   + np.sum(scene.mass[:, None] * gravity * v_mid)) * dt
+            dissipated -= float(np.sum((damped_f - force) * v_mid) + np.sum((damped_m - moment) * w_mid)) * dt
+            vel, angvel = vel_new, angvel_new
+            pos = pos + vel * dt
+            quat = _turn(quat, angvel, dt)
+            if step % scene.output["every"] == 0 or step == prep.steps:
+                unbalanced = _unbalanced_force(force + scene.mass[:, None] * gravity, free_t, scale_sum, scale_count)
+                row(step, unbalanced)
+                if progress is not None:
+                    progress(step, prep.steps)
+                if 0 < sim["static_tolerance"] and unbalanced < sim["static_tolerance"]:
+                    status = "static"
+                    break
+    except NumericalError as err:
+        series.close()
+        if out is not None:
+            write_summary(out / "summary.json", {"engine": "reference", "status": "diverged", "error": str(err),
+                                                 "dt": dt, "steps": step, "active_effects": effects})
+        raise
+    series.close()
+    summary = {
+        "engine": "reference",
+        "scene": scene.source,
+        "status": status,
+        "steps": step,
+        "dt": dt,
+        "time": step * dt,
+        "wall_seconds": wallclock.perf_counter() - start,
+        "active_effects": effects,
+        "critical_time_steps": prep.time_steps,
+        "particles": [{"pos": pos[k].tolist(), "rotation": r.tolist(), "velocity": vel[k].tolist(),
+                       "angular_velocity": angvel[k].tolist(), "force": force[k].tolist(),
+                       "moment": moment[k].tolist()}
+                      for k, r in enumerate(rotation_vector(quat))],
+        "bonds": bond_records(bonds),
+        "energy": {"kinetic": series.rows[-1][2], "bond": series.rows[-1][3], "contact": series.rows[-1][4],
+                   "dissipated": dissipated, "external_work": external_work},
+    }
+    if out is not None:
+        write_summary(out / "summary.json", summary)
+    summary["_timeseries"] = series
+    return summary
