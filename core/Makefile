@@ -1,0 +1,39 @@
+# TBBM core: static library (position independent, for shared host plugins), driver, tests.
+# Out-of-source: everything goes to build/. Nothing is downloaded.
+
+CXX      ?= g++
+CXXFLAGS ?= -O2
+CXXFLAGS += -std=c++17 -fPIC -Wall -Wextra -Wpedantic
+CPPFLAGS += -Iinclude
+AR       ?= ar
+
+BUILD := build
+LIB   := $(BUILD)/libtbbm_core.a
+SRCS  := src/common.cpp src/strengths.cpp src/timoshenko_bond.cpp src/hertz_mindlin.cpp src/time_step.cpp
+OBJS  := $(SRCS:src/%.cpp=$(BUILD)/obj/%.o)
+HDRS  := $(wildcard include/tbbm/*.hpp) src/vec3.hpp
+
+.PHONY: all test clean
+
+all: $(LIB) $(BUILD)/bond_driver $(BUILD)/test_core
+
+$(BUILD)/obj/%.o: src/%.cpp $(HDRS)
+	@mkdir -p $(dir $@)
+	$(CXX) $(CPPFLAGS) $(CXXFLAGS) -c $< -o $@
+
+$(LIB): $(OBJS)
+	@mkdir -p $(dir $@)
+	rm -f $@
+	$(AR) rcs $@ $^
+
+$(BUILD)/bond_driver: tools/bond_driver.cpp $(LIB) $(HDRS)
+	$(CXX) $(CPPFLAGS) $(CXXFLAGS) $< $(LIB) -o $@
+
+$(BUILD)/test_core: tests/test_core.cpp $(LIB) $(HDRS)
+	$(CXX) $(CPPFLAGS) $(CXXFLAGS) $< $(LIB) -o $@
+
+test: $(BUILD)/test_core
+	./$(BUILD)/test_core
+
+clean:
+	rm -rf $(BUILD)

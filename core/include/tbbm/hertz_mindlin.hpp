@@ -1,0 +1,57 @@
+// Hertz-Mindlin no-slip contact, EDEM's form (bond-algorithm.md section 6), for particles that
+// touch without an intact bond. Same life cycle and property mechanism as TimoshenkoBeamBond.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "tbbm/common.hpp"
+
+namespace tbbm {
+
+// One particle material (both particles of a contact share it).
+struct ContactMaterial {
+    double density;               // kg/m^3 (mass when ElementData::mass is 0)
+    double young;                 // Pa
+    double poisson;               // -
+    double friction;              // -, sliding friction mu
+    double rolling_friction = 0;  // -, mu_r
+    double restitution = 1;       // -, e in (0, 1]
+};
+
+struct HertzMindlinResult {
+    ElementForces element1;  // on the first element as passed by the host
+    ElementForces element2;  // on the second element as passed by the host
+    double overlap = 0;      // m, delta = r_i + r_j - d - delta0
+    double normal_force = 0; // N, Fn >= 0 (elastic plus damping)
+    bool in_contact = false;
+    bool sliding = false;
+};
+
+class HertzMindlinContact {
+public:
+    static constexpr int kShearDisplacement = 0;  // 3: global tangential spring s
+    static constexpr int kOverlap0 = 3;           // 1: delta0 (copy the bond's overlap0 when a bond broke)
+    static constexpr int kPropertySize = 4;
+
+    void setup(const ContactMaterial& material);  // throws ParameterError ("contact.young" ...)
+    void starting();
+    void stopping() noexcept;
+    bool isSetUp() const noexcept { return set_up_; }
+    const ContactMaterial& material() const noexcept { return m_; }
+
+    static const std::vector<PropertyDeclaration>& contactProperties();
+    static int propertySize() noexcept { return kPropertySize; }
+    static int offset(const std::string& name);  // throws std::out_of_range
+
+    // One step of one pair. Mutates only props; thread-safe for distinct props.
+    HertzMindlinResult calculateForce(const ElementData& a, const ElementData& b, double dt, double* props) const noexcept;
+
+private:
+    ContactMaterial m_{1.0, 1.0, 0.0, 0.0};
+    double beta_ = 0;
+    bool set_up_ = false;
+    bool running_ = false;
+};
+
+}  // namespace tbbm

@@ -1,0 +1,8 @@
+// Umbrella header of the TBBM core.
+#pragma once
+
+#include "tbbm/common.hpp"
+#include "tbbm/hertz_mindlin.hpp"
+#include "tbbm/strengths.hpp"
+#include "tbbm/time_step.hpp"
+#include "tbbm/timoshenko_bond.hpp"

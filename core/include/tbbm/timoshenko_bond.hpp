@@ -1,0 +1,115 @@
+// Timoshenko Beam Bond Model (Brown, Chen & Ooi 2014), host-independent core.
+// The algorithm is docs/bond-algorithm.md, followed step by step; the interface mirrors EDEM's
+// IPluginContactModel: setup / starting / calculateForce / stopping, per-contact properties
+// declared by the model and stored by the host as one flat double array per bond.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "tbbm/common.hpp"
+
+namespace tbbm {
+
+enum class FrameRule {
+    Carried,  // frame transported with the bond, twisted by the mean spin (default, continuous)
+    Paper,    // rebuilt from the axis every step (eqs 21-23); jumps when the axis passes +-Z
+};
+
+// Failure modes as stored in the "failure" property.
+enum FailureMode : int { NotFailed = 0, TensileFailure = 1, CompressiveFailure = 2, ShearFailure = 3 };
+
+struct BondParameters {
+    double young;                          // Pa, bond material modulus E
+    double poisson;                        // -, bond material Poisson ratio nu
+    double shear_form_factor = 10.0 / 9.0; // -, f_s (10/9 for a circle)
+    double radius = 0;                     // m, absolute bond radius; 0 => radius_multiplier * min(r)
+    double radius_multiplier = 1;          // -, lambda of eq 31
+    double contact_radius_multiplier = 1;  // -, eta of eqs 1-2 (bonding range)
+    double tensile_strength = INFINITY, compressive_strength = INFINITY, shear_strength = INFINITY;  // Pa
+    double cov_compressive = 0, cov_tensile = 0, cov_shear = 0;  // -, coefficients of variation
+    std::uint64_t seed = 1;
+    FrameRule frame_rule = FrameRule::Carried;
+};
+
+// Section and stiffness terms of one bond (eqs 3-14): the only place these formulas are written.
+struct BondSection {
+    double r, A, I, J, G, Phi, k;
+    double K1, K2, K3, K4, K5, K6;
+};
+BondSection bondSection(double young, double poisson, double shear_form_factor, double bond_radius,
+                        double length0) noexcept;
+
+// Initial frame from the axis (eqs 21-23): rows e1, e2, e3 of Q.
+void initialFrame(const Vec3& e1, double Q[9]) noexcept;
+
+struct BondEnergy {
+    double axial = 0;    // J, F_bx^2 / (2 K1)
+    double twist = 0;    // J, M_bx^2 / (2 K4)
+    double bending = 0;  // J, both bending planes (bending and shear)
+    double total = 0;    // J
+};
+
+// Elastic energy as a function of the local end forces alone (bond-algorithm.md step 7).
+BondEnergy bondEnergy(const double F[12], const double K[6]) noexcept;
+
+struct ContactResult {
+    ElementForces element1;  // on the first element as passed by the host
+    ElementForces element2;  // on the second element as passed by the host
+    BondEnergy energy;
+    double sigma_tensile = 0;      // Pa
+    double sigma_compressive = 0;  // Pa
+    double tau_shear = 0;          // Pa
+    int failure = NotFailed;       // FailureMode of the bond after this call
+    bool failed_now = false;       // the bond broke in this call
+    bool intact = false;           // an initialised, unbroken bond applied its force
+};
+
+class TimoshenkoBeamBond {
+public:
+    // Fixed property layout (offsets into the host's per-bond array).
+    static constexpr int kFrame = 0;        // 9: rows e1, e2, e3 of Q
+    static constexpr int kForceLocal = 9;   // 12: F_a M_a F_b M_b, local, on the bond ends
+    static constexpr int kLength0 = 21;     // 1
+    static constexpr int kStiffness = 22;   // 6: K1..K6
+    static constexpr int kSection = 28;     // 4: r, A, I, J
+    static constexpr int kStrength = 32;    // 3: tensile, compressive, shear
+    static constexpr int kOverlap0 = 35;    // 1
+    static constexpr int kFailure = 36;     // 1: FailureMode
+    static constexpr int kStress = 37;      // 3: sigma_T, sigma_C, tau of the last step
+    static constexpr int kPropertySize = 40;
+
+    // Validates and stores the parameters (throws ParameterError); not allowed while running.
+    void setup(const BondParameters& parameters);
+    // Start of a run (throws std::logic_error without setup).
+    void starting();
+    // End of a run; safe to call twice.
+    void stopping() noexcept;
+
+    bool isSetUp() const noexcept { return set_up_; }
+    bool isRunning() const noexcept { return running_; }
+    const BondParameters& parameters() const noexcept { return p_; }
+
+    static const std::vector<PropertyDeclaration>& contactProperties();
+    static int propertySize() noexcept { return kPropertySize; }
+    static int offset(const std::string& name);  // throws std::out_of_range on an unknown name
+
+    // |x_b - x_a| <= eta (r_a + r_b) (eqs 1-2).
+    bool withinBondingRange(const ElementData& a, const ElementData& b) const noexcept;
+
+    // Creation (section 1): fills props (propertySize() doubles); ids may come in either order.
+    // Throws std::invalid_argument for equal ids, L0 <= 0 or bad radii.
+    void initialiseBond(const ElementData& a, const ElementData& b, double* props) const;
+
+    // One step of one bond (section 2). Mutates only props; thread-safe for distinct props.
+    ContactResult calculateForce(const ElementData& a, const ElementData& b, double dt, double* props) const noexcept;
+
+private:
+    BondParameters p_{1.0, 0.0};
+    bool set_up_ = false;
+    bool running_ = false;
+};
+
+}  // namespace tbbm

@@ -1,0 +1,142 @@
+#include "tbbm/hertz_mindlin.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+#include <stdexcept>
+
+#include "vec3.hpp"
+
+namespace tbbm {
+
+using namespace detail;
+
+void HertzMindlinContact::setup(const ContactMaterial& m) {
+    if (running_) throw std::logic_error("HertzMindlinContact::setup called between starting() and stopping()");
+    auto positive = [](const char* key, double v) {
+        if (!(v > 0) || !std::isfinite(v)) throw ParameterError(key, v, "must be > 0 and finite");
+    };
+    auto nonNegative = [](const char* key, double v) {
+        if (!(v >= 0) || !std::isfinite(v)) throw ParameterError(key, v, "must be >= 0 and finite");
+    };
+    positive("contact.density", m.density);
+    positive("contact.young", m.young);
+    if (!(m.poisson >= 0 && m.poisson < 0.5)) throw ParameterError("contact.poisson", m.poisson, "must be in [0, 0.5)");
+    nonNegative("contact.friction", m.friction);
+    nonNegative("contact.rolling_friction", m.rolling_friction);
+    if (!(m.restitution > 0 && m.restitution <= 1))
+        throw ParameterError("contact.restitution", m.restitution, "must be in (0, 1]");
+    m_ = m;
+    const double le = std::log(m.restitution);
+    beta_ = m.restitution == 1.0 ? 0.0 : le / std::sqrt(le * le + M_PI * M_PI);  // EDEM damping ratio term
+    set_up_ = true;
+}
+
+void HertzMindlinContact::starting() {
+    if (!set_up_) throw std::logic_error("HertzMindlinContact::starting called before setup");
+    running_ = true;
+}
+
+void HertzMindlinContact::stopping() noexcept { running_ = false; }
+
+const std::vector<PropertyDeclaration>& HertzMindlinContact::contactProperties() {
+    static const std::vector<PropertyDeclaration> props = {
+        {"shear_displacement", 3, "m", 0.0},
+        {"overlap0", 1, "m", 0.0},
+    };
+    return props;
+}
+
+int HertzMindlinContact::offset(const std::string& name) {
+    int off = 0;
+    for (const auto& d : contactProperties()) {
+        if (d.name == name) return off;
+        off += d.elements;
+    }
+    throw std::out_of_range("HertzMindlinContact: unknown contact property '" + name + "'");
+}
+
+HertzMindlinResult HertzMindlinContact::calculateForce(const ElementData& a_in, const ElementData& b_in, double dt,
+                                                       double* props) const noexcept {
+    HertzMindlinResult out;
+    const bool swapped = a_in.id > b_in.id;  // canonical: i = smaller id
+    const ElementData& pi = swapped ? b_in : a_in;
+    const ElementData& pj = swapped ? a_in : b_in;
+    double* sp = props + kShearDisplacement;
+
+    const Vec3 dx = sub(pj.position, pi.position);
+    const double d = norm(dx);
+    const double delta = pi.radius + pj.radius - d - props[kOverlap0];
+    out.overlap = delta;
+    if (!(delta > 0) || !(d > 0)) {  // no contact: the tangential history ends with it
+        sp[0] = sp[1] = sp[2] = 0.0;
+        return out;
+    }
+    out.in_contact = true;
+    const Vec3 n = scale(dx, 1.0 / d);
+
+    const double E = m_.young, nu = m_.poisson;  // one material: i and j terms are equal
+    const double Estar = 1.0 / ((1.0 - nu * nu) / E + (1.0 - nu * nu) / E);
+    const double Gstar = 1.0 / (2.0 * (2.0 - nu) * (1.0 + nu) / E + 2.0 * (2.0 - nu) * (1.0 + nu) / E);
+    const double Rstar = 1.0 / (1.0 / pi.radius + 1.0 / pj.radius);
+    auto massOf = [&](const ElementData& e) {
+        return e.mass > 0 ? e.mass : m_.density * 4.0 / 3.0 * M_PI * e.radius * e.radius * e.radius;
+    };
+    const double mstar = 1.0 / (1.0 / massOf(pi) + 1.0 / massOf(pj));
+    const double sqrtRd = std::sqrt(Rstar * delta);
+    const double Sn = 2.0 * Estar * sqrtRd, St = 8.0 * Gstar * sqrtRd;
+    const double cn = -2.0 * std::sqrt(5.0 / 6.0) * beta_ * std::sqrt(Sn * mstar);  // >= 0
+    const double ct = -2.0 * std::sqrt(5.0 / 6.0) * beta_ * std::sqrt(St * mstar);  // >= 0
+
+    // Relative velocity of j with respect to i at the contact point.
+    const double li = pi.radius - delta / 2.0, lj = pj.radius - delta / 2.0;
+    const Vec3 u = sub(sub(pj.velocity, scale(cross(pj.angular_velocity, n), lj)),
+                       add(pi.velocity, scale(cross(pi.angular_velocity, n), li)));
+    const double un = dot(u, n);  // > 0 separating
+    const Vec3 ut = sub(u, scale(n, un));
+
+    // Normal: Hertz spring plus damping, no pull (choice).
+    const double Fe = (4.0 / 3.0) * Estar * std::sqrt(Rstar) * delta * std::sqrt(delta);
+    const double Fn = std::max(0.0, Fe - cn * un);
+    out.normal_force = Fn;
+
+    // Tangential: turn the stored spring into the new tangent plane, keep its length, then add u_t dt.
+    Vec3 s{sp[0], sp[1], sp[2]};
+    const double slen = norm(s);
+    const Vec3 sproj = sub(s, scale(n, dot(s, n)));
+    const double plen = norm(sproj);
+    s = plen > 0 ? scale(sproj, slen / plen) : Vec3{0.0, 0.0, 0.0};
+    s = add(s, scale(ut, dt));
+    Vec3 Ft_el = scale(s, -St), Ft_d = scale(ut, -ct);
+    const Vec3 Ft = add(Ft_el, Ft_d);
+    const double Ftn = norm(Ft);
+    if (Ftn > m_.friction * Fn) {  // Coulomb: slide, the spring holds the limit force (no damping while sliding)
+        Ft_el = scale(Ft, m_.friction * Fn / Ftn);
+        Ft_d = {0.0, 0.0, 0.0};
+        s = scale(Ft_el, -1.0 / St);
+        out.sliding = true;
+    }
+    sp[0] = s[0]; sp[1] = s[1]; sp[2] = s[2];
+
+    // Forces: on j Fn n + Ft, on i the opposite; torques about each centre.
+    ElementForces fi, fj;
+    fj.force = add(scale(n, Fe), Ft_el);
+    fj.dissipative_force = add(scale(n, Fn - Fe), Ft_d);
+    fi.force = neg(fj.force);
+    fi.dissipative_force = neg(fj.dissipative_force);
+    fi.torque = cross(scale(n, li), neg(Ft_el));
+    fi.dissipative_torque = cross(scale(n, li), neg(Ft_d));
+    fj.torque = cross(scale(n, -lj), Ft_el);
+    fj.dissipative_torque = cross(scale(n, -lj), Ft_d);
+    // Rolling friction: EDEM's constant directional torque, dissipative.
+    for (auto [e, f] : {std::pair<const ElementData*, ElementForces*>{&pi, &fi}, {&pj, &fj}}) {
+        const double wn = norm(e->angular_velocity);
+        if (wn > 0) f->dissipative_torque = sub(f->dissipative_torque,
+                                                scale(e->angular_velocity, m_.rolling_friction * Fn * e->radius / wn));
+    }
+    out.element1 = swapped ? fj : fi;
+    out.element2 = swapped ? fi : fj;
+    return out;
+}
+
+}  // namespace tbbm

@@ -1,0 +1,311 @@
+#include "tbbm/timoshenko_bond.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include "tbbm/strengths.hpp"
+#include "vec3.hpp"
+
+namespace tbbm {
+
+using namespace detail;
+
+BondSection bondSection(double E, double nu, double fs, double r, double L0) noexcept {
+    BondSection s{};
+    s.r = r;
+    s.A = M_PI * r * r;                 // eqs 11-14: solid circular section
+    s.I = M_PI * r * r * r * r / 4.0;
+    s.J = M_PI * r * r * r * r / 2.0;
+    s.G = E / (2.0 * (1.0 + nu));
+    s.Phi = 12.0 * E * s.I * fs / (s.G * s.A * L0 * L0);  // eqs 11-14: shear-deformation parameter
+    s.k = E * s.I / L0;
+    s.K1 = E * s.A / L0;                                  // eqs 3-10: axial
+    s.K2 = 12.0 * s.k / (L0 * L0 * (1.0 + s.Phi));        // eqs 3-10: transverse
+    s.K3 = 6.0 * s.k / (L0 * (1.0 + s.Phi));              // eqs 3-10: shear-bending coupling
+    s.K4 = s.G * s.J / L0;                                // eqs 3-10: twist
+    s.K5 = s.k * (4.0 + s.Phi) / (1.0 + s.Phi);           // eqs 3-10: bending, same end
+    s.K6 = s.k * (2.0 - s.Phi) / (1.0 + s.Phi);           // eqs 3-10: bending, far end (< 0 when Phi > 2)
+    return s;
+}
+
+void initialFrame(const Vec3& e1, double Q[9]) noexcept {
+    const Vec3 c = cross(Vec3{0.0, 0.0, 1.0}, e1);  // eqs 21-23: y = Z x x
+    const double nc = norm(c);
+    const Vec3 e2 = nc < 1e-12 ? Vec3{0.0, 1.0, 0.0} : scale(c, 1.0 / nc);  // collinear with Z
+    const Vec3 e3 = cross(e1, e2);                                          // eqs 21-23
+    for (int i = 0; i < 3; ++i) {
+        Q[i] = e1[i];
+        Q[3 + i] = e2[i];
+        Q[6 + i] = e3[i];
+    }
+}
+
+BondEnergy bondEnergy(const double F[12], const double K[6]) noexcept {
+    const double K1 = K[0], K4 = K[3], K5 = K[4], K6 = K[5];
+    const double D = K5 * K5 - K6 * K6;  // = 12 k^2 / (1 + Phi) > 0
+    auto plane = [&](double Ma, double Mb) { return (K5 * (Ma * Ma + Mb * Mb) - 2.0 * K6 * Ma * Mb) / (2.0 * D); };
+    BondEnergy e;
+    e.axial = F[6] * F[6] / (2.0 * K1);
+    e.twist = F[9] * F[9] / (2.0 * K4);
+    // End moments against end rotations relative to the chord (eq 3 condensed), planes x-z and x-y.
+    e.bending = plane(F[4], F[10]) + plane(F[5], F[11]);
+    e.total = e.axial + e.twist + e.bending;
+    return e;
+}
+
+// ---------------------------------------------------------------- life cycle
+
+namespace {
+
+void requirePositive(const char* key, double v) {
+    if (!(v > 0) || !std::isfinite(v)) throw ParameterError(key, v, "must be > 0 and finite");
+}
+void requireNonNegative(const char* key, double v) {
+    if (!(v >= 0) || !std::isfinite(v)) throw ParameterError(key, v, "must be >= 0 and finite");
+}
+void requireStrength(const char* key, double v) {
+    if (!(v > 0)) throw ParameterError(key, v, "must be > 0 (inf: never fails in this mode)");
+}
+
+}  // namespace
+
+void TimoshenkoBeamBond::setup(const BondParameters& p) {
+    if (running_) throw std::logic_error("TimoshenkoBeamBond::setup called between starting() and stopping()");
+    requirePositive("bond.young", p.young);
+    if (!(p.poisson >= 0 && p.poisson < 0.5))
+        throw ParameterError("bond.poisson", p.poisson, "must be in [0, 0.5)");
+    requirePositive("bond.shear_form_factor", p.shear_form_factor);
+    requireNonNegative("bond.radius", p.radius);
+    requirePositive("bond.radius_multiplier", p.radius_multiplier);
+    requirePositive("bond.contact_radius_multiplier", p.contact_radius_multiplier);
+    requireStrength("bond.tensile_strength", p.tensile_strength);
+    requireStrength("bond.compressive_strength", p.compressive_strength);
+    requireStrength("bond.shear_strength", p.shear_strength);
+    requireNonNegative("bond.cov_compressive", p.cov_compressive);
+    requireNonNegative("bond.cov_tensile", p.cov_tensile);
+    requireNonNegative("bond.cov_shear", p.cov_shear);
+    if (p.frame_rule != FrameRule::Carried && p.frame_rule != FrameRule::Paper)
+        throw ParameterError("bond.frame_rule", std::to_string(static_cast<int>(p.frame_rule)),
+                             "must be carried or paper");
+    p_ = p;
+    set_up_ = true;
+}
+
+void TimoshenkoBeamBond::starting() {
+    if (!set_up_) throw std::logic_error("TimoshenkoBeamBond::starting called before setup");
+    running_ = true;
+}
+
+void TimoshenkoBeamBond::stopping() noexcept { running_ = false; }
+
+const std::vector<PropertyDeclaration>& TimoshenkoBeamBond::contactProperties() {
+    static const std::vector<PropertyDeclaration> props = {
+        {"frame", 9, "-", 0.0},
+        {"force_local", 12, "N,N*m", 0.0},
+        {"length0", 1, "m", 0.0},
+        {"stiffness", 6, "N/m,N/m,N,N*m,N*m,N*m", 0.0},
+        {"section", 4, "m,m^2,m^4,m^4", 0.0},
+        {"strength", 3, "Pa", 0.0},
+        {"overlap0", 1, "m", 0.0},
+        {"failure", 1, "-", 0.0},
+        {"stress", 3, "Pa", 0.0},
+    };
+    return props;
+}
+
+int TimoshenkoBeamBond::offset(const std::string& name) {
+    int off = 0;
+    for (const auto& d : contactProperties()) {
+        if (d.name == name) return off;
+        off += d.elements;
+    }
+    throw std::out_of_range("TimoshenkoBeamBond: unknown contact property '" + name + "'");
+}
+
+bool TimoshenkoBeamBond::withinBondingRange(const ElementData& a, const ElementData& b) const noexcept {
+    return norm(sub(b.position, a.position)) <= p_.contact_radius_multiplier * (a.radius + b.radius);  // eqs 1-2
+}
+
+// ---------------------------------------------------------------- creation (section 1)
+
+void TimoshenkoBeamBond::initialiseBond(const ElementData& a_in, const ElementData& b_in, double* props) const {
+    if (!set_up_) throw std::logic_error("TimoshenkoBeamBond::initialiseBond called before setup");
+    if (a_in.id == b_in.id)
+        throw std::invalid_argument("bond between element " + std::to_string(a_in.id) + " and itself");
+    const bool swapped = a_in.id > b_in.id;
+    const ElementData& a = swapped ? b_in : a_in;  // canonical: a has the smaller id
+    const ElementData& b = swapped ? a_in : b_in;
+    for (const ElementData* e : {&a, &b})
+        if (!(e->radius > 0) || !std::isfinite(e->radius))
+            throw std::invalid_argument("bond " + std::to_string(a.id) + "-" + std::to_string(b.id) +
+                                        ": radius of element " + std::to_string(e->id) + " = " +
+                                        formatNumber(e->radius) + ": must be > 0 and finite");
+    const Vec3 d = sub(b.position, a.position);
+    const double L0 = norm(d);
+    if (!(L0 > 0) || !std::isfinite(L0))
+        throw std::invalid_argument("bond " + std::to_string(a.id) + "-" + std::to_string(b.id) +
+                                    ": initial length L0 = " + formatNumber(L0) + ": must be > 0 (distinct centres)");
+
+    std::fill(props, props + kPropertySize, 0.0);
+    initialFrame(scale(d, 1.0 / L0), props + kFrame);
+    props[kLength0] = L0;
+    // eq 31, or an absolute radius (choice: the paper's beam uses r = 0.1 m whatever the particles).
+    const double r = p_.radius > 0 ? p_.radius : p_.radius_multiplier * std::min(a.radius, b.radius);
+    const BondSection s = bondSection(p_.young, p_.poisson, p_.shear_form_factor, r, L0);
+    double* K = props + kStiffness;
+    K[0] = s.K1; K[1] = s.K2; K[2] = s.K3; K[3] = s.K4; K[4] = s.K5; K[5] = s.K6;
+    double* sec = props + kSection;
+    sec[0] = s.r; sec[1] = s.A; sec[2] = s.I; sec[3] = s.J;
+    const BondStrengths S = drawBondStrengths(p_.seed, a.id, b.id, p_.tensile_strength, p_.compressive_strength,
+                                              p_.shear_strength, p_.cov_tensile, p_.cov_compressive, p_.cov_shear);
+    props[kStrength + 0] = S.tensile;
+    props[kStrength + 1] = S.compressive;
+    props[kStrength + 2] = S.shear;
+    props[kOverlap0] = std::max(0.0, a.radius + b.radius - L0);  // stress-free start, kept for a later contact
+    props[kFailure] = NotFailed;
+}
+
+// ---------------------------------------------------------------- one step (section 2)
+
+namespace {
+
+// Step 2, rule carried: smallest rotation e1 -> n (Rodrigues), twist by the mean spin, re-orthonormalise.
+void carryFrame(double Q[9], const Vec3& n, const Vec3& wa, const Vec3& wb, double dt) noexcept {
+    const Vec3 e1{Q[0], Q[1], Q[2]}, e2{Q[3], Q[4], Q[5]}, e3{Q[6], Q[7], Q[8]};
+    const double c = dot(e1, n);
+    if (!(1.0 + c > 1e-12)) {  // cannot happen (a bond never turns by pi in one step): rebuild
+        initialFrame(n, Q);
+        return;
+    }
+    const Vec3 s = cross(e1, n);
+    auto rotate = [&](const Vec3& v) { return add(add(scale(v, c), cross(s, v)), scale(s, dot(s, v) / (1.0 + c))); };
+    const Vec3 e2p = rotate(e2), e3p = rotate(e3);
+    const double tau = dt * dot(add(wa, wb), n) / 2.0;
+    const double ct = std::cos(tau), st = std::sin(tau);
+    const Vec3 e2pp = add(scale(e2p, ct), scale(e3p, st));
+    Vec3 e2n = sub(e2pp, scale(n, dot(e2pp, n)));
+    e2n = scale(e2n, 1.0 / norm(e2n));
+    const Vec3 e3n = cross(n, e2n);
+    for (int i = 0; i < 3; ++i) {
+        Q[i] = n[i];
+        Q[3 + i] = e2n[i];
+        Q[6 + i] = e3n[i];
+    }
+}
+
+inline void toLocal(const double Q[9], const Vec3& v, double dt, double* out) noexcept {  // eqs 15-16
+    out[0] = (Q[0] * v[0] + Q[1] * v[1] + Q[2] * v[2]) * dt;
+    out[1] = (Q[3] * v[0] + Q[4] * v[1] + Q[5] * v[2]) * dt;
+    out[2] = (Q[6] * v[0] + Q[7] * v[1] + Q[8] * v[2]) * dt;
+}
+
+inline Vec3 minusToGlobal(const double Q[9], const double* f) noexcept {  // -Q^T f: reaction on the particle
+    return {-(Q[0] * f[0] + Q[3] * f[1] + Q[6] * f[2]), -(Q[1] * f[0] + Q[4] * f[1] + Q[7] * f[2]),
+            -(Q[2] * f[0] + Q[5] * f[1] + Q[8] * f[2])};
+}
+
+// dF = K du with the sparse 12x12 of eq 3 (tbbm-equations.md), added to the totals (eq 24).
+inline void addStiffnessIncrement(const double K[6], const double du[12], double F[12]) noexcept {
+    const double K1 = K[0], K2 = K[1], K3 = K[2], K4 = K[3], K5 = K[4], K6 = K[5];
+    const double *ua = du, *ta = du + 3, *ub = du + 6, *tb = du + 9;
+    const double fx = K1 * (ua[0] - ub[0]);
+    const double fy = K2 * (ua[1] - ub[1]) + K3 * (ta[2] + tb[2]);
+    const double fz = K2 * (ua[2] - ub[2]) - K3 * (ta[1] + tb[1]);
+    const double mx = K4 * (ta[0] - tb[0]);
+    const double cy = K3 * (ub[2] - ua[2]);  // shear-bending coupling, plane x-z
+    const double cz = K3 * (ua[1] - ub[1]);  // shear-bending coupling, plane x-y
+    F[0] += fx;  F[1] += fy;  F[2] += fz;
+    F[3] += mx;
+    F[4] += cy + K5 * ta[1] + K6 * tb[1];
+    F[5] += cz + K5 * ta[2] + K6 * tb[2];
+    F[6] -= fx;  F[7] -= fy;  F[8] -= fz;  // end b: equal and opposite forces
+    F[9] -= mx;
+    F[10] += cy + K6 * ta[1] + K5 * tb[1];
+    F[11] += cz + K6 * ta[2] + K5 * tb[2];
+}
+
+}  // namespace
+
+ContactResult TimoshenkoBeamBond::calculateForce(const ElementData& a_in, const ElementData& b_in, double dt,
+                                                 double* props) const noexcept {
+    ContactResult out;
+    out.failure = static_cast<int>(props[kFailure]);
+    const double L0 = props[kLength0];
+    if (out.failure != NotFailed || !(L0 > 0)) return out;  // broken for good, or never initialised
+
+    const bool swapped = a_in.id > b_in.id;  // the algorithm runs in canonical order, a = smaller id
+    const ElementData& a = swapped ? b_in : a_in;
+    const ElementData& b = swapped ? a_in : b_in;
+    double* Q = props + kFrame;
+    double* F = props + kForceLocal;
+    const double* K = props + kStiffness;
+
+    // Steps 1-2: new axis and frame.
+    const Vec3 d = sub(b.position, a.position);
+    const double len = norm(d);
+    const Vec3 n = len > 0 ? scale(d, 1.0 / len) : Vec3{Q[0], Q[1], Q[2]};
+    if (p_.frame_rule == FrameRule::Carried)
+        carryFrame(Q, n, a.angular_velocity, b.angular_velocity, dt);
+    else
+        initialFrame(n, Q);  // eqs 21-23 every step
+
+    // Step 3: local increments in the new frame (eqs 15-16).
+    double du[12];
+    toLocal(Q, a.velocity, dt, du);
+    toLocal(Q, a.angular_velocity, dt, du + 3);
+    toLocal(Q, b.velocity, dt, du + 6);
+    toLocal(Q, b.angular_velocity, dt, du + 9);
+
+    // Step 4: dF = K du, F <- F + dF (eqs 3, 24).
+    addStiffnessIncrement(K, du, F);
+
+    // Step 5: stresses and failure (eqs 26-30).
+    const double r = props[kSection], A = props[kSection + 1], I = props[kSection + 2], J = props[kSection + 3];
+    const double Fn = F[6];  // tension positive
+    const double Ma = std::sqrt(F[4] * F[4] + F[5] * F[5]);
+    const double Mb = std::sqrt(F[10] * F[10] + F[11] * F[11]);
+    const double sT = std::max(Fn / A + r * Ma / I, Fn / A + r * Mb / I);    // eqs 26-30: worst end
+    const double sC = std::max(-Fn / A + r * Ma / I, -Fn / A + r * Mb / I);  // eqs 26-30
+    const double tau = std::abs(F[9]) * r / J + (4.0 / 3.0) * std::sqrt(F[7] * F[7] + F[8] * F[8]) / A;  // eqs 26-30: torsion + peak transverse shear
+    double* stress = props + kStress;
+    stress[0] = sT; stress[1] = sC; stress[2] = tau;
+    out.sigma_tensile = sT; out.sigma_compressive = sC; out.tau_shear = tau;
+
+    const double stresses[3] = {sT, sC, tau};
+    const double* S = props + kStrength;
+    int mode = NotFailed;
+    double worst = -std::numeric_limits<double>::infinity();
+    for (int m = 0; m < 3; ++m) {
+        if (!(stresses[m] >= S[m])) continue;  // eqs 26-30: fails when the stress reaches the strength
+        const double ratio = S[m] > 0 ? stresses[m] / S[m] : std::numeric_limits<double>::infinity();
+        if (ratio > worst) {  // strict: ties keep the earlier mode (tensile, compressive, shear)
+            worst = ratio;
+            mode = m + 1;
+        }
+    }
+    if (mode != NotFailed) {  // no force in the step it fails, nor ever again
+        props[kFailure] = mode;
+        out.failure = mode;
+        out.failed_now = true;
+        return out;
+    }
+
+    // Step 6: reactions on the particles.
+    ElementForces fa, fb;
+    fa.force = minusToGlobal(Q, F);
+    fa.torque = minusToGlobal(Q, F + 3);
+    fb.force = minusToGlobal(Q, F + 6);
+    fb.torque = minusToGlobal(Q, F + 9);
+    out.element1 = swapped ? fb : fa;
+    out.element2 = swapped ? fa : fb;
+
+    // Step 7: energy.
+    out.energy = bondEnergy(F, K);
+    out.intact = true;
+    return out;
+}
+
+}  // namespace tbbm

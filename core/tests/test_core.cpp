@@ -1,0 +1,1124 @@
+// Tests of the TBBM core against closed forms. Plain C++ (no framework): each test case counts
+// as passed when all its checks hold; the last line reads "<n> passed, <m> failed".
+//
+// Tolerances: "exact" checks of a linear element evaluated in floating point use 1e-12 relative
+// (a handful of operations on doubles: ~1e-15 accumulated rounding, three orders of margin).
+// Iterative or accumulated quantities state their own bounds where they are used.
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <functional>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "tbbm/tbbm.hpp"
+
+using namespace tbbm;
+
+// ------------------------------------------------------------------ mini framework
+
+static int g_fail = 0;
+
+#define CHECK(cond)                                                              \
+    do {                                                                         \
+        if (!(cond)) {                                                           \
+            ++g_fail;                                                            \
+            std::printf("    FAIL %s:%d: %s\n", __FILE__, __LINE__, #cond);     \
+        }                                                                        \
+    } while (0)
+
+static bool closeRel(double a, double b, double rel, double abs_tol = 0.0) {
+    return std::abs(a - b) <= std::max(abs_tol, rel * std::max(std::abs(a), std::abs(b)));
+}
+
+#define CHECK_CLOSE(a, b, rel, abs_tol)                                                              \
+    do {                                                                                             \
+        const double va_ = (a), vb_ = (b);                                                           \
+        if (!closeRel(va_, vb_, (rel), (abs_tol))) {                                                 \
+            ++g_fail;                                                                                \
+            std::printf("    FAIL %s:%d: %s = %.17g vs %s = %.17g\n", __FILE__, __LINE__, #a, va_, #b, vb_); \
+        }                                                                                            \
+    } while (0)
+
+#define CHECK_THROWS(type, stmt)                   \
+    do {                                           \
+        bool thrown_ = false;                      \
+        try {                                      \
+            stmt;                                  \
+        } catch (const type&) {                    \
+            thrown_ = true;                        \
+        }                                          \
+        if (!thrown_) {                            \
+            ++g_fail;                              \
+            std::printf("    FAIL %s:%d: %s did not throw %s\n", __FILE__, __LINE__, #stmt, #type); \
+        }                                          \
+    } while (0)
+
+// ------------------------------------------------------------------ small linear algebra
+
+using Mat = std::vector<double>;  // row-major, square
+
+static Vec3 vadd(const Vec3& a, const Vec3& b) { return {a[0] + b[0], a[1] + b[1], a[2] + b[2]}; }
+static Vec3 vsub(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+static Vec3 vscale(const Vec3& a, double s) { return {a[0] * s, a[1] * s, a[2] * s}; }
+static double vdot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+static Vec3 vcross(const Vec3& a, const Vec3& b) {
+    return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+}
+static double vnorm(const Vec3& a) { return std::sqrt(vdot(a, a)); }
+static Vec3 vunit(const Vec3& a) { return vscale(a, 1.0 / vnorm(a)); }
+// Rotation of v about the unit axis k by angle t.
+static Vec3 rotate(const Vec3& v, const Vec3& k, double t) {
+    return vadd(vadd(vscale(v, std::cos(t)), vscale(vcross(k, v), std::sin(t))), vscale(k, vdot(k, v) * (1 - std::cos(t))));
+}
+
+// Eigenvalues of a symmetric matrix, cyclic Jacobi (converges quadratically; 100 sweeps is ample).
+static std::vector<double> eigenvaluesSymmetric(Mat A, int n) {
+    for (int sweep = 0; sweep < 100; ++sweep) {
+        double off = 0, diag = 0;
+        for (int i = 0; i < n; ++i)
+            for (int j = 0; j < n; ++j) (i == j ? diag : off) += A[i * n + j] * A[i * n + j];
+        if (off <= 1e-32 * diag) break;
+        for (int p = 0; p < n; ++p)
+            for (int q = p + 1; q < n; ++q) {
+                const double apq = A[p * n + q];
+                if (apq == 0) continue;
+                const double theta = (A[q * n + q] - A[p * n + p]) / (2 * apq);
+                const double t = (theta >= 0 ? 1 : -1) / (std::abs(theta) + std::sqrt(theta * theta + 1));
+                const double c = 1 / std::sqrt(t * t + 1), s = t * c;
+                for (int k = 0; k < n; ++k) {  // columns p, q
+                    const double akp = A[k * n + p], akq = A[k * n + q];
+                    A[k * n + p] = c * akp - s * akq;
+                    A[k * n + q] = s * akp + c * akq;
+                }
+                for (int k = 0; k < n; ++k) {  // rows p, q
+                    const double apk = A[p * n + k], aqk = A[q * n + k];
+                    A[p * n + k] = c * apk - s * aqk;
+                    A[q * n + k] = s * apk + c * aqk;
+                }
+            }
+    }
+    std::vector<double> ev(n);
+    for (int i = 0; i < n; ++i) ev[i] = A[i * n + i];
+    std::sort(ev.begin(), ev.end());
+    return ev;
+}
+
+// Solve A x = b by Gaussian elimination with partial pivoting.
+static std::vector<double> solve(Mat A, std::vector<double> b, int n) {
+    for (int c = 0; c < n; ++c) {
+        int p = c;
+        for (int r = c + 1; r < n; ++r)
+            if (std::abs(A[r * n + c]) > std::abs(A[p * n + c])) p = r;
+        for (int k = 0; k < n; ++k) std::swap(A[c * n + k], A[p * n + k]);
+        std::swap(b[c], b[p]);
+        for (int r = c + 1; r < n; ++r) {
+            const double f = A[r * n + c] / A[c * n + c];
+            for (int k = c; k < n; ++k) A[r * n + k] -= f * A[c * n + k];
+            b[r] -= f * b[c];
+        }
+    }
+    std::vector<double> x(n);
+    for (int r = n - 1; r >= 0; --r) {
+        double s = b[r];
+        for (int k = r + 1; k < n; ++k) s -= A[r * n + k] * x[k];
+        x[r] = s / A[r * n + r];
+    }
+    return x;
+}
+
+// The 12x12 of tbbm-equations.md typed out as printed (independent of the core's sparse product).
+static Mat tableK(const double* K) {
+    const double K1 = K[0], K2 = K[1], K3 = K[2], K4 = K[3], K5 = K[4], K6 = K[5];
+    const double rows[12][12] = {
+        {K1, 0, 0, 0, 0, 0, -K1, 0, 0, 0, 0, 0},
+        {0, K2, 0, 0, 0, K3, 0, -K2, 0, 0, 0, K3},
+        {0, 0, K2, 0, -K3, 0, 0, 0, -K2, 0, -K3, 0},
+        {0, 0, 0, K4, 0, 0, 0, 0, 0, -K4, 0, 0},
+        {0, 0, -K3, 0, K5, 0, 0, 0, K3, 0, K6, 0},
+        {0, K3, 0, 0, 0, K5, 0, -K3, 0, 0, 0, K6},
+        {-K1, 0, 0, 0, 0, 0, K1, 0, 0, 0, 0, 0},
+        {0, -K2, 0, 0, 0, -K3, 0, K2, 0, 0, 0, -K3},
+        {0, 0, -K2, 0, K3, 0, 0, 0, K2, 0, K3, 0},
+        {0, 0, 0, -K4, 0, 0, 0, 0, 0, K4, 0, 0},
+        {0, 0, -K3, 0, K6, 0, 0, 0, K3, 0, K5, 0},
+        {0, K3, 0, 0, 0, K6, 0, -K3, 0, 0, 0, K5},
+    };
+    Mat M(144);
+    for (int i = 0; i < 12; ++i)
+        for (int j = 0; j < 12; ++j) M[i * 12 + j] = rows[i][j];
+    return M;
+}
+
+// Deterministic pseudo-random numbers in [-1, 1).
+struct Rng {
+    std::uint64_t s = 88172645463325252ULL;
+    double operator()() {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        return (static_cast<double>(s >> 11) / 9007199254740992.0) * 2 - 1;
+    }
+    Vec3 vec() { return {(*this)(), (*this)(), (*this)()}; }
+};
+
+// ------------------------------------------------------------------ fixtures
+
+using Props = std::vector<double>;
+constexpr int kF = TimoshenkoBeamBond::kForceLocal;
+
+static BondParameters concreteLike(FrameRule rule = FrameRule::Carried) {
+    BondParameters p{30e9, 0.2};
+    p.contact_radius_multiplier = 1.1;
+    p.frame_rule = rule;
+    return p;
+}
+
+static ElementData element(long id, const Vec3& x, double r) {
+    ElementData e;
+    e.id = id;
+    e.position = x;
+    e.radius = r;
+    return e;
+}
+
+static TimoshenkoBeamBond model(const BondParameters& p) {
+    TimoshenkoBeamBond m;
+    m.setup(p);
+    m.starting();
+    return m;
+}
+
+static Vec3 frameRow(const Props& pr, int row) {
+    const double* Q = pr.data() + TimoshenkoBeamBond::kFrame + 3 * row;
+    return {Q[0], Q[1], Q[2]};
+}
+
+// Global vector of the local components l (Q^T l).
+static Vec3 toGlobal(const Props& pr, const Vec3& l) {
+    return vadd(vadd(vscale(frameRow(pr, 0), l[0]), vscale(frameRow(pr, 1), l[1])), vscale(frameRow(pr, 2), l[2]));
+}
+
+// Column j of the core's K: one calculateForce from creation with a unit local increment in DOF j.
+static Mat extractK(const TimoshenkoBeamBond& m, const ElementData& a0, const ElementData& b0) {
+    Mat K(144);
+    for (int j = 0; j < 12; ++j) {
+        Props pr(TimoshenkoBeamBond::propertySize());
+        m.initialiseBond(a0, b0, pr.data());
+        ElementData a = a0, b = b0;
+        Vec3 l{0, 0, 0};
+        l[j % 3] = 1.0;
+        const Vec3 g = toGlobal(pr, l);
+        Vec3* targets[4] = {&a.velocity, &a.angular_velocity, &b.velocity, &b.angular_velocity};
+        *targets[j / 3] = g;
+        m.calculateForce(a, b, 1.0, pr.data());
+        for (int i = 0; i < 12; ++i) K[i * 12 + j] = pr[kF + i];
+    }
+    return K;
+}
+
+// ------------------------------------------------------------------ tests
+
+static void testStiffnessMatrix() {
+    // Given a bond in a general direction with a moderate shear parameter Phi ~ 1.8,
+    const TimoshenkoBeamBond m = model(concreteLike());
+    const Vec3 dir = vunit({1, 2, 3});
+    const ElementData a = element(3, {0.1, -0.2, 0.3}, 1e-3), b = element(8, vadd({0.1, -0.2, 0.3}, vscale(dir, 2.1e-3)), 1e-3);
+    Props pr(TimoshenkoBeamBond::propertySize());
+    m.initialiseBond(a, b, pr.data());
+    const double* Kt = pr.data() + TimoshenkoBeamBond::kStiffness;
+    // the stored terms are those of eqs 3-14 for r = min radius, L0 = 2.1 mm,
+    const double r = 1e-3, L = 2.1e-3, E = 30e9, G = E / 2.4, A = M_PI * r * r, I = M_PI * std::pow(r, 4) / 4;
+    const double Phi = 12 * E * I * (10.0 / 9.0) / (G * A * L * L), k = E * I / L;
+    CHECK_CLOSE(Phi, (20.0 / 3.0) * 1.2 * r * r / (L * L), 1e-12, 0);  // tbbm-equations.md identity
+    CHECK_CLOSE(Kt[0], E * A / L, 1e-12, 0);
+    CHECK_CLOSE(Kt[1], 12 * k / (L * L * (1 + Phi)), 1e-12, 0);
+    CHECK_CLOSE(Kt[2], 6 * k / (L * (1 + Phi)), 1e-12, 0);
+    CHECK_CLOSE(Kt[3], G * M_PI * std::pow(r, 4) / 2 / L, 1e-12, 0);
+    CHECK_CLOSE(Kt[4], k * (4 + Phi) / (1 + Phi), 1e-12, 0);
+    CHECK_CLOSE(Kt[5], k * (2 - Phi) / (1 + Phi), 1e-12, 0);
+    // when K is read back column by column through calculateForce,
+    const Mat K = extractK(m, a, b);
+    const Mat T = tableK(Kt);
+    double kmax = 0;
+    for (double v : T) kmax = std::max(kmax, std::abs(v));
+    // then it is the printed matrix (up to the rounding of Q Q^T e_j ~ 1e-16), symmetric,
+    for (int i = 0; i < 12; ++i)
+        for (int j = 0; j < 12; ++j) {
+            CHECK_CLOSE(K[i * 12 + j], T[i * 12 + j], 0, 1e-12 * kmax);
+            CHECK_CLOSE(K[i * 12 + j], K[j * 12 + i], 0, 1e-12 * kmax);
+        }
+    // and has exactly six zero eigenvalues. Rotations are measured as L0 theta (congruence with
+    // diag(1, 1/L0) keeps the null space) so all entries are N/m; zero means |lambda| <= 1e-12 lambda_max (Jacobi's rounding is
+    // ~1e-15 lambda_max), non-zero means >= 1e-3 lambda_max (the smallest is ~K4/L0^2 ~ 0.07 K1).
+    Mat S = K;
+    for (int i = 0; i < 12; ++i)
+        for (int j = 0; j < 12; ++j) S[i * 12 + j] *= ((i / 3) % 2 ? 1 / L : 1) * ((j / 3) % 2 ? 1 / L : 1);
+    const std::vector<double> ev = eigenvaluesSymmetric(S, 12);
+    const double lmax = ev.back();
+    int zeros = 0, positives = 0;
+    for (double l : ev) {
+        if (std::abs(l) <= 1e-12 * lmax) ++zeros;
+        if (l >= 1e-3 * lmax) ++positives;
+    }
+    CHECK(zeros == 6);
+    CHECK(positives == 6);
+}
+
+static void testEquilibrium() {
+    // Given random increments from the stress-free state in random directions,
+    const TimoshenkoBeamBond m = model(concreteLike());
+    Rng rng;
+    for (int trial = 0; trial < 20; ++trial) {
+        const Vec3 dir = vunit(rng.vec());
+        const double L = 2e-3;
+        ElementData a = element(1, rng.vec(), 1e-3), b = element(2, {0, 0, 0}, 1.2e-3);
+        b.position = vadd(a.position, vscale(dir, L));
+        Props pr(TimoshenkoBeamBond::propertySize());
+        m.initialiseBond(a, b, pr.data());
+        const double dt = 1e-7;
+        a.velocity = vscale(rng.vec(), 1e-2);
+        b.velocity = vscale(rng.vec(), 1e-2);
+        a.angular_velocity = vscale(rng.vec(), 10.0);
+        b.angular_velocity = vscale(rng.vec(), 10.0);
+        const ContactResult res = m.calculateForce(a, b, dt, pr.data());
+        const double* F = pr.data() + kF;
+        double fmax = 0, mmax = 0;
+        for (int i = 0; i < 12; ++i) ((i / 3) % 2 ? mmax : fmax) = std::max((i / 3) % 2 ? mmax : fmax, std::abs(F[i]));
+        const double scale = mmax + L * fmax;
+        // end forces sum to zero (exactly, by construction of F_b = -F_a),
+        for (int c = 0; c < 3; ++c) CHECK(F[c] + F[6 + c] == 0.0);
+        // moments balance about end a in the local frame: M_a + M_b + L0 e1 x F_b = 0,
+        CHECK_CLOSE(F[3] + F[9], 0.0, 0, 1e-12 * scale);
+        CHECK_CLOSE(F[4] + F[10] - L * F[8], 0.0, 0, 1e-12 * scale);
+        CHECK_CLOSE(F[5] + F[11] + L * F[7], 0.0, 0, 1e-12 * scale);
+        // and the particles see a balanced load in the global frame.
+        const Vec3 d = vsub(b.position, a.position);
+        for (int c = 0; c < 3; ++c) {
+            CHECK_CLOSE(res.element1.force[c] + res.element2.force[c], 0.0, 0, 1e-14 * fmax);
+            const Vec3 mom = vadd(vadd(res.element1.torque, res.element2.torque), vcross(d, res.element2.force));
+            CHECK_CLOSE(mom[c], 0.0, 0, 1e-12 * scale);
+            CHECK(res.element1.dissipative_force[c] == 0 && res.element2.dissipative_torque[c] == 0);
+        }
+        CHECK(res.intact && !res.failed_now && res.failure == 0);
+    }
+}
+
+static void testAxial() {
+    // Given a bond along a general direction, for both frame rules,
+    for (FrameRule rule : {FrameRule::Carried, FrameRule::Paper}) {
+        const TimoshenkoBeamBond m = model(concreteLike(rule));
+        const Vec3 dir = vunit({-0.3, 0.8, 0.2});
+        const double L0 = 2.2e-3, r = 1e-3, E = 30e9, A = M_PI * r * r;
+        for (double dL : {1e-7, -2e-7}) {
+            ElementData a = element(5, {1, 2, 3}, 1.1e-3), b = element(9, vadd({1, 2, 3}, vscale(dir, L0)), 1e-3);
+            Props pr(TimoshenkoBeamBond::propertySize());
+            m.initialiseBond(a, b, pr.data());
+            // when b moves away along the axis by dL in one step,
+            const double dt = 1e-6;
+            b.velocity = vscale(dir, dL / dt);
+            b.position = vadd(b.position, vscale(dir, dL));
+            const ContactResult res = m.calculateForce(a, b, dt, pr.data());
+            // then F_bx = E A / L0 dL (eqs 3-10), tension positive, and the particles are pulled together.
+            const double Fx = E * A / L0 * dL;
+            CHECK_CLOSE(pr[kF + 6], Fx, 1e-9, 0);  // 1e-9: dL is recovered from v dt (one rounding ~1e-16 relative), positions carry 1e-16 m noise on 1e-7 m
+            CHECK_CLOSE(pr[kF + 0], -Fx, 1e-9, 0);
+            for (int c = 0; c < 3; ++c) {
+                CHECK_CLOSE(res.element2.force[c], -Fx * dir[c], 1e-9, 1e-12 * std::abs(Fx));
+                CHECK_CLOSE(res.element1.force[c], Fx * dir[c], 1e-9, 1e-12 * std::abs(Fx));
+            }
+            CHECK_CLOSE(res.sigma_tensile, Fx / A, 1e-9, 0);
+            CHECK_CLOSE(res.sigma_compressive, -Fx / A, 1e-9, 0);
+            CHECK_CLOSE(res.energy.axial, 0.5 * E * A / L0 * dL * dL, 1e-9, 0);
+            CHECK_CLOSE(res.energy.total, res.energy.axial, 1e-12, 0);
+        }
+    }
+}
+
+static void testTwist() {
+    for (FrameRule rule : {FrameRule::Carried, FrameRule::Paper}) {
+        // Given a bond along a general direction,
+        const TimoshenkoBeamBond m = model(concreteLike(rule));
+        const Vec3 dir = vunit({0.5, -0.1, 0.7});
+        const double L0 = 2.0e-3, r = 0.9e-3, E = 30e9, G = E / 2.4, J = M_PI * std::pow(r, 4) / 2;
+        ElementData a = element(1, {0, 0, 0}, 1e-3), b = element(2, vscale(dir, L0), 0.9e-3);
+        Props pr(TimoshenkoBeamBond::propertySize());
+        m.initialiseBond(a, b, pr.data());
+        // when b spins about the axis by dtheta in one step,
+        const double dt = 1e-6, dth = 1e-4;
+        b.angular_velocity = vscale(dir, dth / dt);
+        const ContactResult res = m.calculateForce(a, b, dt, pr.data());
+        // then M_bx = G J / L0 dtheta (eqs 3-10) and the torques on the particles are opposite along the axis.
+        const double Mx = G * J / L0 * dth;
+        CHECK_CLOSE(pr[kF + 9], Mx, 1e-12, 0);
+        CHECK_CLOSE(pr[kF + 3], -Mx, 1e-12, 0);
+        for (int i : {0, 1, 2, 4, 5, 6, 7, 8, 10, 11}) CHECK_CLOSE(pr[kF + i], 0.0, 0, 1e-12 * Mx / L0);
+        for (int c = 0; c < 3; ++c) {
+            CHECK_CLOSE(res.element2.torque[c], -Mx * dir[c], 1e-12, 1e-12 * Mx);
+            CHECK_CLOSE(res.element1.torque[c], Mx * dir[c], 1e-12, 1e-12 * Mx);
+        }
+        CHECK_CLOSE(res.tau_shear, Mx * r / J, 1e-12, 0);  // eqs 26-30
+        CHECK_CLOSE(res.energy.twist, 0.5 * G * J / L0 * dth * dth, 1e-12, 0);
+        // and the carried frame turned about the axis by the mean spin dtheta/2.
+        if (rule == FrameRule::Carried) {
+            Props p0(TimoshenkoBeamBond::propertySize());
+            m.initialiseBond(a, b, p0.data());
+            CHECK_CLOSE(vdot(frameRow(pr, 1), frameRow(p0, 1)), std::cos(dth / 2), 1e-12, 0);
+            CHECK_CLOSE(vdot(frameRow(pr, 1), frameRow(p0, 2)), std::sin(dth / 2), 1e-9, 0);  // e2'' = cos e2 + sin e3
+        }
+    }
+}
+
+static void testBeamClosedForms() {
+    // The paper's beam: E = 200 GPa, nu = 0.3, r_b = 0.1 m (absolute), f_s = 10/9.
+    BondParameters p{200e9, 0.3};
+    p.radius = 0.1;
+    const TimoshenkoBeamBond m = model(p);
+    const double E = 200e9, G = E / 2.6, r = 0.1, A = M_PI * r * r, I = M_PI * std::pow(r, 4) / 4, fs = 10.0 / 9.0;
+
+    // Cantilever of one bond (L = 3 m): end a clamped, load P at end b, in both bending planes.
+    // Timoshenko's closed form is exact for the element, so 1e-12 (the 2x2 solve loses ~2 digits
+    // to K2 K5 - K3^2 cancellation at most: Phi ~ 0.0096 here).
+    {
+        const double L = 3.0, P = 1e5;
+        const ElementData a = element(1, {0, 0, 0}, 0.5), b = element(2, {L, 0, 0}, 0.5);
+        const Mat K = extractK(m, a, b);
+        const double expected = P * L * L * L / (3 * E * I) + P * L * fs / (G * A);
+        for (auto [d, th] : {std::pair<int, int>{7, 11}, {8, 10}}) {
+            Mat Kr = {K[d * 12 + d], K[d * 12 + th], K[th * 12 + d], K[th * 12 + th]};
+            const std::vector<double> x = solve(Kr, {P, 0.0}, 2);
+            CHECK_CLOSE(x[0], expected, 1e-12, 0);
+        }
+        // The tip load also gives the cantilever's tip rotation P L^2 / (2 E I) (shear adds none).
+        Mat Kr = {K[7 * 12 + 7], K[7 * 12 + 11], K[11 * 12 + 7], K[11 * 12 + 11]};
+        CHECK_CLOSE(solve(Kr, {P, 0.0}, 2)[1], P * L * L / (2 * E * I), 1e-12, 0);
+    }
+
+    // Simply supported beam, L = 6 m, W = 100 kN at mid-span, 3 nodes / 2 bonds assembled from the
+    // core's K (read through calculateForce), linear solve: W L^3/(48 E I) + W L f_s/(4 G A).
+    {
+        const double L = 6.0, W = 1e5;
+        std::vector<ElementData> nodes = {element(0, {0, 0, 0}, 1.5), element(1, {3, 0, 0}, 1.5), element(2, {6, 0, 0}, 1.5)};
+        const int n = 18;
+        Mat Kg(n * n, 0.0);
+        for (int e = 0; e < 2; ++e) {
+            Props pr(TimoshenkoBeamBond::propertySize());
+            m.initialiseBond(nodes[e], nodes[e + 1], pr.data());
+            const Mat Kl = extractK(m, nodes[e], nodes[e + 1]);
+            // global = T^T Kl T with T = diag(Q, Q, Q, Q)
+            double Q[9];
+            std::memcpy(Q, pr.data() + TimoshenkoBeamBond::kFrame, sizeof Q);
+            Mat T(144, 0.0);
+            for (int blk = 0; blk < 4; ++blk)
+                for (int i = 0; i < 3; ++i)
+                    for (int j = 0; j < 3; ++j) T[(3 * blk + i) * 12 + 3 * blk + j] = Q[3 * i + j];
+            for (int i = 0; i < 12; ++i)
+                for (int j = 0; j < 12; ++j) {
+                    double s = 0;
+                    for (int k = 0; k < 12; ++k)
+                        for (int l = 0; l < 12; ++l) s += T[k * 12 + i] * Kl[k * 12 + l] * T[l * 12 + j];
+                    Kg[(6 * e + i) * n + 6 * e + j] += s;
+                }
+        }
+        // Supports: node 0 pinned (translations) with twist held; node 2 roller (y, z held).
+        const std::vector<int> fixed = {0, 1, 2, 3, 13, 14};
+        std::vector<int> freeDof;
+        for (int i = 0; i < n; ++i)
+            if (std::find(fixed.begin(), fixed.end(), i) == fixed.end()) freeDof.push_back(i);
+        const int nf = static_cast<int>(freeDof.size());
+        Mat Kr(nf * nf);
+        std::vector<double> rhs(nf, 0.0);
+        for (int i = 0; i < nf; ++i) {
+            for (int j = 0; j < nf; ++j) Kr[i * nf + j] = Kg[freeDof[i] * n + freeDof[j]];
+            if (freeDof[i] == 7) rhs[i] = -W;  // node 1, y
+        }
+        const std::vector<double> x = solve(Kr, rhs, nf);
+        const double defl = -x[std::find(freeDof.begin(), freeDof.end(), 7) - freeDof.begin()];
+        const double theory = W * L * L * L / (48 * E * I) + W * L * fs / (4 * G * A);
+        CHECK_CLOSE(defl, theory, 1e-10, 0);  // 11x11 solve, condition ~1e4: 1e-10 leaves margin
+        CHECK(std::abs(defl * 1e3 - 28.7169) < 5e-5);  // the paper's theory value, 4 decimals
+        std::printf("    simply supported beam, 3 nodes: %.6f mm (theory 28.7169)\n", defl * 1e3);
+    }
+}
+
+// Bond directions: the 26 of {-1,0,1}^3 \ {0} (includes +-X, +-Y, +-Z) and 1e-9 rad off Z.
+static std::vector<Vec3> testDirections() {
+    std::vector<Vec3> dirs;
+    for (int i = -1; i <= 1; ++i)
+        for (int j = -1; j <= 1; ++j)
+            for (int k = -1; k <= 1; ++k)
+                if (i || j || k) dirs.push_back(vunit({double(i), double(j), double(k)}));
+    dirs.push_back({std::sin(1e-9), 0.0, std::cos(1e-9)});
+    dirs.push_back({0.0, -std::sin(1e-9), -std::cos(1e-9)});
+    return dirs;
+}
+
+// Rigid rotation about the bond midpoint by omega for nsteps, leap-frog kinematics (positions
+// exactly on the circle, velocities = chord / dt, spins = omega). Returns the final props.
+static Props rigidRotation(const TimoshenkoBeamBond& m, const Vec3& dir, const Vec3& omega, int nsteps, double dt,
+                           Props pr, ElementData a, ElementData b, std::vector<Vec3>* e2_history = nullptr) {
+    const Vec3 c = vscale(vadd(a.position, b.position), 0.5);
+    const Vec3 ra = vsub(a.position, c), rb = vsub(b.position, c);
+    const Vec3 k = vunit(omega);
+    const double w = vnorm(omega);
+    (void)dir;
+    for (int s = 1; s <= nsteps; ++s) {
+        const Vec3 xa = vadd(c, rotate(ra, k, w * dt * s)), xb = vadd(c, rotate(rb, k, w * dt * s));
+        a.velocity = vscale(vsub(xa, a.position), 1.0 / dt);
+        b.velocity = vscale(vsub(xb, b.position), 1.0 / dt);
+        a.position = xa;
+        b.position = xb;
+        a.angular_velocity = b.angular_velocity = omega;
+        m.calculateForce(a, b, dt, pr.data());
+        if (e2_history) e2_history->push_back(frameRow(pr, 1));
+    }
+    return pr;
+}
+
+static void testRigidRotation() {
+    // Given a stress-free bond in each of the 28 directions, when it turns rigidly by Theta = 0.5 rad
+    // in N = 5000 steps of phi = 1e-4 rad about an axis with components across and along the bond,
+    // then F stays near zero. Bound: velocities are chords and increments are read in the new
+    // frame, so each step leaves a second-order residue: the stretch L0 (1 - cos phi_perp) <= L0 phi^2/2
+    // (always tension), and a transverse mismatch of the same order between the chord (along
+    // omega x n at mid-step) and the spin (taken in the new frame). Summed over N steps every
+    // component is below K1 L0 N phi^2 / 2 = 2.5e-5 K1 L0 (moments: K1 L0^2), checked with 10%
+    // margin; and the residue is first order in phi at fixed Theta (halving phi halves it), i.e.
+    // the time discretisation of a rigid rotation, not a frame error.
+    const TimoshenkoBeamBond m = model(concreteLike(FrameRule::Carried));
+    const double L0 = 2e-3, dt = 1e-6, Theta = 0.5;
+    auto residue = [&](const Vec3& dir, double phi, double* axial_out) {
+        const int N = static_cast<int>(std::lround(Theta / phi));
+        const ElementData a = element(10, {0.01, 0.02, -0.03}, 1e-3), b = element(11, vadd({0.01, 0.02, -0.03}, vscale(dir, L0)), 1e-3);
+        Props pr(TimoshenkoBeamBond::propertySize());
+        m.initialiseBond(a, b, pr.data());
+        const Vec3 across = vunit(vcross(dir, {0.3, -0.5, 0.8}));
+        const Vec3 omega = vscale(vunit(vadd(across, vscale(dir, 0.3))), phi / dt);
+        pr = rigidRotation(m, dir, omega, N, dt, pr, a, b);
+        const double K1 = pr[TimoshenkoBeamBond::kStiffness];
+        double worst = 0;
+        for (int i = 0; i < 12; ++i) worst = std::max(worst, std::abs(pr[kF + i]) / ((i / 3) % 2 ? K1 * L0 * L0 : K1 * L0));
+        if (axial_out) *axial_out = pr[kF + 6] / (K1 * L0);
+        // the frame followed the bond: e1 is the current axis.
+        CHECK_CLOSE(vdot(frameRow(pr, 0), rotate(dir, vunit(omega), phi * N)), 1.0, 1e-12, 0);
+        return worst;
+    };
+    const double phi = 1e-4, bound = 1.1 * (Theta / phi) * phi * phi / 2;
+    double worst = 0;
+    for (const Vec3& dir : testDirections()) {
+        double axial = 0;
+        const double w = residue(dir, phi, &axial);
+        CHECK(w <= bound);
+        CHECK(axial >= 0);  // the chord residue is a stretch
+        worst = std::max(worst, w);
+    }
+    const Vec3 offZ = testDirections()[26];
+    const double ratio = residue(offZ, phi, nullptr) / residue(offZ, phi / 2, nullptr);
+    CHECK(ratio > 1.9 && ratio < 2.1);
+    std::printf("    rigid rotation: max |F|/(K1 L0) = %.3g (bound %.3g); halving phi divides it by %.4f\n", worst,
+                bound, ratio);
+}
+
+static void testFrameContinuity() {
+    // Given a bond in the x-z plane at 0.3 rad from +Z, turning rigidly about y through +Z to -0.3 rad,
+    const double L0 = 2e-3, phi = 1e-4, dt = 1e-6;
+    const int N = 6000;
+    const Vec3 dir = {std::sin(0.3), 0.0, std::cos(0.3)};
+    const Vec3 omega = {0.0, -phi / dt, 0.0};
+    double jump[2] = {0, 0};
+    Vec3 fb_after[2], fb_expected[2];
+    for (FrameRule rule : {FrameRule::Carried, FrameRule::Paper}) {
+        const int ri = rule == FrameRule::Carried ? 0 : 1;
+        const TimoshenkoBeamBond m = model(concreteLike(rule));
+        ElementData a = element(1, {0, 0, 0}, 1e-3), b = element(2, vscale(dir, L0), 1e-3);
+        Props pr(TimoshenkoBeamBond::propertySize());
+        m.initialiseBond(a, b, pr.data());
+        // preload: a transverse step of b along e3 (in the x-z plane) stores a shear force and bending
+        // moments; the axis stays in the x-z plane and crosses +Z between two steps,
+        const double d = 1e-6;
+        b.velocity = vscale(frameRow(pr, 2), d / dt);
+        b.position = vadd(b.position, vscale(frameRow(pr, 2), d));
+        const ContactResult r0 = m.calculateForce(a, b, dt, pr.data());
+        std::vector<Vec3> e2s{frameRow(pr, 1)};
+        pr = rigidRotation(m, dir, omega, N, dt, pr, a, b, &e2s);
+        for (std::size_t s = 1; s < e2s.size(); ++s) jump[ri] = std::max(jump[ri], vnorm(vsub(e2s[s], e2s[s - 1])));
+        // the transverse reaction on b should turn with the bond: compare with the rotated preload.
+        // (Only the part across the axis: the rigid rotation leaves an axial stretch residue
+        // K1 L0 N phi^2 / 2 ~ 0.25 of the preload, see testRigidRotation; across the axis the
+        // residue vanishes for a rotation axis normal to the bond.)
+        const Vec3 Fb{0.0, pr[kF + 7], pr[kF + 8]};
+        fb_after[ri] = vscale(toGlobal(pr, Fb), -1.0);
+        const Vec3 f0 = rotate(r0.element2.force, vunit(omega), phi * N), e1 = frameRow(pr, 0);
+        fb_expected[ri] = vsub(f0, vscale(e1, vdot(f0, e1)));
+    }
+    // then the carried frame moves by at most ~phi per step (it turns with the bond, 1% margin),
+    CHECK(jump[0] <= 1.01 * phi);
+    CHECK(vnorm(fb_expected[0]) > 0);
+    // the paper's frame flips e2 from +y to -y as the axis crosses Z (|jump| = 2),
+    CHECK(jump[1] > 1.9);
+    // so the carried rule keeps the stored shear force attached to the bond, the paper rule reverses it.
+    const double f0 = vnorm(fb_expected[0]);
+    CHECK(vnorm(vsub(fb_after[0], fb_expected[0])) <= 1e-3 * f0);
+    CHECK(vnorm(vsub(fb_after[1], fb_expected[1])) >= 1.9 * f0);
+    std::printf("    through +Z: max frame jump carried %.3g, paper %.3g; transverse force off by %.3g, %.3g (relative)\n",
+                jump[0], jump[1], vnorm(vsub(fb_after[0], fb_expected[0])) / f0, vnorm(vsub(fb_after[1], fb_expected[1])) / f0);
+}
+
+static void testFailure() {
+    BondParameters p = concreteLike();
+    p.tensile_strength = 1e6;
+    p.compressive_strength = 5e6;
+    p.shear_strength = 1e6;
+    const TimoshenkoBeamBond m = model(p);
+    const double L0 = 2e-3, rad = 1e-3, E = 30e9, A = M_PI * rad * rad, dt = 1e-6;
+    const Vec3 dir = vunit({1, 1, 0});
+    auto fresh = [&](Props& pr, ElementData& a, ElementData& b) {
+        a = element(1, {0, 0, 0}, 1e-3);
+        b = element(2, vscale(dir, L0), 1e-3);
+        pr.assign(TimoshenkoBeamBond::propertySize(), 0.0);
+        m.initialiseBond(a, b, pr.data());
+    };
+    auto axialStep = [&](Props& pr, ElementData& a, ElementData& b, double dL) {
+        b.velocity = vscale(dir, dL / dt);
+        b.position = vadd(b.position, vscale(dir, dL));
+        return m.calculateForce(a, b, dt, pr.data());
+    };
+    Props pr;
+    ElementData a, b;
+    // Tension below then above S_T: survives, then breaks in tension with no force, for good.
+    fresh(pr, a, b);
+    const double dL90 = 0.9 * 1e6 * L0 / E;
+    ContactResult r = axialStep(pr, a, b, dL90);
+    CHECK(r.intact && r.failure == NotFailed);
+    CHECK_CLOSE(r.sigma_tensile, 0.9e6, 1e-9, 0);
+    r = axialStep(pr, a, b, 0.2 * 1e6 * L0 / E);
+    CHECK(r.failed_now && r.failure == TensileFailure && !r.intact);
+    CHECK_CLOSE(r.sigma_tensile, 1.1e6, 1e-9, 0);  // the stress that broke it is reported
+    CHECK(pr[TimoshenkoBeamBond::kFailure] == TensileFailure);
+    for (int c = 0; c < 3; ++c) CHECK(r.element1.force[c] == 0 && r.element2.force[c] == 0 && r.element2.torque[c] == 0);
+    CHECK(r.energy.total == 0);
+    const Props frozen = pr;
+    r = axialStep(pr, a, b, 1e-7);
+    CHECK(!r.failed_now && r.failure == TensileFailure && !r.intact && r.element2.force[0] == 0);
+    CHECK(pr == frozen);  // a broken bond is never updated again
+    // Compression: breaks at S_C = 5 S_T in compression (sigma_C = -F/A).
+    fresh(pr, a, b);
+    r = axialStep(pr, a, b, -4.9e6 * L0 / E);
+    CHECK(r.intact);
+    r = axialStep(pr, a, b, -0.2e6 * L0 / E);
+    CHECK(r.failed_now && r.failure == CompressiveFailure);
+    CHECK_CLOSE(r.sigma_compressive, 5.1e6, 1e-9, 0);
+    // Twist: shear failure, tau = |M_x| r / J.
+    fresh(pr, a, b);
+    const double J = M_PI * std::pow(rad, 4) / 2, G = E / 2.4;
+    const double dth = 1.05e6 * J / rad / (G * J / L0);
+    b.angular_velocity = vscale(dir, dth / dt);
+    r = m.calculateForce(a, b, dt, pr.data());
+    CHECK(r.failed_now && r.failure == ShearFailure);
+    CHECK_CLOSE(r.tau_shear, 1.05e6, 1e-9, 0);
+    // Transverse shear: tau = (4/3) |F_t| / A (eq 29) at K2 d; bending also loads the ends by
+    // r M/I with M = K3 d at both ends (sigma_T = sigma_C when F_n = 0).
+    {
+        BondParameters q = concreteLike();
+        q.shear_strength = 1e9;
+        const TimoshenkoBeamBond ms = model(q);
+        fresh(pr, a, b);
+        ms.initialiseBond(a, b, pr.data());
+        const double d = 1e-9, K2 = pr[TimoshenkoBeamBond::kStiffness + 1], K3 = pr[TimoshenkoBeamBond::kStiffness + 2];
+        const double I = M_PI * std::pow(rad, 4) / 4;
+        b.angular_velocity = {0, 0, 0};
+        b.velocity = vscale(frameRow(pr, 2), d / dt);
+        r = ms.calculateForce(a, b, dt, pr.data());
+        CHECK(r.intact);
+        CHECK_CLOSE(r.tau_shear, (4.0 / 3.0) * K2 * d / A, 1e-9, 0);
+        CHECK_CLOSE(r.sigma_tensile, rad * K3 * d / I, 1e-9, 0);
+        CHECK_CLOSE(r.sigma_compressive, r.sigma_tensile, 1e-12, 0);
+    }
+    // Mode selection: the largest stress/strength ratio wins (twist ratio 2 over tension ratio 1.5),
+    fresh(pr, a, b);
+    b.velocity = vscale(dir, 1.5e6 * L0 / E / dt);
+    b.angular_velocity = vscale(dir, 2.0e6 * J / rad / (G * J / L0) / dt);
+    r = m.calculateForce(a, b, dt, pr.data());
+    CHECK(r.failure == ShearFailure);
+    // and exact ties go tensile, then compressive, then shear. Stresses are read with infinite
+    // strengths, then the strengths are set to exactly those stresses and a zero step re-evaluates.
+    {
+        BondParameters q = concreteLike();
+        const TimoshenkoBeamBond mi = model(q);
+        auto tie = [&](const Vec3& vb, const Vec3& wb, bool t, bool c, bool s) {
+            ElementData a2 = element(1, {0, 0, 0}, 1e-3), b2 = element(2, vscale(dir, L0), 1e-3);
+            Props p2(TimoshenkoBeamBond::propertySize());
+            mi.initialiseBond(a2, b2, p2.data());
+            b2.velocity = vb;
+            b2.angular_velocity = wb;
+            const ContactResult r1 = mi.calculateForce(a2, b2, dt, p2.data());
+            p2[TimoshenkoBeamBond::kStrength + 0] = t ? r1.sigma_tensile : INFINITY;
+            p2[TimoshenkoBeamBond::kStrength + 1] = c ? r1.sigma_compressive : INFINITY;
+            p2[TimoshenkoBeamBond::kStrength + 2] = s ? r1.tau_shear : INFINITY;
+            b2.velocity = b2.angular_velocity = {0, 0, 0};
+            return mi.calculateForce(a2, b2, dt, p2.data()).failure;
+        };
+        const Vec3 bend = vscale(frameRow(pr, 2), 1e-3);  // transverse: sigma_T = sigma_C, tau > 0
+        CHECK(tie(bend, {0, 0, 0}, true, true, true) == TensileFailure);
+        CHECK(tie(bend, {0, 0, 0}, false, true, true) == CompressiveFailure);
+        CHECK(tie(bend, {0, 0, 0}, false, false, true) == ShearFailure);
+        CHECK(tie(bend, {0, 0, 0}, false, false, false) == NotFailed);
+    }
+    // A strength clipped to zero fails at the first step, even at zero stress (sigma >= S).
+    fresh(pr, a, b);
+    pr[TimoshenkoBeamBond::kStrength + 2] = 0.0;
+    b.velocity = b.angular_velocity = {0, 0, 0};
+    r = m.calculateForce(a, b, dt, pr.data());
+    CHECK(r.failed_now && r.failure == ShearFailure);
+    // A never-initialised property block (length0 = 0) applies nothing.
+    Props blank(TimoshenkoBeamBond::propertySize(), 0.0);
+    r = m.calculateForce(a, b, dt, blank.data());
+    CHECK(!r.intact && r.failure == NotFailed && r.element1.force[0] == 0);
+}
+
+static void testStrengths() {
+    // The generator's published first output,
+    CHECK(splitmix64(0) == 0xE220A8397B1DCDAFULL);
+    // values from an independent Python transcription of section 5 (exact to 1e-15: same libm ops),
+    CHECK_CLOSE(bondStandardNormal(1, 1, 2), 1.415994245126673, 1e-14, 0);
+    CHECK_CLOSE(bondStandardNormal(7, 1, 2), -0.3679211255511935, 1e-14, 0);
+    CHECK_CLOSE(bondStandardNormal(12345, 17, 4242), 0.07825908331261044, 1e-14, 0);
+    // independent of the order of the ids,
+    CHECK(bondStandardNormal(12345, 4242, 17) == bondStandardNormal(12345, 17, 4242));
+    // standard normal over many bonds (n = 2e5: standard errors 0.0022 and 0.0032),
+    double s1 = 0, s2 = 0;
+    const int n = 200000;
+    for (int i = 0; i < n; ++i) {
+        const double x = bondStandardNormal(3, i, i + 1 + (i % 7));
+        s1 += x;
+        s2 += x * x;
+    }
+    const double mean = s1 / n, var = s2 / n - mean * mean;
+    CHECK(std::abs(mean) < 0.012);
+    CHECK(std::abs(var - 1) < 0.02);
+    // clipped to [0, 2 S] (cov 3 makes both clips frequent),
+    int low = 0, high = 0;
+    for (int i = 0; i < 2000; ++i) {
+        const BondStrengths S = drawBondStrengths(9, i, 5000 + i, 1e6, 5e6, 1e6, 3.0, 3.0, 0.5);
+        CHECK(S.tensile >= 0 && S.tensile <= 2e6 && S.compressive >= 0 && S.compressive <= 1e7);
+        CHECK(S.shear >= 0.5e6 * 0 && S.shear <= 2e6);
+        low += S.tensile == 0;
+        high += S.tensile == 2e6;
+        const double N = bondStandardNormal(9, i, 5000 + i);
+        CHECK(S.tensile == std::clamp(1e6 * (1 + 3.0 * N), 0.0, 2e6));
+    }
+    CHECK(low > 100 && high > 100);
+    CHECK(drawStrength(INFINITY, 3.0, -5.0) == INFINITY);
+    CHECK(drawStrength(2.5e6, 0.0, 1.7) == 2.5e6);
+    // and in a model: the same bond gets the same strengths whatever the pair order or instance.
+    BondParameters p = concreteLike();
+    p.tensile_strength = 2e6;
+    p.compressive_strength = 1e7;
+    p.shear_strength = 3e6;
+    p.cov_tensile = 0.8;
+    p.cov_shear = 0.8;
+    p.seed = 42;
+    const TimoshenkoBeamBond m1 = model(p), m2 = model(p);
+    const ElementData a = element(77, {0, 0, 0}, 1e-3), b = element(13, {2e-3, 0, 0}, 1e-3);
+    Props p1(TimoshenkoBeamBond::propertySize()), p2(TimoshenkoBeamBond::propertySize());
+    m1.initialiseBond(a, b, p1.data());
+    m2.initialiseBond(b, a, p2.data());
+    CHECK(p1 == p2);
+    const double N = bondStandardNormal(42, 13, 77);
+    CHECK(p1[TimoshenkoBeamBond::kStrength] == drawStrength(2e6, 0.8, N));
+    CHECK(p1[TimoshenkoBeamBond::kStrength + 1] == 1e7);  // cov_C = 0
+    CHECK(p1[TimoshenkoBeamBond::kStrength + 2] == drawStrength(3e6, 0.8, N));
+    p.seed = 43;
+    const TimoshenkoBeamBond m3 = model(p);
+    Props p3(TimoshenkoBeamBond::propertySize());
+    m3.initialiseBond(a, b, p3.data());
+    CHECK(p3[TimoshenkoBeamBond::kStrength] != p1[TimoshenkoBeamBond::kStrength]);
+}
+
+static void testTimeSteps() {
+    // Rayleigh by hand: r = 1 mm, rho = 2500, E = 1 GPa, nu = 0.25 -> 8.561364364599519e-6 s.
+    CHECK_CLOSE(rayleighTimeStep(1e-3, 2500, 1e9, 0.25), 8.561364364599519e-06, 1e-14, 0);
+    // Two particles (m 1, 4; I 0.1, 0.4), K = (100, 10, 5, 2, 3, -1): by hand
+    //   dt_b = min(2 sqrt(1/100), 2 sqrt(0.1/3)) = 0.2,
+    //   row_t(0) = 100 + 50 + 5/sqrt(0.1) + 5/sqrt(0.4) = 173.71708245126283 -> dt_G = 0.15174302316782678.
+    std::vector<BondStiffness> one = {{0, 1, 100, 10, 5, 2, 3, -1}};
+    BondedTimeStep t = bondedTimeStep(one, {1, 4}, {0.1, 0.4});
+    CHECK_CLOSE(t.dt_bond, 0.2, 1e-14, 0);
+    CHECK_CLOSE(t.dt_network, 0.15174302316782678, 1e-14, 0);
+    // with particle 0's translations blocked the largest row is row_t(1) = 86.85854122563141.
+    t = bondedTimeStep(one, {1, 4}, {0.1, 0.4}, {1, 0}, {});
+    CHECK_CLOSE(t.dt_network, 0.21459704135943544, 1e-14, 0);
+    CHECK_CLOSE(t.dt_bond, 0.2, 1e-14, 0);  // the paper's estimate ignores blocking
+    // Chain of three equal particles (m 1, I 0.1), two bonds K = (100, 10, 5, 2, 3, 1): the middle
+    // particle's row is twice an end's: 2 (200 + 10/sqrt(0.1)) = 463.2455532033676.
+    std::vector<BondStiffness> chain = {{0, 1, 100, 10, 5, 2, 3, 1}, {1, 2, 100, 10, 5, 2, 3, 1}};
+    t = bondedTimeStep(chain, {1, 1, 1}, {0.1, 0.1, 0.1});
+    CHECK_CLOSE(t.dt_network, 0.09292324469712547, 1e-14, 0);
+    CHECK_CLOSE(t.dt_bond, 0.2, 1e-14, 0);
+    CHECK(bondedTimeStep(std::vector<BondStiffness>{}, {1.0}, {1.0}).dt_network == INFINITY);
+    CHECK(bondedTimeStep(chain, {1, 1, 1}, {0.1, 0.1, 0.1}, {1, 1, 1}, {1, 1, 1}).dt_network == INFINITY);
+    CHECK(criticalTimeStep({0.2, 0.1}, 0.05, true) == 0.05);
+    CHECK(criticalTimeStep({0.2, 0.1}, 0.05, false) == 0.1);
+    CHECK_THROWS(std::invalid_argument, bondedTimeStep(std::vector<BondStiffness>{{0, 5, 1, 1, 1, 1, 1, 1}}, {1.0, 1.0}, {1.0, 1.0}));
+    // The bound holds for a real bond: omega_max^2 of M^-1/2 K M^-1/2 (Jacobi) <= the largest row.
+    const TimoshenkoBeamBond m = model(concreteLike());
+    const Vec3 dir = vunit({0.2, -0.7, 0.4});
+    const ElementData a = element(1, {0, 0, 0}, 1e-3), b = element(2, vscale(dir, 2.1e-3), 1.4e-3);
+    Props pr(TimoshenkoBeamBond::propertySize());
+    m.initialiseBond(a, b, pr.data());
+    const Mat K = extractK(m, a, b);  // local frame: eigenvalues are frame independent
+    const double rho = 2600;
+    const double ma = rho * 4 / 3 * M_PI * std::pow(1e-3, 3), mb = rho * 4 / 3 * M_PI * std::pow(1.4e-3, 3);
+    const double Ia = 0.4 * ma * 1e-6, Ib = 0.4 * mb * 1.96e-6;
+    const double w[12] = {ma, ma, ma, Ia, Ia, Ia, mb, mb, mb, Ib, Ib, Ib};
+    Mat Kn(144);
+    for (int i = 0; i < 12; ++i)
+        for (int j = 0; j < 12; ++j) Kn[i * 12 + j] = K[i * 12 + j] / std::sqrt(w[i] * w[j]);
+    const double w2 = eigenvaluesSymmetric(Kn, 12).back();
+    const double* k = pr.data() + TimoshenkoBeamBond::kStiffness;
+    t = bondedTimeStep({{0, 1, k[0], k[1], k[2], k[3], k[4], k[5]}}, {ma, mb}, {Ia, Ib});
+    CHECK(t.dt_network <= 2 / std::sqrt(w2) * (1 + 1e-12));
+    std::printf("    2-particle bond: dt_G = %.4g s, exact 2/omega_max = %.4g s, dt_b = %.4g s\n", t.dt_network,
+                2 / std::sqrt(w2), t.dt_bond);
+}
+
+static void testParameterErrors() {
+    auto expectError = [&](const std::function<void()>& f, const std::string& key, const std::string& prefix) {
+        try {
+            f();
+            ++g_fail;
+            std::printf("    FAIL: no ParameterError for %s\n", key.c_str());
+        } catch (const ParameterError& e) {
+            const std::string what = e.what();
+            if (e.key() != key || what.rfind(prefix, 0) != 0 || what.find("must") == std::string::npos) {
+                ++g_fail;
+                std::printf("    FAIL: key '%s' message '%s' (expected key %s, prefix '%s')\n", e.key().c_str(),
+                            what.c_str(), key.c_str(), prefix.c_str());
+            }
+        }
+    };
+    auto bad = [&](const std::function<void(BondParameters&)>& edit, const std::string& key, const std::string& prefix) {
+        BondParameters p = concreteLike();
+        edit(p);
+        TimoshenkoBeamBond m;
+        expectError([&] { m.setup(p); }, key, prefix);
+        CHECK(!m.isSetUp());
+    };
+    bad([](BondParameters& p) { p.young = -1; }, "bond.young", "bond.young = -1: must be > 0");
+    bad([](BondParameters& p) { p.young = INFINITY; }, "bond.young", "bond.young = inf: must");
+    bad([](BondParameters& p) { p.poisson = 0.5; }, "bond.poisson", "bond.poisson = 0.5: must be in [0, 0.5)");
+    bad([](BondParameters& p) { p.poisson = NAN; }, "bond.poisson", "bond.poisson = nan: ");
+    bad([](BondParameters& p) { p.shear_form_factor = 0; }, "bond.shear_form_factor", "bond.shear_form_factor = 0: ");
+    bad([](BondParameters& p) { p.radius = -0.1; }, "bond.radius", "bond.radius = -0.1: must be >= 0");
+    bad([](BondParameters& p) { p.radius_multiplier = 0; }, "bond.radius_multiplier", "bond.radius_multiplier = 0: ");
+    bad([](BondParameters& p) { p.contact_radius_multiplier = -1; }, "bond.contact_radius_multiplier",
+        "bond.contact_radius_multiplier = -1: ");
+    bad([](BondParameters& p) { p.tensile_strength = 0; }, "bond.tensile_strength", "bond.tensile_strength = 0: ");
+    bad([](BondParameters& p) { p.compressive_strength = NAN; }, "bond.compressive_strength", "bond.compressive_strength = nan: ");
+    bad([](BondParameters& p) { p.shear_strength = -5; }, "bond.shear_strength", "bond.shear_strength = -5: ");
+    bad([](BondParameters& p) { p.cov_compressive = -0.1; }, "bond.cov_compressive", "bond.cov_compressive = -0.1: ");
+    bad([](BondParameters& p) { p.cov_tensile = INFINITY; }, "bond.cov_tensile", "bond.cov_tensile = inf: ");
+    bad([](BondParameters& p) { p.cov_shear = NAN; }, "bond.cov_shear", "bond.cov_shear = nan: ");
+    bad([](BondParameters& p) { p.frame_rule = static_cast<FrameRule>(7); }, "bond.frame_rule", "bond.frame_rule = 7: must be carried or paper");
+    // Infinite strengths are allowed; eta below 1 is allowed (bonds only between overlapping particles).
+    {
+        BondParameters p = concreteLike();
+        p.contact_radius_multiplier = 0.9;
+        TimoshenkoBeamBond m;
+        m.setup(p);
+        CHECK(m.isSetUp());
+    }
+    // The contact model names its keys the same way.
+    auto badContact = [&](const std::function<void(ContactMaterial&)>& edit, const std::string& key, const std::string& prefix) {
+        ContactMaterial c{2600, 30e9, 0.2, 0.5, 0.05, 0.5};
+        edit(c);
+        HertzMindlinContact h;
+        expectError([&] { h.setup(c); }, key, prefix);
+    };
+    badContact([](ContactMaterial& c) { c.density = 0; }, "contact.density", "contact.density = 0: ");
+    badContact([](ContactMaterial& c) { c.young = -2e9; }, "contact.young", "contact.young = -2e+09: ");
+    badContact([](ContactMaterial& c) { c.poisson = 0.7; }, "contact.poisson", "contact.poisson = 0.7: ");
+    badContact([](ContactMaterial& c) { c.friction = -1; }, "contact.friction", "contact.friction = -1: ");
+    badContact([](ContactMaterial& c) { c.rolling_friction = NAN; }, "contact.rolling_friction", "contact.rolling_friction = nan: ");
+    badContact([](ContactMaterial& c) { c.restitution = 0; }, "contact.restitution", "contact.restitution = 0: ");
+    // Per-bond inputs: same id, coincident centres, bad radius.
+    const TimoshenkoBeamBond m = model(concreteLike());
+    Props pr(TimoshenkoBeamBond::propertySize());
+    CHECK_THROWS(std::invalid_argument, m.initialiseBond(element(4, {0, 0, 0}, 1e-3), element(4, {1e-3, 0, 0}, 1e-3), pr.data()));
+    CHECK_THROWS(std::invalid_argument, m.initialiseBond(element(4, {1, 1, 1}, 1e-3), element(5, {1, 1, 1}, 1e-3), pr.data()));
+    CHECK_THROWS(std::invalid_argument, m.initialiseBond(element(4, {0, 0, 0}, 0.0), element(5, {1e-3, 0, 0}, 1e-3), pr.data()));
+    CHECK_THROWS(std::invalid_argument, m.initialiseBond(element(4, {0, 0, 0}, 1e-3), element(5, {1e-3, 0, 0}, NAN), pr.data()));
+    CHECK_THROWS(ParameterError, rayleighTimeStep(1e-3, 2500, 1e9, 0.6));
+}
+
+static void testEnergy() {
+    // Given random single increments from zero, then U(F) = 1/2 du^T K du with du the local
+    // increments in the frame after the step and K the printed matrix (exact for the linear element).
+    const TimoshenkoBeamBond m = model(concreteLike());
+    Rng rng;
+    for (int trial = 0; trial < 20; ++trial) {
+        const Vec3 dir = vunit(rng.vec());
+        ElementData a = element(1, rng.vec(), 1e-3), b = element(2, {0, 0, 0}, 1.3e-3);
+        b.position = vadd(a.position, vscale(dir, 2.2e-3));
+        Props pr(TimoshenkoBeamBond::propertySize());
+        m.initialiseBond(a, b, pr.data());
+        const double dt = 1e-7;
+        a.velocity = vscale(rng.vec(), 1e-2);
+        b.velocity = vscale(rng.vec(), 1e-2);
+        a.angular_velocity = vscale(rng.vec(), 10.0);
+        b.angular_velocity = vscale(rng.vec(), 10.0);
+        const ContactResult res = m.calculateForce(a, b, dt, pr.data());
+        double du[12];
+        const Vec3* v[4] = {&a.velocity, &a.angular_velocity, &b.velocity, &b.angular_velocity};
+        for (int blk = 0; blk < 4; ++blk)
+            for (int i = 0; i < 3; ++i) du[3 * blk + i] = vdot(frameRow(pr, i), *v[blk]) * dt;
+        const Mat K = tableK(pr.data() + TimoshenkoBeamBond::kStiffness);
+        double U = 0;
+        for (int i = 0; i < 12; ++i)
+            for (int j = 0; j < 12; ++j) U += 0.5 * du[i] * K[i * 12 + j] * du[j];
+        CHECK_CLOSE(res.energy.total, U, 1e-10, 0);  // 1e-10: 0.5 u^T K u sums cancelling terms (K u ~ K1 u ~ 1e3 x U/u)
+        CHECK_CLOSE(res.energy.total, res.energy.axial + res.energy.twist + res.energy.bending, 1e-14, 0);
+        CHECK(res.energy.axial >= 0 && res.energy.twist >= 0 && res.energy.bending >= 0);
+        // Two further pure translations with the positions held (the frame does not move): U stays
+        // 1/2 u^T K u of the total local displacement, the element being linear.
+        double u[12];
+        std::copy(du, du + 12, u);
+        a.angular_velocity = b.angular_velocity = {0, 0, 0};
+        ContactResult r2;
+        for (int s = 0; s < 2; ++s) {
+            a.velocity = vscale(rng.vec(), 1e-2);
+            b.velocity = vscale(rng.vec(), 1e-2);
+            r2 = m.calculateForce(a, b, dt, pr.data());
+            for (int blk = 0; blk < 4; blk += 2)
+                for (int i = 0; i < 3; ++i) u[3 * blk + i] += vdot(frameRow(pr, i), *v[blk]) * dt;
+        }
+        double U2 = 0;
+        for (int i = 0; i < 12; ++i)
+            for (int j = 0; j < 12; ++j) U2 += 0.5 * u[i] * K[i * 12 + j] * u[j];
+        CHECK_CLOSE(r2.energy.total, U2, 1e-10, 0);
+    }
+}
+
+static void testPairOrder() {
+    // Given the same bond driven with the host pair order (a, b) and (b, a),
+    for (FrameRule rule : {FrameRule::Carried, FrameRule::Paper}) {
+        const TimoshenkoBeamBond m = model(concreteLike(rule));
+        Rng rng;
+        ElementData a = element(20, {0, 0, 0}, 1e-3), b = element(7, vscale(vunit({0.1, 0.2, 1.0}), 2e-3), 1.2e-3);
+        Props p1(TimoshenkoBeamBond::propertySize()), p2(TimoshenkoBeamBond::propertySize());
+        m.initialiseBond(a, b, p1.data());
+        m.initialiseBond(b, a, p2.data());
+        CHECK(p1 == p2);
+        bool same = true;
+        for (int s = 0; s < 200; ++s) {
+            const double dt = 1e-6;
+            a.velocity = vscale(rng.vec(), 1e-3);
+            b.velocity = vscale(rng.vec(), 1e-3);
+            a.angular_velocity = vscale(rng.vec(), 1.0);
+            b.angular_velocity = vscale(rng.vec(), 1.0);
+            a.position = vadd(a.position, vscale(a.velocity, dt));
+            b.position = vadd(b.position, vscale(b.velocity, dt));
+            const ContactResult r1 = m.calculateForce(a, b, dt, p1.data());
+            const ContactResult r2 = m.calculateForce(b, a, dt, p2.data());
+            same = same && r1.element1.force == r2.element2.force && r1.element1.torque == r2.element2.torque &&
+                   r1.element2.force == r2.element1.force && r1.element2.torque == r2.element1.torque &&
+                   r1.energy.total == r2.energy.total && p1 == p2;
+        }
+        // then results map back to the elements bit for bit and the stored state is identical,
+        CHECK(same);
+        // and the stored frame's e1 points from the smaller id (7) to the larger (20).
+        CHECK(vdot(frameRow(p1, 0), vsub(a.position, b.position)) > 0);
+    }
+}
+
+static void testHertzMindlin() {
+    const double E = 30e9, nu = 0.2, rho = 2600, mu = 0.5, mur = 0.05, e = 0.5;
+    HertzMindlinContact h;
+    h.setup({rho, E, nu, mu, mur, e});
+    h.starting();
+    const double ri = 1e-3, rj = 1.5e-3, delta = 1e-6, dt = 1e-7;
+    const Vec3 n = vunit({1, -2, 0.5});
+    const double Estar = E / (2 * (1 - nu * nu)), Rstar = ri * rj / (ri + rj);
+    const double Gstar = E / (4 * (2 - nu) * (1 + nu));
+    const double mi = rho * 4 / 3 * M_PI * ri * ri * ri, mj = rho * 4 / 3 * M_PI * rj * rj * rj, mstar = mi * mj / (mi + mj);
+    const double beta = std::log(e) / std::sqrt(std::log(e) * std::log(e) + M_PI * M_PI);
+    const double Sn = 2 * Estar * std::sqrt(Rstar * delta), St = 8 * Gstar * std::sqrt(Rstar * delta);
+    const double cn = -2 * std::sqrt(5.0 / 6.0) * beta * std::sqrt(Sn * mstar);
+    const double ct = -2 * std::sqrt(5.0 / 6.0) * beta * std::sqrt(St * mstar);
+    const double Fe = 4.0 / 3.0 * Estar * std::sqrt(Rstar) * std::pow(delta, 1.5);
+    auto pair = [&](double dlt) {
+        ElementData a = element(3, {0.5, 0.5, 0.5}, ri), b = element(4, {0, 0, 0}, rj);
+        b.position = vadd(a.position, vscale(n, ri + rj - dlt));
+        return std::make_pair(a, b);
+    };
+    // Static overlap: Hertz force along n on j, opposite on i, no torque, no dissipation.
+    {
+        auto [a, b] = pair(delta);
+        std::vector<double> pr(HertzMindlinContact::propertySize(), 0.0);
+        const HertzMindlinResult r = h.calculateForce(a, b, dt, pr.data());
+        CHECK(r.in_contact);
+        for (int c = 0; c < 3; ++c) {
+            CHECK_CLOSE(r.element2.force[c], Fe * n[c], 1e-9, 1e-12 * Fe);  // 1e-9: delta is recovered from positions ~1e-3 m (1e-16 relative -> 1e-13 m on 1e-6 m)
+            CHECK_CLOSE(r.element1.force[c], -Fe * n[c], 1e-9, 1e-12 * Fe);
+            CHECK(r.element1.dissipative_force[c] == 0 && r.element2.torque[c] == 0);
+        }
+        // and with the order swapped the same forces land on the same elements.
+        std::vector<double> pr2(HertzMindlinContact::propertySize(), 0.0);
+        const HertzMindlinResult r2 = h.calculateForce(b, a, dt, pr2.data());
+        CHECK(r2.element1.force == r.element2.force && r2.element2.force == r.element1.force);
+        // overlap0 is subtracted: a pair bonded at this overlap does not push.
+        pr2[HertzMindlinContact::kOverlap0] = delta * 1.0001;
+        CHECK(!h.calculateForce(a, b, dt, pr2.data()).in_contact);
+    }
+    // Approach with tangential slip below the Coulomb limit: damping repulsive, spring s = u_t dt.
+    {
+        auto [a, b] = pair(delta);
+        const Vec3 t = vunit(vcross(n, {0, 0, 1}));
+        const double un = -0.01, utm = 1e-3;
+        b.velocity = vadd(vscale(n, un), vscale(t, utm));
+        std::vector<double> pr(HertzMindlinContact::propertySize(), 0.0);
+        const HertzMindlinResult r = h.calculateForce(a, b, dt, pr.data());
+        const double Fn = Fe - cn * un;
+        CHECK(!r.sliding);
+        CHECK_CLOSE(r.normal_force, Fn, 1e-9, 0);
+        for (int c = 0; c < 3; ++c) {
+            CHECK_CLOSE(pr[c], utm * dt * t[c], 1e-9, 1e-12 * utm * dt);
+            CHECK_CLOSE(r.element2.force[c], Fe * n[c] - St * utm * dt * t[c], 1e-9, 1e-9 * Fe);
+            CHECK_CLOSE(r.element2.dissipative_force[c], -cn * un * n[c] - ct * utm * t[c], 1e-9, 1e-9 * Fe);
+            // torques about the centres: m_i = l_i n x (-F_t), m_j = (-l_j n) x F_t
+            const Vec3 Ft = vadd(vscale(t, -St * utm * dt), vscale(t, -ct * utm));
+            const Vec3 ti = vcross(vscale(n, ri - delta / 2), vscale(Ft, -1.0));
+            const Vec3 tj = vcross(vscale(n, -(rj - delta / 2)), Ft);
+            CHECK_CLOSE(r.element1.torque[c] + r.element1.dissipative_torque[c], ti[c], 1e-9, 1e-12 * vnorm(ti));
+            CHECK_CLOSE(r.element2.torque[c] + r.element2.dissipative_torque[c], tj[c], 1e-9, 1e-12 * vnorm(tj));
+        }
+        CHECK(cn > 0 && ct > 0);
+    }
+    // Fast slip: Coulomb limit mu F_n, spring reset to -F_t / S_t, no tangential damping.
+    {
+        auto [a, b] = pair(delta);
+        const Vec3 t = vunit(vcross(n, {0, 0, 1}));
+        b.velocity = vscale(t, 100.0);
+        std::vector<double> pr(HertzMindlinContact::propertySize(), 0.0);
+        const HertzMindlinResult r = h.calculateForce(a, b, dt, pr.data());
+        CHECK(r.sliding);
+        Vec3 Ft = vsub(vadd(r.element2.force, r.element2.dissipative_force), vscale(n, r.normal_force));
+        CHECK_CLOSE(vnorm(Ft), mu * r.normal_force, 1e-9, 0);
+        CHECK_CLOSE(vdot(Ft, t), -mu * r.normal_force, 1e-9, 0);
+        for (int c = 0; c < 3; ++c) CHECK_CLOSE(pr[c], -Ft[c] / St, 1e-9, 1e-15);
+        // Separation ends the contact and drops the tangential history.
+        auto [a2, b2] = pair(-1e-6);
+        const HertzMindlinResult r2 = h.calculateForce(a2, b2, dt, pr.data());
+        CHECK(!r2.in_contact && pr[0] == 0 && pr[1] == 0 && pr[2] == 0);
+    }
+    // Rolling friction: constant torque mu_r F_n r against the spin.
+    {
+        auto [a, b] = pair(delta);
+        a.angular_velocity = {0, 0, 3.0};
+        std::vector<double> pr(HertzMindlinContact::propertySize(), 0.0);
+        const HertzMindlinResult r = h.calculateForce(a, b, dt, pr.data());
+        // the spin also moves the contact point tangentially (l_i w x n), so check the z-part of the
+        // dissipative torque only through its rolling share: it equals -mu_r F_n r_i along z plus the
+        // tangential-damping torque, which lies in the plane normal to n.
+        const Vec3 roll = {0, 0, -mur * r.normal_force * ri};
+        const Vec3 rest = vsub(r.element1.dissipative_torque, roll);
+        CHECK_CLOSE(vdot(rest, n), 0.0, 0, 1e-12 * vnorm(roll));
+        CHECK(vnorm(r.element2.dissipative_torque) < vnorm(roll) * 10);  // j does not spin: no rolling torque on j beyond damping
+    }
+    CHECK(HertzMindlinContact::offset("shear_displacement") == 0 && HertzMindlinContact::offset("overlap0") == 3);
+    CHECK_THROWS(std::out_of_range, HertzMindlinContact::offset("nope"));
+    h.stopping();
+    h.stopping();
+}
+
+static void testPropertiesAndLifeCycle() {
+    const auto& decl = TimoshenkoBeamBond::contactProperties();
+    int total = 0;
+    for (const auto& d : decl) {
+        CHECK(TimoshenkoBeamBond::offset(d.name) == total);
+        total += d.elements;
+    }
+    CHECK(total == TimoshenkoBeamBond::propertySize());
+    CHECK(TimoshenkoBeamBond::offset("frame") == TimoshenkoBeamBond::kFrame);
+    CHECK(TimoshenkoBeamBond::offset("force_local") == TimoshenkoBeamBond::kForceLocal);
+    CHECK(TimoshenkoBeamBond::offset("length0") == TimoshenkoBeamBond::kLength0);
+    CHECK(TimoshenkoBeamBond::offset("stiffness") == TimoshenkoBeamBond::kStiffness);
+    CHECK(TimoshenkoBeamBond::offset("section") == TimoshenkoBeamBond::kSection);
+    CHECK(TimoshenkoBeamBond::offset("strength") == TimoshenkoBeamBond::kStrength);
+    CHECK(TimoshenkoBeamBond::offset("overlap0") == TimoshenkoBeamBond::kOverlap0);
+    CHECK(TimoshenkoBeamBond::offset("failure") == TimoshenkoBeamBond::kFailure);
+    CHECK(TimoshenkoBeamBond::offset("stress") == TimoshenkoBeamBond::kStress);
+    CHECK_THROWS(std::out_of_range, TimoshenkoBeamBond::offset("forces"));
+    TimoshenkoBeamBond m;
+    CHECK_THROWS(std::logic_error, m.starting());
+    Props pr(TimoshenkoBeamBond::propertySize());
+    CHECK_THROWS(std::logic_error, m.initialiseBond(element(1, {0, 0, 0}, 1e-3), element(2, {2e-3, 0, 0}, 1e-3), pr.data()));
+    m.setup(concreteLike());
+    m.starting();
+    CHECK(m.isRunning());
+    CHECK_THROWS(std::logic_error, m.setup(concreteLike()));
+    m.stopping();
+    m.stopping();
+    CHECK(!m.isRunning());
+    m.setup(concreteLike());  // allowed again between runs
+    // Bonding range: |x_b - x_a| <= eta (r_a + r_b), eta = 1.1.
+    CHECK(m.withinBondingRange(element(1, {0, 0, 0}, 1e-3), element(2, {2.2e-3 * (1 - 1e-12), 0, 0}, 1e-3)));
+    CHECK(!m.withinBondingRange(element(1, {0, 0, 0}, 1e-3), element(2, {2.2e-3 * (1 + 1e-12), 0, 0}, 1e-3)));
+    // Creation: overlap0 and the section of an absolute radius.
+    m.initialiseBond(element(1, {0, 0, 0}, 1e-3), element(2, {1.9e-3, 0, 0}, 1e-3), pr.data());
+    CHECK_CLOSE(pr[TimoshenkoBeamBond::kOverlap0], 0.1e-3, 1e-12, 0);
+    CHECK(pr[TimoshenkoBeamBond::kSection] == 1e-3);
+    BondParameters p = concreteLike();
+    p.radius = 0.25e-3;
+    p.radius_multiplier = 0.5;  // ignored when radius > 0
+    m.setup(p);
+    m.initialiseBond(element(1, {0, 0, 0}, 1e-3), element(2, {2.3e-3, 0, 0}, 1e-3), pr.data());
+    CHECK(pr[TimoshenkoBeamBond::kSection] == 0.25e-3 && pr[TimoshenkoBeamBond::kOverlap0] == 0);
+    p.radius = 0;
+    m.setup(p);
+    m.initialiseBond(element(1, {0, 0, 0}, 1e-3), element(2, {2.3e-3, 0, 0}, 0.8e-3), pr.data());
+    CHECK_CLOSE(pr[TimoshenkoBeamBond::kSection], 0.4e-3, 1e-15, 0);
+}
+
+int main() {
+    struct Case {
+        const char* name;
+        void (*fn)();
+    };
+    const Case cases[] = {
+        {"stiffness matrix: eqs 3-14, symmetric, six rigid modes", testStiffnessMatrix},
+        {"equilibrium: end forces and moments balance", testEquilibrium},
+        {"axial tension/compression F = EA/L0 dL", testAxial},
+        {"twist M = GJ/L0 dtheta", testTwist},
+        {"cantilever and simply supported beam (28.7169 mm)", testBeamClosedForms},
+        {"rigid rotation in 28 directions leaves F ~ 0", testRigidRotation},
+        {"frame continuity: carried vs paper through +Z", testFrameContinuity},
+        {"failure criteria and mode selection (eqs 26-30)", testFailure},
+        {"reproducible strengths (eqs 32-34, splitmix64)", testStrengths},
+        {"critical time steps (eqs 38-40, Gershgorin)", testTimeSteps},
+        {"parameter errors name their key", testParameterErrors},
+        {"energy U(F) = 1/2 u^T K u", testEnergy},
+        {"host pair order does not matter", testPairOrder},
+        {"Hertz-Mindlin no-slip contact", testHertzMindlin},
+        {"property table and life cycle", testPropertiesAndLifeCycle},
+    };
+    int passed = 0, failed = 0;
+    for (const Case& c : cases) {
+        const int before = g_fail;
+        try {
+            c.fn();
+        } catch (const std::exception& e) {
+            ++g_fail;
+            std::printf("    FAIL: unexpected exception: %s\n", e.what());
+        }
+        const bool ok = g_fail == before;
+        (ok ? passed : failed)++;
+        std::printf("[%s] %s\n", ok ? "PASS" : "FAIL", c.name);
+    }
+    std::printf("%d passed, %d failed\n", passed, failed);
+    return failed == 0 ? 0 : 1;
+}
