@@ -1,0 +1,44 @@
+# encoding: utf-8
+# Started by yade_plugin/tbbm-yade as `yade -n -x tbbm_run.py [--selfcheck | script.py args...]`.
+# Runs the plugin's layout self-check, then the user's script in yade's global namespace with
+# sys.argv = [script.py, args...]. A failed self-check refuses to run the script (exit status 3).
+import os
+import sys
+
+import tbbm_yade
+import faulthandler
+
+_argv = list(sys.argv[1:])
+try:
+	if os.environ.get('TBBM_SKIP_SELFCHECK', '') == '1':
+		print('tbbm-yade: TBBM_SKIP_SELFCHECK=1, layout self-check skipped', file=sys.stderr)
+	else:
+		# a wrong layout may also crash: then the traceback shows how far the self-check got
+		faulthandler.enable()
+		tbbm_yade.selfcheck(verbose=True)
+		faulthandler.disable()
+except tbbm_yade.LayoutMismatch as e:
+	print(str(e), file=sys.stderr)
+	sys.stdout.flush()
+	os._exit(3)
+
+if not _argv or _argv[0] == '--selfcheck':
+	sys.exit(0)
+
+_script = _argv[0]
+sys.argv = _argv
+_g = globals()
+_g['__file__'] = os.path.abspath(_script)
+_g['__name__'] = '__main__'
+with open(_script) as _f:
+	_code = compile(_f.read(), _script, 'exec')
+try:
+	exec(_code, _g)
+except SystemExit:
+	raise
+except BaseException:
+	import traceback
+	traceback.print_exc()
+	sys.stdout.flush()
+	sys.stderr.flush()
+	os._exit(1)

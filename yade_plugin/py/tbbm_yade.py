@@ -1,0 +1,211 @@
+# encoding: utf-8
+"""Python helpers of the TBBM plugin for Debian's yade (run through ``yade_plugin/tbbm-yade``).
+
+* :func:`selfcheck` -- layout self-check: values read in C++ by ``TbbmLayoutProbe`` against yade's
+  Python API. Run once per process (the wrapper runs it before the user's script); raises
+  :class:`LayoutMismatch` naming every value that differs.
+* :func:`criticalTimeStep` -- critical time step of the current scene (bonds and contacts), from
+  the core's functions (``Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam.criticalTimeStep``).
+"""
+from __future__ import print_function
+import math
+
+
+import yade
+from yade import O  # noqa: F401  (the Omega instance)
+import yade.wrapper as _w
+
+__all__ = ['LayoutMismatch', 'selfcheck', 'selfcheckPassed', 'criticalTimeStep']
+
+_state = {'passed': False, 'report': None}
+_py_records = []
+
+
+class LayoutMismatch(RuntimeError):
+	"""The plugin reads yade's objects with a class layout that differs from the running yade."""
+
+
+def _bits(blocked):
+	b = 0
+	for k, ch in enumerate('xyzXYZ'):
+		if ch in blocked:
+			b |= 1 << k
+	return b
+
+
+def _python_side():
+	"""The values TbbmLayoutProbe records, as yade's Python API reports them."""
+	d = {'dt': O.dt, 'iter': O.iter, 'time': O.time, 'nBodies': len(O.bodies), 'nThreads': O.numThreads}
+	for b in O.bodies:
+		if b is None:
+			continue
+		p = 'b%d.' % b.id
+		s = b.state
+		f, t = O.forces.f(b.id), O.forces.t(b.id)
+		for k, c in enumerate('xyz'):
+			d[p + 'pos.' + c] = s.pos[k]
+			d[p + 'vel.' + c] = s.vel[k]
+			d[p + 'angVel.' + c] = s.angVel[k]
+			d[p + 'inertia.' + c] = s.inertia[k]
+			d[p + 'force.' + c] = f[k]
+			d[p + 'torque.' + c] = t[k]
+		d[p + 'mass'] = s.mass
+		d[p + 'blockedDOFs'] = _bits(s.blockedDOFs)
+		d[p + 'materialId'] = b.material.id if b.material else -999
+		d[p + 'radius'] = b.shape.radius if hasattr(b.shape, 'radius') else -1
+	pairs = {}
+	for i in O.interactions:
+		if i.isReal:
+			pairs[(i.id1, i.id2)] = i
+	d['_pairs'] = pairs
+	d['nRealInteractions'] = len(pairs)
+	return d
+
+
+def _record():
+	_py_records.append(_python_side())
+
+
+def _expected_at(key, level):
+	if key.startswith('_'):
+		return False
+	if key in ('dt', 'iter', 'time', 'nThreads'):
+		return True
+	if level < 1:
+		return False
+	if key.endswith(('.force.x', '.force.y', '.force.z', '.torque.x', '.torque.y', '.torque.z')) or key == 'nRealInteractions':
+		return level >= 2
+	return True
+
+
+def _compare(cpp, py, where, level=2, rtol=1e-12):
+	bad = []
+
+	def close(a, b):
+		return a == b or abs(a - b) <= rtol * max(abs(a), abs(b))
+
+	for k, v in sorted(py.items()):
+		if not _expected_at(k, level):
+			continue
+		if k not in cpp:
+			bad.append('%s: %s missing on the C++ side' % (where, k))
+		elif not close(cpp[k], v):
+			bad.append('%s: %s C++=%r Python=%r' % (where, k, cpp[k], v))
+	if level < 2:
+		return bad
+	pairs = py['_pairs']
+	n = int(cpp.get('nRealInteractions', -1))
+	seen = set()
+	for j in range(max(n, 0)):
+		p = 'i%d.' % j
+		key = (int(cpp.get(p + 'id1', -1)), int(cpp.get(p + 'id2', -1)))
+		if key not in pairs:
+			bad.append('%s: interaction %d read in C++ as ids %s, not a real interaction in Python (%s)' % (where, j, key, sorted(pairs)))
+			continue
+		seen.add(key)
+		i = pairs[key]
+		checks = [('iterMadeReal', i.iterMadeReal), ('penetrationDepth', i.geom.penetrationDepth)]
+		checks += [('normal.' + c, i.geom.normal[k]) for k, c in enumerate('xyz')]
+		for name, v in checks:
+			if not close(cpp[p + name], v):
+				bad.append('%s: interaction %s %s C++=%r Python=%r' % (where, key, name, cpp[p + name], v))
+	if seen != set(pairs):
+		bad.append('%s: C++ sees interactions %s, Python %s' % (where, sorted(seen), sorted(pairs)))
+	return bad
+
+
+_LEVELS = {0: 'scene scalars (Scene::dt, iter, time)', 1: 'bodies (Body, State, Material, Sphere)',
+           2: 'forces and interactions (ForceContainer, Interaction, ScGeom)'}
+
+
+def _fail(bad):
+	msg = ('TBBM plugin layout self-check FAILED: the plugin (compiled against the YADE 2025.2.0 headers) reads '
+	       'values that differ from what yade %s reports, so its class layouts do not match this yade. '
+	       'Refusing to run.\n  ' % yade.config.version) + '\n  '.join(bad)
+	raise LayoutMismatch(msg)
+
+
+def selfcheck(verbose=True, force=False):
+	"""Compare values read in C++ (through the headers the plugin was compiled with) with yade's
+	Python API, in a scratch scene (the current scene is left alone). Goes level by level (scene
+	scalars, then bodies, then forces and interactions) so that a wrong layout is reported before a
+	wrong pointer is followed. Raises LayoutMismatch naming each differing value. Runs once per
+	process unless force=True. Returns a short report."""
+	if _state['passed'] and not force:
+		return _state['report']
+	if 'TbbmLayoutProbe' not in O.plugins():
+		raise LayoutMismatch('TbbmLayoutProbe is not loaded: run through yade_plugin/tbbm-yade (YADE_PREFIX=<prefix>)')
+	home = O.thisScene
+	scratch = O.addScene()
+	O.switchToScene(scratch)
+	ncompared = 0
+	try:
+		O.resetThisScene()
+		mat = O.materials.append(_w.FrictMat(young=3.1e7, poisson=0.27, density=2345.6, frictionAngle=0.41))
+		from yade import utils
+		b0 = utils.sphere((0.01, -0.02, 0.03), 0.05, material=mat)
+		b1 = utils.sphere((0.105, -0.015, 0.035), 0.047, material=mat)
+		b2 = utils.sphere((0.19, 0.0, 0.02), 0.041, material=mat)
+		O.bodies.append([b0, b1, b2])
+		b0.state.blockedDOFs = 'xZ'
+		b1.state.vel = (-0.013, 0.021, 0.0037)
+		b1.state.angVel = (0.3, -0.2, 0.11)
+		b2.state.vel = (-0.031, -0.004, 0.012)
+		probe = _w.TbbmLayoutProbe(level=0)
+		del _py_records[:]
+		O.engines = [
+		        _w.ForceResetter(),
+		        _w.InsertionSortCollider([_w.Bo1_Sphere_Aabb()]),
+		        _w.InteractionLoop([_w.Ig2_Sphere_Sphere_ScGeom6D()], [_w.Ip2_FrictMat_FrictMat_FrictPhys()],
+		                           [_w.Law2_ScGeom_FrictPhys_CundallStrack()]),
+		        probe,
+		        _w.PyRunner(iterPeriod=1, initRun=True, command='import tbbm_yade; tbbm_yade._record()'),
+		        _w.NewtonIntegrator(damping=0.1, gravity=(0.3, -9.81, 0.2)),
+		]
+		O.dt = 1.2345678e-5
+		nsteps = 0
+		for level in (0, 1, 2):
+			probe.level = level
+			O.run(2, True)
+			nsteps += 2
+			bad = []
+			if probe.nCaptured != nsteps or len(_py_records) != nsteps:
+				bad.append('engine ran %d times in C++, %d in Python, expected %d' % (probe.nCaptured, len(_py_records), nsteps))
+			cpp = probe.captured()
+			bad += _compare(cpp, _py_records[-1], 'level %d, %s' % (level, _LEVELS[level]), level)
+			ncompared += len(cpp)
+			if bad:
+				_fail(bad)
+		if cpp.get('nRealInteractions', 0) < 2:
+			_fail(['the self-check scene has %r real interactions in C++, expected 2' % cpp.get('nRealInteractions')])
+		now = probe.probeNow()
+		ncompared += len(now)
+		bad = _compare(now, _python_side(), 'after the run, through Omega::getScene')
+		if bad:
+			_fail(bad)
+	finally:
+		O.resetThisScene()
+		O.switchToScene(home)
+	rep = 'TBBM layout self-check passed (%d values compared, yade %s, %d thread(s))' % (ncompared, yade.config.version, O.numThreads)
+	_state['passed'], _state['report'] = True, rep
+	if verbose:
+		print(rep)
+	return rep
+
+
+def selfcheckPassed():
+	return _state['passed']
+
+
+def criticalTimeStep(contacts=True, safety=None):
+	"""Critical time step of the current scene (dict, see
+	Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam.criticalTimeStep). With safety=xi, sets O.dt = xi*dtCrit."""
+	selfcheck(verbose=False)
+	ts = _w.Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam.criticalTimeStep(contacts)
+	if safety is not None:
+		if not (0 < safety <= 1):
+			raise ValueError('criticalTimeStep: safety = %r must be in (0, 1]' % safety)
+		if not math.isfinite(ts['dtCrit']):
+			raise ValueError('criticalTimeStep: no bonds and no contacts: dtCrit is %r' % ts['dtCrit'])
+		O.dt = safety * ts['dtCrit']
+	return ts
