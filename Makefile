@@ -1,0 +1,49 @@
+# Timoshenko Beam Bond Model: set-up, main job and tests.
+#
+#   make demo    install what is missing, build the C++ core and the YADE plugin, run the
+#                paper's verification cases on every engine, print result / theory / paper
+#   make test    the same set-up, then the C++ core tests and the pytest suite
+#   make setup   only the Python side: Debian packages and the .venv with `tbbm`
+#
+# Debian packages come from apt-get (only those missing); YADE headers are cached under
+# ~/.cache/tbbm (keyed by version); the venv sees Debian's numpy/yade (--system-site-packages).
+
+SHELL   := /bin/bash
+PY_PKGS := python3-venv python3-numpy python3-scipy python3-pandas python3-matplotlib python3-pytest python3-setuptools
+VENV    := .venv
+ENSURE  := yade_plugin/scripts/ensure-deps.sh
+
+.PHONY: setup core yade demo test test-python clean
+setup: $(VENV)/bin/tbbm
+
+$(VENV)/bin/tbbm: pyproject.toml
+	@echo "== setup: Debian packages for the Python side"
+	@$(ENSURE) $(PY_PKGS)
+	@echo "== setup: virtual environment $(VENV) on Debian's python3, with tbbm installed editable"
+	@test -x $(VENV)/bin/python || /usr/bin/python3 -m venv --system-site-packages $(VENV)
+	@$(VENV)/bin/python -m pip install --quiet --no-deps --no-build-isolation --no-index -e .
+	@touch $@
+
+core:
+	@echo "== core: C++ bond law (core/)"
+	@$(MAKE) --no-print-directory -C core
+
+yade: core
+	@echo "== yade: plugin for Debian's yade (yade_plugin/; first build about 2 minutes)"
+	@$(MAKE) --no-print-directory -C yade_plugin
+
+demo: setup yade
+	@echo "== demo: verification cases (beam static and vibration, single bonds) on each engine"
+	@$(VENV)/bin/tbbm demo --engines reference yade
+
+test: setup yade
+	@echo "== test: C++ core"
+	@$(MAKE) --no-print-directory -C core test
+	@echo "== test: pytest"
+	@$(VENV)/bin/python -m pytest -q
+
+test-python: setup
+	@$(VENV)/bin/python -m pytest -q -m "not yade"
+
+clean:
+	rm -rf $(VENV) build core/build yade_plugin/build
