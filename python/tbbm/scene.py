@@ -78,7 +78,8 @@ SCHEMA: dict[str, list[Key]] = {
         Key("damping", "float", 0.0, "-", "non-viscous (Cundall) damping coefficient alpha", _unit_interval),
         Key("damping_until", "float_or_inf", INF, "s", "damping acts until this time, then stops", _non_negative),
         Key("gravity", "vec3", [0.0, 0.0, 0.0], "m/s^2", "gravitational acceleration"),
-        Key("seed", "int", 1, "-", "seed of the bond strengths (with the two particle ids)", _non_negative),
+        Key("seed", "int", 1, "-", "seed of the bond strengths (with the two particle ids)",
+            lambda v: None if 0 <= v < 2 ** 64 else "must be in [0, 2^64)"),
         Key("contacts", "str", "auto", "-",
             'Hertz-Mindlin contacts between particles without an intact bond: "auto" (on when a bond '
             'can break or a non-bonded pair touches at the start), "on" or "off"',

@@ -209,7 +209,9 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
             v_mid, w_mid = 0.5 * (vel + vel_new), 0.5 * (angvel + angvel_new)
             external_work += float(np.sum(f_ext * v_mid) + np.sum(m_ext * w_mid)
                                    + np.sum(scene.mass[:, None] * gravity * v_mid)) * dt
-            dissipated -= float(np.sum((damped_f - force) * v_mid) + np.sum((damped_m - moment) * w_mid)) * dt
+            # damping work on free components only: a blocked one never feels its damped force
+            dissipated -= float(np.sum((damped_f - force) * v_mid * free_t)
+                                + np.sum((damped_m - moment) * w_mid * free_r)) * dt
             vel, angvel = vel_new, angvel_new
             pos = pos + vel * dt
             quat = _turn(quat, angvel, dt)
