@@ -27,7 +27,7 @@ def cmd_run(args) -> int:
     print(f"tbbm: {scene.name} on {args.engine}: {scene.n_particles} particles, {len(prepared.bonds.a)} bonds, "
           f"dt = {prepared.dt:.6g} s, {prepared.steps} steps", file=sys.stderr)
     print(f"tbbm: active effects: {_active_list(prepared.effects)}", file=sys.stderr)
-    kwargs = {"threads": args.threads} if args.engine == "yade" else {}
+    kwargs = {"yade": {"threads": args.threads}, "liggghts": {"np": args.np}}.get(args.engine, {})
     summary = engine.run(scene, out=Path(args.out), prepared=prepared, **kwargs)
     print(f"tbbm: {summary['status']} after {summary['steps']} steps ({summary['wall_seconds']:.2f} s); "
           f"results in {args.out}/summary.json and timeseries.csv", file=sys.stderr)
@@ -108,6 +108,7 @@ def main(argv=None) -> int:
     run.add_argument("--engine", default="reference")
     run.add_argument("--out", required=True, help="output folder for summary.json and timeseries.csv")
     run.add_argument("--threads", type=int, default=1, help="OpenMP threads (yade)")
+    run.add_argument("--np", type=int, default=1, help="MPI ranks (liggghts)")
     run.set_defaults(func=cmd_run)
     ver = sub.add_parser("verify", help="the paper's verification cases")
     ver.add_argument("case", choices=["beam-static", "beam-vibration", "single-bond"])
@@ -117,7 +118,7 @@ def main(argv=None) -> int:
     ver.add_argument("--json", action="store_true")
     ver.set_defaults(func=cmd_verify)
     demo = sub.add_parser("demo", help="verification table on the available engines")
-    demo.add_argument("--engines", nargs="+", default=["reference", "yade"])
+    demo.add_argument("--engines", nargs="+", default=["reference", "yade", "liggghts"])
     demo.set_defaults(func=cmd_demo)
     doc = sub.add_parser("scene-doc", help="print the scene key table (docs/scene-format.md)")
     doc.set_defaults(func=lambda a: print(scene_format_markdown()) or 0)

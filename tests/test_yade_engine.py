@@ -1,0 +1,316 @@
+"""The YADE engine (tbbm.yade_engine + yade_plugin/py/tbbm_scene_runner.py) against the reference
+engine and the paper's verification cases. Skipped when the plugin is not built.
+
+Run: /usr/bin/python3 -m pytest tests/test_yade_engine.py -q   (about 2 minutes on 2 cores)
+"""
+from __future__ import annotations
+
+import copy
+import json
+import math
+
+import numpy as np
+import pytest
+
+import tbbm.reference.engine as reference
+from tbbm import verify, yade_engine
+from tbbm.output import NumericalError
+from tbbm.scene import SceneError, scene_from_dict
+
+_available, _why = yade_engine.plugin_available()
+pytestmark = [pytest.mark.yade,
+              pytest.mark.skipif(not _available, reason=_why or "YADE plugin not built (make -C yade_plugin)")]
+
+
+# ------------------------------------------------------------------------------------------ scenes
+
+def chain_data(steps=400, **sections):
+    """A 5-particle bonded chain (explicit pairs, slightly zig-zag so all bond modes act) with
+    initial velocities and spins, no damping, no loads."""
+    particles = [{"pos": [0.02 * k, 0.001 * k * k, 0.0005 * k], "radius": 0.01,
+                  "velocity": [0.01 * math.sin(k), 0.02 * math.cos(2 * k), -0.015 * k],
+                  "angular_velocity": [0.5 * k, -0.3, 0.2 * k * k]} for k in range(5)]
+    data = {"simulation": {"steps": steps, "damping": 0.0},
+            "bond": {"young": 1e9, "poisson": 0.3, "pairs": [[k, k + 1] for k in range(4)]},
+            "particle_material": {"density": 2500.0}, "particles": particles,
+            "output": {"every": 50, "track": [0, 4]}}
+    for name, table in sections.items():
+        data[name].update(table)
+    return data
+
+
+def breaking_cluster_data(steps=2000):
+    """18 touching particles bonded by eta = 1.1, flying apart and spinning; finite strengths with
+    cov 0.8 (tensile, shear): 22 of 33 bonds break, some in the first step (zero strength), the
+    rest spread over the run; contacts on (auto: breakage)."""
+    particles, r = [], 0.01
+    for i in range(3):
+        for j in range(3):
+            for k in range(2):
+                c = np.array([i, j, k], dtype=float) - [1.0, 1.0, 0.5]
+                particles.append({"pos": (c * 2.02 * r).tolist(), "radius": r, "velocity": (c * 0.3).tolist(),
+                                  "angular_velocity": [0.0, 0.0, 5.0 * (i - 1)]})
+    return {"simulation": {"steps": steps, "seed": 7},
+            "bond": {"young": 5e9, "poisson": 0.2, "contact_radius_multiplier": 1.1, "tensile_strength": 2e6,
+                     "compressive_strength": 1e7, "shear_strength": 2e6, "strength_cov": [0.0, 0.8, 0.8]},
+            "particle_material": {"density": 2600.0, "young": 5e9, "poisson": 0.2, "restitution": 0.5},
+            "particles": particles, "output": {"every": 100, "track": [0]}}
+
+
+def _array(summary, part, key):
+    return np.array([p[key] for p in summary[part]], dtype=float)
+
+
+def _same_bond_records(a, b):
+    keys = ("i", "j", "intact", "failure", "failure_time", "failure_pos", "strength", "length0")
+    return [{k: x[k] for k in keys} for x in a["bonds"]] == [{k: x[k] for k in keys} for x in b["bonds"]]
+
+
+# ------------------------------------------------------------------------------------------ tests
+
+def test_single_bonds_match_reference_and_closed_forms():
+    """All 28 directions x 5 load cases + 12 stiffness probes in one step: every bond's 12 local end
+    forces and every particle's force and moment equal the reference's within 1e-9 of the largest
+    component of that bond (both evaluate the same linear element once: measured ~1e-15), and
+    verify_single_bond's closed forms, balance and K symmetry hold to its 1e-9."""
+    scene, cases = verify.single_bond_scene()
+    ref = reference.run(scene)
+    yade = yade_engine.run(scene)
+    assert yade["engine"] == "yade" and yade["status"] == "completed" and yade["steps"] == 1
+    assert len(yade["bonds"]) == len(ref["bonds"]) == len(cases)
+    for k, (rb, yb) in enumerate(zip(ref["bonds"], yade["bonds"])):
+        assert (yb["i"], yb["j"]) == (rb["i"], rb["j"])
+        f_ref, f_yade = np.array(rb["force_local"]), np.array(yb["force_local"])
+        scale = np.abs(f_ref).max()
+        assert np.abs(f_yade - f_ref).max() <= 1e-9 * scale, (k, cases[k])
+        for end in (2 * k, 2 * k + 1):
+            for key in ("force", "moment"):
+                diff = np.abs(np.array(yade["particles"][end][key]) - np.array(ref["particles"][end][key])).max()
+                assert diff <= 1e-9 * scale, (k, end, key, cases[k])
+    result = verify.verify_single_bond(yade_engine)
+    assert result["engine"] == "yade"
+    for key in ("max_rel_error_closed_form", "max_rel_net_force", "max_rel_net_moment", "K_asymmetry"):
+        assert result[key] < result["tolerance"], (key, result[key])
+    assert result["K_zero_eigenvalues"] == 6  # rigid-body modes of a free beam element
+
+
+@pytest.mark.parametrize("n", [3, 5, 17, 31])
+def test_beam_static_reproduces_table_1(n):
+    """Table 1 within 1e-4 mm (28.7151 / 28.7144 / 28.7142 / 28.7142). The static run stops at an
+    unbalanced force ratio of 1e-8 (verify.py: within 1e-5 mm of converged), so YADE and the
+    reference must also agree within 1e-5 mm; they do not agree to round-off because the damped
+    beam amplifies rounding differences exponentially (the reference against itself with one
+    centre moved by 1e-15 m differs by 2.6e-6 relative after 1000 steps), and the stop step can
+    move by one output row."""
+    result = verify.verify_beam_static(yade_engine, n)
+    assert result["engine"] == "yade" and result["status"] == "static"
+    assert result["deflection_mm"] == pytest.approx(verify.PAPER_TABLE1_MM[n], abs=1e-4)
+    ref = verify.verify_beam_static(reference, n)
+    assert result["deflection_mm"] == pytest.approx(ref["deflection_mm"], abs=1e-5)
+
+
+def test_beam_vibration_frequency():
+    """9.392 Hz (eqs 36-37) within 0.2 %; and the reference's value within 1e-6 relative (the
+    free phase is undamped; measured agreement 2e-15)."""
+    result = verify.verify_beam_vibration(yade_engine)
+    assert result["engine"] == "yade"
+    assert result["frequency_hz"] == pytest.approx(9.392, rel=2e-3)
+    assert result["frequency_hz"] == pytest.approx(verify.verify_beam_vibration(reference)["frequency_hz"], rel=1e-6)
+
+
+def test_dynamic_chain_matches_reference():
+    """Undamped 5-particle chain, 400 steps: YADE's NewtonIntegrator and the reference run the same
+    leap-frog (forces from x_n and v_{n-1/2}, v then x, rotation q <- dq q), so they differ only by
+    the order of floating-point operations (f/m against f*(1/m), force summation order): measured
+    1e-18 of the chain's size in positions and ~1e-14 relative in velocities, spins, rotations,
+    forces and bond forces. Tolerances: 1e-12 (positions, relative to the chain's extent) and
+    1e-10 (the rest, relative to the largest component), with room for round-off growth.
+    Also: the same rows, the same energies (no damping, no contacts: dissipated exactly 0), and no
+    collider in O.engines (contacts are off)."""
+    scene = scene_from_dict(chain_data())
+    ref, yade = reference.run(scene), yade_engine.run(scene)
+    assert yade["steps"] == ref["steps"] == 400
+    pos_ref = _array(ref, "particles", "pos")
+    extent = np.abs(pos_ref - pos_ref.mean(axis=0)).max()
+    assert np.abs(_array(yade, "particles", "pos") - pos_ref).max() <= 1e-12 * extent
+    for key in ("velocity", "angular_velocity", "rotation", "force", "moment"):
+        a, b = _array(ref, "particles", key), _array(yade, "particles", key)
+        assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max(), key
+    f_ref, f_yade = _array(ref, "bonds", "force_local"), _array(yade, "bonds", "force_local")
+    assert np.abs(f_yade - f_ref).max() <= 1e-10 * np.abs(f_ref).max()
+    rows_ref, rows_yade = ref["_timeseries"], yade["_timeseries"]
+    assert rows_yade.columns == rows_ref.columns
+    assert rows_yade.column("step").tolist() == rows_ref.column("step").tolist() == list(range(0, 401, 50))
+    for col in ("kinetic_energy", "bond_energy", "unbalanced_force", "x_4", "y_4", "z_4"):
+        a, b = rows_ref.column(col)[1:], rows_yade.column(col)[1:]
+        assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max(), col
+    assert yade["energy"]["dissipated"] == 0.0 and yade["energy"]["external_work"] == 0.0
+    assert yade["active_effects"] == ref["active_effects"]
+    assert "InsertionSortCollider" not in yade["yade_engines"]
+    assert set(ref) <= set(yade) and set(yade) - set(ref) <= {"yade_engines", "yade_threads", "process_seconds"}
+
+
+def test_loads_gravity_damping_match_reference():
+    """External force and moment until load_until, gravity, damping until damping_until, one
+    particle pinned: the same trajectory to round-off (1e-10 relative; measured 1e-15), the
+    external work to 1e-6 relative (leap-frog identity; moment work via the rotation vector,
+    measured 3e-8), the damping loss to 2e-3 of the kinetic energy (YADE's from the energy balance,
+    the reference's summed directly: they differ by the leap-frog energy error, which compares
+    kinetic energy at half steps with bond energy at whole steps; measured 1e-3)."""
+    data = chain_data(simulation={"gravity": [0.0, 0.0, -9.81], "damping": 0.3, "damping_until": 1e-4})
+    data["particles"][2].update(force=[0.1, 0.2, -0.3], moment=[1e-4, 0.0, 2e-4], load_until=2e-4)
+    data["particles"][0].update(fixed="xyz", velocity=[0.0, 0.0, 0.0])  # pinned at rest: no constraint work
+    scene = scene_from_dict(data)
+    ref, yade = reference.run(scene), yade_engine.run(scene)
+    for key in ("pos", "velocity", "angular_velocity", "force", "moment"):
+        a, b = _array(ref, "particles", key), _array(yade, "particles", key)
+        assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max(), key
+    assert yade["energy"]["external_work"] == pytest.approx(ref["energy"]["external_work"], rel=1e-6)
+    assert abs(yade["energy"]["dissipated"] - ref["energy"]["dissipated"]) <= 2e-3 * ref["energy"]["kinetic"]
+    assert yade["energy"]["kinetic"] == pytest.approx(ref["energy"]["kinetic"], rel=1e-10)
+
+
+def test_one_and_two_threads_agree():
+    """1 and 2 OpenMP threads on the breaking cluster (bonds, failures, contacts). Tolerance
+    1e-12 relative: the plugin's forces go through YADE's per-thread force buffers, summed in
+    thread order, so a body whose interactions are split between threads may in principle sum them
+    in another order (not bit-identical by construction). Measured: bit-identical (here and on an
+    8x8x8 cluster, 1344 bonds, 1500 steps); the test reports it."""
+    scene = scene_from_dict(breaking_cluster_data())
+    one, two = yade_engine.run(scene, threads=1), yade_engine.run(scene, threads=2)
+    assert (one["yade_threads"], two["yade_threads"]) == (1, 2)
+    for key in ("pos", "velocity", "angular_velocity", "force", "moment"):
+        a, b = _array(one, "particles", key), _array(two, "particles", key)
+        assert np.abs(a - b).max() <= 1e-12 * np.abs(a).max(), key
+    assert _same_bond_records(one, two)
+    print("1 vs 2 threads bit-identical:", _array(one, "particles", "pos").tolist() == _array(two, "particles", "pos").tolist())
+
+
+def test_save_load_continues_the_same_run():
+    """O.save at iteration 300, O.load, continue to 2000: bit-identical to the uninterrupted run
+    (single thread, deterministic; the save keeps every double exactly), with bonds broken both
+    before and after the save (strengths, failure records and broken state survive the file)."""
+    scene = scene_from_dict(breaking_cluster_data())
+    plain = yade_engine.run(scene)
+    resumed = yade_engine.run(scene, save_at=300)
+    dt = plain["dt"]
+    times = [b["failure_time"] for b in plain["bonds"] if not b["intact"]]
+    assert any(t < 300 * dt for t in times) and any(t >= 300 * dt for t in times)
+    assert any(b["intact"] for b in plain["bonds"])
+    assert _same_bond_records(plain, resumed)
+    for key in ("pos", "velocity", "angular_velocity", "rotation", "force", "moment"):
+        assert _array(plain, "particles", key).tolist() == _array(resumed, "particles", key).tolist(), key
+    assert _array(plain, "bonds", "force_local").tolist() == _array(resumed, "bonds", "force_local").tolist()
+    assert np.array_equal(np.array(plain["_timeseries"].rows, dtype=float),
+                          np.array(resumed["_timeseries"].rows, dtype=float), equal_nan=True)  # row 0: nan
+
+
+def test_breaking_cluster_matches_reference():
+    """Breakage and Hertz-Mindlin contacts: the same bonds fail in the same step, in the same mode,
+    with the same strengths (to 1e-14: last-bit differences of log/cos); trajectories to 1e-10 relative (measured 2e-13); contact energy
+    to 1e-8 relative; the dissipated energy (energy balance with contacts) to 5 % (measured 2.6 %)."""
+    scene = scene_from_dict(breaking_cluster_data())
+    ref, yade = reference.run(scene), yade_engine.run(scene)
+    # strengths: the same generator; numpy's and libm's log/cos may differ in the last bit
+    np.testing.assert_allclose(_array(yade, "bonds", "strength"), _array(ref, "bonds", "strength"), rtol=1e-14)
+    assert [(b["intact"], b["failure"], b["failure_time"]) for b in ref["bonds"]] == \
+           [(b["intact"], b["failure"], b["failure_time"]) for b in yade["bonds"]]
+    for key in ("pos", "velocity"):
+        a, b = _array(ref, "particles", key), _array(yade, "particles", key)
+        assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max(), key
+    assert yade["energy"]["contact"] == pytest.approx(ref["energy"]["contact"], rel=1e-8)
+    assert yade["energy"]["dissipated"] == pytest.approx(ref["energy"]["dissipated"], rel=5e-2)
+    assert yade["yade_engines"][:3] == ["ForceResetter", "InsertionSortCollider", "Bo1_Sphere_Aabb"]
+
+
+def test_bad_parameters_fail_before_the_first_step(tmp_path):
+    """Bad input is refused before yade starts, by the harness's own checks (same SceneError as
+    the reference); a value the harness schema lets through but the engines cannot hold
+    (simulation.seed >= 2^64) is refused by the schema too. The C++ core checks only a
+    subset of the scene schema, so no scene value reaches the plugin's checks; a job written by
+    hand with bond.young = 0 (or -1, which the plugin would read as "use the particles'
+    young") shows that the plugin's refusal is reported by the scene key."""
+    data = chain_data()
+    data["bond"]["young"] = -1.0
+    with pytest.raises(SceneError, match=r"bond\.young"):
+        scene_from_dict(data)
+    data = chain_data(simulation={"dt": 1.0})
+    scene = scene_from_dict(data)
+    with pytest.raises(SceneError, match=r"simulation\.dt") as from_yade:
+        yade_engine.run(scene, out=tmp_path / "dt")
+    with pytest.raises(SceneError) as from_reference:
+        reference.prepare(scene)
+    assert str(from_yade.value) == str(from_reference.value)
+    assert not (tmp_path / "dt").exists()  # nothing was started or written
+    with pytest.raises(SceneError, match=r"simulation\.seed"):  # the schema bounds it to 64 bits
+        scene_from_dict(chain_data(simulation={"seed": 2 ** 64}))
+    # the plugin's own refusal (the runner builds TimoshenkoBondMat first, before any step)
+    scene = scene_from_dict(chain_data())
+    prep = yade_engine.prepare(scene)
+    job = yade_engine._job(scene, prep)
+    job["bond"]["young"] = 0.0  # refused by the core's check
+    with pytest.raises(RuntimeError, match=r"bond\.young") as err:
+        yade_engine.run_job(job, tmp_path / "core")
+    assert "must be > 0" in str(err.value)
+    assert not (tmp_path / "core" / "timeseries.csv").exists()
+    # a negative bondYoung means "use the particles' young" to the plugin: the runner refuses it
+    job["bond"]["young"] = -1.0
+    with pytest.raises(RuntimeError, match=r"bond\.young") as err:
+        yade_engine.run_job(job, tmp_path / "negative")
+    assert "must not be negative" in str(err.value)
+
+
+def test_divergence_raises_numerical_error(tmp_path):
+    """A step 30 times above the critical one (written into the job by hand, the harness refuses
+    it): the runner writes status "diverged" and exits non-zero; yade_engine raises NumericalError."""
+    scene = scene_from_dict(chain_data(steps=3000))
+    prep = yade_engine.prepare(scene)
+    job = yade_engine._job(scene, prep)
+    job["dt"] = 30 * prep.dt
+    with pytest.raises(NumericalError):
+        yade_engine.run_job(job, tmp_path)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == "diverged" and summary["engine"] == "yade"
+
+
+def test_output_files_have_the_reference_layout(tmp_path):
+    """summary.json keys and timeseries.csv header/rows as the reference writes them."""
+    scene = scene_from_dict(chain_data(steps=120))
+    reference.run(scene, out=tmp_path / "ref")
+    yade_engine.run(scene, out=tmp_path / "yade")
+    ref = json.loads((tmp_path / "ref" / "summary.json").read_text())
+    yade = json.loads((tmp_path / "yade" / "summary.json").read_text())
+    assert set(yade) - set(ref) == {"yade_engines", "yade_threads"} and set(ref) <= set(yade)
+    assert set(yade["particles"][0]) == set(ref["particles"][0])
+    assert set(yade["bonds"][0]) == set(ref["bonds"][0])
+    assert set(yade["energy"]) == set(ref["energy"])
+    ref_csv = (tmp_path / "ref" / "timeseries.csv").read_text().splitlines()
+    yade_csv = (tmp_path / "yade" / "timeseries.csv").read_text().splitlines()
+    assert yade_csv[0] == ref_csv[0]
+    assert [r.split(",")[0] for r in yade_csv] == [r.split(",")[0] for r in ref_csv]  # rows 0, 50, 100, 120
+
+
+def test_contacts_off_means_no_contact_forces_after_breakage():
+    """The breaking cluster with contacts = "off": no collider, and broken bonds apply nothing
+    (law.contacts = False; by default the plugin turns a broken bond into a Hertz-Mindlin
+    contact). Same trajectory as the reference to 1e-10 relative (measured 2e-15), and the
+    dissipated energy is the strain energy released at breakage, exact: 1e-12 relative."""
+    data = breaking_cluster_data()
+    data["simulation"]["contacts"] = "off"
+    scene = scene_from_dict(data)
+    ref, yade = reference.run(scene), yade_engine.run(scene)
+    assert not yade["active_effects"]["contacts"] and "InsertionSortCollider" not in yade["yade_engines"]
+    a, b = _array(ref, "particles", "pos"), _array(yade, "particles", "pos")
+    assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max()
+    assert sum(not x["intact"] for x in yade["bonds"]) == sum(not x["intact"] for x in ref["bonds"]) > 0
+    assert yade["energy"]["dissipated"] == pytest.approx(ref["energy"]["dissipated"], rel=1e-12)
+    assert yade["energy"]["contact"] == 0.0
+
+
+def test_missing_plugin_is_engine_unavailable(monkeypatch, tmp_path):
+    """Without the installed plugin library prepare() raises EngineUnavailable saying how to build."""
+    from tbbm.engines import EngineUnavailable
+
+    monkeypatch.setattr(yade_engine, "PLUGIN_LIB", tmp_path / "libtbbm_yade.so")
+    with pytest.raises(EngineUnavailable, match=r"make -C yade_plugin"):
+        yade_engine.prepare(scene_from_dict(chain_data()))

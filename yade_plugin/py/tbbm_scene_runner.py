@@ -1,0 +1,422 @@
+# encoding: utf-8
+"""Run a harness scene (python/tbbm) in YADE with the TBBM plugin; started by tbbm.yade_engine as
+
+    yade_plugin/tbbm-yade [-jN] yade_plugin/py/tbbm_scene_runner.py JOB.json OUTDIR
+
+JOB.json is written by tbbm.yade_engine.run: the scene's arrays (pos, radius, mass, inertia,
+blocked 'xyzXYZ' strings, velocity, angular_velocity, force, moment, load_until), its tables
+(simulation, bond, material, output) and what the harness decided before the run: the bonded
+pairs (explicit or by eta, i < j), dt, steps, active effects and critical time steps. This script
+builds only what the effects call for, runs, and writes OUTDIR/summary.json and
+OUTDIR/timeseries.csv with the keys, columns and row cadence of the reference engine
+(tbbm/reference/engine.py): row 0 at the start, then every output.every steps and at the last
+step; stop early with status "static" when static_tolerance is met. A non-finite value: a summary
+with status "diverged", exit status 4.
+
+Scene -> YADE (body id = particle index):
+  particle        utils.sphere(pos, radius) with state.mass, state.inertia = (I, I, I),
+                  blockedDOFs, vel, angVel; one TimoshenkoBondMat for all
+  bonds           utils.createInteraction(i, j) for exactly the harness's pairs before the first
+                  step (the Ip2 bonds them), then ip2.setBonds = False; the material's
+                  contactRadiusMultiplier is raised to cover every given pair (it only decides
+                  whether the Ip2 bonds a pair)
+  contacts        InsertionSortCollider([Bo1_Sphere_Aabb]) only when contacts are active;
+                  otherwise no collider and law.contacts = False (broken bonds apply nothing)
+  external loads  O.forces.setPermF / setPermT until load_until (reapplied after O.load)
+  damping         NewtonIntegrator(damping=alpha), set to 0 before the first step with
+                  t = k dt >= damping_until; gravity = g with dampGravity=False (not damped)
+Between output rows the step loop is O.run(n, True) (O.step() for short chunks: O.run has a
+fixed ~40 ms wait overhead); all bookkeeping happens in Python at the rows only.
+
+Energies (summary["energy"], timeseries): kinetic exact; bond = sum of the intact bonds' energy
+(the core's, from F); contact = (8/15) E* sqrt(R*) delta^2.5 + S_t |s|^2 / 2 over active
+contacts (the reference's formula from the plugin's overlap and shear spring); external_work
+from the leap-frog identity sum_n v_mid dt = (x_N - x_0) - dt (v_N - v_0) / 2 for forces and
+gravity (exact to round-off), and with the rotation vector for moments (exact for a fixed
+rotation axis, approximate otherwise). dissipated: without damping and contacts the energy
+released by broken bonds (exact, from F at failure); otherwise the energy balance
+W_ext + K_0 - K - U_bond - U_contact (damping, contact dissipation and released bond energy;
+it also holds the leap-frog energy error, ~1e-6 of the work in the beam, ~1e-3 of the kinetic
+energy with contacts in the tests). Limitation: a blocked particle that moves (prescribed
+velocity) does work through its constraint; the balance counts that work as dissipated.
+"""
+from __future__ import print_function
+
+import json
+import math
+import os
+import sys
+import time as wallclock
+from pathlib import Path
+
+import numpy as np
+
+_here = os.path.dirname(os.path.abspath(globals().get('__file__', sys.argv[0])))
+sys.path.insert(0, os.path.normpath(os.path.join(_here, '..', '..', 'python')))
+from tbbm.output import TimeSeries, rotation_vector, write_summary  # noqa: E402
+
+from yade import utils  # noqa: E402
+
+if len(sys.argv) < 3:
+	print('usage: tbbm-yade tbbm_scene_runner.py JOB.json OUTDIR', file=sys.stderr)
+	os._exit(2)
+
+job_path, outdir = sys.argv[1], sys.argv[2]
+with open(job_path) as f:
+	job = json.load(f)
+os.makedirs(outdir, exist_ok=True)
+
+sim, bondp, mat, output = job['simulation'], job['bond'], job['material'], job['output']
+effects = job['effects']
+dt, steps = float(job['dt']), int(job['steps'])
+n = len(job['radius'])
+pos0 = np.array(job['pos'], dtype=float).reshape(-1, 3)
+vel0 = np.array(job['velocity'], dtype=float).reshape(-1, 3)
+angvel0 = np.array(job['angular_velocity'], dtype=float).reshape(-1, 3)
+mass = np.array(job['mass'], dtype=float)
+inertia = np.array(job['inertia'], dtype=float)
+radius = np.array(job['radius'], dtype=float)
+f_ext = np.array(job['force'], dtype=float).reshape(-1, 3)
+m_ext = np.array(job['moment'], dtype=float).reshape(-1, 3)
+load_until = np.array(job['load_until'], dtype=float)
+blocked = list(job['blocked'])
+free_t = np.array([[c not in b for c in 'xyz'] for b in blocked], dtype=bool).reshape(-1, 3)
+gravity = np.array(sim['gravity'], dtype=float)
+pairs = [tuple(p) for p in job['pairs']]
+tracked = list(output['track'])
+every = int(output['every'])
+save_at = job.get('save_at')
+
+
+def first_iter_at(until):
+	"""Smallest iteration k with k*dt >= until (the reference tests t = (step-1)*dt < until)."""
+	if not math.isfinite(until):
+		return None
+	k = max(0, int(math.floor(until / dt)) - 2)
+	while k * dt < until:
+		k += 1
+	return k
+
+
+def fail(msg, status=5):
+	print('tbbm_scene_runner: ' + msg, file=sys.stderr)
+	sys.stderr.flush()
+	sys.stdout.flush()
+	os._exit(status)
+
+
+# ------------------------------------------------------------------ material
+seed = int(sim['seed'])
+if seed >= 2**63:  # the plugin stores a signed long and casts it to uint64: same bits
+	seed -= 2**64
+eta = float(bondp['contact_radius_multiplier'])
+for (i, j) in pairs:  # the Ip2 bonds only within eta (r_i + r_j): cover every pair the harness chose
+	eta = max(eta, float(np.linalg.norm(pos0[j] - pos0[i])) / (radius[i] + radius[j]) * (1.0 + 1e-9))
+cov_c, cov_t, cov_s = bondp['strength_cov']
+# the plugin reads a negative bondYoung / bondPoisson as "use the particles' value": never pass one
+for key, attr in (('young', 'bondYoung (or young)'), ('poisson', 'bondPoisson (or poisson)')):
+	if bondp[key] < 0:
+		fail('parameter rejected by the plugin: TimoshenkoBondMat.%s: bond.%s = %r: must not be negative (the plugin '
+		     'would read it as the particle value)' % (attr, key, bondp[key]))
+try:
+	material = TimoshenkoBondMat(young=mat['young'], poisson=mat['poisson'], density=mat['density'],
+	                             frictionAngle=math.atan(mat['friction']), bondYoung=bondp['young'],
+	                             bondPoisson=bondp['poisson'], shearFormFactor=bondp['shear_form_factor'],
+	                             bondRadius=bondp['radius'], radiusMultiplier=bondp['radius_multiplier'],
+	                             contactRadiusMultiplier=float(eta), tensileStrength=bondp['tensile_strength'],
+	                             compressiveStrength=bondp['compressive_strength'], shearStrength=bondp['shear_strength'],
+	                             covTensile=cov_t, covCompressive=cov_c, covShear=cov_s, seed=seed,
+	                             frameRule=str(bondp['frame_rule']), rollingFriction=mat['rolling_friction'],
+	                             restitution=mat['restitution'], label='tbbm')
+except (ValueError, RuntimeError, OverflowError, TypeError) as err:
+	fail('parameter rejected by the plugin: %s' % err)
+O.materials.append(material)
+
+# ------------------------------------------------------------------ bodies
+for k in range(n):
+	b = utils.sphere(tuple(pos0[k]), float(radius[k]), material=material)
+	b.state.mass = float(mass[k])
+	b.state.inertia = Vector3(float(inertia[k]), float(inertia[k]), float(inertia[k]))
+	O.bodies.append(b)
+	b.state.blockedDOFs = blocked[k]
+	b.state.vel = Vector3(*vel0[k])
+	b.state.angVel = Vector3(*angvel0[k])
+
+# ------------------------------------------------------------------ engines
+ip2 = Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys(label='ip2')
+law = Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam(label='law', contacts=bool(effects['contacts']))
+alpha = float(sim['damping']) if effects['damping'] else 0.0
+damping_off_iter = first_iter_at(float(sim['damping_until'])) if alpha > 0 else None
+newton = NewtonIntegrator(damping=alpha if damping_off_iter != 0 else 0.0, gravity=Vector3(*gravity),
+                          dampGravity=False, label='newton')
+engines = [ForceResetter()]
+if effects['contacts']:
+	engines.append(InsertionSortCollider([Bo1_Sphere_Aabb()]))
+engines += [InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [ip2], [law]), newton]
+O.engines = engines
+O.dt = dt
+for (i, j) in pairs:
+	utils.createInteraction(i, j)
+ip2.setBonds = False  # the collider's first pairs are contacts, never bonds
+made = sum(1 for I in O.interactions if I.isReal and I.phys.isBonded)
+if made != len(pairs):
+	fail('%d of %d bonds were created' % (made, len(pairs)))
+
+# ------------------------------------------------------------------ external loads
+
+
+def apply_loads(it):
+	"""Permanent forces for the particles loaded in the step that starts at iteration it."""
+	for k in range(n):
+		on = it * dt < load_until[k]
+		if f_ext[k].any():
+			O.forces.setPermF(k, Vector3(*f_ext[k]) if on else Vector3(0, 0, 0))
+		if m_ext[k].any():
+			O.forces.setPermT(k, Vector3(*m_ext[k]) if on else Vector3(0, 0, 0))
+
+
+apply_loads(0)
+load_off = {}  # iteration -> particles whose load stops before that step
+if effects['external_loads']:
+	for k in range(n):
+		if f_ext[k].any() or m_ext[k].any():
+			it = first_iter_at(float(load_until[k]))
+			if it is not None and it > 0:
+				load_off.setdefault(it, []).append(k)
+# load phase end states (x, v, rotation, w) of each loaded particle, for the external work
+load_end = {}
+for k in range(n):
+	if (f_ext[k].any() or m_ext[k].any()) and not (0 < load_until[k]):
+		load_end[k] = (pos0[k].copy(), vel0[k].copy(), np.zeros(3), angvel0[k].copy())
+
+# ------------------------------------------------------------------ bookkeeping
+bond_ids = [(min(i, j), max(i, j)) for (i, j) in pairs]
+e_star = 1.0 / (2.0 * (1.0 - mat['poisson']**2) / mat['young'])
+g_star = 1.0 / (2.0 * 2.0 * (2.0 - mat['poisson']) * (1.0 + mat['poisson']) / mat['young'])
+kinetic0 = 0.5 * float(np.sum(mass * np.sum(vel0 * vel0, axis=1)) + np.sum(inertia * np.sum(angvel0 * angvel0, axis=1)))
+state = {'break_energy': 0.0, 'broken_seen': set()}
+
+
+def bond_energy_of(F, K):
+	"""Elastic energy of a bond from its local end forces (docs/bond-algorithm.md 2.7)."""
+	K1, K4, K5, K6 = K[0], K[3], K[4], K[5]
+	det = K5**2 - K6**2
+
+	def plane(ma, mb):
+		return (K5 * (ma**2 + mb**2) - 2.0 * K6 * ma * mb) / (2.0 * det)
+
+	return F[6]**2 / (2.0 * K1) + F[9]**2 / (2.0 * K4) + plane(F[4], F[10]) + plane(F[5], F[11])
+
+
+def bodies_state():
+	p = np.array([tuple(O.bodies[k].state.pos) for k in range(n)], dtype=float).reshape(-1, 3)
+	v = np.array([tuple(O.bodies[k].state.vel) for k in range(n)], dtype=float).reshape(-1, 3)
+	w = np.array([tuple(O.bodies[k].state.angVel) for k in range(n)], dtype=float).reshape(-1, 3)
+	q = np.array([(o[3], o[0], o[1], o[2]) for o in (O.bodies[k].state.ori for k in range(n))], dtype=float).reshape(-1, 4)
+	return p, v, w, q
+
+
+def interactions_scan():
+	"""Bond energy, contact energy, force scale (sum, count) and newly broken bonds' energy."""
+	u_bond = u_contact = scale_sum = 0.0
+	scale_count = broken = 0
+	for I in O.interactions:
+		if not I.isReal:
+			continue
+		ph = I.phys
+		if ph.isBonded and ph.intact:
+			u_bond += ph.bondEnergy
+			F = ph.localForces
+			scale_sum += math.sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2])
+			scale_count += 1
+			continue
+		if ph.isBonded:
+			broken += 1
+			key = (I.id1, I.id2)
+			if key not in state['broken_seen']:
+				state['broken_seen'].add(key)
+				state['break_energy'] += bond_energy_of(ph.localForces, ph.stiffness)
+		if ph.inContact:
+			i, j = I.id1, I.id2
+			r_star = radius[i] * radius[j] / (radius[i] + radius[j])
+			delta = ph.contactOverlap
+			s = ph.contactState
+			s_t = 8.0 * g_star * math.sqrt(r_star * delta)
+			u_contact += (8.0 / 15.0) * e_star * math.sqrt(r_star) * delta**2.5 + 0.5 * s_t * (s[0]**2 + s[1]**2 + s[2]**2)
+			fc = ph.normalForce + ph.shearForce
+			scale_sum += fc.norm()
+			scale_count += 1
+	return u_bond, u_contact, scale_sum, scale_count, broken
+
+
+def external_work(it, p, v, w, q):
+	work = 0.0
+	for k in range(n):
+		if not (f_ext[k].any() or m_ext[k].any()):
+			continue
+		if k in load_end:
+			x1, v1, th1, w1 = load_end[k]
+		else:
+			x1, v1, th1, w1 = p[k], v[k], rotation_vector(q[k:k + 1])[0], w[k]
+		work += float(np.dot(f_ext[k], (x1 - pos0[k]) - 0.5 * dt * (v1 - vel0[k])))
+		work += float(np.dot(m_ext[k], th1 - 0.5 * dt * (w1 - angvel0[k])))
+	if effects['gravity']:
+		work += float(np.sum(mass[:, None] * gravity * ((p - pos0) - 0.5 * dt * (v - vel0))))
+	return work
+
+
+def energies(it):
+	p, v, w, q = bodies_state()
+	u_bond, u_contact, scale_sum, scale_count, broken = interactions_scan()
+	kinetic = 0.5 * float(np.sum(mass * np.sum(v * v, axis=1)) + np.sum(inertia * np.sum(w * w, axis=1)))
+	w_ext = external_work(it, p, v, w, q)
+	# damping, contact dissipation and released bond energy from the energy balance (it also holds
+	# the leap-frog energy error, ~1e-6 of the work here); YADE's own damping tracker counts blocked
+	# components too, which never feel their damped force
+	if effects['contacts'] or alpha > 0:
+		dissipated = w_ext + kinetic0 - kinetic - u_bond - u_contact
+	else:  # nothing dissipates but breakage: its energy exactly, no integrator error
+		dissipated = state['break_energy']
+	return dict(p=p, v=v, w=w, q=q, kinetic=kinetic, u_bond=u_bond, u_contact=u_contact, scale_sum=scale_sum,
+	            scale_count=scale_count, broken=broken, w_ext=w_ext, dissipated=dissipated)
+
+
+def unbalanced(scale_sum, scale_count, it):
+	movable = free_t.any(axis=1)
+	if scale_count == 0 or not movable.any():
+		return 0.0
+	# the external loads of the last step (it - 1) count in the scale
+	t_last = (it - 1) * dt
+	for k in range(n):
+		if t_last < load_until[k] and f_ext[k].any():
+			scale_sum += float(np.linalg.norm(f_ext[k]))
+			scale_count += 1
+	net = np.array([tuple(O.forces.f(k)) for k in range(n)], dtype=float).reshape(-1, 3) + mass[:, None] * gravity
+	residual = net * free_t
+	mean_net = float(np.mean(np.sqrt(np.sum(residual * residual, axis=1))[movable]))
+	return mean_net / max(scale_sum / scale_count, 1e-300)
+
+
+series = TimeSeries(Path(outdir) / 'timeseries.csv', tracked)
+status = 'completed'
+last = None
+
+
+def row(it, first=False):
+	"""Append the output row of iteration it (forces of its last step are in O.forces); return unbalanced."""
+	global last
+	e = energies(it)
+	ub = math.nan if first else unbalanced(e['scale_sum'], e['scale_count'], it)
+	values = [it, it * dt, e['kinetic'], e['u_bond'], e['u_contact'], e['dissipated'], e['w_ext'], e['broken'], ub]
+	values += [float(e['p'][k, c]) for k in tracked for c in range(3)]
+	last = e
+	if not all(math.isfinite(x) for x in values[:8]):
+		raise FloatingPointError('non-finite value at step %d (time %.6g s)' % (it, it * dt))
+	series.append(values)
+	return ub
+
+
+def run_to(target):
+	nrun = target - O.iter
+	if nrun <= 0:
+		return
+	if nrun < 20000:
+		for _ in range(nrun):
+			O.step()
+	else:
+		O.run(nrun, True)
+	if O.iter != target:
+		fail('yade stopped at iteration %d instead of %d (see the messages above)' % (O.iter, target))
+
+
+start = wallclock.perf_counter()
+try:
+	row(0, first=True)
+	events = set(load_off)
+	if damping_off_iter is not None and 0 < damping_off_iter < steps:
+		events.add(damping_off_iter)
+	if save_at is not None and 0 < int(save_at) < steps:
+		events.add(int(save_at))
+	while O.iter < steps:
+		nxt = min([steps, (O.iter // every + 1) * every] + [e for e in events if e > O.iter])
+		run_to(nxt)
+		it = O.iter
+		if it % every == 0 or it == steps:
+			ub = row(it)
+			if 0 < sim['static_tolerance'] and ub < sim['static_tolerance']:
+				status = 'static'
+				break
+		if it == damping_off_iter:
+			newton.damping = 0.0
+		for k in load_off.get(it, []):
+			p, v, w, q = bodies_state()
+			load_end[k] = (p[k].copy(), v[k].copy(), rotation_vector(q[k:k + 1])[0], w[k].copy())
+		if it in load_off:
+			apply_loads(it)
+		if save_at is not None and it == int(save_at):
+			saved = os.path.join(outdir, 'saved.yade.gz')
+			O.save(saved)
+			O.load(saved)
+			newton = [e for e in O.engines if isinstance(e, NewtonIntegrator)][0]
+			apply_loads(it)  # the force container (permanent forces) is not saved
+except FloatingPointError as err:
+	series.close()
+	write_summary(Path(outdir) / 'summary.json', {'engine': 'yade', 'status': 'diverged', 'error': str(err), 'dt': dt,
+	                                                     'steps': int(O.iter), 'active_effects': effects})
+	print('tbbm_scene_runner: ' + str(err), file=sys.stderr)
+	sys.stderr.flush()
+	os._exit(4)
+wall = wallclock.perf_counter() - start
+series.close()
+it = int(O.iter)
+p, v, w, q = last['p'], last['v'], last['w'], last['q']
+rot = rotation_vector(q)
+particles = []
+for k in range(n):
+	particles.append({'pos': p[k].tolist(), 'rotation': rot[k].tolist(), 'velocity': v[k].tolist(), 'angular_velocity': w[k].tolist(),
+	                  'force': list(O.forces.f(k)), 'moment': list(O.forces.t(k))})
+bonds = []
+for (a, b) in bond_ids:
+	ph = O.interactions[a, b].phys
+	mode = ph.failureModeName
+	intact = bool(ph.intact)
+	bonds.append({'i': a, 'j': b, 'intact': intact, 'failure': None if intact else mode,
+	              'failure_time': None if intact else ph.failureIter * dt,
+	              'failure_pos': None if intact else list(ph.failurePosition),
+	              'force_local': list(ph.localForces), 'stress': [ph.sigmaT, ph.sigmaC, ph.tau],
+	              'strength': [ph.tensileStrength, ph.compressiveStrength, ph.shearStrength],
+	              'energy': float(ph.bondEnergy) if intact else 0.0, 'length0': float(ph.length0)})
+
+
+def class_names(engs):
+	names = []
+	for e in engs:
+		names.append(e.__class__.__name__)
+		if isinstance(e, InteractionLoop):
+			names += [f.__class__.__name__ for f in e.geomDispatcher.functors]
+			names += [f.__class__.__name__ for f in e.physDispatcher.functors]
+			names += [f.__class__.__name__ for f in e.lawDispatcher.functors]
+		elif isinstance(e, InsertionSortCollider):
+			names += [f.__class__.__name__ for f in e.boundDispatcher.functors]
+	return names
+
+
+summary = {
+        'engine': 'yade',
+        'scene': job.get('source', ''),
+        'status': status,
+        'steps': it,
+        'dt': dt,
+        'time': it * dt,
+        'wall_seconds': wall,
+        'active_effects': effects,
+        'critical_time_steps': job.get('critical_time_steps', {}),
+        'particles': particles,
+        'bonds': bonds,
+        'energy': {'kinetic': series.rows[-1][2], 'bond': series.rows[-1][3], 'contact': series.rows[-1][4],
+                   'dissipated': series.rows[-1][5], 'external_work': series.rows[-1][6]},
+        'yade_engines': class_names(O.engines),
+        'yade_threads': int(O.numThreads),
+}
+write_summary(Path(outdir) / 'summary.json', summary)
+sys.stdout.flush()
