@@ -1,7 +1,7 @@
 # Timoshenko Beam Bond Model: set-up, main job and tests.
 #
-#   make demo    install what is missing, build the C++ core and the YADE plugin, run the
-#                paper's verification cases on every engine, print result / theory / paper
+#   make demo    install what is missing, build the C++ core, the YADE plugin and the LIGGGHTS
+#                style, run the paper's verification cases on every engine, print a table
 #   make test    the same set-up, then the C++ core tests and the pytest suite
 #   make setup   only the Python side: Debian packages and the .venv with `tbbm`
 #
@@ -13,7 +13,7 @@ PY_PKGS := python3-venv python3-numpy python3-scipy python3-pandas python3-matpl
 VENV    := .venv
 ENSURE  := yade_plugin/scripts/ensure-deps.sh
 
-.PHONY: setup core yade demo test test-python clean
+.PHONY: setup core yade liggghts demo test test-python clean
 setup: $(VENV)/bin/tbbm
 
 $(VENV)/bin/tbbm: pyproject.toml
@@ -32,11 +32,15 @@ yade: core
 	@echo "== yade: plugin for Debian's yade (yade_plugin/; first build about 2 minutes)"
 	@$(MAKE) --no-print-directory -C yade_plugin
 
-demo: setup yade
-	@echo "== demo: verification cases (beam static and vibration, single bonds) on each engine"
-	@$(VENV)/bin/tbbm demo --engines reference yade
+liggghts: core
+	@echo "== liggghts: fix bond/timoshenko and the launcher for Debian's LIGGGHTS (liggghts_style/)"
+	@$(MAKE) --no-print-directory -C liggghts_style
 
-test: setup yade
+demo: setup yade liggghts
+	@echo "== demo: verification cases (beam static and vibration, single bonds) on each engine"
+	@$(VENV)/bin/tbbm demo --engines reference yade liggghts
+
+test: setup yade liggghts
 	@echo "== test: C++ core"
 	@$(MAKE) --no-print-directory -C core test
 	@echo "== test: pytest"
@@ -46,4 +50,4 @@ test-python: setup
 	@$(VENV)/bin/python -m pytest -q -m "not yade"
 
 clean:
-	rm -rf $(VENV) build core/build yade_plugin/build
+	rm -rf $(VENV) build core/build yade_plugin/build liggghts_style/build

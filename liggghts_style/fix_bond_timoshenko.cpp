@@ -1,0 +1,771 @@
+/* fix bond/timoshenko: see fix_bond_timoshenko.h and doc/fix_bond_timoshenko.md.
+
+   Where the bond state lives: every bond is stored twice, once in the per-atom table of each of
+   its two atoms (record: partner tag, the core's 40 properties, failure time, failure position).
+   The rank that owns an atom evaluates all of that atom's bonds with the partner as a local or
+   ghost atom and applies only its own atom's force and torque. The core evaluates a bond in
+   canonical order (smaller tag first) whatever order it is passed, so both copies see identical
+   inputs (ghost x, v, omega are exact copies with `communicate single vel yes`) and stay
+   bit-identical: no reverse communication is needed and the result does not depend on newton
+   or on the processor split. Output counts each bond once, from its smaller-tag atom. */
+
+#include "fix_bond_timoshenko.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include "atom.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "force.h"
+#include "memory.h"
+#include "modify.h"
+#include "update.h"
+
+using namespace LAMMPS_NS;
+using namespace FixConst;
+using tbbm::TimoshenkoBeamBond;
+
+namespace {
+
+const int NLOCALCOLS = 28;   // i j intact failure failure_time fpos(3) F(12) stress(3) strength(3) energy length0
+const char *MODE[] = {"none", "tensile", "compressive", "shear"};
+
+// keyword of this fix for a key of the core's ParameterError
+std::string keyword_of(const std::string &key) {
+  std::string k = key.compare(0, 5, "bond.") == 0 ? key.substr(5) : key;
+  if (k.compare(0, 4, "cov_") == 0) return "cov";
+  if (k == "frame_rule") return "frame";
+  return k;
+}
+
+inline tbbm::Vec3 v3(const double *p) { return tbbm::Vec3{p[0], p[1], p[2]}; }
+
+}  // namespace
+
+/* ---------------------------------------------------------------------- */
+
+FixBondTimoshenko::FixBondTimoshenko(LAMMPS *lmp, int narg, char **arg)
+    : Fix(lmp, narg, arg), maxb_(16), width_(0), tab_(NULL), created_(0), longest_(0.0),
+      released_(0.0), every_(0), nvec_(10), nlocal_rows_(0), maxlocal_(0), id_offset_(0),
+      scale_sum_(0.0), scale_count_(0) {
+  for (int k = 0; k < 12; k++) vec_[k] = 0.0;
+  params_.young = NAN;
+  params_.poisson = NAN;
+  parse(narg, arg);
+  try {
+    bond_.setup(params_);
+  } catch (const tbbm::ParameterError &e) {
+    illegal(keyword_of(e.key()) + " " + e.value() + " (" + e.what() + ")");
+  }
+
+  restart_global = 1;
+  restart_peratom = 1;
+  scalar_flag = 1;
+  extscalar = 1;
+  vector_flag = 1;
+  size_vector = nvec_;
+  extvector = 1;
+  global_freq = 1;
+  local_flag = 1;
+  size_local_rows = 0;
+  size_local_cols = NLOCALCOLS;
+  local_freq = 1;
+  array_local = NULL;
+  nevery = 1;
+
+  width_ = 1 + maxb_ * REC;
+  comm->maxexchange_fix += width_;
+  grow_arrays(atom->nmax);
+  atom->add_callback(0);
+  atom->add_callback(1);
+  for (int i = 0; i < atom->nlocal; i++) tab_[i][0] = 0.0;
+}
+
+FixBondTimoshenko::~FixBondTimoshenko() {
+  atom->delete_callback(id, 0);
+  atom->delete_callback(id, 1);
+  memory->destroy(tab_);
+  memory->destroy(array_local);
+  bond_.stopping();
+}
+
+int FixBondTimoshenko::setmask() {
+  int mask = 0;
+  mask |= POST_FORCE;
+  mask |= END_OF_STEP;
+  return mask;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixBondTimoshenko::illegal(const std::string &what) {
+  std::string msg = "Illegal fix bond/timoshenko command: " + what;
+  error->all(FLERR, msg.c_str());
+  throw std::runtime_error(msg);  // not reached: error->all exits
+}
+
+namespace {
+bool parse_double(const char *s, bool allow_inf, double &out) {
+  if (allow_inf && (strcmp(s, "inf") == 0 || strcmp(s, "INF") == 0 || strcmp(s, "infinity") == 0)) {
+    out = INFINITY;
+    return true;
+  }
+  char *end = NULL;
+  errno = 0;
+  out = strtod(s, &end);
+  if (end == s || *end != '\0' || errno == ERANGE) return false;
+  if (!std::isfinite(out)) return false;
+  return true;
+}
+bool parse_int(const char *s, long long &out) {
+  char *end = NULL;
+  errno = 0;
+  out = strtoll(s, &end, 10);
+  return !(end == s || *end != '\0' || errno == ERANGE);
+}
+}  // namespace
+
+void FixBondTimoshenko::parse(int narg, char **arg) {
+  bool have_young = false, have_poisson = false;
+  int iarg = 3;
+  auto need = [&](int n) {
+    if (iarg + n >= narg)
+      illegal(std::string(arg[iarg]) + " needs " + std::to_string(n) + " value" + (n > 1 ? "s" : ""));
+  };
+  auto number = [&](const char *key, const char *text, bool allow_inf) {
+    double v;
+    if (!parse_double(text, allow_inf, v))
+      illegal(std::string(key) + " " + text + " is not a" + (allow_inf ? " number or inf" : " finite number"));
+    return v;
+  };
+  while (iarg < narg) {
+    const char *key = arg[iarg];
+    std::string k(key);
+    if (k == "young" || k == "poisson" || k == "shear_form_factor" || k == "radius" ||
+        k == "radius_multiplier" || k == "contact_radius_multiplier") {
+      need(1);
+      double v = number(key, arg[iarg + 1], false);
+      if (k == "young") { params_.young = v; have_young = true; }
+      else if (k == "poisson") { params_.poisson = v; have_poisson = true; }
+      else if (k == "shear_form_factor") params_.shear_form_factor = v;
+      else if (k == "radius") params_.radius = v;
+      else if (k == "radius_multiplier") params_.radius_multiplier = v;
+      else params_.contact_radius_multiplier = v;
+      iarg += 2;
+    } else if (k == "tensile_strength" || k == "compressive_strength" || k == "shear_strength") {
+      need(1);
+      double v = number(key, arg[iarg + 1], true);
+      if (k == "tensile_strength") params_.tensile_strength = v;
+      else if (k == "compressive_strength") params_.compressive_strength = v;
+      else params_.shear_strength = v;
+      iarg += 2;
+    } else if (k == "cov") {
+      need(3);
+      params_.cov_compressive = number(key, arg[iarg + 1], false);
+      params_.cov_tensile = number(key, arg[iarg + 2], false);
+      params_.cov_shear = number(key, arg[iarg + 3], false);
+      iarg += 4;
+    } else if (k == "seed") {
+      need(1);
+      char *end = NULL;
+      errno = 0;
+      unsigned long long s = strtoull(arg[iarg + 1], &end, 10);
+      if (end == arg[iarg + 1] || *end != '\0' || errno == ERANGE || arg[iarg + 1][0] == '-')
+        illegal(std::string("seed ") + arg[iarg + 1] + " is not a whole number in [0, 2^64)");
+      params_.seed = s;
+      iarg += 2;
+    } else if (k == "frame") {
+      need(1);
+      std::string v(arg[iarg + 1]);
+      if (v == "carried") params_.frame_rule = tbbm::FrameRule::Carried;
+      else if (v == "paper") params_.frame_rule = tbbm::FrameRule::Paper;
+      else illegal("frame " + v + " must be carried or paper");
+      iarg += 2;
+    } else if (k == "pairs") {
+      need(1);
+      pairs_file_ = arg[iarg + 1];
+      iarg += 2;
+    } else if (k == "max_bonds") {
+      need(1);
+      long long n;
+      if (!parse_int(arg[iarg + 1], n) || n < 1 || n > 64)
+        illegal(std::string("max_bonds ") + arg[iarg + 1] + " must be a whole number in [1, 64]");
+      maxb_ = static_cast<int>(n);
+      iarg += 2;
+    } else if (k == "id_offset") {
+      need(1);
+      long long n;
+      if (!parse_int(arg[iarg + 1], n) || n < -1 || n > 1000000000)
+        illegal(std::string("id_offset ") + arg[iarg + 1] + " must be a whole number >= -1");
+      id_offset_ = static_cast<long>(n);
+      iarg += 2;
+    } else if (k == "bond_file") {
+      need(1);
+      bond_file_ = arg[iarg + 1];
+      iarg += 2;
+    } else if (k == "every") {
+      need(1);
+      long long n;
+      if (!parse_int(arg[iarg + 1], n) || n < 0)
+        illegal(std::string("every ") + arg[iarg + 1] + " must be a whole number >= 0");
+      every_ = static_cast<int>(n);
+      iarg += 2;
+    } else {
+      illegal(std::string("unknown keyword ") + key);
+    }
+  }
+  if (!have_young) illegal("young is required");
+  if (!have_poisson) illegal("poisson is required");
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixBondTimoshenko::init() {
+  if (!atom->radius_flag || !atom->rmass_flag || !atom->omega_flag || !atom->torque_flag)
+    error->all(FLERR, "Fix bond/timoshenko requires atom_style sphere (radius, rmass, omega, torque)");
+  if (atom->map_style == 0)
+    error->all(FLERR, "Fix bond/timoshenko requires an atom map: use `atom_modify map array` before the box");
+  if (comm->ghost_velocity == 0)
+    error->all(FLERR, "Fix bond/timoshenko requires ghost velocities: use `communicate single vel yes`");
+  if (!created_) {
+    create_bonds();
+    created_ = 1;
+  }
+  if (!bond_.isRunning()) bond_.starting();
+}
+
+void FixBondTimoshenko::post_run() {
+  bond_.stopping();
+}
+
+double FixBondTimoshenko::extend_cut_ghost() {
+  // granular ghosts reach about half of cutghost (host-codes.md): twice the longest bond
+  double bound = longest_;
+  if (!created_ && pairs_file_.empty()) {
+    double rmax = 0.0;
+    for (int i = 0; i < atom->nlocal; i++) rmax = std::max(rmax, atom->radius[i]);
+    bound = params_.contact_radius_multiplier * 2.0 * rmax;
+  }
+  return 2.0 * bound;
+}
+
+/* ----------------------------------------------------------------------
+   bond creation at the start of the first run, from the positions of all atoms
+   (gathered on every rank, so no ghost cutoff is needed yet)
+------------------------------------------------------------------------- */
+
+void FixBondTimoshenko::create_bonds() {
+  const int nlocal = atom->nlocal;
+  int nprocs = comm->nprocs;
+  std::vector<double> mine(6 * nlocal);
+  for (int i = 0; i < nlocal; i++) {
+    mine[6 * i] = atom->tag[i];
+    for (int c = 0; c < 3; c++) mine[6 * i + 1 + c] = atom->x[i][c];
+    mine[6 * i + 4] = atom->radius[i];
+    mine[6 * i + 5] = atom->rmass[i];
+  }
+  std::vector<int> counts(nprocs), displs(nprocs);
+  int n6 = 6 * nlocal;
+  MPI_Allgather(&n6, 1, MPI_INT, counts.data(), 1, MPI_INT, world);
+  int total = 0;
+  for (int p = 0; p < nprocs; p++) { displs[p] = total; total += counts[p]; }
+  std::vector<double> all(total);
+  MPI_Allgatherv(mine.data(), n6, MPI_DOUBLE, all.data(), counts.data(), displs.data(), MPI_DOUBLE, world);
+  const int natoms = total / 6;
+  int maxtag = 0;
+  for (int k = 0; k < natoms; k++) maxtag = std::max(maxtag, static_cast<int>(all[6 * k]));
+  std::vector<int> where(maxtag + 1, -1);
+  for (int k = 0; k < natoms; k++) where[static_cast<int>(all[6 * k])] = k;
+
+  // partners of each local atom
+  std::vector<std::vector<int> > partners(nlocal);
+  if (!pairs_file_.empty()) {
+    std::vector<int> flat;
+    int nbad = 0;
+    char bad[512] = "";
+    if (comm->me == 0) {
+      std::ifstream in(pairs_file_.c_str());
+      if (!in) {
+        snprintf(bad, sizeof bad, "pairs %s cannot be opened", pairs_file_.c_str());
+        nbad = 1;
+      }
+      std::string line;
+      int lineno = 0;
+      while (!nbad && std::getline(in, line)) {
+        lineno++;
+        size_t hash = line.find('#');
+        if (hash != std::string::npos) line.erase(hash);
+        std::istringstream ls(line);
+        long long a, b;
+        if (!(ls >> a)) continue;
+        std::string rest;
+        if (!(ls >> b) || (ls >> rest)) {
+          snprintf(bad, sizeof bad, "pairs %s line %d: expected two atom IDs", pairs_file_.c_str(), lineno);
+          nbad = 1;
+        } else if (a < 1 || b < 1 || a > maxtag || b > maxtag || where[a] < 0 || where[b] < 0) {
+          snprintf(bad, sizeof bad, "pairs %s line %d: atom ID %lld or %lld does not exist", pairs_file_.c_str(),
+                   lineno, a, b);
+          nbad = 1;
+        } else if (a == b) {
+          snprintf(bad, sizeof bad, "pairs %s line %d: bonds atom %lld to itself", pairs_file_.c_str(), lineno, a);
+          nbad = 1;
+        } else {
+          flat.push_back(static_cast<int>(std::min(a, b)));
+          flat.push_back(static_cast<int>(std::max(a, b)));
+        }
+      }
+    }
+    MPI_Bcast(&nbad, 1, MPI_INT, 0, world);
+    if (nbad) {
+      MPI_Bcast(bad, sizeof bad, MPI_CHAR, 0, world);
+      illegal(bad);
+    }
+    int nflat = static_cast<int>(flat.size());
+    MPI_Bcast(&nflat, 1, MPI_INT, 0, world);
+    flat.resize(nflat);
+    MPI_Bcast(flat.data(), nflat, MPI_INT, 0, world);
+    std::vector<long long> keys;
+    for (int k = 0; k < nflat; k += 2) keys.push_back(static_cast<long long>(flat[k]) * (maxtag + 1) + flat[k + 1]);
+    std::sort(keys.begin(), keys.end());
+    if (std::adjacent_find(keys.begin(), keys.end()) != keys.end())
+      illegal("pairs " + pairs_file_ + " repeats a bond");
+    for (int k = 0; k < nflat; k += 2) {
+      for (int e = 0; e < 2; e++) {
+        int own = flat[k + e], other = flat[k + 1 - e];
+        int i = atom->map(own);
+        if (i >= 0 && i < nlocal) partners[i].push_back(other);
+      }
+    }
+  } else {
+    const double eta = params_.contact_radius_multiplier;
+    for (int i = 0; i < nlocal; i++) {
+      const double *xi = atom->x[i];
+      for (int k = 0; k < natoms; k++) {
+        int t = static_cast<int>(all[6 * k]);
+        if (t == atom->tag[i]) continue;
+        double dx = all[6 * k + 1] - xi[0], dy = all[6 * k + 2] - xi[1], dz = all[6 * k + 3] - xi[2];
+        domain->minimum_image(dx, dy, dz);
+        double reach = eta * (atom->radius[i] + all[6 * k + 4]);
+        if (dx * dx + dy * dy + dz * dz <= reach * reach) partners[i].push_back(t);
+      }
+    }
+  }
+
+  // creation (section 1) on both atoms' copies; order: partners above, then below, ascending
+  double longest = 0.0;
+  int overflow = 0, failed = 0, crossing = 0;
+  std::string why;
+  for (int i = 0; i < nlocal; i++) {
+    tab_[i][0] = 0.0;
+    std::vector<int> &p = partners[i];
+    const int own = atom->tag[i];
+    std::sort(p.begin(), p.end(), [own](int u, int v) {
+      bool au = u > own, av = v > own;
+      if (au != av) return au;
+      return u < v;
+    });
+    if (static_cast<int>(p.size()) > maxb_) { overflow = std::max(overflow, static_cast<int>(p.size())); continue; }
+    for (int t : p) {
+      const int k = where[t];
+      tbbm::ElementData ea, eb;
+      ea.id = own + id_offset_;
+      ea.position = v3(atom->x[i]);
+      ea.radius = atom->radius[i];
+      ea.mass = atom->rmass[i];
+      double d[3] = {all[6 * k + 1] - atom->x[i][0], all[6 * k + 2] - atom->x[i][1], all[6 * k + 3] - atom->x[i][2]};
+      domain->minimum_image(d);
+      eb.id = t + id_offset_;
+      eb.position = tbbm::Vec3{atom->x[i][0] + d[0], atom->x[i][1] + d[1], atom->x[i][2] + d[2]};
+      if (!domain->xperiodic) eb.position[0] = all[6 * k + 1];
+      if (!domain->yperiodic) eb.position[1] = all[6 * k + 2];
+      if (!domain->zperiodic) eb.position[2] = all[6 * k + 3];
+      eb.radius = all[6 * k + 4];
+      eb.mass = all[6 * k + 5];
+      double props[TimoshenkoBeamBond::kPropertySize] = {0};
+      try {
+        // canonical: smaller tag first (the core would swap anyway)
+        if (own < t) bond_.initialiseBond(ea, eb, props);
+        else bond_.initialiseBond(eb, ea, props);
+      } catch (const std::exception &e) {
+        failed = 1;
+        why = std::string("bond ") + std::to_string(std::min(own, t)) + " " + std::to_string(std::max(own, t)) +
+              ": " + e.what();
+        continue;
+      }
+      add_record(i, t, props);
+      const int jt = atom->map(t);
+      if (own < t && !(jt >= 0 && jt < nlocal)) crossing++;  // partner owned by another rank
+      longest = std::max(longest, props[TimoshenkoBeamBond::kLength0]);
+    }
+  }
+  int any;
+  MPI_Allreduce(&overflow, &any, 1, MPI_INT, MPI_MAX, world);
+  if (any) {
+    std::string msg = "max_bonds " + std::to_string(maxb_) + " is too small: an atom has " + std::to_string(any) + " bonds";
+    illegal(msg);
+  }
+  MPI_Allreduce(&failed, &any, 1, MPI_INT, MPI_MAX, world);
+  if (any) {
+    if (failed) error->one(FLERR, ("Fix bond/timoshenko: cannot create " + why).c_str());
+    MPI_Barrier(world);
+    error->all(FLERR, "Fix bond/timoshenko: bond creation failed");
+  }
+  MPI_Allreduce(&longest, &longest_, 1, MPI_DOUBLE, MPI_MAX, world);
+  double counts_out[10];
+  tally(counts_out);
+  int crossing_all = 0;
+  MPI_Allreduce(&crossing, &crossing_all, 1, MPI_INT, MPI_SUM, world);
+  if (comm->me == 0) {
+    char line[256];
+    snprintf(line, sizeof line, "fix bond/timoshenko: %.0f bonds created (longest %.6g m), %d across processors\n",
+             counts_out[0], longest_, crossing_all);
+    if (screen) fputs(line, screen);
+    if (logfile) fputs(line, logfile);
+  }
+}
+
+void FixBondTimoshenko::add_record(int i, int partner_tag, const double *props) {
+  int n = static_cast<int>(tab_[i][0]);
+  double *rec = &tab_[i][1 + n * REC];
+  rec[0] = partner_tag;
+  memcpy(rec + 1, props, sizeof(double) * TimoshenkoBeamBond::kPropertySize);
+  rec[1 + TimoshenkoBeamBond::kPropertySize] = NAN;  // failure time
+  for (int c = 0; c < 3; c++) rec[2 + TimoshenkoBeamBond::kPropertySize + c] = NAN;
+  tab_[i][0] = n + 1;
+}
+
+/* ----------------------------------------------------------------------
+   setup: apply the stored loads (no increment), so a run start does not step a bond twice
+------------------------------------------------------------------------- */
+
+void FixBondTimoshenko::apply_stored(int i) {
+  const int n = static_cast<int>(tab_[i][0]);
+  const int own = atom->tag[i];
+  for (int k = 0; k < n; k++) {
+    const double *rec = &tab_[i][1 + k * REC];
+    const double *p = rec + 1;
+    if (p[TimoshenkoBeamBond::kFailure] != 0.0 || p[TimoshenkoBeamBond::kLength0] == 0.0) continue;
+    const double *Q = p + TimoshenkoBeamBond::kFrame;
+    const double *F = p + TimoshenkoBeamBond::kForceLocal + (own < static_cast<int>(rec[0]) ? 0 : 6);
+    for (int c = 0; c < 3; c++) {
+      atom->f[i][c] -= Q[c] * F[0] + Q[3 + c] * F[1] + Q[6 + c] * F[2];
+      atom->torque[i][c] -= Q[c] * F[3] + Q[3 + c] * F[4] + Q[6 + c] * F[5];
+    }
+  }
+}
+
+void FixBondTimoshenko::setup(int) {
+  for (int i = 0; i < atom->nlocal; i++) apply_stored(i);
+  refresh_local();
+}
+
+/* ----------------------------------------------------------------------
+   one step of every bond of every local atom (section 2)
+------------------------------------------------------------------------- */
+
+void FixBondTimoshenko::post_force(int) {
+  released_ = 0.0;
+  scale_sum_ = 0.0;
+  scale_count_ = 0;
+  const double dt = update->dt;
+  const double t = (update->ntimestep - 1) * dt;  // constant dt (checked by tbbm/leapfrog)
+  double **x = atom->x, **v = atom->v, **omega = atom->omega, **f = atom->f, **torque = atom->torque;
+  const int nlocal = atom->nlocal;
+  for (int i = 0; i < nlocal; i++) {
+    const int n = static_cast<int>(tab_[i][0]);
+    const int own = atom->tag[i];
+    for (int k = 0; k < n; k++) {
+      double *rec = &tab_[i][1 + k * REC];
+      double *props = rec + 1;
+      if (props[TimoshenkoBeamBond::kFailure] != 0.0) continue;
+      const int other = static_cast<int>(rec[0]);
+      int j = atom->map(other);
+      if (j < 0) {
+        char msg[256];
+        snprintf(msg, sizeof msg,
+                 "Fix bond/timoshenko: partner %d of atom %d is not on this processor (ghost cutoff too small: "
+                 "`communicate single cutoff` >= 2 x longest bond)", other, own);
+        error->one(FLERR, msg);
+      }
+      j = domain->closest_image(i, j);
+      tbbm::ElementData ea, eb;
+      ea.id = own + id_offset_;
+      ea.position = v3(x[i]);
+      ea.velocity = v3(v[i]);
+      ea.angular_velocity = v3(omega[i]);
+      ea.radius = atom->radius[i];
+      ea.mass = atom->rmass[i];
+      eb.id = other + id_offset_;
+      eb.position = v3(x[j]);
+      eb.velocity = v3(v[j]);
+      eb.angular_velocity = v3(omega[j]);
+      eb.radius = atom->radius[j];
+      eb.mass = atom->rmass[j];
+      const tbbm::ContactResult r = bond_.calculateForce(ea, eb, dt, props);
+      if (r.failed_now) {
+        rec[1 + TimoshenkoBeamBond::kPropertySize] = t;
+        const double *xa = own < other ? x[i] : x[j];
+        const double *xb = own < other ? x[j] : x[i];
+        for (int c = 0; c < 3; c++) rec[2 + TimoshenkoBeamBond::kPropertySize + c] = 0.5 * (xa[c] + xb[c]);
+        if (own < other)
+          released_ += tbbm::bondEnergy(props + TimoshenkoBeamBond::kForceLocal, props + TimoshenkoBeamBond::kStiffness).total;
+      } else if (r.intact) {
+        for (int c = 0; c < 3; c++) {
+          f[i][c] += r.element1.force[c];
+          torque[i][c] += r.element1.torque[c];
+        }
+        if (own < other) {
+          const tbbm::Vec3 &fa = r.element1.force;
+          scale_sum_ += std::sqrt(fa[0] * fa[0] + fa[1] * fa[1] + fa[2] * fa[2]);
+          scale_count_++;
+        }
+      }
+    }
+  }
+}
+
+void FixBondTimoshenko::step_scale(double &sum, int &count) const {
+  sum = scale_sum_;
+  count = scale_count_;
+}
+
+void FixBondTimoshenko::end_of_step() {
+  refresh_local();
+  if (every_ > 0 && !bond_file_.empty() && update->ntimestep % every_ == 0) write_bond_file(bond_file_.c_str());
+}
+
+/* ----------------------------------------------------------------------
+   output
+------------------------------------------------------------------------- */
+
+void FixBondTimoshenko::tally(double *out) {
+  double loc[10] = {0};
+  for (int i = 0; i < atom->nlocal; i++) {
+    const int n = static_cast<int>(tab_[i][0]);
+    const int own = atom->tag[i];
+    for (int k = 0; k < n; k++) {
+      const double *rec = &tab_[i][1 + k * REC];
+      if (own > static_cast<int>(rec[0])) continue;  // each bond once
+      const double *p = rec + 1;
+      const int mode = static_cast<int>(p[TimoshenkoBeamBond::kFailure]);
+      loc[0] += 1;
+      if (mode == 0) {
+        loc[1] += 1;
+        tbbm::BondEnergy e = tbbm::bondEnergy(p + TimoshenkoBeamBond::kForceLocal, p + TimoshenkoBeamBond::kStiffness);
+        loc[6] += e.total;
+        loc[7] += e.axial;
+        loc[8] += e.twist;
+        loc[9] += e.bending;
+      } else {
+        loc[2] += 1;
+        if (mode >= 1 && mode <= 3) loc[2 + mode] += 1;
+      }
+    }
+  }
+  MPI_Allreduce(loc, out, 10, MPI_DOUBLE, MPI_SUM, world);
+}
+
+double FixBondTimoshenko::compute_scalar() {
+  double out[10];
+  tally(out);
+  return out[6];
+}
+
+double FixBondTimoshenko::compute_vector(int n) {
+  tally(vec_);
+  return (n >= 0 && n < nvec_) ? vec_[n] : 0.0;
+}
+
+double FixBondTimoshenko::energy_total() {
+  double out[10];
+  tally(out);
+  return out[6];
+}
+
+int FixBondTimoshenko::broken_total() {
+  double out[10];
+  tally(out);
+  return static_cast<int>(out[2]);
+}
+
+void FixBondTimoshenko::refresh_local() {
+  int rows = 0;
+  for (int i = 0; i < atom->nlocal; i++) {
+    const int n = static_cast<int>(tab_[i][0]);
+    for (int k = 0; k < n; k++)
+      if (atom->tag[i] < static_cast<int>(tab_[i][1 + k * REC])) rows++;
+  }
+  if (rows > maxlocal_) {
+    maxlocal_ = std::max(rows, 2 * maxlocal_);
+    memory->destroy(array_local);
+    memory->create(array_local, maxlocal_, NLOCALCOLS, "bond/timoshenko:array_local");
+  }
+  int r = 0;
+  for (int i = 0; i < atom->nlocal; i++) {
+    const int n = static_cast<int>(tab_[i][0]);
+    for (int k = 0; k < n; k++) {
+      const double *rec = &tab_[i][1 + k * REC];
+      if (atom->tag[i] > static_cast<int>(rec[0])) continue;
+      const double *p = rec + 1;
+      double *row = array_local[r++];
+      const int mode = static_cast<int>(p[TimoshenkoBeamBond::kFailure]);
+      row[0] = atom->tag[i];
+      row[1] = rec[0];
+      row[2] = mode == 0 ? 1.0 : 0.0;
+      row[3] = mode;
+      row[4] = rec[1 + TimoshenkoBeamBond::kPropertySize];
+      for (int c = 0; c < 3; c++) row[5 + c] = rec[2 + TimoshenkoBeamBond::kPropertySize + c];
+      for (int c = 0; c < 12; c++) row[8 + c] = p[TimoshenkoBeamBond::kForceLocal + c];
+      for (int c = 0; c < 3; c++) row[20 + c] = p[TimoshenkoBeamBond::kStress + c];
+      for (int c = 0; c < 3; c++) row[23 + c] = p[TimoshenkoBeamBond::kStrength + c];
+      row[26] = mode == 0 ? tbbm::bondEnergy(p + TimoshenkoBeamBond::kForceLocal, p + TimoshenkoBeamBond::kStiffness).total : 0.0;
+      row[27] = p[TimoshenkoBeamBond::kLength0];
+    }
+  }
+  nlocal_rows_ = rows;
+  size_local_rows = rows;
+}
+
+// one line per bond, sorted by (i, j); collective
+void FixBondTimoshenko::write_bond_file(const char *path) {
+  refresh_local();
+  int nmine = nlocal_rows_ * NLOCALCOLS;
+  std::vector<double> mine(nmine > 0 ? nmine : 1);
+  for (int r = 0; r < nlocal_rows_; r++)
+    for (int c = 0; c < NLOCALCOLS; c++) mine[r * NLOCALCOLS + c] = array_local[r][c];
+  int nprocs = comm->nprocs;
+  std::vector<int> counts(nprocs), displs(nprocs);
+  MPI_Gather(&nmine, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, world);
+  int total = 0;
+  if (comm->me == 0)
+    for (int p = 0; p < nprocs; p++) { displs[p] = total; total += counts[p]; }
+  std::vector<double> all(total > 0 ? total : 1);
+  MPI_Gatherv(mine.data(), nmine, MPI_DOUBLE, all.data(), counts.data(), displs.data(), MPI_DOUBLE, 0, world);
+  int ok = 1;
+  if (comm->me == 0) {
+    const int nrows = total / NLOCALCOLS;
+    std::vector<int> order(nrows);
+    for (int r = 0; r < nrows; r++) order[r] = r;
+    std::sort(order.begin(), order.end(), [&](int a, int b) {
+      if (all[a * NLOCALCOLS] != all[b * NLOCALCOLS]) return all[a * NLOCALCOLS] < all[b * NLOCALCOLS];
+      return all[a * NLOCALCOLS + 1] < all[b * NLOCALCOLS + 1];
+    });
+    FILE *fp = fopen(path, "w");
+    if (!fp) ok = 0;
+    else {
+      fprintf(fp, "# fix bond/timoshenko %s step %lld time %.17g bonds %d\n", id,
+              static_cast<long long>(update->ntimestep), update->ntimestep * update->dt, nrows);
+      fprintf(fp, "# i j intact failure failure_time failure_pos(3) force_local(12) stress(3) strength(3) "
+                  "energy length0\n");
+      for (int r : order) {
+        const double *row = &all[r * NLOCALCOLS];
+        fprintf(fp, "%d %d %d %s", static_cast<int>(row[0]), static_cast<int>(row[1]), static_cast<int>(row[2]),
+                MODE[std::min(3, std::max(0, static_cast<int>(row[3])))]);
+        for (int c = 4; c < NLOCALCOLS; c++) fprintf(fp, " %.17g", row[c]);
+        fputc('\n', fp);
+      }
+      fclose(fp);
+    }
+  }
+  MPI_Bcast(&ok, 1, MPI_INT, 0, world);
+  if (!ok) error->all(FLERR, (std::string("Fix bond/timoshenko: cannot write ") + path).c_str());
+}
+
+int FixBondTimoshenko::modify_param(int narg, char **arg) {
+  if (strcmp(arg[0], "write") == 0) {
+    if (narg < 2) error->all(FLERR, "Illegal fix_modify command: write needs a file name");
+    write_bond_file(arg[1]);
+    return 2;
+  }
+  return 0;
+}
+
+/* ----------------------------------------------------------------------
+   per-atom tables: grow, copy, exchange, restart
+------------------------------------------------------------------------- */
+
+void FixBondTimoshenko::grow_arrays(int nmax) {
+  memory->grow(tab_, nmax, width_, "bond/timoshenko:tab");
+}
+
+void FixBondTimoshenko::copy_arrays(int i, int j, int) {
+  const int n = static_cast<int>(tab_[i][0]);
+  memcpy(tab_[j], tab_[i], sizeof(double) * (1 + n * REC));
+}
+
+void FixBondTimoshenko::set_arrays(int i) {
+  tab_[i][0] = 0.0;
+}
+
+int FixBondTimoshenko::pack_exchange(int i, double *buf) {
+  const int n = static_cast<int>(tab_[i][0]);
+  memcpy(buf, tab_[i], sizeof(double) * (1 + n * REC));
+  return 1 + n * REC;
+}
+
+int FixBondTimoshenko::unpack_exchange(int nlocal, double *buf) {
+  const int n = static_cast<int>(buf[0]);
+  memcpy(tab_[nlocal], buf, sizeof(double) * (1 + n * REC));
+  return 1 + n * REC;
+}
+
+int FixBondTimoshenko::pack_restart(int i, double *buf) {
+  const int n = static_cast<int>(tab_[i][0]);
+  buf[0] = 2 + n * REC;
+  memcpy(buf + 1, tab_[i], sizeof(double) * (1 + n * REC));
+  return 2 + n * REC;
+}
+
+void FixBondTimoshenko::unpack_restart(int nlocal, int nth) {
+  double **extra = atom->extra;
+  int m = 0;
+  for (int k = 0; k < nth; k++) m += static_cast<int>(extra[nlocal][m]);
+  m++;
+  const int n = static_cast<int>(extra[nlocal][m]);
+  if (n > maxb_) error->one(FLERR, "Fix bond/timoshenko: restart holds more bonds per atom than max_bonds");
+  memcpy(tab_[nlocal], &extra[nlocal][m], sizeof(double) * (1 + n * REC));
+}
+
+int FixBondTimoshenko::size_restart(int i) {
+  return 2 + static_cast<int>(tab_[i][0]) * REC;
+}
+
+int FixBondTimoshenko::maxsize_restart() {
+  return 2 + maxb_ * REC;
+}
+
+void FixBondTimoshenko::write_restart(FILE *fp) {
+  if (comm->me == 0) {
+    double list[4] = {static_cast<double>(created_), longest_, static_cast<double>(maxb_), static_cast<double>(REC)};
+    int size = sizeof(list);
+    fwrite(&size, sizeof(int), 1, fp);
+    fwrite(list, sizeof(double), 4, fp);
+  }
+}
+
+void FixBondTimoshenko::restart(char *buf) {
+  const double *list = reinterpret_cast<const double *>(buf);
+  if (static_cast<int>(list[3]) != REC)
+    error->all(FLERR, "Fix bond/timoshenko: restart file written with another bond record layout");
+  if (static_cast<int>(list[2]) > maxb_) {
+    std::string msg = "max_bonds " + std::to_string(maxb_) + " is smaller than the restart file's " +
+                      std::to_string(static_cast<int>(list[2]));
+    illegal(msg);
+  }
+  created_ = static_cast<int>(list[0]);
+  longest_ = list[1];
+}
+
+double FixBondTimoshenko::memory_usage() {
+  return static_cast<double>(atom->nmax) * width_ * sizeof(double) +
+         static_cast<double>(maxlocal_) * NLOCALCOLS * sizeof(double);
+}

@@ -1,0 +1,510 @@
+/* fix tbbm/leapfrog: see fix_tbbm_leapfrog.h and doc/fix_tbbm_leapfrog.md. */
+
+#include "fix_tbbm_leapfrog.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include "atom.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "fix_bond_timoshenko.h"
+#include "memory.h"
+#include "modify.h"
+#include "update.h"
+
+using namespace LAMMPS_NS;
+using namespace FixConst;
+
+namespace {
+bool to_double(const char *s, double &out, bool allow_inf) {
+  if (allow_inf && (strcmp(s, "inf") == 0 || strcmp(s, "INF") == 0)) { out = INFINITY; return true; }
+  char *end = NULL;
+  errno = 0;
+  out = strtod(s, &end);
+  return !(end == s || *end != '\0' || errno == ERANGE || !std::isfinite(out));
+}
+bool to_int(const char *s, long long &out) {
+  char *end = NULL;
+  errno = 0;
+  out = strtoll(s, &end, 10);
+  return !(end == s || *end != '\0' || errno == ERANGE);
+}
+inline double sgn(double v) { return (v > 0) - (v < 0); }
+}  // namespace
+
+FixTbbmLeapfrog::FixTbbmLeapfrog(LAMMPS *lmp, int narg, char **arg)
+    : Fix(lmp, narg, arg), alpha_(0.0), damping_until_(INFINITY), tolerance_(0.0), every_(100), steps_(-1),
+      bonds_(NULL), pa_(NULL), started_(0), restarted_(0), halted_(0), dissipated_(0.0), external_work_(0.0),
+      unbalanced_(NAN), dt0_(0.0), ext_sum_(0.0), ext_count_(0), ts_(NULL) {
+  gravity_[0] = gravity_[1] = gravity_[2] = 0.0;
+  parse(narg, arg);
+  time_integrate = 1;
+  restart_global = 1;
+  restart_peratom = 1;
+  vector_flag = 1;
+  size_vector = 4;
+  global_freq = 1;
+  extvector = 0;
+  comm->maxexchange_fix += PA;
+  grow_arrays(atom->nmax);
+  atom->add_callback(0);
+  atom->add_callback(1);
+  for (int i = 0; i < atom->nlocal; i++) set_arrays(i);
+  read_particles();
+}
+
+FixTbbmLeapfrog::~FixTbbmLeapfrog() {
+  atom->delete_callback(id, 0);
+  atom->delete_callback(id, 1);
+  memory->destroy(pa_);
+  if (ts_) fclose(ts_);
+}
+
+int FixTbbmLeapfrog::setmask() {
+  return FINAL_INTEGRATE;
+}
+
+void FixTbbmLeapfrog::illegal(const std::string &what) {
+  std::string msg = "Illegal fix tbbm/leapfrog command: " + what;
+  error->all(FLERR, msg.c_str());
+  throw std::runtime_error(msg);
+}
+
+void FixTbbmLeapfrog::parse(int narg, char **arg) {
+  int iarg = 3;
+  while (iarg < narg) {
+    std::string k(arg[iarg]);
+    auto need = [&](int n) {
+      if (iarg + n >= narg) illegal(k + " needs " + std::to_string(n) + " value" + (n > 1 ? "s" : ""));
+    };
+    auto num = [&](const char *text, bool inf) {
+      double v;
+      if (!to_double(text, v, inf)) illegal(k + " " + text + " is not a number");
+      return v;
+    };
+    if (k == "particles") { need(1); particles_file_ = arg[iarg + 1]; iarg += 2; }
+    else if (k == "damping") {
+      need(1); alpha_ = num(arg[iarg + 1], false);
+      if (alpha_ < 0 || alpha_ >= 1) illegal("damping " + std::string(arg[iarg + 1]) + " must be in [0, 1)");
+      iarg += 2;
+    } else if (k == "damping_until") {
+      need(1); damping_until_ = num(arg[iarg + 1], true);
+      if (damping_until_ < 0) illegal("damping_until must be >= 0");
+      iarg += 2;
+    } else if (k == "gravity") {
+      need(3);
+      for (int c = 0; c < 3; c++) gravity_[c] = num(arg[iarg + 1 + c], false);
+      iarg += 4;
+    } else if (k == "bonds") { need(1); bonds_id_ = arg[iarg + 1]; iarg += 2; }
+    else if (k == "every") {
+      need(1); long long n;
+      if (!to_int(arg[iarg + 1], n) || n < 1) illegal("every " + std::string(arg[iarg + 1]) + " must be >= 1");
+      every_ = static_cast<int>(n); iarg += 2;
+    } else if (k == "steps") {
+      need(1); long long n;
+      if (!to_int(arg[iarg + 1], n) || n < 0) illegal("steps " + std::string(arg[iarg + 1]) + " must be >= 0");
+      steps_ = n; iarg += 2;
+    } else if (k == "static_tolerance") {
+      need(1); tolerance_ = num(arg[iarg + 1], false);
+      if (tolerance_ < 0) illegal("static_tolerance must be >= 0");
+      iarg += 2;
+    } else if (k == "timeseries") { need(1); timeseries_file_ = arg[iarg + 1]; iarg += 2; }
+    else if (k == "track") {
+      need(1); long long n;
+      if (!to_int(arg[iarg + 1], n) || n < 0) illegal("track needs a count");
+      need(1 + static_cast<int>(n));
+      for (int j = 0; j < n; j++) {
+        long long t;
+        if (!to_int(arg[iarg + 2 + j], t) || t < 1) illegal("track " + std::string(arg[iarg + 2 + j]) + " is not an atom ID");
+        track_.push_back(static_cast<int>(t));
+      }
+      iarg += 2 + static_cast<int>(n);
+    } else illegal("unknown keyword " + k);
+  }
+}
+
+// particles file: tag mass inertia bx by bz bX bY bZ fx fy fz mx my mz load_until
+void FixTbbmLeapfrog::read_particles() {
+  if (particles_file_.empty()) return;
+  std::vector<double> flat;
+  char bad[512] = "";
+  int nbad = 0;
+  if (comm->me == 0) {
+    std::ifstream in(particles_file_.c_str());
+    if (!in) { snprintf(bad, sizeof bad, "particles %s cannot be opened", particles_file_.c_str()); nbad = 1; }
+    std::string line;
+    int lineno = 0;
+    while (!nbad && std::getline(in, line)) {
+      lineno++;
+      size_t hash = line.find('#');
+      if (hash != std::string::npos) line.erase(hash);
+      std::istringstream ls(line);
+      std::vector<std::string> w;
+      std::string tok;
+      while (ls >> tok) w.push_back(tok);
+      if (w.empty()) continue;
+      if (w.size() != 16) {
+        snprintf(bad, sizeof bad, "particles %s line %d: expected 16 values", particles_file_.c_str(), lineno);
+        nbad = 1;
+        break;
+      }
+      for (int c = 0; c < 16; c++) {
+        double v;
+        if (!to_double(w[c].c_str(), v, c == 15)) {
+          snprintf(bad, sizeof bad, "particles %s line %d: %s is not a number", particles_file_.c_str(), lineno,
+                   w[c].c_str());
+          nbad = 1;
+          break;
+        }
+        flat.push_back(v);
+      }
+    }
+  }
+  MPI_Bcast(&nbad, 1, MPI_INT, 0, world);
+  if (nbad) {
+    MPI_Bcast(bad, sizeof bad, MPI_CHAR, 0, world);
+    illegal(bad);
+  }
+  int n = static_cast<int>(flat.size());
+  MPI_Bcast(&n, 1, MPI_INT, 0, world);
+  flat.resize(n);
+  MPI_Bcast(flat.data(), n, MPI_DOUBLE, 0, world);
+  for (int r = 0; r < n; r += 16) {
+    const double *w = &flat[r];
+    int i = atom->map(static_cast<int>(w[0]));
+    if (i < 0 || i >= atom->nlocal) continue;
+    double *p = pa_[i];
+    p[MASS] = w[1];
+    p[INERTIA] = w[2];
+    int bits = 0;
+    for (int c = 0; c < 6; c++) if (w[3 + c] != 0.0) bits |= 1 << c;
+    p[BLOCKED] = bits;
+    for (int c = 0; c < 3; c++) { p[FEXT + c] = w[9 + c]; p[MEXT + c] = w[12 + c]; }
+    p[LOAD_UNTIL] = w[15];
+    atom->rmass[i] = w[1];
+  }
+}
+
+void FixTbbmLeapfrog::init() {
+  if (!atom->radius_flag || !atom->rmass_flag || !atom->omega_flag || !atom->torque_flag)
+    error->all(FLERR, "Fix tbbm/leapfrog requires atom_style sphere");
+  bonds_ = NULL;
+  if (!bonds_id_.empty()) {
+    int ifix = modify->find_fix(bonds_id_.c_str());
+    if (ifix < 0 || strcmp(modify->fix[ifix]->style, "bond/timoshenko") != 0)
+      illegal("bonds " + bonds_id_ + " is not the ID of a fix bond/timoshenko");
+    bonds_ = static_cast<FixBondTimoshenko *>(modify->fix[ifix]);
+  }
+  for (int i = 0; i < atom->nlocal; i++)
+    if (pa_[i][MASS] <= 0.0) {  // not in the particles file: sphere defaults
+      pa_[i][MASS] = atom->rmass[i];
+      pa_[i][INERTIA] = 0.4 * atom->rmass[i] * atom->radius[i] * atom->radius[i];
+    }
+}
+
+void FixTbbmLeapfrog::setup(int) {
+  // times are step x dt (as in the reference): the step must stay what it was at the start
+  if (dt0_ == 0.0) dt0_ = update->dt;
+  else if (update->dt != dt0_)
+    error->all(FLERR, "Fix tbbm/leapfrog: the timestep changed since the first run (times are step x dt)");
+  if (!timeseries_file_.empty() && ts_ == NULL && comm->me == 0) {
+    ts_ = fopen(timeseries_file_.c_str(), restarted_ || started_ ? "a" : "w");
+    if (!ts_) error->one(FLERR, ("Fix tbbm/leapfrog: cannot open " + timeseries_file_).c_str());
+    if (!restarted_ && !started_) {
+      fprintf(ts_, "step,time,kinetic_energy,bond_energy,contact_energy,dissipated_energy,external_work,"
+                   "broken_bonds,unbalanced_force");
+      for (int t : track_) fprintf(ts_, ",x_%d,y_%d,z_%d", t - 1, t - 1, t - 1);
+      fputc('\n', ts_);
+    }
+  }
+  if (!started_ && !restarted_) {
+    unbalanced_ = NAN;
+    row(true);
+  }
+  started_ = 1;
+}
+
+void FixTbbmLeapfrog::post_run() {
+  if (ts_) fflush(ts_);
+}
+
+/* ----------------------------------------------------------------------
+   section 4: damping, blocked components, gravity after damping, v then x, then q
+------------------------------------------------------------------------- */
+
+void FixTbbmLeapfrog::final_integrate() {
+  if (halted_) return;  // a static or diverged run does not move any more
+  const double dt = update->dt;
+  const double t = (update->ntimestep - 1) * dt;  // constant dt (checked by tbbm/leapfrog)
+  const bool damp = alpha_ > 0 && t < damping_until_;
+  double **x = atom->x, **v = atom->v, **w = atom->omega, **f = atom->f, **tq = atom->torque;
+  const int nlocal = atom->nlocal;
+  double work = 0.0, diss = 0.0;
+  double res_sum = 0.0;
+  int movable = 0;
+  ext_sum_ = 0.0;
+  ext_count_ = 0;
+  for (int i = 0; i < nlocal; i++) {
+    if (!(atom->mask[i] & groupbit)) continue;
+    double *p = pa_[i];
+    const bool loaded = t < p[LOAD_UNTIL];
+    const int bits = static_cast<int>(p[BLOCKED]);
+    const double im = 1.0 / p[MASS], iI = 1.0 / p[INERTIA];
+    double F[3], M[3], Fe[3], Me[3], Fd[3], Md[3];
+    bool any_ext = false;
+    for (int c = 0; c < 3; c++) {
+      Fe[c] = loaded ? p[FEXT + c] : 0.0;
+      Me[c] = loaded ? p[MEXT + c] : 0.0;
+      if (Fe[c] != 0.0) any_ext = true;
+      F[c] = f[i][c] + Fe[c];
+      M[c] = tq[i][c] + Me[c];
+      p[FORCE + c] = F[c];
+      p[MOMENT + c] = M[c];
+    }
+    if (any_ext) {
+      ext_sum_ += std::sqrt(Fe[0] * Fe[0] + Fe[1] * Fe[1] + Fe[2] * Fe[2]);
+      ext_count_++;
+    }
+    for (int c = 0; c < 3; c++) {
+      if (damp) {
+        Fd[c] = F[c] * (1.0 - alpha_ * sgn(F[c] * (v[i][c] + 0.5 * dt * F[c] * im)));
+        Md[c] = M[c] * (1.0 - alpha_ * sgn(M[c] * (w[i][c] + 0.5 * dt * M[c] * iI)));
+      } else {
+        Fd[c] = F[c];
+        Md[c] = M[c];
+      }
+    }
+    // unbalanced force: movable translation components of force + m g
+    bool any_free = false;
+    double r2 = 0.0;
+    for (int c = 0; c < 3; c++) {
+      if (bits & (1 << c)) continue;
+      any_free = true;
+      const double net = F[c] + p[MASS] * gravity_[c];
+      r2 += net * net;
+    }
+    if (any_free) { movable++; res_sum += std::sqrt(r2); }
+    double vn[3], wn[3];
+    for (int c = 0; c < 3; c++) {
+      const double freet = (bits & (1 << c)) ? 0.0 : 1.0;
+      const double freer = (bits & (1 << (3 + c))) ? 0.0 : 1.0;
+      const double a = (Fd[c] * im + gravity_[c]) * freet;
+      const double b = Md[c] * iI * freer;
+      vn[c] = v[i][c] + a * dt;
+      wn[c] = w[i][c] + b * dt;
+      const double vm = 0.5 * (v[i][c] + vn[c]), wm = 0.5 * (w[i][c] + wn[c]);
+      work += (Fe[c] * vm + Me[c] * wm + p[MASS] * gravity_[c] * vm) * dt;
+      diss -= ((Fd[c] - F[c]) * vm + (Md[c] - M[c]) * wm) * dt;
+    }
+    for (int c = 0; c < 3; c++) {
+      v[i][c] = vn[c];
+      w[i][c] = wn[c];
+      x[i][c] = x[i][c] + v[i][c] * dt;
+    }
+    // q <- quat(|w| dt about w) q
+    const double angle = std::sqrt(wn[0] * wn[0] + wn[1] * wn[1] + wn[2] * wn[2]) * dt;
+    if (angle > 0) {
+      double dv[3];
+      const double s = std::sin(0.5 * angle), dw = std::cos(0.5 * angle);
+      for (int c = 0; c < 3; c++) dv[c] = wn[c] * dt / angle * s;
+      const double q0 = p[Q], q1 = p[Q + 1], q2 = p[Q + 2], q3 = p[Q + 3];
+      double n0 = dw * q0 - (dv[0] * q1 + dv[1] * q2 + dv[2] * q3);
+      double n1 = dw * q1 + q0 * dv[0] + (dv[1] * q3 - dv[2] * q2);
+      double n2 = dw * q2 + q0 * dv[1] + (dv[2] * q1 - dv[0] * q3);
+      double n3 = dw * q3 + q0 * dv[2] + (dv[0] * q2 - dv[1] * q1);
+      const double nn = std::sqrt(n0 * n0 + n1 * n1 + n2 * n2 + n3 * n3);
+      p[Q] = n0 / nn; p[Q + 1] = n1 / nn; p[Q + 2] = n2 / nn; p[Q + 3] = n3 / nn;
+    }
+  }
+  double loc[2] = {work, diss}, glob[2];
+  MPI_Allreduce(loc, glob, 2, MPI_DOUBLE, MPI_SUM, world);
+  external_work_ += glob[0];
+  dissipated_ += glob[1];
+  if (bonds_) {
+    double rel = bonds_->released_energy(), relsum;
+    MPI_Allreduce(&rel, &relsum, 1, MPI_DOUBLE, MPI_SUM, world);
+    dissipated_ += relsum;
+  }
+  const bigint step = update->ntimestep;
+  if (step % every_ == 0 || step == steps_) {
+    double bsum = 0.0;
+    int bcount = 0;
+    if (bonds_) bonds_->step_scale(bsum, bcount);
+    double l[4] = {res_sum, static_cast<double>(movable), bsum + ext_sum_, static_cast<double>(bcount + ext_count_)};
+    double g[4];
+    MPI_Allreduce(l, g, 4, MPI_DOUBLE, MPI_SUM, world);
+    if (g[3] == 0 || g[1] == 0) unbalanced_ = 0.0;
+    else unbalanced_ = (g[0] / g[1]) / std::max(g[2] / g[3], 1e-300);
+    row(false);
+    if (halted_ == 0 && tolerance_ > 0 && unbalanced_ < tolerance_) halted_ = 1;
+  }
+}
+
+void FixTbbmLeapfrog::row(bool first) {
+  double ke_loc = 0.0;
+  for (int i = 0; i < atom->nlocal; i++) {
+    if (!(atom->mask[i] & groupbit)) continue;
+    const double *v = atom->v[i], *w = atom->omega[i];
+    ke_loc += pa_[i][MASS] * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) +
+              pa_[i][INERTIA] * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+  }
+  const int nt = static_cast<int>(track_.size());
+  std::vector<double> loc(1 + 3 * nt, 0.0), glob(1 + 3 * nt, 0.0);
+  loc[0] = ke_loc;
+  for (int k = 0; k < nt; k++) {
+    int i = atom->map(track_[k]);
+    if (i >= 0 && i < atom->nlocal)
+      for (int c = 0; c < 3; c++) loc[1 + 3 * k + c] = atom->x[i][c];
+  }
+  MPI_Allreduce(loc.data(), glob.data(), 1 + 3 * nt, MPI_DOUBLE, MPI_SUM, world);
+  const double kinetic = 0.5 * glob[0];
+  const double benergy = bonds_ ? bonds_->energy_total() : 0.0;
+  const int broken = bonds_ ? bonds_->broken_total() : 0;
+  const bigint step = update->ntimestep;
+  const double time = step * update->dt;
+  const double vals[7] = {time, kinetic, benergy, 0.0, dissipated_, external_work_, static_cast<double>(broken)};
+  for (int c = 0; c < 7; c++)
+    if (!std::isfinite(vals[c])) halted_ = 2;
+  if (halted_ == 2) return;  // non-finite: the run is reported as diverged, the row is not written
+  if (ts_) {
+    fprintf(ts_, "%lld,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d,", static_cast<long long>(step), time, kinetic, benergy,
+            0.0, dissipated_, external_work_, broken);
+    if (std::isnan(unbalanced_)) fprintf(ts_, "nan"); else fprintf(ts_, "%.17g", unbalanced_);
+    for (int k = 0; k < nt; k++)
+      for (int c = 0; c < 3; c++) fprintf(ts_, ",%.17g", glob[1 + 3 * k + c]);
+    fputc('\n', ts_);
+    fflush(ts_);
+  }
+}
+
+double FixTbbmLeapfrog::compute_vector(int n) {
+  switch (n) {
+    case 0: return halted_;
+    case 1: return dissipated_;
+    case 2: return external_work_;
+    case 3: return unbalanced_;
+  }
+  return 0.0;
+}
+
+// state file: one line per atom, sorted by tag; collective
+void FixTbbmLeapfrog::write_state(const char *path) {
+  const int W = 20;
+  std::vector<double> mine;
+  for (int i = 0; i < atom->nlocal; i++) {
+    mine.push_back(atom->tag[i]);
+    for (int c = 0; c < 3; c++) mine.push_back(atom->x[i][c]);
+    for (int c = 0; c < 3; c++) mine.push_back(atom->v[i][c]);
+    for (int c = 0; c < 3; c++) mine.push_back(atom->omega[i][c]);
+    for (int c = 0; c < 4; c++) mine.push_back(pa_[i][Q + c]);
+    for (int c = 0; c < 3; c++) mine.push_back(pa_[i][FORCE + c]);
+    for (int c = 0; c < 3; c++) mine.push_back(pa_[i][MOMENT + c]);
+  }
+  int n = static_cast<int>(mine.size());
+  if (mine.empty()) mine.push_back(0.0);
+  std::vector<int> counts(comm->nprocs), displs(comm->nprocs);
+  MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, world);
+  int total = 0;
+  if (comm->me == 0) for (int p = 0; p < comm->nprocs; p++) { displs[p] = total; total += counts[p]; }
+  std::vector<double> all(total > 0 ? total : 1);
+  MPI_Gatherv(mine.data(), n, MPI_DOUBLE, all.data(), counts.data(), displs.data(), MPI_DOUBLE, 0, world);
+  int ok = 1;
+  if (comm->me == 0) {
+    int rows = total / W;
+    std::vector<int> order(rows);
+    for (int r = 0; r < rows; r++) order[r] = r;
+    std::sort(order.begin(), order.end(), [&](int a, int b) { return all[a * W] < all[b * W]; });
+    FILE *fp = fopen(path, "w");
+    if (!fp) ok = 0;
+    else {
+      const char *status = halted_ == 1 ? "static" : (halted_ == 2 ? "diverged" : "completed");
+      fprintf(fp, "# step %lld time %.17g status %s dissipated %.17g external_work %.17g unbalanced %.17g atoms %d\n",
+              static_cast<long long>(update->ntimestep), update->ntimestep * update->dt, status, dissipated_, external_work_,
+              unbalanced_, rows);
+      fprintf(fp, "# tag x y z vx vy vz wx wy wz qw qx qy qz fx fy fz mx my mz\n");
+      for (int r : order) {
+        const double *row = &all[r * W];
+        fprintf(fp, "%d", static_cast<int>(row[0]));
+        for (int c = 1; c < W; c++) fprintf(fp, " %.17g", row[c]);
+        fputc('\n', fp);
+      }
+      fclose(fp);
+    }
+  }
+  MPI_Bcast(&ok, 1, MPI_INT, 0, world);
+  if (!ok) error->all(FLERR, (std::string("Fix tbbm/leapfrog: cannot write ") + path).c_str());
+}
+
+int FixTbbmLeapfrog::modify_param(int narg, char **arg) {
+  if (strcmp(arg[0], "write") == 0) {
+    if (narg < 2) error->all(FLERR, "Illegal fix_modify command: write needs a file name");
+    write_state(arg[1]);
+    return 2;
+  }
+  return 0;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixTbbmLeapfrog::grow_arrays(int nmax) { memory->grow(pa_, nmax, PA, "tbbm/leapfrog:pa"); }
+
+void FixTbbmLeapfrog::copy_arrays(int i, int j, int) { memcpy(pa_[j], pa_[i], sizeof(double) * PA); }
+
+void FixTbbmLeapfrog::set_arrays(int i) {
+  double *p = pa_[i];
+  for (int c = 0; c < PA; c++) p[c] = 0.0;
+  p[Q] = 1.0;
+  p[LOAD_UNTIL] = INFINITY;
+  p[MASS] = 0.0;  // filled from rmass in init() unless the particles file gives it
+}
+
+int FixTbbmLeapfrog::pack_exchange(int i, double *buf) { memcpy(buf, pa_[i], sizeof(double) * PA); return PA; }
+
+int FixTbbmLeapfrog::unpack_exchange(int nlocal, double *buf) { memcpy(pa_[nlocal], buf, sizeof(double) * PA); return PA; }
+
+int FixTbbmLeapfrog::pack_restart(int i, double *buf) {
+  buf[0] = PA + 1;
+  memcpy(buf + 1, pa_[i], sizeof(double) * PA);
+  return PA + 1;
+}
+
+void FixTbbmLeapfrog::unpack_restart(int nlocal, int nth) {
+  double **extra = atom->extra;
+  int m = 0;
+  for (int k = 0; k < nth; k++) m += static_cast<int>(extra[nlocal][m]);
+  m++;
+  memcpy(pa_[nlocal], &extra[nlocal][m], sizeof(double) * PA);
+}
+
+int FixTbbmLeapfrog::size_restart(int) { return PA + 1; }
+
+int FixTbbmLeapfrog::maxsize_restart() { return PA + 1; }
+
+void FixTbbmLeapfrog::write_restart(FILE *fp) {
+  if (comm->me == 0) {
+    double list[6] = {static_cast<double>(started_), static_cast<double>(halted_), dissipated_, external_work_,
+                      unbalanced_, dt0_};
+    int size = sizeof(list);
+    fwrite(&size, sizeof(int), 1, fp);
+    fwrite(list, sizeof(double), 6, fp);
+  }
+}
+
+void FixTbbmLeapfrog::restart(char *buf) {
+  const double *list = reinterpret_cast<const double *>(buf);
+  started_ = static_cast<int>(list[0]);
+  halted_ = static_cast<int>(list[1]);
+  dissipated_ = list[2];
+  external_work_ = list[3];
+  unbalanced_ = list[4];
+  dt0_ = list[5];
+  restarted_ = 1;
+}

@@ -1,0 +1,251 @@
+"""The LIGGGHTS engine (tbbm.liggghts_engine + liggghts_style/: fix bond/timoshenko on the C++
+core, fix tbbm/leapfrog, launcher liggghts-tbbm) against the reference engine and the paper's
+verification cases. Skipped when the launcher is not built (make -C liggghts_style).
+
+Run: /usr/bin/python3 -m pytest tests/test_liggghts_engine.py -q   (about 1 minute on 2 cores)
+"""
+from __future__ import annotations
+
+import math
+import subprocess
+
+import numpy as np
+import pytest
+
+import tbbm.reference.engine as reference
+from tbbm import liggghts_engine, verify
+from tbbm.scene import SceneError, scene_from_dict
+
+_available, _why = liggghts_engine.launcher_available()
+pytestmark = [pytest.mark.liggghts,
+              pytest.mark.skipif(not _available, reason=_why or "LIGGGHTS launcher not built (make -C liggghts_style)")]
+
+
+# ------------------------------------------------------------------------------------------ scenes
+
+def chain_data(n=8, steps=400):
+    """An n-particle bonded chain along x (slightly zig-zag so all bond modes act) with initial
+    velocities and spins, no damping, no loads (the YADE engine test's chain, longer)."""
+    particles = [{"pos": [0.02 * k, 0.001 * k * k, 0.0005 * k], "radius": 0.01,
+                  "velocity": [0.01 * math.sin(k), 0.02 * math.cos(2 * k), -0.015 * k],
+                  "angular_velocity": [0.5 * k, -0.3, 0.2 * k * k]} for k in range(n)]
+    return {"simulation": {"steps": steps, "damping": 0.0},
+            "bond": {"young": 1e9, "poisson": 0.3, "pairs": [[k, k + 1] for k in range(n - 1)]},
+            "particle_material": {"density": 2500.0}, "particles": particles,
+            "output": {"every": 50, "track": [0, n - 1]}}
+
+
+def breaking_data(steps=600):
+    """A 3x3x2 cluster bonded by eta = 1.1 flying apart: finite strengths with cov 0.8, some bonds
+    break (zero strengths in the first step, the rest later). No touching pairs after the start
+    matter for the comparison: contacts are forced off so both engines see bonds only."""
+    particles, r = [], 0.01
+    for i in range(3):
+        for j in range(3):
+            for k in range(2):
+                c = np.array([i, j, k], dtype=float) - [1.0, 1.0, 0.5]
+                particles.append({"pos": (c * 2.02 * r).tolist(), "radius": r, "velocity": (c * 0.3).tolist(),
+                                  "angular_velocity": [0.0, 0.0, 5.0 * (i - 1)]})
+    return {"simulation": {"steps": steps, "seed": 7, "contacts": "off"},
+            "bond": {"young": 5e9, "poisson": 0.2, "contact_radius_multiplier": 1.1, "tensile_strength": 2e6,
+                     "compressive_strength": 1e7, "shear_strength": 2e6, "strength_cov": [0.0, 0.8, 0.8]},
+            "particle_material": {"density": 2600.0}, "particles": particles, "output": {"every": 100, "track": [0]}}
+
+
+def _array(summary, part, key):
+    return np.array([p[key] for p in summary[part]], dtype=float)
+
+
+def _assert_same_state(a, b, atol=0.0):
+    for key in ("pos", "velocity", "angular_velocity", "rotation", "force", "moment"):
+        assert np.abs(_array(a, "particles", key) - _array(b, "particles", key)).max() <= atol, key
+    fa, fb = _array(a, "bonds", "force_local"), _array(b, "bonds", "force_local")
+    assert np.abs(fa - fb).max() <= atol
+    assert [x["intact"] for x in a["bonds"]] == [x["intact"] for x in b["bonds"]]
+
+
+# ------------------------------------------------------------------------------------------ tests
+
+def test_single_bonds_match_reference_and_closed_forms():
+    """28 directions x 5 load cases + 12 stiffness probes in one step: every bond's 12 local end
+    forces and every particle's force and moment equal the reference's within 1e-9 of the largest
+    component of that bond (measured 8e-16); verify_single_bond's checks hold to its 1e-9."""
+    scene, cases = verify.single_bond_scene()
+    ref = reference.run(scene)
+    lig = liggghts_engine.run(scene)
+    assert lig["engine"] == "liggghts" and lig["status"] == "completed" and lig["steps"] == 1
+    assert len(lig["bonds"]) == len(ref["bonds"]) == len(cases)
+    for k, (rb, lb) in enumerate(zip(ref["bonds"], lig["bonds"])):
+        assert (lb["i"], lb["j"]) == (rb["i"], rb["j"])
+        f_ref, f_lig = np.array(rb["force_local"]), np.array(lb["force_local"])
+        scale = np.abs(f_ref).max()
+        assert np.abs(f_lig - f_ref).max() <= 1e-9 * scale, (k, cases[k])
+        for end in (2 * k, 2 * k + 1):
+            for key in ("force", "moment"):
+                diff = np.abs(np.array(lig["particles"][end][key]) - np.array(ref["particles"][end][key])).max()
+                assert diff <= 1e-9 * scale, (k, end, key, cases[k])
+    assert set(ref) <= set(lig)
+    result = verify.verify_single_bond(liggghts_engine)
+    assert result["engine"] == "liggghts"
+    for key in ("max_rel_error_closed_form", "max_rel_net_force", "max_rel_net_moment", "K_asymmetry"):
+        assert result[key] < result["tolerance"], (key, result[key])
+    assert result["K_zero_eigenvalues"] == 6
+
+
+@pytest.mark.parametrize("n", [3, 5, 17, 31])
+def test_beam_static_reproduces_table_1(n):
+    """Table 1 within 1e-4 mm; and the reference within 1e-5 mm (the stop criterion's accuracy:
+    the damped beam amplifies rounding differences, so the stop step can move by a few rows;
+    measured differences 1e-8 mm)."""
+    result = verify.verify_beam_static(liggghts_engine, n)
+    assert result["engine"] == "liggghts" and result["status"] == "static"
+    assert result["deflection_mm"] == pytest.approx(verify.PAPER_TABLE1_MM[n], abs=1e-4)
+    ref = verify.verify_beam_static(reference, n)
+    assert result["deflection_mm"] == pytest.approx(ref["deflection_mm"], abs=1e-5)
+
+
+def test_beam_vibration_frequency():
+    """9.392 Hz (eqs 36-37) within 0.2 %: the same leap-frog as the reference (fix tbbm/leapfrog)."""
+    result = verify.verify_beam_vibration(liggghts_engine)
+    assert result["engine"] == "liggghts"
+    assert result["frequency_hz"] == pytest.approx(9.392, rel=2e-3)
+
+
+def test_dynamic_chain_matches_reference():
+    """Undamped 8-particle chain, 400 steps: same scheme as the reference, so only round-off
+    (measured 2e-18 of the size in positions, ~6e-15 relative elsewhere)."""
+    scene = scene_from_dict(chain_data())
+    ref, lig = reference.run(scene), liggghts_engine.run(scene)
+    assert lig["steps"] == ref["steps"] == 400
+    pos_ref = _array(ref, "particles", "pos")
+    extent = np.abs(pos_ref - pos_ref.mean(axis=0)).max()
+    assert np.abs(_array(lig, "particles", "pos") - pos_ref).max() <= 1e-12 * extent
+    for key in ("velocity", "angular_velocity", "rotation", "force", "moment"):
+        a, b = _array(ref, "particles", key), _array(lig, "particles", key)
+        assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max(), key
+    f_ref, f_lig = _array(ref, "bonds", "force_local"), _array(lig, "bonds", "force_local")
+    assert np.abs(f_lig - f_ref).max() <= 1e-10 * np.abs(f_ref).max()
+    rows_ref, rows_lig = ref["_timeseries"], lig["_timeseries"]
+    assert rows_lig.columns == rows_ref.columns
+    assert rows_lig.column("step").tolist() == rows_ref.column("step").tolist()
+    for col in ("kinetic_energy", "bond_energy", "unbalanced_force", "x_7", "y_7", "z_7"):
+        a, b = rows_ref.column(col)[1:], rows_lig.column(col)[1:]
+        assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max(), col
+    assert lig["energy"]["dissipated"] == 0.0 and lig["energy"]["external_work"] == 0.0
+    assert lig["active_effects"] == ref["active_effects"]
+
+
+def test_mpi_two_ranks_equal_serial(tmp_path):
+    """np=2 with the chain split along x (processors 2 1 1): bonds cross the processor boundary
+    (the fix reports how many) and the result is bit-identical to the serial run."""
+    scene = scene_from_dict(chain_data())
+    serial = liggghts_engine.run(scene)
+    parallel = liggghts_engine.run(scene, out=tmp_path, np=2, processors="2 1 1")
+    log = (tmp_path / "liggghts" / "log.liggghts").read_text(errors="replace")
+    assert "2 by 1 by 1 MPI processor grid" in log
+    crossing = int(log.split("bonds created")[1].split("),")[1].split()[0])
+    assert crossing >= 1
+    _assert_same_state(serial, parallel)
+    assert parallel["liggghts_np"] == 2
+
+
+def test_breakage_matches_reference_and_mpi():
+    """Bonds by eta (the fix's own search, bond_by="eta"), strengths drawn from (seed, ids) as the
+    reference does (id_offset -1), bonds breaking over the run: the same bonds break in the same
+    step with the same mode, serially and on 2 ranks."""
+    scene = scene_from_dict(breaking_data())
+    ref = reference.run(scene)
+    lig = liggghts_engine.run(scene, bond_by="eta")
+    par = liggghts_engine.run(scene, np=2, bond_by="eta")
+    assert [(b["i"], b["j"]) for b in lig["bonds"]] == [(b["i"], b["j"]) for b in ref["bonds"]]
+    keys = ("intact", "failure", "failure_time")
+    assert [{k: b[k] for k in keys} for b in lig["bonds"]] == [{k: b[k] for k in keys} for b in ref["bonds"]]
+    assert np.allclose(_array(lig, "bonds", "strength"), _array(ref, "bonds", "strength"), rtol=1e-15)
+    broken = sum(not b["intact"] for b in ref["bonds"])
+    assert 0 < broken < len(ref["bonds"])
+    assert lig["_timeseries"].column("broken_bonds")[-1] == broken
+    _assert_same_state(lig, par)
+    pos_ref = _array(ref, "particles", "pos")
+    assert np.abs(_array(lig, "particles", "pos") - pos_ref).max() <= 1e-12 * np.abs(pos_ref).max()
+
+
+def test_restart_round_trip_equals_uninterrupted_run():
+    """write_restart at step 200, `clear`, read_restart, re-defined fixes (same IDs), continue to
+    400: bond tables (per-atom restart data), the integrator's quaternions, masses and energy
+    tallies come back; the state equals the uninterrupted run bit for bit, serially and when the
+    restarted part runs on 2 ranks."""
+    scene = scene_from_dict(chain_data())
+    straight = liggghts_engine.run(scene)
+    restarted = liggghts_engine.run(scene, restart_at=200)
+    _assert_same_state(straight, restarted)
+    assert restarted["_timeseries"].column("step").tolist() == straight["_timeseries"].column("step").tolist()
+    assert np.array_equal(np.array(restarted["_timeseries"].rows, dtype=float),
+                          np.array(straight["_timeseries"].rows, dtype=float), equal_nan=True)
+    parallel = liggghts_engine.run(scene, restart_at=200, np=2, processors="2 1 1")
+    _assert_same_state(straight, parallel)
+
+
+def _deck(tmp_path, fix_args):
+    deck = tmp_path / "in.bad"
+    deck.write_text("\n".join([
+        "atom_style sphere", "atom_modify map array sort 0 0.0", "communicate single vel yes", "newton off",
+        "boundary m m m", "region box block -1 3 -1 1 -1 1", "create_box 1 box",
+        "create_atoms 1 single 0 0 0", "create_atoms 1 single 1 0 0", "set atom * diameter 1.0 density 1000",
+        "pair_style none", f"fix b all bond/timoshenko {fix_args}", "run 1"]) + "\n")
+    return deck
+
+
+@pytest.mark.parametrize("args, message", [
+    ("young 1e9 poisson 0.3 bogus 3", "Illegal fix bond/timoshenko command: unknown keyword bogus"),
+    ("young 1e9 poisson 0.3 radius abc", "Illegal fix bond/timoshenko command: radius abc is not a finite number"),
+    ("young 1e9", "Illegal fix bond/timoshenko command: poisson is required"),
+    ("young 1e9 poisson 0.7", "Illegal fix bond/timoshenko command: poisson 0.7 (bond.poisson = 0.7: must be in [0, 0.5))"),
+    ("young -1 poisson 0.3", "Illegal fix bond/timoshenko command: young -1 (bond.young = -1: must be > 0 and finite)"),
+    ("young 1e9 poisson 0.3 cov 0 -1 0", "Illegal fix bond/timoshenko command: cov -1"),
+    ("young 1e9 poisson 0.3 frame twisted", "Illegal fix bond/timoshenko command: frame twisted must be carried or paper"),
+])
+def test_bad_keyword_stops_with_an_error_naming_it(tmp_path, args, message):
+    """A bad keyword or value stops LIGGGHTS with "Illegal fix bond/timoshenko command: ..." naming
+    it; values the core refuses carry the core's ParameterError text."""
+    with pytest.raises(RuntimeError) as err:
+        liggghts_engine.run_deck(_deck(tmp_path, args))
+    assert message in str(err.value)
+
+
+def test_stock_liggghts_with_preload_library(tmp_path):
+    """The LD_PRELOAD variant: Debian's unmodified /usr/bin/liggghts knows the style."""
+    if not liggghts_engine.PRELOAD.exists():
+        pytest.skip("preload library not built")
+    deck = _deck(tmp_path, "young 1e9 poisson 0.3 radius 0.2")
+    proc = subprocess.run(["/usr/bin/liggghts", "-in", deck.name], cwd=tmp_path, capture_output=True, text=True,
+                          errors="replace", env={"LD_PRELOAD": str(liggghts_engine.PRELOAD), "PATH": "/usr/bin:/bin"})
+    assert proc.returncode == 0, proc.stdout[-2000:]
+    assert "1 bonds created" in proc.stdout
+
+
+def test_bonded_pairs_and_the_pair_style():
+    """What actually happens with contacts on (pair gran hertz, doc "Bonded pairs and the pair
+    style"): bonded particles with a gap do not touch, so LIGGGHTS equals the reference exactly;
+    bonded particles that overlap ALSO get LIGGGHTS's Hertz contact force (the reference skips
+    contacts of intact bonds), which this test records as a known difference."""
+    def two(gap):
+        return scene_from_dict({
+            "simulation": {"steps": 200, "dt": 1e-7, "contacts": "on"},
+            "bond": {"young": 1e8, "poisson": 0.3, "pairs": [[0, 1]]},
+            "particle_material": {"density": 2500.0, "young": 1e8, "poisson": 0.3, "restitution": 0.9},
+            "particles": [{"pos": [0, 0, 0], "radius": 0.01, "velocity": [0.01, 0, 0]},
+                          {"pos": [0.02 + gap, 0, 0], "radius": 0.01, "velocity": [-0.01, 0, 0]}],
+            "output": {"every": 50}})
+    apart = two(1e-4)
+    ref, lig = reference.run(apart), liggghts_engine.run(apart)
+    assert lig["particles"][0]["force"] == pytest.approx(ref["particles"][0]["force"], rel=1e-12, abs=1e-12)
+    overlapping = two(-1e-4)
+    ref, lig = reference.run(overlapping), liggghts_engine.run(overlapping)
+    assert abs(lig["particles"][0]["force"][0]) > 2 * abs(ref["particles"][0]["force"][0])
+
+
+def test_prepare_raises_the_reference_scene_errors():
+    data = chain_data()
+    data["bond"]["poisson"] = 0.7
+    with pytest.raises(SceneError, match="bond.poisson"):
+        liggghts_engine.prepare(scene_from_dict(data))
