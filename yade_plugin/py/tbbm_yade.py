@@ -6,6 +6,8 @@
   :class:`LayoutMismatch` naming every value that differs.
 * :func:`criticalTimeStep` -- critical time step of the current scene (bonds and contacts), from
   the core's functions (``Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam.criticalTimeStep``).
+* :func:`bondedAssembly` -- spheres from a packing, bonded by eta at one bonding step, with the
+  engines a bonded DEM run needs (collider, bond law, Hertz-Mindlin after breakage).
 """
 from __future__ import print_function
 import math
@@ -15,7 +17,7 @@ import yade
 from yade import O  # noqa: F401  (the Omega instance)
 import yade.wrapper as _w
 
-__all__ = ['LayoutMismatch', 'selfcheck', 'selfcheckPassed', 'criticalTimeStep']
+__all__ = ['LayoutMismatch', 'selfcheck', 'selfcheckPassed', 'criticalTimeStep', 'bondedAssembly']
 
 _state = {'passed': False, 'report': None}
 _py_records = []
@@ -209,3 +211,53 @@ def criticalTimeStep(contacts=True, safety=None):
 			raise ValueError('criticalTimeStep: no bonds and no contacts: dtCrit is %r' % ts['dtCrit'])
 		O.dt = safety * ts['dtCrit']
 	return ts
+
+
+def bondedAssembly(positions, radii, material, damping=0.0, gravity=(0, 0, 0), safety=0.1, extraEngines=()):
+	"""Add spheres at `positions` (m) with `radii` (m) made of `material` (a TimoshenkoBondMat or
+	its id), set O.engines for a bonded run, make the bonds in one bonding step and set
+	O.dt = safety x critical step / sqrt(1 + damping) (docs/bond-algorithm.md section 3). Returns a dict with the body ids, the Ip2 (``nBondsCreated``),
+	the Law2 (``bondEnergy``, ``nBroken``) and the critical time steps.
+
+	Bonds join every pair with |x_j - x_i| <= eta (r_i + r_j), eta = the material's
+	contactRadiusMultiplier, stress-free (the incremental law starts from zero force). After the
+	bonding step the detection range is set back to touching spheres, so later pairs are
+	Hertz-Mindlin contacts. `extraEngines` (e.g. a PyRunner) are appended after the integrator.
+
+	Example (inside a script run by ``tbbm-yade``)::
+
+		import tbbm_yade
+		mat = O.materials.append(TimoshenkoBondMat(young=70e9, density=2700, bondYoung=40e9,
+		                                           bondPoisson=0.2, contactRadiusMultiplier=1.1,
+		                                           tensileStrength=105e6, compressiveStrength=525e6,
+		                                           shearStrength=105e6, covTensile=0.8, covShear=0.8))
+		made = tbbm_yade.bondedAssembly(pos, rad, mat, damping=0.5)
+		O.run(10000, True)
+	"""
+	from yade import utils
+	if len(positions) != len(radii):
+		raise ValueError('bondedAssembly: %d positions but %d radii' % (len(positions), len(radii)))
+	if not (0 < safety <= 1):
+		raise ValueError('bondedAssembly: safety = %r must be in (0, 1]' % safety)
+	mat = O.materials[material] if isinstance(material, int) else material
+	if not isinstance(mat, _w.TimoshenkoBondMat):
+		raise ValueError('bondedAssembly: material must be a TimoshenkoBondMat, not %s' % type(mat).__name__)
+	if isinstance(material, int):
+		matId = material
+	else:
+		matId = mat.id if mat.id >= 0 else O.materials.append(mat)
+	ids = [O.bodies.append(utils.sphere(tuple(p), float(r), material=matId)) for p, r in zip(positions, radii)]
+	eta = float(mat.contactRadiusMultiplier)
+	bo1 = _w.Bo1_Sphere_Aabb(aabbEnlargeFactor=eta)
+	ig2 = _w.Ig2_Sphere_Sphere_ScGeom6D(interactionDetectionFactor=eta)
+	ip2 = _w.Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys(setBonds=True)
+	law = _w.Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam()
+	O.engines = [_w.ForceResetter(), _w.InsertionSortCollider([bo1]), _w.InteractionLoop([ig2], [ip2], [law]),
+	             _w.NewtonIntegrator(damping=damping, gravity=tuple(gravity))] + list(extraEngines)
+	O.dt = 1e-12  # the bonding step moves nothing measurable; the real step follows from the bonds
+	O.step()
+	bo1.aabbEnlargeFactor = ig2.interactionDetectionFactor = -1  # touching spheres only from now on
+	steps = criticalTimeStep(contacts=True)
+	# non-viscous damping can scale a force by (1 + damping): the step shrinks as for a stiffer spring
+	O.dt = safety * steps['dtCrit'] / math.sqrt(1.0 + damping)
+	return {'ids': ids, 'ip2': ip2, 'law': law, 'timeSteps': steps, 'bonds': ip2.nBondsCreated}
