@@ -43,6 +43,8 @@ demo: setup yade liggghts
 test: setup yade liggghts
 	@echo "== test: C++ core"
 	@$(MAKE) --no-print-directory -C core test
+	@echo "== test: YADE check scripts (yade_plugin/checks, 1 and 2 threads)"
+	@$(MAKE) --no-print-directory -C yade_plugin check
 	@echo "== test: pytest"
 	@$(VENV)/bin/python -m pytest -q
 

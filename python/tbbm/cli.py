@@ -122,6 +122,9 @@ def main(argv=None) -> int:
     demo.set_defaults(func=cmd_demo)
     doc = sub.add_parser("scene-doc", help="print the scene key table (docs/scene-format.md)")
     doc.set_defaults(func=lambda a: print(scene_format_markdown()) or 0)
+    from .uniaxial_cli import add_subcommands as add_uniaxial_subcommands
+
+    add_uniaxial_subcommands(sub)  # tbbm uniaxial, tbbm calibrate
     args = parser.parse_args(argv)
     try:
         return args.func(args)

@@ -1,0 +1,525 @@
+"""Uniaxial compression of the bonded concrete cylinder (Brown, Chen & Ooi 2014, section 4).
+
+Host side of ``scripts/uniaxial_compression.py`` (run in YADE through ``yade_plugin/tbbm-yade``):
+
+* :func:`run_uniaxial` -- one test: packing (``tbbm.packing``), parameters JSON, the YADE run with
+  progress, then :func:`analyse`, the Eurocode comparison and the plots; returns a summary dict
+  (also written to ``<out>/summary.json``);
+* :func:`analyse` -- f_c' (peak stress), eps_c (strain at the peak), E_c(0.4) (secant from the origin
+  to the point of the ascending branch where the stress first reaches 0.4 f_c'), nu_c(0.4)
+  (lateral over axial strain at that point), from arrays: works on any curve;
+* :func:`plot_all` -- PNGs as the paper's Figs 7-10 (stress-strain against Eurocode, broken bonds,
+  failure modes, slice with broken bonds by mode);
+* :func:`calibrate` -- E_b and S_T for a target strength (and strain at peak) in a few runs, as the
+  paper did: f_c' ~ S_T at fixed E_b, eps_c ~ S_T / E_b.
+
+Units in results: MPa, GPa, strains dimensionless (compression positive, lateral expansion positive).
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import eurocode as ec
+
+ROOT = Path(__file__).resolve().parents[2]
+WRAPPER = ROOT / "yade_plugin" / "tbbm-yade"
+SCRIPT = ROOT / "scripts" / "uniaxial_compression.py"
+PLUGIN_SO = ROOT / "yade_plugin" / "build" / "prefix" / "lib" / "x86_64-linux-gnu" / "yade-double" / "libtbbm_yade.so"
+
+R_MIN, R_MAX = 1.15e-3, 2.71e-3
+MODES = ("tensile", "compressive", "shear")
+
+#: Table 2 of the paper (SI units), as keys of the YADE script's parameters.
+TABLE2 = {
+    "rho": 2700.0, "E_p": 70e9, "nu_p": 0.25, "mu_pp": 0.5, "mu_pg": 1.0, "mu_r_pp": 0.5, "mu_r_pg": 0.0,
+    "e_pp": 0.5, "e_pg": 1e-4, "nu_b": 0.2, "S_C_factor": 5.0, "S_S_factor": 1.0, "cov_C": 0.0, "cov_T": 0.8,
+    "cov_S": 0.8, "eta": 1.1, "lambda": 1.0,
+}
+#: Table 3: target f_c' (MPa) -> E_b, S_T (Pa).
+TABLE3 = {t: {"E_b": c["E_b"], "S_T": c["S_T"]} for t, c in ec.PAPER_CASES.items()}
+LOADING = {"strain_rate": 1.0, "damping": 0.5, "xi": 0.05}
+
+
+class UniaxialError(RuntimeError):
+    """The YADE run failed or produced no usable curve."""
+
+
+def plugin_built() -> bool:
+    return PLUGIN_SO.is_file() and WRAPPER.is_file()
+
+
+# ------------------------------------------------------------------ packing
+
+def specimen_size(size) -> tuple[float, float]:
+    """(D, H) in m for a size name of ``tbbm.packing.SPECIMEN_SIZES`` or a (D, H) pair."""
+    if isinstance(size, (tuple, list)):
+        return float(size[0]), float(size[1])
+    from . import packing
+
+    try:
+        return packing.SPECIMEN_SIZES[size]
+    except KeyError:
+        raise ValueError(f"size {size!r}: one of {sorted(packing.SPECIMEN_SIZES)} or (D, H)") from None
+
+
+def get_packing(size="tiny", seed: int = 1, porosity: float = 0.37):
+    """Path of the cached packing CSV of a specimen size (``tbbm.packing.cached_cylinder_packing``)."""
+    from . import packing
+
+    D, H = specimen_size(size)
+    _pos, _rad, _meta, path = packing.cached_cylinder_packing(D, H, R_MIN, R_MAX, porosity=porosity, seed=seed)
+    return Path(path)
+
+
+# ------------------------------------------------------------------ parameters
+
+def case_parameters(case) -> dict:
+    """E_b, S_T of a Table 3 case (28, 48, 68), or of an interpolated/extrapolated target strength."""
+    t = float(case)
+    if int(t) in TABLE3 and t == int(t):
+        return dict(TABLE3[int(t)])
+    xs = sorted(TABLE3)
+    Eb = np.interp(t, xs, [TABLE3[x]["E_b"] for x in xs], left=None, right=None)
+    St = np.interp(t, xs, [TABLE3[x]["S_T"] for x in xs])
+    if t < xs[0] or t > xs[-1]:  # linear extrapolation from the nearest two cases
+        a, b = (xs[0], xs[1]) if t < xs[0] else (xs[-2], xs[-1])
+        f = (t - a) / (b - a)
+        Eb = TABLE3[a]["E_b"] + f * (TABLE3[b]["E_b"] - TABLE3[a]["E_b"])
+        St = TABLE3[a]["S_T"] + f * (TABLE3[b]["S_T"] - TABLE3[a]["S_T"])
+    return {"E_b": float(Eb), "S_T": float(St)}
+
+
+def make_params(case, packing_path, out, **overrides) -> dict:
+    """Parameters JSON of the YADE script: Table 2, Table 3 (case), loading, VTK strains, overrides."""
+    p = {"case": str(case), "packing": str(packing_path), "out": str(out)}
+    p.update(TABLE2)
+    p.update(case_parameters(case))
+    p.update(LOADING)
+    e1 = ec.eps_c1(float(case))
+    # VTK: start, 0.4, peak-ish and the paper's Fig. 9 point (0.0027 / 0.00232 = 1.16 eps_c)
+    p["vtk_strains"] = [0.0, round(0.4 * e1, 7), round(e1, 7), round(1.16 * e1, 7)]
+    for k, v in overrides.items():
+        if v is not None:
+            p[k] = v
+    return p
+
+
+# ------------------------------------------------------------------ running
+
+def _progress_line(d: dict) -> str:
+    return (f"  strain {d['strain']:.5f}  stress {d['stress_mpa']:7.2f} MPa  peak {d['peak_mpa']:7.2f}  "
+            f"broken {d['broken']:7d}  steps {d['steps']:8d}  {d['wall']:7.1f} s")
+
+
+def run_yade(params: dict, threads: int = 1, quiet: bool = False, timeout: float | None = None) -> dict:
+    """Run the YADE script on a params dict; returns run.json. Log in <out>/yade.log."""
+    if not plugin_built():
+        raise UniaxialError(f"TBBM YADE plugin not built ({PLUGIN_SO}); run: make -C {ROOT / 'yade_plugin'}")
+    out = Path(params["out"])
+    out.mkdir(parents=True, exist_ok=True)
+    pfile = out / "params.json"
+    pfile.write_text(json.dumps(params, indent=1))
+    cmd = [str(WRAPPER), f"-j{int(threads)}", str(SCRIPT), str(pfile)]
+    t0 = time.time()
+    with open(out / "yade.log", "w") as log:
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            log.write(line)
+            if quiet:
+                continue
+            if line.startswith("PROGRESS "):
+                try:
+                    print(_progress_line(json.loads(line[9:])), file=sys.stderr, flush=True)
+                except (ValueError, KeyError):
+                    pass
+            elif line.startswith("uniaxial_compression:") or "Error" in line or "TBBM:" in line:
+                print("  " + line.rstrip(), file=sys.stderr, flush=True)
+            if timeout and time.time() - t0 > timeout:
+                proc.kill()
+                raise UniaxialError(f"YADE run exceeded {timeout} s; log in {out / 'yade.log'}")
+        rc = proc.wait()
+    if rc != 0 or not (out / "run.json").is_file():
+        tail = "".join((out / "yade.log").read_text().splitlines(True)[-15:])
+        raise UniaxialError(f"YADE exited with status {rc}; log {out / 'yade.log'}:\n{tail}")
+    return json.loads((out / "run.json").read_text())
+
+
+def load_results(out) -> dict:
+    """curves (dict of arrays), broken (dict of arrays), bonds_final (dict of arrays) and run.json of a run folder."""
+    out = Path(out)
+
+    def csv(name):
+        path = out / name
+        if not path.is_file():
+            return None
+        a = np.genfromtxt(path, delimiter=",", names=True, dtype=None, encoding="utf-8")
+        a = np.atleast_1d(a)
+        return {k: np.asarray(a[k]) for k in a.dtype.names}
+
+    return {"curves": csv("curves.csv"), "broken": csv("broken_bonds.csv"), "bonds_final": csv("bonds_final.csv"),
+            "run": json.loads((out / "run.json").read_text()) if (out / "run.json").is_file() else {}}
+
+
+# ------------------------------------------------------------------ analysis
+
+def _first_crossing(x, y, level):
+    """x where y first reaches level (linear interpolation between samples), and the index after it."""
+    idx = np.nonzero(y >= level)[0]
+    if len(idx) == 0:
+        return float("nan"), None
+    k = int(idx[0])
+    if k == 0:
+        return float(x[0]), 0
+    x0, x1, y0, y1 = x[k - 1], x[k], y[k - 1], y[k]
+    return float(x0 + (level - y0) * (x1 - x0) / (y1 - y0)), k
+
+
+def analyse(strain, stress, eps_lat=None, level: float = 0.4) -> dict:
+    """Bulk properties of a stress-strain curve (stress in Pa or MPa -- returned in the same unit).
+
+    * ``fc``: the largest sampled stress; ``eps_c``: the strain of that sample (the script samples
+      every 1e-5 of strain, 0.4 % of eps_c; no smoothing or peak fitting);
+    * ``eps_04``: strain where the stress first reaches ``level`` x fc (linear interpolation);
+    * ``Ec04`` = level fc / eps_04 (secant from the origin);
+    * ``nu_c04`` = eps_lat(eps_04) / eps_04 (interpolated lateral strain, expansion positive);
+    * ``E_initial``: least-squares slope through the origin of the points below 0.2 fc (the
+      initial tangent, to compare with Ec04); ``peak_index``.
+    """
+    e = np.asarray(strain, dtype=float)
+    s = np.asarray(stress, dtype=float)
+    ok = np.isfinite(e) & np.isfinite(s)
+    e, s = e[ok], s[ok]
+    if len(s) < 3 or not np.nanmax(s) > 0:
+        raise UniaxialError("no usable stress-strain curve (fewer than 3 samples or no positive stress)")
+    k = int(np.argmax(s))
+    fc, eps_c = float(s[k]), float(e[k])
+    eps_04, j = _first_crossing(e[:k + 1], s[:k + 1], level * fc)
+    Ec = level * fc / eps_04 if eps_04 > 0 else float("nan")
+    nu = float("nan")
+    if eps_lat is not None and j is not None and eps_04 > 0:
+        lat = np.asarray(eps_lat, dtype=float)[ok]
+        nu = float(np.interp(eps_04, e[:k + 1], lat[:k + 1]) / eps_04)
+    low = (s <= 0.2 * fc) & (np.arange(len(s)) <= k) & (e > 0)
+    E0 = float(np.sum(e[low] * s[low]) / np.sum(e[low] ** 2)) if np.count_nonzero(low) >= 2 else float("nan")
+    return {"fc": fc, "eps_c": eps_c, "eps_04": eps_04, "Ec04": Ec, "nu_c04": nu, "E_initial": E0, "peak_index": k,
+            "level": level}
+
+
+def broken_by_mode_vs_strain(broken: dict | None, strains) -> dict:
+    """Cumulative broken bonds per mode at the given strains, from the failure records."""
+    strains = np.asarray(strains, dtype=float)
+    res = {m: np.zeros(len(strains), dtype=int) for m in MODES}
+    if broken is None or len(broken.get("strain", [])) == 0:
+        return res
+    for m in MODES:
+        es = np.sort(broken["strain"][broken["mode_name"] == m])
+        res[m] = np.searchsorted(es, strains, side="right")
+    return res
+
+
+def summarise(out, target=None) -> dict:
+    """Analysis of a run folder: bulk properties, Eurocode comparison, counts; written to summary.json."""
+    out = Path(out)
+    r = load_results(out)
+    cv, run = r["curves"], r["run"]
+    if cv is None:
+        raise UniaxialError(f"{out}: no curves.csv")
+    a = analyse(cv["strain"], cv["stress"] / 1e6, cv["eps_lat"])
+    a_fit = analyse(cv["strain"], cv["stress"] / 1e6, cv["eps_lat_fit"])
+    a_g = None
+    if "strain_gauge" in cv and np.any(np.isfinite(cv["strain_gauge"])):
+        a_g = analyse(cv["strain_gauge"], cv["stress"] / 1e6, cv["eps_lat"])
+    target = float(target if target is not None else run.get("case") or 48)
+    cmp_ = ec.compare(a["fc"], a["Ec04"] / 1e3, a["eps_c"], target)
+    broken_modes = run.get("broken_by_mode", {})
+    nb = max(int(run.get("bonds", 0)), 1)
+    bmode_peak = broken_by_mode_vs_strain(r["broken"], [a["eps_c"]])
+    summary = {
+        "case": run.get("case"),
+        "target_fc_mpa": target,
+        "fc_mpa": a["fc"],
+        "Ec_gpa": a["Ec04"] / 1e3,
+        "E_initial_gpa": a["E_initial"] / 1e3,
+        "eps_c": a["eps_c"],
+        "eps_04": a["eps_04"],
+        "nu_c": a["nu_c04"],
+        "nu_c_fit": a_fit["nu_c04"],
+        "Ec_gauge_gpa": a_g["Ec04"] / 1e3 if a_g else None,
+        "eps_c_gauge": a_g["eps_c"] if a_g else None,
+        "nu_c_gauge": a_g["nu_c04"] if a_g else None,
+        "particles": run.get("particles"),
+        "bonds": run.get("bonds"),
+        "bonds_per_particle": run.get("bonds_per_particle"),
+        "porosity": run.get("porosity"),
+        "porosity_packing_meta": run.get("porosity_meta"),
+        "diameter_m": run.get("diameter"),
+        "height_m": run.get("height"),
+        "broken": run.get("broken"),
+        "broken_fraction": (run.get("broken") or 0) / nb,
+        "broken_by_mode": broken_modes,
+        "broken_by_mode_at_peak": {m: int(v[0]) for m, v in bmode_peak.items()},
+        "E_b_gpa": run.get("params", {}).get("E_b", float("nan")) / 1e9,
+        "S_T_mpa": run.get("params", {}).get("S_T", float("nan")) / 1e6,
+        "dt": run.get("dt"),
+        "xi": run.get("xi_effective"),
+        "dt_crit": run.get("timestep", {}).get("dtCrit"),
+        "steps": run.get("steps"),
+        "stop_reason": run.get("stop_reason"),
+        "threads": run.get("threads"),
+        "wall_seconds": run.get("wall_seconds"),
+        "seconds_per_step": run.get("seconds_per_step"),
+        "eurocode": cmp_,
+        "paper": ec.PAPER_CASES.get(int(target)) if target == int(target) else None,
+        "out": str(out),
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=float))
+    return summary
+
+
+# ------------------------------------------------------------------ plots
+
+def plot_all(out, summary: dict | None = None) -> list[str]:
+    """PNG figures in <out>: stress_strain.png (Figs 7/10), broken_bonds.png (Figs 7/11),
+    failure_modes.png (Fig 8), slice.png (Fig 9). Returns the file names."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    r = load_results(out)
+    cv, br, bf, run = r["curves"], r["broken"], r["bonds_final"], r["run"]
+    s = summary or summarise(out)
+    target = s["target_fc_mpa"]
+    files = []
+    eps = cv["strain"]
+    sig = cv["stress"] / 1e6
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    ax.plot(eps * 1e3, sig, "k-", lw=1.5, label="DEM (TBBM, YADE)")
+    ax.plot(-cv["eps_lat"] * 1e3, sig, "k--", lw=1, label="DEM lateral strain (expansion)")
+    if "strain_gauge" in cv:
+        ax.plot(cv["strain_gauge"] * 1e3, sig, color="0.5", lw=1, label="DEM, strain on the particle gauge")
+    for expo, st, lab in ((ec.EXPONENT_CODE, "b-", "Eurocode 2, E_cm exp 0.3"), (ec.EXPONENT_PAPER, "c:", "Eurocode 2, E_cm exp 1/3")):
+        e, sc = ec.curve(target, expo)
+        ax.plot(e * 1e3, sc, st, lw=1.2, label=f"{lab} (f_cm = {target:g} MPa)")
+    ax.plot([s["eps_c"] * 1e3], [s["fc_mpa"]], "ro", ms=5, label=f"peak {s['fc_mpa']:.1f} MPa at {s['eps_c']*1e3:.3f}‰")
+    ax.plot([0, s["eps_04"] * 1e3], [0, 0.4 * s["fc_mpa"]], "r-", lw=0.8, label=f"E_c(0.4) = {s['Ec_gpa']:.1f} GPa")
+    p = s.get("paper")
+    if p:
+        ax.plot([p["eps_c"] * 1e3], [p["fc_mpa"]], "gs", ms=6, mfc="none", label="paper Table 4 peak")
+    ax.axvline(0, color="0.7", lw=0.5)
+    ax.set_xlabel("strain (‰): axial (right), lateral (left)")
+    ax.set_ylabel("axial stress (MPa)")
+    ax.set_title(f"Uniaxial compression, case {run.get('case')}: {run.get('particles')} particles, {run.get('bonds')} bonds")
+    ax.legend(fontsize=7, loc="lower right")
+    ax.set_ylim(bottom=0)
+    fig.tight_layout()
+    fig.savefig(out / "stress_strain.png", dpi=130)
+    plt.close(fig)
+    files.append("stress_strain.png")
+
+    nb = max(int(run.get("bonds", 1)), 1)
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    ax.plot(eps * 1e3, sig, "k-", label="stress")
+    ax.set_xlabel("axial strain (‰)")
+    ax.set_ylabel("axial stress (MPa)")
+    ax2 = ax.twinx()
+    ax2.plot(eps * 1e3, 100.0 * cv["broken"] / nb, "r-", label="broken bonds")
+    ax2.set_ylabel("broken bonds (% of initial bonds)", color="r")
+    ax.set_title("Stress and broken bonds (cf. Figs 7, 11)")
+    fig.tight_layout()
+    fig.savefig(out / "broken_bonds.png", dpi=130)
+    plt.close(fig)
+    files.append("broken_bonds.png")
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    grid = np.linspace(0, float(np.max(eps)), 400)
+    modes = broken_by_mode_vs_strain(br, grid)
+    for m, c in zip(MODES, ("r", "k", "b")):
+        ax.plot(grid * 1e3, modes[m], c, label=m)
+    ax.set_xlabel("axial strain (‰)")
+    ax.set_ylabel("broken bonds (cumulative)")
+    ax.set_title("Bond failure mode against axial strain (cf. Fig. 8)")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "failure_modes.png", dpi=130)
+    plt.close(fig)
+    files.append("failure_modes.png")
+
+    if bf is not None and len(bf.get("x", [])):
+        cy = float(np.mean(bf["y"]))
+        half = 1.5 * R_MAX
+        sel = np.abs(bf["y"] - cy) < half
+        fig, ax = plt.subplots(figsize=(4.2, 7))
+        it = sel & (bf["intact"] == 1)
+        ax.scatter(bf["x"][it] * 1e3, bf["z"][it] * 1e3, s=3, c="gold", label="intact")
+        for mval, m, c in ((1, "tensile", "k"), (3, "shear", "b"), (2, "compressive", "m")):
+            b = sel & (bf["intact"] == 0) & (bf["mode"] == mval)
+            ax.scatter(bf["x"][b] * 1e3, bf["z"][b] * 1e3, s=5, c=c, label=f"broken, {m}")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (mm)")
+        ax.set_ylabel("z (mm)")
+        ax.set_title(f"slice |y| < {half*1e3:.1f} mm, final state\n(strain {float(eps[-1])*1e3:.2f}‰; cf. Fig. 9)", fontsize=9)
+        ax.legend(fontsize=7, loc="upper right", markerscale=2)
+        fig.tight_layout()
+        fig.savefig(out / "slice.png", dpi=130)
+        plt.close(fig)
+        files.append("slice.png")
+    return files
+
+
+# ------------------------------------------------------------------ one test
+
+def default_out(case, size) -> Path:
+    name = size if isinstance(size, str) else f"{size[0]}x{size[1]}"
+    return ROOT / "out" / f"uniaxial_{case}_{name}"
+
+
+def run_uniaxial(case=48, size="tiny", engine: str = "yade", threads: int = 1, out=None, packing=None, seed: int = 1,
+                 quiet: bool = False, plots: bool = True, timeout: float | None = None, **overrides) -> dict:
+    """One uniaxial compression test; returns :func:`summarise`'s dict (also ``<out>/summary.json``).
+
+    case: 28, 48, 68 (Table 3) or any target strength (E_b, S_T interpolated) -- override with E_b=, S_T=;
+    size: a ``tbbm.packing.SPECIMEN_SIZES`` name or (D, H) in m; packing: a packing CSV instead;
+    overrides: any key of the YADE script's parameters (xi, strain_rate, stop_drop, max_strain, ...).
+    """
+    if engine != "yade":
+        raise ValueError(f"engine {engine!r}: only 'yade' runs the uniaxial test")
+    out = Path(out) if out else default_out(case, size)
+    t0 = time.time()
+    pack_path = Path(packing) if packing else get_packing(size, seed=seed)
+    params = make_params(case, pack_path, out, **overrides)
+    if not quiet:
+        print(f"tbbm uniaxial: case {case}, size {size}, packing {pack_path}, E_b = {params['E_b']/1e9:g} GPa, "
+              f"S_T = {params['S_T']/1e6:g} MPa, xi = {params['xi']}, {threads} thread(s) -> {out}", file=sys.stderr, flush=True)
+    run_yade(params, threads=threads, quiet=quiet, timeout=timeout)
+    summary = summarise(out, target=float(case))
+    summary["wall_seconds_total"] = time.time() - t0
+    if plots:
+        summary["plots"] = plot_all(out, summary)
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=float))
+    return summary
+
+
+def format_summary(s: dict) -> str:
+    c = s["eurocode"]
+    t = c["target"]
+    lines = [
+        f"case {s['case']}: {s['particles']} particles, {s['bonds']} bonds ({s['bonds_per_particle']:.2f} per particle), "
+        f"porosity {s['porosity']:.3f}; E_b = {s['E_b_gpa']:g} GPa, S_T = {s['S_T_mpa']:g} MPa",
+        f"  fc'      = {s['fc_mpa']:8.2f} MPa   (Eurocode target {t['f_cm']:g}: {c['dev_fc_pct']:+.1f} %)",
+        f"  Ec(0.4)  = {s['Ec_gpa']:8.2f} GPa   (E_cm {t['E_cm_gpa_0.3']:.1f} [exp 0.3]: {c['dev_Ec_pct_0.3']:+.1f} %, "
+        f"{t['E_cm_gpa_1/3']:.1f} [exp 1/3]: {c['dev_Ec_pct_1/3']:+.1f} %); initial slope {s['E_initial_gpa']:.2f} GPa",
+        f"  eps_c    = {s['eps_c']:.6f}    (eps_c1 {t['eps_c1']:.6f}: {c['dev_eps_c_pct']:+.1f} %)",
+        f"  nu_c(0.4)= {s['nu_c']:.3f}       (slab fit {s['nu_c_fit']:.3f})",
+        (f"  on the particle gauge (mid 0.5 H, no platen compliance): Ec(0.4) = {s['Ec_gauge_gpa']:.2f} GPa, "
+         f"eps_c = {s['eps_c_gauge']:.6f}, nu_c = {s['nu_c_gauge']:.3f}") if s.get("Ec_gauge_gpa") else "",
+        f"  broken bonds {s['broken']} ({100*s['broken_fraction']:.1f} %): " +
+        ", ".join(f"{m} {n}" for m, n in s["broken_by_mode"].items()),
+        f"  {s['steps']} steps, dt = {s['dt']:.3g} s (xi = {s['xi']:.3g}), stop: {s['stop_reason']}, "
+        f"{s['wall_seconds']:.1f} s in YADE ({1e3*s['seconds_per_step']:.3f} ms/step, {s['threads']} thread(s))",
+    ]
+    lines = [x for x in lines if x]
+    p = s.get("paper")
+    if p:
+        lines.append(f"  paper Table 4: fc' {p['fc_mpa']} MPa, Ec {p['Ec_gpa']} GPa, eps_c {p['eps_c']}, nu_c {p['nu_c']}")
+    return "\n".join(lines)
+
+
+# ------------------------------------------------------------------ calibration
+
+def calibrate(target_fc: float, target_eps_c: float | None = None, size="tiny", threads: int = 1, out=None,
+              E_b: float | None = None, S_T: float | None = None, max_iter: int = 4, tol_fc: float = 0.02,
+              tol_eps: float = 0.03, packing=None, quiet: bool = False, **overrides) -> dict:
+    """E_b and S_T for a target strength (MPa) and strain at peak, the way the paper calibrated.
+
+    Start from Table 3 (interpolated for other targets) or the given E_b, S_T (Pa). Each iteration
+    runs one test and updates S_T <- S_T fc_target / fc' (f_c' is about proportional to S_T at fixed
+    E_b) and E_b <- S_T_new / (S_T / E_b x eps_target / eps_c) (eps_c about proportional to S_T / E_b).
+    target_eps_c None: the Eurocode eps_c1(target_fc) (eq 44), as Table 4; 0: strength only (E_b fixed).
+    Stops when |fc'/target - 1| <= tol_fc and |eps_c/target - 1| <= tol_eps. Writes
+    <out>/calibration.json and calibration.toml (a [bond] snippet for a scene file). Returns the dict.
+    """
+    target_fc = float(target_fc)
+    eps_t = ec.eps_c1(target_fc) if target_eps_c is None else float(target_eps_c)
+    start = case_parameters(target_fc)
+    Eb = float(E_b) if E_b else start["E_b"]
+    St = float(S_T) if S_T else start["S_T"]
+    name = size if isinstance(size, str) else f"{size[0]}x{size[1]}"
+    out = Path(out) if out else ROOT / "out" / f"calibrate_{target_fc:g}_{name}"
+    out.mkdir(parents=True, exist_ok=True)
+    pack_path = Path(packing) if packing else get_packing(size)
+    history = []
+    converged = False
+    for it in range(1, max_iter + 1):
+        run_out = out / f"iter{it}"
+        s = run_uniaxial(target_fc, size=size, threads=threads, out=run_out, packing=pack_path, quiet=True, plots=False,
+                         E_b=Eb, S_T=St, **overrides)
+        row = {"iter": it, "E_b": Eb, "S_T": St, "fc_mpa": s["fc_mpa"], "eps_c": s["eps_c"], "Ec_gpa": s["Ec_gpa"],
+               "nu_c": s["nu_c"], "wall_seconds": s["wall_seconds"]}
+        history.append(row)
+        efc = s["fc_mpa"] / target_fc - 1
+        eeps = s["eps_c"] / eps_t - 1 if eps_t else 0.0
+        if not quiet:
+            print(f"calibrate {it}: E_b = {Eb/1e9:7.3f} GPa  S_T = {St/1e6:7.2f} MPa  ->  fc' = {s['fc_mpa']:7.2f} MPa "
+                  f"({100*efc:+.1f} %)  eps_c = {s['eps_c']:.6f} ({100*eeps:+.1f} %)  Ec = {s['Ec_gpa']:.2f} GPa  "
+                  f"nu = {s['nu_c']:.3f}  [{s['wall_seconds']:.0f} s]", file=sys.stderr, flush=True)
+        if abs(efc) <= tol_fc and (not eps_t or abs(eeps) <= tol_eps):
+            converged = True
+            break
+        St_new = St * target_fc / s["fc_mpa"]
+        if eps_t:
+            ratio = (St / Eb) * eps_t / s["eps_c"]
+            Eb = St_new / ratio
+        St = St_new
+    best = history[-1]
+    result = {"target_fc_mpa": target_fc, "target_eps_c": eps_t, "size": name, "converged": converged,
+              "E_b": best["E_b"], "S_T": best["S_T"], "history": history,
+              "next_guess": {"E_b": Eb, "S_T": St}}
+    (out / "calibration.json").write_text(json.dumps(result, indent=1))
+    toml = calibration_toml(best["E_b"], best["S_T"], target_fc, result)
+    (out / "calibration.toml").write_text(toml)
+    result["toml"] = toml
+    result["out"] = str(out)
+    return result
+
+
+def calibration_toml(E_b: float, S_T: float, target_fc: float, info: dict | None = None) -> str:
+    """[bond] and [particle_material] snippet (scene-format keys) with Table 2 and the calibrated E_b, S_T."""
+    t2 = TABLE2
+    last = (info or {}).get("history", [{}])[-1]
+    head = f"# TBBM concrete, target fc' = {target_fc:g} MPa"
+    if last:
+        head += (f"; calibrated on size {info.get('size')}: fc' = {last.get('fc_mpa', float('nan')):.2f} MPa, "
+                 f"eps_c = {last.get('eps_c', float('nan')):.6f}, Ec(0.4) = {last.get('Ec_gpa', float('nan')):.2f} GPa")
+    return "\n".join([
+        head,
+        "[bond]",
+        f"young = {E_b:.6g}",
+        f"poisson = {t2['nu_b']}",
+        f"radius_multiplier = {t2['lambda']}",
+        f"contact_radius_multiplier = {t2['eta']}",
+        f"tensile_strength = {S_T:.6g}",
+        f"compressive_strength = {t2['S_C_factor'] * S_T:.6g}",
+        f"shear_strength = {t2['S_S_factor'] * S_T:.6g}",
+        f"strength_cov = [{t2['cov_C']}, {t2['cov_T']}, {t2['cov_S']}]",
+        "",
+        "[particle_material]",
+        f"density = {t2['rho']}",
+        f"young = {t2['E_p']:.6g}",
+        f"poisson = {t2['nu_p']}",
+        f"friction = {t2['mu_pp']}",
+        f"rolling_friction = {t2['mu_r_pp']}",
+        f"restitution = {t2['e_pp']}",
+        "",
+    ])

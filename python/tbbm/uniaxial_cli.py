@@ -1,0 +1,100 @@
+"""`tbbm uniaxial` and `tbbm calibrate` subcommands (wired into tbbm.cli by ``add_subcommands``).
+
+    tbbm uniaxial --case 48 --size small --engine yade --threads 2 [--out DIR] [--xi 0.3] [--json]
+    tbbm calibrate --target-fc 48 [--target-eps-c 0.00232] [--size tiny] [--threads 2]
+
+With --json the last printed line is one JSON object (fc_mpa, Ec_gpa, eps_c, nu_c, particles, bonds,
+porosity, broken_by_mode, wall_seconds, ...). Exit status: 0 done, 2 bad input, 3 the run failed,
+4 the YADE plugin is not built.
+"""
+from __future__ import annotations
+
+import json
+import sys
+
+SIZES = ("tiny", "small", "medium", "paper")
+
+
+def _overrides(args) -> dict:
+    o = {}
+    for k in ("xi", "strain_rate", "stop_drop", "stop_strain_factor", "max_strain", "E_b", "S_T", "damping"):
+        v = getattr(args, k, None)
+        if v is not None:
+            o[k] = v
+    return o
+
+
+def _common(p):
+    p.add_argument("--size", default="tiny", choices=SIZES, help="specimen size (tbbm.packing.SPECIMEN_SIZES)")
+    p.add_argument("--engine", default="yade", choices=["yade"])
+    p.add_argument("--threads", type=int, default=1, help="OpenMP threads of yade (-j)")
+    p.add_argument("--packing", help="packing CSV instead of the cached packing of --size")
+    p.add_argument("--xi", type=float, help="dt = xi x critical step (default 0.05, the paper's)")
+    p.add_argument("--strain-rate", dest="strain_rate", type=float, help="total strain rate 1/s (default 1)")
+    p.add_argument("--stop-drop", dest="stop_drop", type=float, help="stop when stress < this x peak (default 0.7)")
+    p.add_argument("--stop-strain-factor", dest="stop_strain_factor", type=float,
+                   help="stop when strain > this x strain at peak (default 1.5)")
+    p.add_argument("--max-strain", dest="max_strain", type=float, help="stop at this axial strain (default 0.02)")
+    p.add_argument("--damping", type=float, help="non-viscous damping (default 0.5)")
+
+
+def cmd_uniaxial(args) -> int:
+    from . import uniaxial
+
+    if not uniaxial.plugin_built():
+        print(f"tbbm uniaxial: the YADE plugin is not built; run: make -C {uniaxial.ROOT / 'yade_plugin'}", file=sys.stderr)
+        return 4
+    try:
+        s = uniaxial.run_uniaxial(args.case, size=args.size, engine=args.engine, threads=args.threads, out=args.out,
+                                  packing=args.packing, quiet=False, **_overrides(args))
+    except uniaxial.UniaxialError as err:
+        print(f"tbbm uniaxial: {err}", file=sys.stderr)
+        return 3
+    print(uniaxial.format_summary(s))
+    print(f"results, plots and VTK in {s['out']}")
+    if args.json:
+        print(json.dumps(s, default=float))
+    return 0
+
+
+def cmd_calibrate(args) -> int:
+    from . import uniaxial
+
+    if not uniaxial.plugin_built():
+        print(f"tbbm calibrate: the YADE plugin is not built; run: make -C {uniaxial.ROOT / 'yade_plugin'}", file=sys.stderr)
+        return 4
+    try:
+        r = uniaxial.calibrate(args.target_fc, args.target_eps_c, size=args.size, threads=args.threads, out=args.out,
+                               max_iter=args.max_iter, packing=args.packing, **_overrides(args))
+    except uniaxial.UniaxialError as err:
+        print(f"tbbm calibrate: {err}", file=sys.stderr)
+        return 3
+    print(f"{'converged' if r['converged'] else 'NOT converged'} after {len(r['history'])} run(s); "
+          f"paste into a scene ({r['out']}/calibration.toml):")
+    print(r["toml"])
+    if args.json:
+        print(json.dumps({k: v for k, v in r.items() if k != "toml"}, default=float))
+    return 0
+
+
+def add_subcommands(subparsers) -> None:
+    """Register `uniaxial` and `calibrate` on an argparse subparsers object."""
+    u = subparsers.add_parser("uniaxial", help="uniaxial compression of the concrete cylinder (paper section 4)")
+    u.add_argument("--case", default="48", help="target strength: 28, 48, 68 (Table 3) or another value (interpolated)")
+    _common(u)
+    u.add_argument("--E-b", dest="E_b", type=float, help="bond Young's modulus [Pa] instead of Table 3")
+    u.add_argument("--S-T", dest="S_T", type=float, help="mean bond tensile strength [Pa] instead of Table 3")
+    u.add_argument("--out", help="output folder (default out/uniaxial_<case>_<size>)")
+    u.add_argument("--json", action="store_true", help="last line: the summary as JSON")
+    u.set_defaults(func=cmd_uniaxial)
+    c = subparsers.add_parser("calibrate", help="find E_b and S_T for a target strength (and strain at peak)")
+    c.add_argument("--target-fc", dest="target_fc", type=float, required=True, help="target fc' [MPa]")
+    c.add_argument("--target-eps-c", dest="target_eps_c", type=float,
+                   help="target strain at peak (default: Eurocode eps_c1 of the target; 0: strength only)")
+    _common(c)
+    c.add_argument("--E-b", dest="E_b", type=float, help="starting E_b [Pa] (default: Table 3, interpolated)")
+    c.add_argument("--S-T", dest="S_T", type=float, help="starting S_T [Pa] (default: Table 3, interpolated)")
+    c.add_argument("--max-iter", dest="max_iter", type=int, default=4)
+    c.add_argument("--out", help="output folder (default out/calibrate_<fc>_<size>)")
+    c.add_argument("--json", action="store_true")
+    c.set_defaults(func=cmd_calibrate)

@@ -1,0 +1,494 @@
+# encoding: utf-8
+"""Uniaxial compression of a bonded concrete cylinder (Brown, Chen & Ooi 2014, section 4) in YADE.
+
+Run through the plugin's wrapper (it loads the TBBM plugin and runs the layout self-check):
+
+    yade_plugin/tbbm-yade -j2 scripts/uniaxial_compression.py params.json
+
+``params.json`` (written by ``tbbm.uniaxial.run_uniaxial``; every key has a default below) names the
+packing CSV (first line ``# {json meta}``, then ``x,y,z,r`` in metres, cylinder axis z) and the output
+folder. The script
+
+* builds the spheres with one ``TimoshenkoBondMat`` (Table 2 / Table 3 parameters),
+* bonds in the first step every pair with |x2 - x1| <= eta (r1 + r2) (stress-free: the overlaps at
+  bonding are stored by the plugin and subtracted afterwards),
+* adds two platens: YADE ``Wall`` bodies (axis z) touching the lowest and highest sphere (zero
+  overlap at the start), with their own ``FrictMat``. Particle-platen contacts are Hertz-Mindlin
+  through YADE's own ``Ip2_FrictMat_FrictMat_MindlinPhys`` + ``Law2_ScGeom_MindlinPhys_Mindlin``
+  (the plugin's Law2 takes body positions only, so it cannot measure a sphere-plane overlap):
+  ``Ig2_Wall_Sphere_ScGeom(hertzian=True)`` makes R* = r (sphere on a plane), friction
+  ``mu_pg`` via a ``MatchMaker``, no rolling resistance (``mu_r_pg`` = 0, the Mindlin law without
+  moments), and the EDEM damping of restitution ``e_pg``: EDEM's normal dashpot
+  2 sqrt(5/6) beta sqrt(S_n m*) with beta = ln e / sqrt(ln^2 e + pi^2) equals YADE's
+  ``betan`` * 2 sqrt(m kn) with betan = sqrt(5/6) |beta| (kn is the same tangent stiffness
+  2 E* sqrt(R* delta)), so ``betan = betas = sqrt(5/6)|beta|`` is passed directly (YADE's ``en``
+  uses Thornton's mapping, which tends to infinite damping ratio as e -> 0 and is unstable here),
+* moves the platens towards each other at half the total velocity each: total strain rate
+  ``strain_rate`` = (v_top + v_bottom) / H0,
+* ``NewtonIntegrator(damping=0.5)`` (Cundall's non-viscous damping, as the paper), no gravity,
+* dt = ``xi`` x ``dtCrit`` of the plugin's ``criticalTimeStep`` (bonds, network, Rayleigh),
+* records every ``record_every`` steps (default: every 1e-5 of axial strain) into ``curves.csv``,
+  every broken bond into ``broken_bonds.csv``, VTK snapshots at ``vtk_strains`` and at the end, the
+  final bond list ``bonds_final.csv`` and ``run.json``; prints ``PROGRESS {json}`` lines.
+
+Measured quantities:
+* axial stress = mean of the platen reaction forces |F_z(top)| and |F_z(bottom)| / (pi D^2 / 4)
+  (D = ``meta.diameter`` of the packing, else twice the largest radial extent of the spheres);
+* axial strain = (H0 - gap) / H0, gap = z_top - z_bottom of the platens, H0 the initial gap;
+* lateral strain (``eps_lat``): particles of the outer shell (initial radial position
+  rho0 > R_out - 2 r_max, R_out the largest rho0 + r) in the middle half of the height
+  (H0/4 < z0 - z_bottom < 3 H0/4): mean(rho - rho0) / mean(rho0) (compression negative sign
+  convention: expansion positive); ``eps_lat_fit`` is the least-squares radial expansion
+  sum(d_rho rho0)/sum(rho0^2) of all particles of that slab (a cross-check);
+* gauge axial strain (``strain_gauge``): change of the distance between the mean z of the particles
+  in the slabs 0.2-0.3 H0 and 0.7-0.8 H0 over its initial value (free of the platen-contact
+  compliance; the paper's strain is the platen one);
+* broken bonds by mode (tensile, compressive, shear) from ``TimoshenkoBondPhys.failureMode``; each
+  broken bond's strain is computed from its failure time, so it is exact whatever the sampling.
+
+Stop: after the peak, when stress < ``stop_drop`` x peak, or when strain > ``stop_strain_factor`` x
+(strain at peak) with stress < 0.95 peak and strain > ``min_peak_strain``; or at ``max_strain``;
+or after ``max_steps`` steps.
+"""
+from __future__ import print_function
+
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+from yade import utils
+
+T_START = time.time()
+
+DEFAULTS = {
+        "packing": None,
+        "out": None,
+        "case": None,
+        # Table 2
+        "rho": 2700.0,
+        "E_p": 70e9,
+        "nu_p": 0.25,
+        "mu_pp": 0.5,
+        "mu_pg": 1.0,
+        "mu_r_pp": 0.5,
+        "mu_r_pg": 0.0,
+        "e_pp": 0.5,
+        "e_pg": 1e-4,
+        "nu_b": 0.2,
+        "S_C_factor": 5.0,
+        "S_S_factor": 1.0,
+        "cov_C": 0.0,
+        "cov_T": 0.8,
+        "cov_S": 0.8,
+        "eta": 1.1,
+        "lambda": 1.0,
+        # Table 3 (case 48)
+        "E_b": 40e9,
+        "S_T": 105e6,
+        # platens (the paper gives no geometry elastic constants: the particle values by default)
+        "platen_young": 70e9,
+        "platen_poisson": 0.25,
+        # loading and integration
+        "strain_rate": 1.0,
+        "damping": 0.5,
+        "xi": 0.05,
+        "dt": None,  # absolute dt overrides xi
+        "seed": 1,
+        "frame_rule": "carried",
+        # recording / stopping
+        "record_every": None,  # steps; None: every record_strain of axial strain
+        "record_strain": 1e-5,
+        "stop_drop": 0.7,
+        "stop_strain_factor": 1.5,
+        "min_peak_strain": 3e-4,
+        "max_strain": 0.02,
+        "max_steps": None,
+        "platen_seating": "trim",
+        "trim_min": 0.5,
+        "vtk_strains": [],
+        "vtk_final": True,
+        "progress_every": 2e-4,  # strain between PROGRESS lines
+}
+
+
+def load_params(path):
+	with open(path) as f:
+		p = json.load(f)
+	unknown = sorted(set(p) - set(DEFAULTS) - {"comment", "threads", "size", "engine"})
+	if unknown:
+		print("uniaxial_compression: ignoring unknown parameter(s) %s" % ", ".join(unknown), file=sys.stderr)
+	q = dict(DEFAULTS)
+	q.update({k: v for k, v in p.items() if v is not None or k in ("dt", "record_every", "max_steps")})
+	if not q["packing"] or not q["out"]:
+		raise ValueError("params need 'packing' and 'out'")
+	return q
+
+
+def read_packing(path):
+	with open(path) as f:
+		first = f.readline()
+		meta = json.loads(first[1:].strip()) if first.startswith("#") else {}
+		if not first.startswith("#"):
+			f.seek(0)
+		data = np.genfromtxt(f, delimiter=",", names=True)
+	pos = np.column_stack([data["x"], data["y"], data["z"]])
+	return pos, np.asarray(data["r"], dtype=float), meta
+
+
+if len(sys.argv) < 2:
+	print("usage: tbbm-yade [-jN] uniaxial_compression.py params.json", file=sys.stderr)
+	sys.exit(2)
+
+P = load_params(sys.argv[1])
+OUT = P["out"]
+os.makedirs(OUT, exist_ok=True)
+VTK_DIR = os.path.join(OUT, "vtk")
+pos0, rad0, META = read_packing(P["packing"])
+rad_packing = rad0.copy()
+# platen planes: "trim" (default) puts them at the packing's end planes (meta: base z=0 or
+# meta["z0"], height meta["height"]; without meta the 1st and 99th percentiles of z -/+ r) and trims
+# every sphere crossing a plane to touch it (r <- distance of its centre to the plane), dropping
+# those left smaller than trim_min x r_min: flat ends, every end particle in contact, no initial
+# overlap (the paper's "particle-geometry overlaps set to zero"). "touch": the platens touch the
+# lowest and highest sphere surface (no sphere changed; rough ends give a seating toe).
+seating = P.get("platen_seating", "trim")
+trim_info = {"platen_seating": seating, "trimmed": 0, "removed": 0, "max_trim": 0.0}
+if seating == "trim":
+	if "height" in META:
+		zb = float(META.get("z0", 0.0))
+		zt = zb + float(META["height"])
+	else:
+		zb = float(np.percentile(pos0[:, 2] - rad0, 1.0))
+		zt = float(np.percentile(pos0[:, 2] + rad0, 99.0))
+	r_new = np.minimum(rad0, np.minimum(pos0[:, 2] - zb, zt - pos0[:, 2]))
+	keep = r_new >= P["trim_min"] * float(np.min(rad0))
+	trim_info.update({"trimmed": int(np.count_nonzero(keep & (r_new < rad0))), "removed": int(np.count_nonzero(~keep)),
+	                  "max_trim": float(np.max(rad0 - np.where(keep, r_new, rad0))), "z_bottom": zb, "z_top": zt})
+	pos0, rad0 = pos0[keep], r_new[keep]
+elif seating != "touch":
+	raise ValueError("platen_seating = %r: 'trim' or 'touch'" % seating)
+n = len(rad0)
+# cylinder axis z through (meta centre or the centroid of x, y)
+cx = float(META.get("center", [np.mean(pos0[:, 0])])[0]) if isinstance(META.get("center"), list) else float(np.mean(pos0[:, 0]))
+cy = float(META["center"][1]) if isinstance(META.get("center"), list) else float(np.mean(pos0[:, 1]))
+rho_xy = np.hypot(pos0[:, 0] - cx, pos0[:, 1] - cy)
+R_out = float(np.max(rho_xy + rad0))
+D = float(META.get("diameter", 2 * R_out))
+AREA = math.pi * D**2 / 4
+z_bot0 = trim_info["z_bottom"] if seating == "trim" else float(np.min(pos0[:, 2] - rad0))
+z_top0 = trim_info["z_top"] if seating == "trim" else float(np.max(pos0[:, 2] + rad0))
+H0 = z_top0 - z_bot0
+V_solid = float(np.sum(4.0 / 3.0 * math.pi * rad0**3))
+porosity = 1.0 - V_solid / (AREA * H0)
+
+# ------------------------------------------------------------------ scene
+O.reset()
+concrete = O.materials.append(
+        TimoshenkoBondMat(young=P["E_p"], poisson=P["nu_p"], density=P["rho"], frictionAngle=math.atan(P["mu_pp"]),
+                          bondYoung=P["E_b"], bondPoisson=P["nu_b"], radiusMultiplier=P["lambda"],
+                          contactRadiusMultiplier=P["eta"], tensileStrength=P["S_T"],
+                          compressiveStrength=P["S_C_factor"] * P["S_T"], shearStrength=P["S_S_factor"] * P["S_T"],
+                          covTensile=P["cov_T"], covCompressive=P["cov_C"], covShear=P["cov_S"], seed=int(P["seed"]),
+                          frameRule=P["frame_rule"], rollingFriction=P["mu_r_pp"], restitution=P["e_pp"], label="concrete"))
+steel = O.materials.append(
+        FrictMat(young=P["platen_young"], poisson=P["platen_poisson"], density=7800, frictionAngle=math.atan(P["mu_pg"]),
+                 label="platen"))
+ids = O.bodies.append([utils.sphere(tuple(pos0[k]), float(rad0[k]), material=concrete) for k in range(n)])
+bottom = O.bodies.append(utils.wall((cx, cy, z_bot0), axis=2, sense=1, material=steel))
+top = O.bodies.append(utils.wall((cx, cy, z_top0), axis=2, sense=-1, material=steel))
+
+
+def edem_beta(e):
+	if e >= 1.0:
+		return 0.0
+	le = math.log(e)
+	return abs(le) / math.sqrt(le * le + math.pi**2)
+
+
+beta_pg = math.sqrt(5.0 / 6.0) * edem_beta(P["e_pg"])
+if P["mu_r_pg"] != 0:
+	print("uniaxial_compression: mu_r_pg != 0 is not supported for the platens (Mindlin law without moments); using 0",
+	      file=sys.stderr)
+law = Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam(label="law")
+ip2 = Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys(label="ip2")
+ip2m = Ip2_FrictMat_FrictMat_MindlinPhys(frictAngle=MatchMaker(algo="val", val=math.atan(P["mu_pg"])),
+                                         betan=MatchMaker(algo="val", val=beta_pg),
+                                         betas=MatchMaker(algo="val", val=beta_pg))
+newton = NewtonIntegrator(damping=P["damping"], gravity=(0, 0, 0), label="newton")
+O.engines = [
+        ForceResetter(),
+        InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=P["eta"], label="bo1"), Bo1_Wall_Aabb()], label="collider"),
+        InteractionLoop([Ig2_Sphere_Sphere_ScGeom6D(interactionDetectionFactor=P["eta"], label="ig2"),
+                         Ig2_Wall_Sphere_ScGeom(hertzian=True)], [ip2, ip2m],
+                        [law, Law2_ScGeom_MindlinPhys_Mindlin(includeMoment=False)]),
+        newton,
+]
+O.dt = 1e-12
+O.step()  # bonding step (no motion yet: all velocities are zero)
+bo1.aabbEnlargeFactor = ig2.interactionDetectionFactor = -1
+nBonds = int(ip2.nBondsCreated)
+ts = Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam.criticalTimeStep(contacts=True)
+ts = {k: (float(v) if isinstance(v, float) else int(v)) for k, v in dict(ts).items()}
+O.dt = float(P["dt"]) if P["dt"] else P["xi"] * ts["dtCrit"]
+v_half = 0.5 * P["strain_rate"] * H0
+O.bodies[bottom].state.vel = (0, 0, v_half)
+O.bodies[top].state.vel = (0, 0, -v_half)
+t0 = O.time
+it0 = O.iter
+steps_per_strain = 1.0 / (P["strain_rate"] * O.dt)
+record_every = int(P["record_every"]) if P["record_every"] else max(1, int(round(P["record_strain"] * steps_per_strain)))
+max_steps = int(P["max_steps"]) if P["max_steps"] else int(math.ceil(P["max_strain"] * steps_per_strain)) + 1
+
+# lateral-strain particle groups (initial positions)
+zrel = pos0[:, 2] - z_bot0
+slab = (zrel > 0.25 * H0) & (zrel < 0.75 * H0)
+shell = slab & (rho_xy > R_out - 2.0 * float(np.max(rad0)))
+shell_ids = np.nonzero(shell)[0]
+slab_ids = np.nonzero(slab)[0]
+rho0_shell = rho_xy[shell_ids]
+# axial gauge on the particles (like strain gauges/LVDTs on a lab specimen, free of platen compliance):
+# mean z of the particles in the slabs 0.2-0.3 H0 and 0.7-0.8 H0
+g_lo = np.nonzero((zrel > 0.2 * H0) & (zrel < 0.3 * H0))[0]
+g_hi = np.nonzero((zrel > 0.7 * H0) & (zrel < 0.8 * H0))[0]
+gauge0 = float(np.mean(pos0[g_hi, 2]) - np.mean(pos0[g_lo, 2])) if len(g_lo) and len(g_hi) else float("nan")
+rho0_slab = rho_xy[slab_ids]
+
+run_info = {
+        "case": P["case"],
+        "params": P,
+        "packing": os.path.abspath(P["packing"]),
+        "packing_meta": META,
+        "particles": n,
+        "bonds": nBonds,
+        "bonds_per_particle": 2.0 * nBonds / n,
+        "diameter": D,
+        "height": H0,
+        "area": AREA,
+        "porosity": porosity,
+        "porosity_meta": META.get("porosity"),
+        "dt": O.dt,
+        "timestep": ts,
+        "xi_effective": O.dt / ts["dtCrit"],
+        "platen_velocity": v_half,
+        "record_every": record_every,
+        "threads": O.numThreads,
+        "seating": trim_info,
+        "lateral_shell_particles": int(len(shell_ids)),
+        "lateral_slab_particles": int(len(slab_ids)),
+        "platen_contact": "YADE Wall + Ig2_Wall_Sphere_ScGeom(hertzian=True) + Ip2_FrictMat_FrictMat_MindlinPhys "
+        "(betan=betas=%.6g from e=%g, EDEM mapping) + Law2_ScGeom_MindlinPhys_Mindlin(includeMoment=False)" % (beta_pg, P["e_pg"]),
+}
+print("uniaxial_compression: %d particles, %d bonds (%.2f per particle), D = %.4g m, H0 = %.4g m, porosity %.3f" %
+      (n, nBonds, 2.0 * nBonds / n, D, H0, porosity))
+print("uniaxial_compression: platens: %s; %d spheres trimmed (largest trim %.3g m), %d dropped" %
+      (seating, trim_info["trimmed"], trim_info["max_trim"], trim_info["removed"]))
+print("uniaxial_compression: dtCrit = %.4g s (bond %.4g, network %.4g, Rayleigh %.4g), dt = %.4g s, %d steps per 1e-3 strain" %
+      (ts["dtCrit"], ts["dtBond"], ts["dtNetwork"], ts["dtRayleigh"], O.dt, int(1e-3 * steps_per_strain)))
+sys.stdout.flush()
+
+MODES = {1: "tensile", 2: "compressive", 3: "shear"}
+broken_seen = set()
+counts = {1: 0, 2: 0, 3: 0}
+broken_rows = []
+
+
+def strain_at_time(t):
+	return P["strain_rate"] * (t - t0)
+
+
+def collect_broken():
+	"""New broken bonds since the last call (loop over interactions only when the law broke some)."""
+	for I in O.interactions:
+		ph = I.phys
+		if not isinstance(ph, TimoshenkoBondPhys) or not ph.isBonded or ph.intact:
+			continue
+		key = (I.id1, I.id2)
+		if key in broken_seen:
+			continue
+		broken_seen.add(key)
+		m = int(ph.failureMode)
+		counts[m] = counts.get(m, 0) + 1
+		fp = ph.failurePosition
+		tf = float(ph.failureTime)
+		broken_rows.append((int(ph.failureIter), tf, strain_at_time(tf), fp[0], fp[1], fp[2], m, MODES.get(m, "none"),
+		                    I.id1, I.id2))
+
+
+def platen_forces():
+	fb = O.forces.f(bottom)[2]
+	ft = O.forces.f(top)[2]
+	return fb, ft
+
+
+def lateral():
+	p = np.array([O.bodies[int(i)].state.pos for i in slab_ids]) if len(slab_ids) else np.zeros((0, 3))
+	if len(p) == 0:
+		return float("nan"), float("nan")
+	rho = np.hypot(p[:, 0] - cx, p[:, 1] - cy)
+	d = rho - rho0_slab
+	fit = float(np.sum(d * rho0_slab) / np.sum(rho0_slab**2))
+	sel = np.isin(slab_ids, shell_ids)
+	outer = float(np.mean(d[sel]) / np.mean(rho0_slab[sel])) if np.any(sel) else float("nan")
+	return outer, fit
+
+
+def write_vtk(tag):
+	"""Legacy-VTK (ASCII) particles and bonds for ParaView."""
+	os.makedirs(VTK_DIR, exist_ok=True)
+	bs = [O.bodies[i] for i in ids]
+	xyz = np.array([b.state.pos for b in bs])
+	disp = xyz - pos0
+	r = np.array([b.shape.radius for b in bs])
+	nb = np.zeros(n, dtype=int)
+	lines, intact, mode = [], [], []
+	for I in O.interactions:
+		ph = I.phys
+		if not isinstance(ph, TimoshenkoBondPhys) or not ph.isBonded:
+			continue
+		lines.append((I.id1, I.id2))
+		intact.append(1 if ph.intact else 0)
+		mode.append(int(ph.failureMode))
+		if not ph.intact:
+			nb[I.id1] += 1
+			nb[I.id2] += 1
+	with open(os.path.join(VTK_DIR, "particles_%s.vtk" % tag), "w") as f:
+		f.write("# vtk DataFile Version 3.0\nTBBM uniaxial particles %s\nASCII\nDATASET POLYDATA\n" % tag)
+		f.write("POINTS %d double\n" % n)
+		np.savetxt(f, xyz, fmt="%.9g")
+		f.write("VERTICES %d %d\n" % (n, 2 * n))
+		np.savetxt(f, np.column_stack([np.ones(n, int), np.arange(n)]), fmt="%d")
+		f.write("POINT_DATA %d\nSCALARS radius double 1\nLOOKUP_TABLE default\n" % n)
+		np.savetxt(f, r, fmt="%.9g")
+		f.write("SCALARS broken_bonds int 1\nLOOKUP_TABLE default\n")
+		np.savetxt(f, nb, fmt="%d")
+		f.write("VECTORS displacement double\n")
+		np.savetxt(f, disp, fmt="%.9g")
+	m = len(lines)
+	with open(os.path.join(VTK_DIR, "bonds_%s.vtk" % tag), "w") as f:
+		f.write("# vtk DataFile Version 3.0\nTBBM uniaxial bonds %s\nASCII\nDATASET POLYDATA\n" % tag)
+		f.write("POINTS %d double\n" % n)
+		np.savetxt(f, xyz, fmt="%.9g")
+		f.write("LINES %d %d\n" % (m, 3 * m))
+		if m:
+			np.savetxt(f, np.column_stack([2 * np.ones(m, int), np.array(lines)]), fmt="%d")
+		f.write("CELL_DATA %d\nSCALARS intact int 1\nLOOKUP_TABLE default\n" % m)
+		if m:
+			np.savetxt(f, np.array(intact), fmt="%d")
+		f.write("SCALARS failure_mode int 1\nLOOKUP_TABLE default\n")
+		if m:
+			np.savetxt(f, np.array(mode), fmt="%d")
+	return tag
+
+
+CURVE_COLS = ["iter", "time", "strain", "stress", "stress_top", "stress_bottom", "eps_lat", "eps_lat_fit", "broken",
+              "broken_tensile", "broken_compressive", "broken_shear", "platen_contacts", "gap", "strain_gauge"]
+curves = open(os.path.join(OUT, "curves.csv"), "w")
+curves.write(",".join(CURVE_COLS) + "\n")
+
+
+def sample():
+	fb, ft = platen_forces()
+	sb, st = abs(fb) / AREA, abs(ft) / AREA
+	gap = O.bodies[top].state.pos[2] - O.bodies[bottom].state.pos[2]
+	strain = (H0 - gap) / H0
+	if int(law.nBroken) != len(broken_seen):
+		collect_broken()
+	lat, latfit = lateral()
+	if len(g_lo) and len(g_hi):
+		zl = np.mean([O.bodies[int(i)].state.pos[2] for i in g_lo])
+		zh = np.mean([O.bodies[int(i)].state.pos[2] for i in g_hi])
+		eg = (gauge0 - (zh - zl)) / gauge0
+	else:
+		eg = float("nan")
+	ncont = 0
+	for b in (bottom, top):
+		ncont += sum(1 for _ in O.interactions.withBody(b))
+	row = [O.iter - it0, O.time - t0, strain, 0.5 * (sb + st), st, sb, lat, latfit, len(broken_seen), counts[1], counts[2],
+	       counts[3], ncont, gap, eg]
+	curves.write(",".join("%.10g" % v for v in row) + "\n")
+	curves.flush()
+	return dict(zip(CURVE_COLS, row))
+
+
+vtk_todo = sorted(float(s) for s in (P["vtk_strains"] or []))
+vtk_written = []
+if vtk_todo and vtk_todo[0] <= 0:
+	vtk_written.append(write_vtk("strain_0"))
+	vtk_todo = [s for s in vtk_todo if s > 0]
+peak = {"stress": 0.0, "strain": 0.0, "iter": 0}
+stop_reason = "max_steps"
+last_progress = -1.0
+rec = sample()
+steps = 0
+try:
+	while steps < max_steps:
+		k = min(record_every, max_steps - steps)
+		O.run(k, True)
+		steps += k
+		if not all(math.isfinite(O.bodies[i].state.pos[2]) for i in (ids[0], ids[-1])):
+			stop_reason = "non-finite positions"
+			break
+		rec = sample()
+		s, e = rec["stress"], rec["strain"]
+		if s > peak["stress"]:
+			peak = {"stress": s, "strain": e, "iter": rec["iter"]}
+		while vtk_todo and e >= vtk_todo[0]:
+			vtk_written.append(write_vtk("strain_%.6f" % vtk_todo.pop(0)))
+		if e - last_progress >= P["progress_every"]:
+			last_progress = e
+			print("PROGRESS " + json.dumps({"strain": e, "stress_mpa": s / 1e6, "peak_mpa": peak["stress"] / 1e6,
+			                                "broken": rec["broken"], "steps": steps, "wall": time.time() - T_START}))
+			sys.stdout.flush()
+		if not math.isfinite(s):
+			stop_reason = "non-finite stress"
+			break
+		if e > P["min_peak_strain"] and peak["stress"] > 0:
+			if s < P["stop_drop"] * peak["stress"]:
+				stop_reason = "stress < %.2f peak" % P["stop_drop"]
+				break
+			if e > P["stop_strain_factor"] * peak["strain"] and s < 0.95 * peak["stress"]:
+				stop_reason = "strain > %.2f strain at peak" % P["stop_strain_factor"]
+				break
+		if e >= P["max_strain"]:
+			stop_reason = "max_strain"
+			break
+finally:
+	curves.close()
+
+collect_broken()
+if P["vtk_final"]:
+	vtk_written.append(write_vtk("final"))
+with open(os.path.join(OUT, "broken_bonds.csv"), "w") as f:
+	f.write("iter,time,strain,x,y,z,mode,mode_name,id1,id2\n")
+	for r in sorted(broken_rows, key=lambda r: r[1]):
+		f.write("%d,%.10g,%.10g,%.9g,%.9g,%.9g,%d,%s,%d,%d\n" % r)
+with open(os.path.join(OUT, "bonds_final.csv"), "w") as f:
+	f.write("id1,id2,x,y,z,intact,mode\n")
+	for I in O.interactions:
+		ph = I.phys
+		if isinstance(ph, TimoshenkoBondPhys) and ph.isBonded:
+			a, b = O.bodies[I.id1].state.pos, O.bodies[I.id2].state.pos
+			f.write("%d,%d,%.9g,%.9g,%.9g,%d,%d\n" % (I.id1, I.id2, (a[0] + b[0]) / 2, (a[1] + b[1]) / 2, (a[2] + b[2]) / 2,
+			                                          1 if ph.intact else 0, int(ph.failureMode)))
+wall = time.time() - T_START
+run_info.update({
+        "steps": steps,
+        "stop_reason": stop_reason,
+        "peak_stress": peak["stress"],
+        "peak_strain": peak["strain"],
+        "broken": len(broken_seen),
+        "broken_by_mode": {MODES[k]: counts[k] for k in (1, 2, 3)},
+        "law_nBroken": int(law.nBroken),
+        "vtk": vtk_written,
+        "wall_seconds": wall,
+        "seconds_per_step": wall / max(steps, 1),
+})
+with open(os.path.join(OUT, "run.json"), "w") as f:
+	json.dump(run_info, f, indent=1, default=float)
+print("uniaxial_compression: stopped (%s) after %d steps, strain %.5f, peak %.4g MPa at strain %.5f, %d broken bonds, %.1f s" %
+      (stop_reason, steps, rec["strain"], peak["stress"] / 1e6, peak["strain"], len(broken_seen), wall))
+print("DONE " + json.dumps({"out": OUT, "stop_reason": stop_reason, "wall_seconds": wall}))
+sys.stdout.flush()

@@ -1,0 +1,124 @@
+"""Uniaxial compression (tbbm.uniaxial): analysis on synthetic curves (fast) and the tiny specimen
+end to end in YADE (marked yade; skipped when the plugin is not built or tbbm.packing is missing)."""
+import importlib.util
+import json
+import math
+import os
+
+import numpy as np
+import pytest
+
+from tbbm import eurocode as ec
+from tbbm import uniaxial as u
+
+
+def exact_secant(f_cm, exponent, level=0.4):
+    """Secant modulus (GPa) of eq 41 at level f_cm: smaller root of eta^2 + (level (k-2) - k) eta + level = 0."""
+    k = ec.k_factor(f_cm, exponent=exponent)
+    b = level * (k - 2.0) - k
+    eta = (-b - math.sqrt(b * b - 4.0 * level)) / 2.0
+    return level * f_cm / (eta * ec.eps_c1(f_cm)) / 1e3, eta * ec.eps_c1(f_cm)
+
+
+@pytest.mark.parametrize("f_cm", [28.0, 48.0, 68.0])
+@pytest.mark.parametrize("exponent", [ec.EXPONENT_CODE, ec.EXPONENT_PAPER])
+def test_analysis_recovers_the_eurocode_curve(f_cm, exponent):
+    e, s = ec.curve(f_cm, exponent, n=20001)
+    nu = 0.2
+    a = u.analyse(e, s, eps_lat=nu * e)
+    assert a["fc"] == pytest.approx(f_cm, rel=1e-6)
+    assert a["eps_c"] == pytest.approx(ec.eps_c1(f_cm), rel=1e-4)
+    Ec, e04 = exact_secant(f_cm, exponent)
+    assert a["eps_04"] == pytest.approx(e04, rel=1e-4)
+    assert a["Ec04"] / 1e3 == pytest.approx(Ec, rel=1e-4)
+    assert a["nu_c04"] == pytest.approx(nu, rel=1e-9)
+    # initial slope of eq 41 is 1.05 E_cm (k f_cm / eps_c1); the fit below 0.2 fc is close to it
+    assert a["E_initial"] / 1e3 == pytest.approx(1.05 * ec.E_cm(f_cm, exponent), rel=0.05)
+
+
+def test_analysis_linear_curve_and_coarse_peak():
+    # linear up to a sharp peak, then softening: Ec = slope, eps_c at the peak sample
+    e = np.linspace(0, 3e-3, 301)
+    E = 30e3  # MPa
+    s = np.where(e <= 2e-3, E * e, E * 2e-3 - 60e3 * (e - 2e-3))
+    a = u.analyse(e, s, eps_lat=-0.0 * e + 0.15 * e)
+    assert a["fc"] == pytest.approx(60.0, rel=1e-9)
+    assert a["eps_c"] == pytest.approx(2e-3, rel=1e-9)
+    assert a["Ec04"] == pytest.approx(E, rel=1e-9)
+    assert a["E_initial"] == pytest.approx(E, rel=1e-9)
+    assert a["nu_c04"] == pytest.approx(0.15, rel=1e-9)
+
+
+def test_analysis_rejects_empty_curve():
+    with pytest.raises(u.UniaxialError):
+        u.analyse([0, 1e-4], [0, 0])
+
+
+def test_case_parameters_and_toml():
+    assert u.case_parameters(48) == {"E_b": 40e9, "S_T": 105e6}
+    p = u.case_parameters(38)
+    assert p["E_b"] == pytest.approx(34e9) and p["S_T"] == pytest.approx(82.5e6)
+    p = u.case_parameters(88)  # extrapolated from 48 and 68
+    assert p["E_b"] == pytest.approx(60e9) and p["S_T"] == pytest.approx(195e6)
+    t = u.calibration_toml(40e9, 105e6, 48)
+    import tomllib
+
+    d = tomllib.loads(t)
+    assert d["bond"]["young"] == 40e9 and d["bond"]["compressive_strength"] == 5 * 105e6
+    assert d["bond"]["strength_cov"] == [0.0, 0.8, 0.8]
+    assert d["particle_material"]["friction"] == 0.5
+
+
+def test_broken_by_mode_vs_strain():
+    br = {"strain": np.array([1e-4, 2e-4, 3e-4, 3e-4]), "mode_name": np.array(["tensile", "shear", "tensile", "compressive"])}
+    m = u.broken_by_mode_vs_strain(br, [0, 1.5e-4, 3e-4])
+    assert list(m["tensile"]) == [0, 1, 2] and list(m["shear"]) == [0, 0, 1] and list(m["compressive"]) == [0, 0, 1]
+
+
+def test_cli_registers_subcommands():
+    import argparse
+
+    from tbbm import uniaxial_cli
+
+    p = argparse.ArgumentParser()
+    sub = p.add_subparsers(dest="command")
+    uniaxial_cli.add_subcommands(sub)
+    a = p.parse_args(["uniaxial", "--case", "48", "--size", "small", "--threads", "2", "--json"])
+    assert a.func is uniaxial_cli.cmd_uniaxial and a.case == "48" and a.size == "small" and a.json
+    a = p.parse_args(["calibrate", "--target-fc", "48", "--target-eps-c", "0.00232"])
+    assert a.target_fc == 48.0 and a.target_eps_c == 0.00232
+
+
+# TBBM_UNIAXIAL_PACKING=file.csv runs the end-to-end test on that packing instead of tbbm.packing's "tiny"
+PACKING_FILE = os.environ.get("TBBM_UNIAXIAL_PACKING")
+HAVE_PACKING = bool(PACKING_FILE) or importlib.util.find_spec("tbbm.packing") is not None
+
+
+@pytest.mark.yade
+@pytest.mark.slow
+@pytest.mark.skipif(not u.plugin_built(), reason="TBBM YADE plugin not built (make -C yade_plugin)")
+@pytest.mark.skipif(not HAVE_PACKING, reason="tbbm.packing (cached_cylinder_packing) not available")
+def test_tiny_specimen_end_to_end(tmp_path):
+    out = tmp_path / "tiny48"
+    # xi 0.3 (dt about the paper's 1e-7 s): the same curve as xi 0.05 within 0.3 % (docs/uniaxial.md),
+    # 6x fewer steps; strain rate 4/s (the tiny specimen's wave transit time is still < 2 % of the
+    # time to the peak) to stay within the time budget
+    s = u.run_uniaxial(48, size="tiny", threads=2, out=out, packing=PACKING_FILE, quiet=True, xi=0.3, strain_rate=4.0,
+                       timeout=600)
+    assert s["wall_seconds"] < 240
+    # a peak exists: the run stopped after it, on the post-peak criteria
+    assert s["stop_reason"].startswith(("stress <", "strain >")), s["stop_reason"]
+    assert 0 < s["eps_c"] < 0.01
+    assert 2.0 < s["fc_mpa"] < 150.0
+    # Ec(0.4) from the curve against the initial slope (the ascending branch is nearly linear to 0.4 fc')
+    assert s["Ec_gpa"] > 0
+    assert s["Ec_gpa"] == pytest.approx(s["E_initial_gpa"], rel=0.25)
+    assert 0.0 < s["nu_c"] < 0.5
+    bm = s["broken_by_mode"]
+    assert bm["tensile"] > bm["shear"] + bm["compressive"]
+    for f in ("curves.csv", "broken_bonds.csv", "bonds_final.csv", "run.json", "summary.json", "stress_strain.png",
+              "broken_bonds.png", "failure_modes.png", "slice.png"):
+        assert (out / f).is_file(), f
+    assert list((out / "vtk").glob("particles_*.vtk")) and list((out / "vtk").glob("bonds_*.vtk"))
+    run = json.loads((out / "run.json").read_text())
+    assert run["bonds"] == s["bonds"] and run["broken"] == sum(bm.values())
