@@ -285,7 +285,7 @@ def scene_from_dict(data: dict, source: str = "", name: str = "scene") -> Scene:
     for k in output["track"]:
         if not 0 <= k < n:
             raise SceneError("output.track", output["track"], f"names particle {k}, but there are {n}")
-    _check_coincident(pos)
+    _check_coincident(pos, radius)
     return Scene(simulation=sim, bond=bond, material=material, output=output, pos=pos, radius=radius,
                  mass=mass, inertia=inertia, blocked=blocked,
                  velocity=np.array([r["velocity"] for r in rows], dtype=float),
@@ -296,14 +296,26 @@ def scene_from_dict(data: dict, source: str = "", name: str = "scene") -> Scene:
                  pairs=pairs, source=source, name=name)
 
 
-def _check_coincident(pos: np.ndarray) -> None:
-    """Two particles at one centre make a bond without a direction: refuse them by name."""
+def _check_coincident(pos: np.ndarray, radius: np.ndarray) -> None:
+    """Two particles at one centre make a bond without a direction, and a particle wholly inside
+    another (centre distance < |r_i - r_j|) an overlap larger than its diameter: refuse them by name."""
     order = np.lexsort(pos.T[::-1])
     same = np.all(pos[order[1:]] == pos[order[:-1]], axis=1)
     if same.any():
         k = int(np.argmax(same))
         i, j = sorted((int(order[k]), int(order[k + 1])))
         raise SceneError(f"particles[{j}].pos", pos[j].tolist(), f"coincides with particles[{i}]")
+    if len(pos) < 2:
+        return
+    from scipy.spatial import cKDTree
+
+    pairs = cKDTree(pos).query_pairs(float(radius.max() - radius.min()), output_type="ndarray")
+    if len(pairs):
+        i, j = pairs[:, 0], pairs[:, 1]
+        inside = np.linalg.norm(pos[j] - pos[i], axis=1) < np.abs(radius[i] - radius[j])
+        if inside.any():
+            i, j = sorted((int(i[inside][0]), int(j[inside][0])))
+            raise SceneError(f"particles[{j}].pos", pos[j].tolist(), f"lies wholly inside or around particles[{i}]")
 
 
 def load_scene(path: str | Path) -> Scene:

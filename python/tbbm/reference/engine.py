@@ -1,6 +1,7 @@
 """The reference engine: runs a Scene with the NumPy bond and contact laws (docs/bond-algorithm.md)."""
 from __future__ import annotations
 
+import copy
 import math
 import time as wallclock
 from dataclasses import dataclass
@@ -126,7 +127,8 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
     Raises NumericalError (after writing what it has) if a non-finite value appears.
     """
     prep = prepared or prepare(scene)
-    bonds, effects, dt = prep.bonds, prep.effects, prep.dt
+    bonds = copy.deepcopy(prep.bonds)  # runs from one Prepared stay independent: the state advances here
+    effects, dt = prep.effects, prep.dt
     sim, material = scene.simulation, scene.material
     n = scene.n_particles
     pos, vel, angvel = scene.pos.copy(), scene.velocity.copy(), scene.angular_velocity.copy()
