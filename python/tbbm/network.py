@@ -74,3 +74,31 @@ def cylinder_network_modulus(pos, radius, diameter: float, bond: dict, eta: floa
         pairs = pairs[strength.min(axis=1) > 0]
     return network_modulus(pos, radius, pairs, bond, area=math.pi * diameter ** 2 / 4.0,
                            grip=float(radius.max()), seed=seed)
+
+
+def main(argv=None) -> int:
+    """`python -m tbbm.network --size medium`: the modulus of a cached specimen, with and without
+    the zero-strength bonds (case 48 bond parameters unless given)."""
+    import argparse
+    import json
+
+    from .packing import SPECIMEN_SIZES, cached_cylinder_packing
+
+    parser = argparse.ArgumentParser(prog="python -m tbbm.network")
+    parser.add_argument("--size", default="small", choices=sorted(SPECIMEN_SIZES))
+    parser.add_argument("--E-b", type=float, default=40e9, help="bond Young's modulus, Pa")
+    args = parser.parse_args(argv)
+    diameter, height = SPECIMEN_SIZES[args.size]
+    pos, radius, _, _ = cached_cylinder_packing(diameter, height, 1.15e-3, 2.71e-3)
+    bond = {"young": args.E_b, "poisson": 0.2, "shear_form_factor": 10.0 / 9.0, "radius": 0.0,
+            "radius_multiplier": 1.0, "tensile_strength": 105e6, "compressive_strength": 525e6,
+            "shear_strength": 105e6, "strength_cov": [0.0, 0.8, 0.8], "frame_rule": "carried"}
+    for drop in (False, True):
+        result = cylinder_network_modulus(pos, radius, diameter, bond, drop_zero_strength=drop)
+        print(json.dumps({"size": args.size, "particles": len(radius), "drop_zero_strength": drop,
+                          "E_GPa": result["modulus"] / 1e9, "bonds": result["bonds"]}))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
