@@ -305,7 +305,8 @@ def plot_all(out, summary: dict | None = None) -> list[str]:
     sig = cv["stress"] / 1e6
 
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    ax.plot(eps * 1e3, sig, "k-", lw=1.5, label="DEM (TBBM, YADE)")
+    engine_name = {"yade": "YADE", "liggghts": "LIGGGHTS"}.get(run.get("engine", "yade"), run.get("engine"))
+    ax.plot(eps * 1e3, sig, "k-", lw=1.5, label=f"DEM (TBBM, {engine_name})")
     ax.plot(-cv["eps_lat"] * 1e3, sig, "k--", lw=1, label="DEM lateral strain (expansion)")
     if "strain_gauge" in cv:
         ax.plot(cv["strain_gauge"] * 1e3, sig, color="0.5", lw=1, label="DEM, strain on the particle gauge")
@@ -393,8 +394,13 @@ def run_uniaxial(case=48, size="tiny", engine: str = "yade", threads: int = 1, o
     size: a ``tbbm.packing.SPECIMEN_SIZES`` name or (D, H) in m; packing: a packing CSV instead;
     overrides: any key of the YADE script's parameters (xi, strain_rate, stop_drop, max_strain, ...).
     """
+    if engine == "liggghts":  # the same test as a LIGGGHTS deck, analysed by the same functions
+        from .liggghts_uniaxial import run_uniaxial_liggghts
+
+        return run_uniaxial_liggghts(case, size, np=threads, out=out, packing=packing, seed=seed, quiet=quiet,
+                                     plots=plots, timeout=timeout, **overrides)
     if engine != "yade":
-        raise ValueError(f"engine {engine!r}: only 'yade' runs the uniaxial test")
+        raise ValueError(f"engine {engine!r}: the uniaxial test runs on 'yade' or 'liggghts'")
     out = Path(out) if out else default_out(case, size)
     t0 = time.time()
     pack_path = Path(packing) if packing else get_packing(size, seed=seed)
@@ -427,7 +433,7 @@ def format_summary(s: dict) -> str:
         f"  broken bonds {s['broken']} ({100*s['broken_fraction']:.1f} %): " +
         ", ".join(f"{m} {n}" for m, n in s["broken_by_mode"].items()),
         f"  {s['steps']} steps, dt = {s['dt']:.3g} s (xi = {s['xi']:.3g}), stop: {s['stop_reason']}, "
-        f"{s['wall_seconds']:.1f} s in YADE ({1e3*s['seconds_per_step']:.3f} ms/step, {s['threads']} thread(s))",
+        f"{s['wall_seconds']:.1f} s in {s.get('engine', 'yade')} ({1e3*s['seconds_per_step']:.3f} ms/step, {s['threads']} thread(s))",
     ]
     lines = [x for x in lines if x]
     p = s.get("paper")

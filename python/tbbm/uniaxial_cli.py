@@ -26,7 +26,8 @@ def _overrides(args) -> dict:
 
 def _common(p):
     p.add_argument("--size", default="tiny", choices=SIZES, help="specimen size (tbbm.packing.SPECIMEN_SIZES)")
-    p.add_argument("--engine", default="yade", choices=["yade"])
+    p.add_argument("--engine", default="yade", choices=["yade", "liggghts"],
+                   help="yade (--threads = OpenMP threads) or liggghts (--threads = MPI ranks)")
     p.add_argument("--threads", type=int, default=1, help="OpenMP threads of yade (-j)")
     p.add_argument("--packing", help="packing CSV instead of the cached packing of --size")
     p.add_argument("--xi", type=float, help="dt = xi x critical step (default 0.05, the paper's)")
@@ -41,7 +42,14 @@ def _common(p):
 def cmd_uniaxial(args) -> int:
     from . import uniaxial
 
-    if not uniaxial.plugin_built():
+    if args.engine == "liggghts":
+        from .liggghts_uniaxial import launcher_built
+
+        if not launcher_built():
+            print(f"tbbm uniaxial: the LIGGGHTS launcher is not built; run: make -C {uniaxial.ROOT / 'liggghts_style'}",
+                  file=sys.stderr)
+            return 4
+    elif not uniaxial.plugin_built():
         print(f"tbbm uniaxial: the YADE plugin is not built; run: make -C {uniaxial.ROOT / 'yade_plugin'}", file=sys.stderr)
         return 4
     try:
