@@ -39,6 +39,8 @@ liggghts: core
 demo: setup yade liggghts
 	@echo "== demo: verification cases (beam static and vibration, single bonds) on each engine"
 	@$(VENV)/bin/tbbm demo --engines reference yade liggghts
+	@echo "== demo: uniaxial compression of the small bonded cylinder in YADE (case 48, a few minutes)"
+	@$(VENV)/bin/tbbm uniaxial --case 48 --size small --engine yade --xi 0.3 --threads 2 --out out/demo-uniaxial-48-small
 
 test: setup yade liggghts
 	@echo "== test: C++ core"
