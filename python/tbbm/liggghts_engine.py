@@ -155,7 +155,9 @@ def write_inputs(scene: Scene, prep: Prepared, work: Path, processors: str | Non
         d += [f"neighbor {_g(skin)} {'bin' if effects['contacts'] else 'nsq'}", "neigh_modify delay 0"]
         if effects["contacts"]:
             e = mat["restitution"]
-            d += [f"fix m1 all property/global youngsModulus peratomtype {_g(mat['young'])}",
+            # LIGGGHTS refuses E > 1e9 Pa unless told the particles are hard (steel, rock, concrete)
+            d += ["hard_particles yes",
+                  f"fix m1 all property/global youngsModulus peratomtype {_g(mat['young'])}",
                   f"fix m2 all property/global poissonsRatio peratomtype {_g(mat['poisson'])}",
                   f"fix m3 all property/global coefficientRestitution peratomtypepair 1 {_g(e)}",
                   f"fix m4 all property/global coefficientFriction peratomtypepair 1 {_g(mat['friction'])}"]
