@@ -125,6 +125,9 @@ def main(argv=None) -> int:
     from .uniaxial_cli import add_subcommands as add_uniaxial_subcommands
 
     add_uniaxial_subcommands(sub)  # tbbm uniaxial, tbbm calibrate
+    from .study_cli import add_subcommands as add_study_subcommands
+
+    add_study_subcommands(sub)  # tbbm study accuracy-cost, tbbm study effects-cost
     args = parser.parse_args(argv)
     try:
         return args.func(args)

@@ -1,0 +1,59 @@
+"""`tbbm study accuracy-cost` and `tbbm study effects-cost` (wired into tbbm.cli by ``add_subcommands``).
+
+    tbbm study accuracy-cost [--engines reference yade liggghts] [--quick] [--no-cache] [--out DIR]
+                             [--parts static vibration cylinder] [--threads 1] [--slow] [--cached-only]
+    tbbm study effects-cost [--engines reference yade liggghts] [--particles 31] [--out DIR]
+
+See docs/accuracy-cost.md. Exit status 0 (also when an engine is unavailable: it is skipped).
+"""
+from __future__ import annotations
+
+import sys
+
+
+def _log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def cmd_accuracy_cost(args) -> int:
+    from . import study
+
+    r = study.accuracy_cost(engines=args.engines, quick=args.quick, use_cache=not args.no_cache, out=args.out,
+                            parts=tuple(args.parts), threads=args.threads, slow=args.slow, log=_log,
+                            cached_only=args.cached_only)
+    print(study.table_markdown(r["rows"]))
+    print(f"{len(r['rows'])} rows ({r['executed']} run, the rest from the cache {study.cache_dir()}); "
+          f"wrote {r['csv']} and {r['png']}")
+    return 0
+
+
+def cmd_effects_cost(args) -> int:
+    from . import study
+
+    r = study.effects_cost(engines=args.engines, n=args.particles, out=args.out, log=_log)
+    print(r["md"].read_text())
+    print(f"wrote {r['csv']} and {r['md']}")
+    return 0
+
+
+def add_subcommands(subparsers) -> None:
+    """Register `study` (accuracy-cost, effects-cost) on an argparse subparsers object."""
+    st = subparsers.add_parser("study", help="accuracy-versus-cost study and the effects benchmark")
+    ss = st.add_subparsers(dest="study_command", required=True)
+    a = ss.add_parser("accuracy-cost", help="error against wall time per knob (beam, cylinder) -> CSV + PNG")
+    a.add_argument("--engines", nargs="+", default=["reference", "yade", "liggghts"])
+    a.add_argument("--quick", action="store_true", help="few points, reference engine, beam only (< 1 minute)")
+    a.add_argument("--no-cache", dest="no_cache", action="store_true", help="rerun every point (and rewrite the cache)")
+    a.add_argument("--out", help="output folder (default validation/accuracy-cost)")
+    a.add_argument("--parts", nargs="+", default=["static", "vibration", "cylinder"],
+                   choices=["static", "vibration", "cylinder"])
+    a.add_argument("--threads", type=int, default=1, help="OpenMP threads of yade for the cylinder")
+    a.add_argument("--slow", action="store_true", help="cylinder: also strain rate 0.1 /s (about 10 min more)")
+    a.add_argument("--cached-only", dest="cached_only", action="store_true",
+                   help="run nothing: write the CSV and PNG from the points already in the cache")
+    a.set_defaults(func=cmd_accuracy_cost)
+    e = ss.add_parser("effects-cost", help="beam with contacts off / on: wall times side by side")
+    e.add_argument("--engines", nargs="+", default=["reference", "yade", "liggghts"])
+    e.add_argument("--particles", type=int, default=31)
+    e.add_argument("--out", help="output folder (default benchmarks/effects)")
+    e.set_defaults(func=cmd_effects_cost)
