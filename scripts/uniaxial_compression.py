@@ -473,6 +473,19 @@ with open(os.path.join(OUT, "bonds_final.csv"), "w") as f:
 			a, b = O.bodies[I.id1].state.pos, O.bodies[I.id2].state.pos
 			f.write("%d,%d,%.9g,%.9g,%.9g,%d,%d\n" % (I.id1, I.id2, (a[0] + b[0]) / 2, (a[1] + b[1]) / 2, (a[2] + b[2]) / 2,
 			                                          1 if ph.intact else 0, int(ph.failureMode)))
+def _engine_names(engines):
+	"""Class names of the engines and, inside an InteractionLoop or collider, of their functors."""
+	names = []
+	for e in engines:
+		names.append(type(e).__name__)
+		for attr in ("geomDispatcher", "physDispatcher", "lawDispatcher"):
+			if hasattr(e, attr):
+				names += [type(f).__name__ for f in getattr(e, attr).functors]
+		if hasattr(e, "boundDispatcher"):
+			names += [type(f).__name__ for f in e.boundDispatcher.functors]
+	return names
+
+
 wall = time.time() - T_START
 run_info.update({
         "steps": steps,
@@ -485,6 +498,11 @@ run_info.update({
         "vtk": vtk_written,
         "wall_seconds": wall,
         "seconds_per_step": wall / max(steps, 1),
+        # what this scene calls for, and the YADE engines and functors actually built for it
+        "active_effects": {"bonds": nBonds > 0, "breakage": math.isfinite(P["S_T"]), "contacts": True,
+                           "rolling_friction": P["mu_r_pp"] > 0, "damping": P["damping"] > 0, "gravity": False,
+                           "external_loads": True},
+        "yade_engines": _engine_names(O.engines),
 })
 with open(os.path.join(OUT, "run.json"), "w") as f:
 	json.dump(run_info, f, indent=1, default=float)

@@ -50,3 +50,19 @@ def test_contacts_off_builds_no_contact_detection():
     assert not prep.effects["contacts"]
     # no Rayleigh step either: nothing of the contact law enters the run
     assert np.isinf(prep.time_steps["rayleigh"])
+
+
+def test_beam_run_builds_no_breakage_check_and_no_contact_detection(monkeypatch):
+    """The reference engine must not evaluate what the scene does not call for: with infinite
+    strengths the failure criteria are never computed, and with contacts off no contact search
+    runs. Both are replaced by functions that fail the test if called."""
+    import tbbm.reference.bond as bond_module
+
+    def must_not_run(*args, **kwargs):
+        raise AssertionError("called although the scene does not need it")
+
+    monkeypatch.setattr(bond_module, "failure_mode", must_not_run)
+    monkeypatch.setattr(reference, "candidate_pairs", must_not_run)
+    summary = reference.run(beam_scene(3, steps=200, every=100))
+    assert summary["steps"] == 200
+    assert not summary["active_effects"]["breakage"] and not summary["active_effects"]["contacts"]

@@ -122,3 +122,8 @@ def test_tiny_specimen_end_to_end(tmp_path):
     assert list((out / "vtk").glob("particles_*.vtk")) and list((out / "vtk").glob("bonds_*.vtk"))
     run = json.loads((out / "run.json").read_text())
     assert run["bonds"] == s["bonds"] and run["broken"] == sum(bm.values())
+    # the cylinder calls for every effect, and the run builds them: collider, bond law with its
+    # breakage checks, Hertz-Mindlin between particles (the plugin) and with the platens (YADE's)
+    assert all(run["active_effects"][k] for k in ("bonds", "breakage", "contacts", "rolling_friction", "damping"))
+    assert {"InsertionSortCollider", "Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam",
+            "Law2_ScGeom_MindlinPhys_Mindlin", "NewtonIntegrator"} <= set(run["yade_engines"])

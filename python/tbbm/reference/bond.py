@@ -227,8 +227,11 @@ def bond_energy_modes(force_local: np.ndarray, terms: np.ndarray) -> np.ndarray:
                      plane(F[:, 4], F[:, 10]) + plane(F[:, 5], F[:, 11])], axis=1)
 
 
-def bond_step(bonds: BondState, pos, vel, angvel, dt: float, time: float):
+def bond_step(bonds: BondState, pos, vel, angvel, dt: float, time: float, breakage: bool = True):
     """Advance every intact bond by one step (section 2) and return the particle forces.
+
+    breakage=False skips the stresses and failure criteria (a scene whose strengths are all
+    infinite: no bond can break, so the check is not built into the run).
 
     Returns (force (n,3), moment (n,3), newly_failed (nb,) bool, sum of |end force| (N) over the
     bonds that act, and their count). Updates bonds in place.
@@ -251,7 +254,10 @@ def bond_step(bonds: BondState, pos, vel, angvel, dt: float, time: float):
                          for x in (vel[a], angvel[a], vel[b], angvel[b])], axis=1)
     total = bonds.force_local[live] + np.einsum("kij,kj->ki", bonds.stiffness[live], du)  # eqs 3, 24
     section = {key: val[live] for key, val in bonds.section.items()}
-    code = failure_mode(bond_stresses(total, section), bonds.strength[live])
+    if breakage:
+        code = failure_mode(bond_stresses(total, section), bonds.strength[live])
+    else:
+        code = np.zeros(len(live), dtype=np.int64)
     bonds.frame[live] = frame
     bonds.force_local[live] = total
     newly = np.zeros(len(bonds.a), dtype=bool)

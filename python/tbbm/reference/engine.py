@@ -166,7 +166,7 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
             moment = np.zeros((n, 3))
             scale_sum, scale_count = 0.0, 0  # interaction force magnitudes, for the unbalanced ratio
             if effects["bonds"]:
-                fb, mb, newly, mag, cnt = bond_step(bonds, pos, vel, angvel, dt, t)
+                fb, mb, newly, mag, cnt = bond_step(bonds, pos, vel, angvel, dt, t, breakage=effects["breakage"])
                 scale_sum += mag
                 scale_count += cnt
                 force += fb
