@@ -180,6 +180,11 @@ def write_inputs(scene: Scene, prep: Prepared, work: Path, processors: str | Non
                   f"compressive_strength {_g(bond['compressive_strength'])} "
                   f"shear_strength {_g(bond['shear_strength'])} cov {_g(cov[0])} {_g(cov[1])} {_g(cov[2])} "
                   f"seed {int(sim['seed'])} frame {bond['frame_rule']} id_offset -1")
+            # bond slots per atom: the scene's largest coordination (the fix's default of 16 is
+            # exceeded by dense packings: 18 in the paper's specimen)
+            degree = np.bincount(prep.bonds.a, minlength=scene.n_particles) + \
+                np.bincount(prep.bonds.b, minlength=scene.n_particles)
+            fb += f" max_bonds {min(64, max(16, int(degree.max())))}"
             if bond_by == "pairs":
                 fb += " pairs pairs.txt"
             d += [fb]
