@@ -46,7 +46,8 @@ void initialFrame(const Vec3& e1, double Q[9]) noexcept {
 BondEnergy bondEnergy(const double F[12], const double K[6]) noexcept {
     const double K1 = K[0], K4 = K[3], K5 = K[4], K6 = K[5];
     const double D = K5 * K5 - K6 * K6;  // = 12 k^2 / (1 + Phi) > 0
-    auto plane = [&](double Ma, double Mb) { return (K5 * (Ma * Ma + Mb * Mb) - 2.0 * K6 * Ma * Mb) / (2.0 * D); };
+    const double inv2D = 0.5 / D;
+    auto plane = [&](double Ma, double Mb) { return (K5 * (Ma * Ma + Mb * Mb) - 2.0 * K6 * Ma * Mb) * inv2D; };
     BondEnergy e;
     e.axial = F[6] * F[6] / (2.0 * K1);
     e.twist = F[9] * F[9] / (2.0 * K4);
@@ -181,10 +182,19 @@ void carryFrame(double Q[9], const Vec3& n, const Vec3& wa, const Vec3& wb, doub
         return;
     }
     const Vec3 s = cross(e1, n);
-    auto rotate = [&](const Vec3& v) { return add(add(scale(v, c), cross(s, v)), scale(s, dot(s, v) / (1.0 + c))); };
+    const double inv1c = 1.0 / (1.0 + c);
+    auto rotate = [&](const Vec3& v) { return add(add(scale(v, c), cross(s, v)), scale(s, dot(s, v) * inv1c)); };
     const Vec3 e2p = rotate(e2), e3p = rotate(e3);
     const double tau = dt * dot(add(wa, wb), n) / 2.0;
-    const double ct = std::cos(tau), st = std::sin(tau);
+    double ct, st;
+    if (std::abs(tau) < 1e-4) {  // Taylor: the dropped terms tau^4/24, tau^5/120 are below round-off here
+        const double t2 = tau * tau;
+        ct = 1.0 - 0.5 * t2;
+        st = tau * (1.0 - t2 / 6.0);
+    } else {
+        ct = std::cos(tau);
+        st = std::sin(tau);
+    }
     const Vec3 e2pp = add(scale(e2p, ct), scale(e3p, st));
     Vec3 e2n = sub(e2pp, scale(n, dot(e2pp, n)));
     e2n = scale(e2n, 1.0 / norm(e2n));
@@ -265,10 +275,11 @@ ContactResult TimoshenkoBeamBond::calculateForce(const ElementData& a_in, const 
     // Step 5: stresses and failure (eqs 26-30).
     const double r = props[kSection], A = props[kSection + 1], I = props[kSection + 2], J = props[kSection + 3];
     const double Fn = F[6];  // tension positive
-    const double Ma = std::sqrt(F[4] * F[4] + F[5] * F[5]);
-    const double Mb = std::sqrt(F[10] * F[10] + F[11] * F[11]);
-    const double sT = std::max(Fn / A + r * Ma / I, Fn / A + r * Mb / I);    // eqs 26-30: worst end
-    const double sC = std::max(-Fn / A + r * Ma / I, -Fn / A + r * Mb / I);  // eqs 26-30
+    // eqs 26-30: the worst end has the larger bending moment (r/I > 0), so one square root
+    const double Mmax2 = std::max(F[4] * F[4] + F[5] * F[5], F[10] * F[10] + F[11] * F[11]);
+    const double axial = Fn / A, bending = r * std::sqrt(Mmax2) / I;
+    const double sT = axial + bending;   // eqs 26-30: worst end
+    const double sC = -axial + bending;  // eqs 26-30
     const double tau = std::abs(F[9]) * r / J + (4.0 / 3.0) * std::sqrt(F[7] * F[7] + F[8] * F[8]) / A;  // eqs 26-30: torsion + peak transverse shear
     double* stress = props + kStress;
     stress[0] = sT; stress[1] = sC; stress[2] = tau;

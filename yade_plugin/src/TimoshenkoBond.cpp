@@ -5,6 +5,7 @@
 #include <core/Interaction.hpp>
 #include <core/Omega.hpp>
 #include <core/State.hpp>
+#include <lib/factory/ClassFactory.hpp>
 #include <pkg/common/Sphere.hpp>
 
 #include <tbbm/time_step.hpp>
@@ -14,11 +15,12 @@
 #include <map>
 #include <mutex>
 #include <stdexcept>
+#include <typeinfo>
 
 namespace yade {
 
 YADE_PLUGIN((TimoshenkoBondMat)(TimoshenkoBondPhys)(Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys)(
-        Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam));
+        Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam)(Ig2_Sphere_Sphere_TbbmGeom));
 
 namespace {
 
@@ -129,7 +131,11 @@ namespace {
 
 	Real sphereRadius(const Body& b, Real fallback)
 	{
-		const Sphere* s = dynamic_cast<const Sphere*>(b.shape.get());
+		// hot path (twice per interaction and step): an exact Sphere is recognised by its type_info,
+		// which costs far less than the dynamic_cast (kept for classes derived from Sphere)
+		const Shape* sh = b.shape.get();
+		if (sh && typeid(*sh) == typeid(Sphere)) return static_cast<const Sphere*>(sh)->radius;
+		const Sphere* s = dynamic_cast<const Sphere*>(sh);
 		return s ? s->radius : fallback;
 	}
 
@@ -386,6 +392,47 @@ void Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys::go(
 		}
 	}
 	I->phys = phys;
+}
+
+// ================================================================ Ig2 (lean geometry for the law)
+
+void Ig2_Sphere_Sphere_TbbmGeom::makeFull()
+{
+	full = YADE_PTR_DYN_CAST<IGeomFunctor>(ClassFactory::instance().createShared("Ig2_Sphere_Sphere_ScGeom"));
+	if (!full) throw std::runtime_error("Ig2_Sphere_Sphere_TbbmGeom: cannot create YADE's Ig2_Sphere_Sphere_ScGeom");
+}
+
+bool Ig2_Sphere_Sphere_TbbmGeom::go(
+        const shared_ptr<Shape>&       cm1,
+        const shared_ptr<Shape>&       cm2,
+        const State&                   state1,
+        const State&                   state2,
+        const Vector3r&                shift2,
+        const bool&                    force,
+        const shared_ptr<Interaction>& c)
+{
+	const Real r1 = static_cast<const Sphere*>(cm1.get())->radius, r2 = static_cast<const Sphere*>(cm2.get())->radius;
+	Vector3r   normal = (state2.pos + shift2) - state1.pos;
+	if (!c->isReal() && !force) { // as Ig2_Sphere_Sphere_ScGeom: detection only for interactions that are not real yet
+		const Real reach = interactionDetectionFactor * (r1 + r2);
+		if (reach * reach - normal.squaredNorm() < 0) return false;
+	}
+	IGeom*  ig = c->geom.get();
+	ScGeom* g  = nullptr;
+	if (ig) g = typeid(*ig) == typeid(ScGeom) ? static_cast<ScGeom*>(ig) : dynamic_cast<ScGeom*>(ig);
+	if (!g) { // new interaction (or a geometry of another kind): YADE's functor builds the ScGeom
+		full->scene = scene;
+		return full->go(cm1, cm2, state1, state2, shift2, true, c);
+	}
+	const Real dist = normal.norm();
+	normal /= dist;
+	const Real pen      = r1 + r2 - dist;
+	g->normal           = normal;
+	g->contactPoint     = state1.pos + (r1 - Real(0.5) * pen) * normal;
+	g->penetrationDepth = pen;
+	g->radius1          = r1;
+	g->radius2          = r2;
+	return true;
 }
 
 // ================================================================ Law2

@@ -9,6 +9,7 @@
 #include <lib/base/openmp-accu.hpp>
 #include <pkg/common/ElastMat.hpp>
 #include <pkg/common/NormShearPhys.hpp>
+#include <pkg/common/Sphere.hpp>
 #include <pkg/dem/ScGeom.hpp>
 
 #include <tbbm/hertz_mindlin.hpp>
@@ -225,5 +226,37 @@ public:
 	FUNCTOR2D(ScGeom, TimoshenkoBondPhys);
 };
 REGISTER_SERIALIZABLE(Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam);
+
+/*! Lean sphere-sphere geometry for the TBBM law: on an existing interaction it updates only what
+    the law reads (ScGeom normal, contactPoint, penetrationDepth, radius1/2) and skips
+    ScGeom::precompute (shear increment, twist and orthonormal axes: the law takes the motion from
+    the bodies' states); new interactions are made by YADE's own Ig2_Sphere_Sphere_ScGeom. */
+class Ig2_Sphere_Sphere_TbbmGeom : public IGeomFunctor {
+	shared_ptr<IGeomFunctor> full; // YADE's Ig2_Sphere_Sphere_ScGeom (its own constructor, from the class factory)
+
+public:
+	bool go(const shared_ptr<Shape>& cm1, const shared_ptr<Shape>& cm2, const State& state1, const State& state2, const Vector3r& shift2,
+	        const bool& force, const shared_ptr<Interaction>& c) override;
+	bool goReverse(const shared_ptr<Shape>& cm1, const shared_ptr<Shape>& cm2, const State& state1, const State& state2, const Vector3r& shift2,
+	               const bool& force, const shared_ptr<Interaction>& c) override
+	{
+		return go(cm1, cm2, state2, state1, -shift2, force, c);
+	}
+	// clang-format off
+	YADE_CLASS_BASE_DOC_ATTRS_CTOR(Ig2_Sphere_Sphere_TbbmGeom, IGeomFunctor,
+		"Sphere-sphere :yref:`ScGeom` for :yref:`Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam` only: new interactions are created by "
+		"YADE's :yref:`Ig2_Sphere_Sphere_ScGeom` (same detection rule, :yref:`interactionDetectionFactor<Ig2_Sphere_Sphere_TbbmGeom.interactionDetectionFactor>`); "
+		"on existing ones only normal, contactPoint, penetrationDepth and the radii are updated, ScGeom's shear increment and "
+		"rotation axes are not (the TBBM law does not read them). Do not use it for laws that read ScGeom's shear increment "
+		"(e.g. Law2_ScGeom_FrictPhys_CundallStrack).",
+		((Real, interactionDetectionFactor, 1, , "As :yref:`Ig2_Sphere_Sphere_ScGeom.interactionDetectionFactor`: a new interaction is made when the distance is below interactionDetectionFactor (r1 + r2) [-].")),
+		/*ctor*/ makeFull();
+	);
+	// clang-format on
+	void makeFull();
+	FUNCTOR2D(Sphere, Sphere);
+	DEFINE_FUNCTOR_ORDER_2D(Sphere, Sphere);
+};
+REGISTER_SERIALIZABLE(Ig2_Sphere_Sphere_TbbmGeom);
 
 } // namespace yade
