@@ -1,0 +1,196 @@
+"""Machine record and tables of the benchmark (benchmarks/run.sh calls it).
+
+    report.py --machine results/machine.json --when start
+    report.py --machine results/machine.json --when end --raw results/raw.jsonl --out results/
+
+Writes results/yade_vs_cohfrict.csv (packing,threads,law,bodies,interactions,steps_per_s,
+interaction_steps_per_s,ratio_to_cohfrict), results/all_runs.csv (every segment), results/results.md
+(machine, table, YADE engine timings, the compression-run estimate) and results/machine.json.
+Per (packing, threads, law) the table gives the median over the repeated segments; the ratio is
+to YADE's Law2_ScGeom6D_CohFrictPhys_CohesionMoment on the same packing and thread count (for
+the YADE laws measured in the same process, interleaved; the reference and LIGGGHTS ran in
+other processes right after).
+"""
+import argparse
+import csv
+import datetime
+import json
+import math
+import os
+import platform
+import statistics
+import subprocess
+from pathlib import Path
+
+STRAIN, RATE = 0.003, 1.0  # the compression issue: strain 0.003 at strain rate 1/s
+BUDGET_S = 20 * 60
+LAW_NAMES = {
+    "tbbm": "TBBM Law2 (Ig2 ScGeom6D, as CohFrict)",
+    "tbbm_scgeom": "TBBM Law2 (Ig2 ScGeom, all it needs)",
+    "tbbm_lean": "TBBM Law2 (plugin's lean Ig2_Sphere_Sphere_TbbmGeom)",
+    "cohfrict": "YADE Law2_ScGeom6D_CohFrictPhys_CohesionMoment",
+    "reference (NumPy)": "reference engine (NumPy, bond_step)",
+    "liggghts (MPI ranks)": "LIGGGHTS fix bond/timoshenko (threads = MPI ranks)",
+}
+
+
+def machine(when, path):
+    m = json.loads(Path(path).read_text()) if Path(path).exists() and when == "end" else {}
+    cpu = "?"
+    with open("/proc/cpuinfo") as f:
+        for line in f:
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    try:
+        yade = subprocess.run(["yade", "--version"], capture_output=True, text=True, timeout=60).stdout.split("\n")
+        yade = [l for l in yade if "Yade version" in l]
+        yade = yade[0].split(":", 1)[1].strip() if yade else "?"
+    except Exception as e:  # noqa: BLE001
+        yade = "? (%s)" % e
+    mem = "?"
+    with open("/proc/meminfo") as f:
+        for line in f:
+            if line.startswith("MemTotal"):
+                mem = "%.1f GB" % (int(line.split()[1]) / 1024 / 1024)
+    now = {"date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
+           "loadavg": list(os.getloadavg())}
+    if when == "start":
+        m = {"nproc": os.cpu_count(), "cpu_model": cpu, "memory": mem, "kernel": platform.release(),
+             "yade_version": yade, "start": now}
+    else:
+        m["end"] = now
+    Path(path).write_text(json.dumps(m, indent=1) + "\n")
+    return m
+
+
+def load(raw):
+    return [json.loads(l) for l in Path(raw).read_text().splitlines() if l.strip()]
+
+
+def table(rows):
+    seg = [r for r in rows if r.get("kind") in ("yade", "reference", "liggghts") and "steps_per_s" in r]
+    groups = {}
+    for r in seg:
+        groups.setdefault((r["packing"], int(r["threads"]), r["law"]), []).append(r)
+    out = []
+    for (p, t, law), rs in groups.items():
+        sps = [r["steps_per_s"] for r in rs]
+        out.append({"packing": p, "threads": t, "law": law, "bodies": rs[0]["bodies"], "interactions": rs[0]["interactions"],
+                    "steps_per_s": statistics.median(sps), "min": min(sps), "max": max(sps), "n": len(rs),
+                    "steps": rs[0]["steps"], "load": statistics.mean([r.get("loadavg_before", math.nan) for r in rs]),
+                    "dt": rs[0].get("dt"), "timeSteps": rs[0].get("timeSteps")})
+    for o in out:
+        o["interaction_steps_per_s"] = o["steps_per_s"] * o["interactions"]
+    for o in out:
+        ref = [c for c in out if c["packing"] == o["packing"] and c["threads"] == o["threads"] and c["law"] == "cohfrict"]
+        o["ratio_to_cohfrict"] = o["interaction_steps_per_s"] / ref[0]["interaction_steps_per_s"] if ref else math.nan
+    order = {"hcp": 0, "random": 1}
+    lorder = ["tbbm", "tbbm_scgeom", "tbbm_lean", "cohfrict", "reference (NumPy)", "liggghts (MPI ranks)"]
+    out.sort(key=lambda o: (order.get(o["packing"], 9), o["threads"], lorder.index(o["law"]) if o["law"] in lorder else 9))
+    return out
+
+
+def write(rows, tab, m, outdir):
+    outdir = Path(outdir)
+    cols = ["packing", "threads", "law", "bodies", "interactions", "steps_per_s", "interaction_steps_per_s", "ratio_to_cohfrict"]
+    with open(outdir / "yade_vs_cohfrict.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(cols)
+        for o in tab:
+            w.writerow([o["packing"], o["threads"], o["law"], o["bodies"], o["interactions"], "%.4g" % o["steps_per_s"],
+                        "%.4g" % o["interaction_steps_per_s"], "%.3f" % o["ratio_to_cohfrict"]])
+    seg = [r for r in rows if "steps_per_s" in r]
+    keys = ["kind", "packing", "threads", "law", "rep", "steps", "seconds", "steps_per_s", "interaction_steps_per_s",
+            "bodies", "interactions", "dt", "loadavg_before", "loadavg_after"]
+    with open(outdir / "all_runs.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(keys)
+        for r in seg:
+            w.writerow([r.get(k, "") for k in keys])
+
+    L = ["# TBBM plugin vs YADE's cohesive law: results", ""]
+    L += ["Machine: %s, nproc %s, %s, kernel %s, yade %s." % (m["cpu_model"], m["nproc"], m["memory"], m["kernel"], m["yade_version"]),
+          "Run from %s (load average %s) to %s (load average %s)." % (
+              m["start"]["date"], " ".join("%.2f" % x for x in m["start"]["loadavg"]),
+              m.get("end", {}).get("date", "?"), " ".join("%.2f" % x for x in m.get("end", {}).get("loadavg", []))),
+          "The machine was shared with other jobs: the `load` column is the 1-min load average at the start of each",
+          "segment (2 cores). The YADE laws of one (packing, threads) ran in one process, interleaved, so their",
+          "ratio is fair; absolute numbers move with the load.", ""]
+    L += ["| packing | threads | law | bodies | interactions | steps/s (median; min-max) | interaction-steps/s | ratio to CohFrict | load |",
+          "|---|---|---|---|---|---|---|---|---|"]
+    for o in tab:
+        L.append("| %s | %d | %s | %d | %d | %.3g (%.3g-%.3g, n=%d x %d steps) | %.3g | %.2f | %.1f |" % (
+            o["packing"], o["threads"], LAW_NAMES.get(o["law"], o["law"]), o["bodies"], o["interactions"], o["steps_per_s"],
+            o["min"], o["max"], o["n"], o["steps"], o["interaction_steps_per_s"], o["ratio_to_cohfrict"], o["load"]))
+    L.append("")
+    timing = [r for r in rows if r.get("kind") == "yade_timing"]
+    if timing:
+        L += ["## Where a YADE step goes (O.timingEnabled, 1 thread)", "",
+              "| packing | law | ns per interaction-step: InteractionLoop | NewtonIntegrator | ForceResetter | total |",
+              "|---|---|---|---|---|---|"]
+        for r in timing:
+            per = {e["engine"]: e["ns"] / (r["steps"] * r["interactions"]) for e in r["engines"]}
+            L.append("| %s | %s | %.0f | %.0f | %.0f | %.0f |" % (r["packing"], r["law"], per.get("InteractionLoop", 0),
+                     per.get("NewtonIntegrator", 0), per.get("ForceResetter", 0), sum(per.values())))
+        L.append("")
+    # the compression run estimate (random packing, 2 threads, fastest TBBM variant)
+    cand = [o for o in tab if o["packing"] == "random" and o["law"].startswith("tbbm") and o["timeSteps"]]
+    if cand:
+        L += ["## Estimate: the paper-size cylinder to strain %.3g at strain rate %g/s (%.3g ms simulated)" % (STRAIN, RATE, 1e3 * STRAIN / RATE), ""]
+        ts = cand[0]["timeSteps"]
+        dtc = ts["dtCrit"]
+        L.append("Critical step of the bonded random packing (plugin, E_b 40 GPa, nu_b 0.2, 2700 kg/m^3): dtBond %.3g s, "
+                 "dtNetwork %.3g s, dtRayleigh %.3g s, dtCrit %.3g s." % (ts["dtBond"], ts["dtNetwork"], ts["dtRayleigh"], dtc))
+        L.append("")
+        L.append("dt = xi x dtCrit as scripts/uniaxial_compression.py sets it (its damping 0.5 is not divided out; "
+                 "stability.py below: with damping 0.5 stable up to xi = 1.0, diverging at 1.2). Wall time of the bond "
+                 "pipeline alone at the steps/s measured here (the real run adds platens, collider, recording: see "
+                 "the measured probe below).")
+        L.append("")
+        L.append("| threads | law | steps/s | xi | dt [s] | steps | wall time | within 20 min |")
+        L.append("|---|---|---|---|---|---|---|---|")
+        for o in cand:
+            for xi in (0.05, 0.3, 0.8, 1.0):
+                dt = xi * dtc
+                n = STRAIN / RATE / dt
+                t = n / o["steps_per_s"]
+                L.append("| %d | %s | %.3g | %.2f | %.3g | %.3g | %.0f s = %.1f min | %s |" % (
+                    o["threads"], o["law"], o["steps_per_s"], xi, dt, n, t, t / 60, "yes" if t <= BUDGET_S else "no"))
+        L.append("")
+    stab = outdir / "stability.jsonl"
+    if stab.exists():
+        rs = [json.loads(l) for l in stab.read_text().splitlines() if l.strip()]
+        L += ["## Largest stable xi (stability.py: %d spheres, %d bonds of the same radii, 3000 steps per xi)" % (rs[0]["bodies"], rs[0]["bonds"]), "",
+              "| damping | xi = dt / dtCrit | stable |", "|---|---|---|"]
+        for r in sorted(rs, key=lambda r: (r.get("damping", 0.0), r["xi"])):
+            L.append("| %g | %g | %s |" % (r.get("damping", 0.0), r["xi"], "yes" if r["stable"] else "no (diverged)"))
+        L.append("")
+    probe = outdir / "uniaxial_probe.json"
+    if probe.exists():
+        r = json.loads(probe.read_text())
+        L += ["## The real compression run, measured (uniaxial_probe.py)", "",
+              "scripts/uniaxial_compression.py, case 48, paper-size packing (%s particles, %s bonds), %d threads, xi %g (dt %.3g s), "
+              "damping 0.5, platens, collider and recording included: **%.2f steps/s** over %d steps (load average %s). Strain 0.003 "
+              "needs %.0f steps: **%.0f min** at this rate (setup %.0f s more)." % (
+                  r["particles"], r["bonds"], r["threads"], r["xi"], r["dt"], r["steps_per_s"], r["steps_measured"],
+                  " ".join("%.1f" % x for x in r["loadavg"]), r["steps_to_strain_0.003"], r["minutes_to_strain_0.003"],
+                  r["setup_seconds_before_first_progress"]), ""]
+    (outdir / "results.md").write_text("\n".join(L) + "\n")
+    print("\n".join(L))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--machine", required=True)
+    ap.add_argument("--when", choices=["start", "end"], required=True)
+    ap.add_argument("--raw")
+    ap.add_argument("--out")
+    a = ap.parse_args()
+    m = machine(a.when, a.machine)
+    if a.when == "end":
+        rows = load(a.raw)
+        write(rows, table(rows), m, a.out)
+
+
+main()

@@ -1,0 +1,55 @@
+#!/bin/sh
+# benchmarks/run.sh: build what the benchmark needs, then run every variant in this one invocation
+# and write the tables (benchmarks/README.md).
+#
+#   benchmarks/run.sh [--quick]        (--quick: 3 s segments, 1 repetition: a smoke test)
+#
+# Environment: SECONDS_PER_SEGMENT (10), REPS (2), THREADS ("1 2"), PACKINGS ("hcp random"),
+# ENGINES ("reference,liggghts"; empty: skip), TIMING_STEPS (20; O.timingEnabled profile steps).
+set -eu
+HERE=$(cd "$(dirname "$0")" && pwd)
+ROOT=$(cd "$HERE/.." && pwd)
+RES=$HERE/results
+SEG=${SECONDS_PER_SEGMENT:-10}
+REPS=${REPS:-2}
+THREADS=${THREADS:-"1 2"}
+PACKINGS=${PACKINGS:-"hcp random"}
+ENGINES=${ENGINES-"reference,liggghts"}
+TIMING_STEPS=${TIMING_STEPS:-20}
+if [ "${1:-}" = "--quick" ]; then SEG=3; REPS=1; fi
+PY=$ROOT/.venv/bin/python
+[ -x "$PY" ] || PY=/usr/bin/python3
+
+echo "== build (plugin, core, LIGGGHTS launcher; each skipped when up to date)"
+make -C "$ROOT/yade_plugin" >/dev/null
+if [ -n "$ENGINES" ] && echo "$ENGINES" | grep -q liggghts; then
+  make -C "$ROOT/liggghts_style" >/dev/null || echo "LIGGGHTS launcher did not build: its rows are skipped"
+fi
+mkdir -p "$RES"
+RAW=$RES/raw.jsonl
+: > "$RAW"
+"$PY" "$HERE/report.py" --machine "$RES/machine.json" --when start
+for p in $PACKINGS; do
+  if [ "$p" = random ] && [ ! -f "$(/usr/bin/python3 -c "import sys; sys.path.insert(0, '$HERE'); import packings; print(packings.RANDOM_FILE)")" ]; then
+    echo "random packing file missing: run  tbbm packing --size paper  (python/tbbm/packing.py) first"; exit 2
+  fi
+  for j in $THREADS; do
+    echo "== yade -j$j, packing $p (laws tbbm, tbbm_scgeom, tbbm_lean, cohfrict interleaved, $REPS x ${SEG}s segments)"
+    ts=0; [ "$j" = 1 ] && ts=$TIMING_STEPS
+    "$ROOT/yade_plugin/tbbm-yade" -j"$j" "$HERE/yade_bench.py" "$p" "$RAW" --reps "$REPS" --seconds "$SEG" \
+        --timing-steps "$ts" 2>&1 | grep -v '^{' | grep -v -e '^Welcome' -e '^Using python' -e '^TCP python' -e '^XMLRPC' -e '^Running script'
+  done
+done
+if [ -n "$ENGINES" ]; then
+  for p in $PACKINGS; do
+    dt=$("$PY" -c "
+import json
+for l in open('$RAW'):
+    r = json.loads(l)
+    if r.get('kind') == 'yade' and r['packing'] == '$p': print(r['dt']); break")
+    echo "== reference / LIGGGHTS, packing $p (dt $dt)"
+    "$PY" "$HERE/engines_bench.py" "$p" "$RAW" --engines "$ENGINES" --seconds "$SEG" --ranks "$(echo $THREADS | tr ' ' ,)" \
+        ${dt:+--dt "$dt"} | grep -v '^{' || echo "engines benchmark failed for $p (see above)"
+  done
+fi
+"$PY" "$HERE/report.py" --machine "$RES/machine.json" --when end --raw "$RAW" --out "$RES"
