@@ -27,7 +27,6 @@ energy column is 0 (the pair style does not report it) and contact dissipation i
 """
 from __future__ import annotations
 
-import csv
 import json
 import math
 import os
@@ -228,15 +227,7 @@ def write_inputs(scene: Scene, prep: Prepared, work: Path, processors: str | Non
 # ------------------------------------------------------------------------------------ results
 
 def _read_timeseries(path: Path, tracked: list[int]) -> TimeSeries:
-    series = TimeSeries(None, tracked)
-    with open(path, newline="") as f:
-        reader = csv.reader(f)
-        header = next(reader)
-        if header != series.columns:
-            raise RuntimeError(f"LIGGGHTS engine: {path} has columns {header}, expected {series.columns}")
-        for raw in reader:
-            series.rows.append([int(v) if k in (0, 7) else float(v) for k, v in enumerate(raw)])
-    return series
+    return TimeSeries.read(path, tracked, "LIGGGHTS")
 
 
 def _read_state(path: Path) -> tuple[dict, np.ndarray]:

@@ -39,6 +39,20 @@ class TimeSeries:
             self._file.close()
             self._file = None
 
+    @classmethod
+    def read(cls, path: Path, tracked: list[int], engine: str) -> "TimeSeries":
+        """The rows of a timeseries.csv an engine wrote; its columns must be the reference's."""
+        series = cls(None, tracked)
+        with open(path, newline="") as f:
+            reader = csv.reader(f)
+            header = next(reader)
+            if header != series.columns:
+                raise RuntimeError(f"{engine} engine: {path} has columns {header}, expected {series.columns}")
+            integer = (series.columns.index("step"), series.columns.index("broken_bonds"))
+            for raw in reader:
+                series.rows.append([int(v) if k in integer else float(v) for k, v in enumerate(raw)])
+        return series
+
     def column(self, name: str) -> np.ndarray:
         k = self.columns.index(name)
         return np.array([r[k] for r in self.rows], dtype=float)

@@ -14,7 +14,6 @@ engine "yade"; two extra keys: ``yade_engines``, the engine and functor classes 
 """
 from __future__ import annotations
 
-import csv
 import json
 import math
 import os
@@ -105,16 +104,7 @@ def _job(scene: Scene, prep: Prepared, save_at: int | None = None) -> dict:
 
 
 def _read_timeseries(path: Path, tracked: list[int]) -> TimeSeries:
-    series = TimeSeries(None, tracked)
-    with open(path, newline="") as f:
-        reader = csv.reader(f)
-        header = next(reader)
-        if header != series.columns:
-            raise RuntimeError(f"YADE engine: {path} has columns {header}, expected {series.columns}")
-        for raw in reader:
-            row = [int(v) if k in (0, 7) else float(v) for k, v in enumerate(raw)]
-            series.rows.append(row)
-    return series
+    return TimeSeries.read(path, tracked, "YADE")
 
 
 def _revive(value):
