@@ -21,7 +21,7 @@ YADE_SRC         := $(TBBM_CACHE)/yade-src-$(YADE_SRC_VERSION)
 YADE_STAMP       := $(YADE_SRC)/.complete
 YADE_LIBDIR      ?= /usr/lib/x86_64-linux-gnu/yade-double
 YADE_MULTIARCH   ?= x86_64-linux-gnu
-DEPS_PKGS        ?= libboost-all-dev libeigen3-dev python3-dev libopenmpi-dev yade
+DEPS_PKGS        ?= libboost-all-dev libeigen3-dev python3-dev libopenmpi-dev yade bzip2
 
 CORE_DIR   ?= $(abspath $(HERE)/../core)
 CORE_LIB   := $(CORE_DIR)/build/libtbbm_core.a
