@@ -34,7 +34,6 @@ import shutil
 import subprocess
 import tempfile
 import time as wallclock
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -42,23 +41,13 @@ import numpy as np
 from .engines import EngineUnavailable
 from .output import NumericalError, TimeSeries, rotation_vector, write_summary
 from .reference import engine as _reference
-from .scene import Scene, SceneError
+from .scene import Scene
 
 ROOT = Path(__file__).resolve().parents[2]
 STYLE_DIR = ROOT / "liggghts_style"
 LAUNCHER = STYLE_DIR / "build" / "liggghts-tbbm"
 PRELOAD = STYLE_DIR / "build" / "libtbbm_liggghts_preload.so"
 FAILURE = {"none": None, "tensile": "tensile", "compressive": "compressive", "shear": "shear"}
-
-
-@dataclass
-class Prepared:
-    """The reference's Prepared (bonds, effects, time steps, dt, steps) plus the launcher."""
-    reference: _reference.Prepared
-    command: list
-
-    def __getattr__(self, name):  # scene, bonds, effects, time_steps, dt, steps
-        return getattr(self.reference, name)
 
 
 def launcher_available() -> tuple[bool, str]:
@@ -70,16 +59,13 @@ def launcher_available() -> tuple[bool, str]:
     return True, ""
 
 
-def prepare(scene: Scene) -> Prepared:
+def prepare(scene: Scene) -> _reference.Prepared:
     """Validate the scene exactly as the reference does (same SceneError), then the launcher."""
-    seed = scene.simulation["seed"]
-    if not 0 <= seed < 2 ** 64:
-        raise SceneError("simulation.seed", seed, "must be below 2^64 (the strengths' generator is 64-bit)")
-    ref = _reference.prepare(scene)
+    prep = _reference.prepare(scene)
     ok, why = launcher_available()
     if not ok:
         raise EngineUnavailable(why)
-    return Prepared(ref, [str(LAUNCHER)])
+    return prep
 
 
 # ------------------------------------------------------------------------------------ input files
@@ -98,7 +84,7 @@ def _mpirun(np_: int) -> list[str]:
     return cmd
 
 
-def write_inputs(scene: Scene, prep: Prepared, work: Path, processors: str | None = None,
+def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors: str | None = None,
                  restart_at: int | None = None, bond_by: str = "pairs") -> Path:
     """Data file, particles file, pairs file and deck for one run; returns the deck's path.
 
@@ -278,7 +264,7 @@ def run_deck(deck: Path, np_: int = 1, timeout: float | None = None) -> subproce
     return proc
 
 
-def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None, progress=None, np: int = 1,
+def run(scene: Scene, out: Path | None = None, prepared: _reference.Prepared | None = None, progress=None, np: int = 1,
         processors: str | None = None, restart_at: int | None = None, bond_by: str = "pairs",
         timeout: float | None = None) -> dict:
     """Run the scene in LIGGGHTS on `np` MPI ranks; write OUT/summary.json and OUT/timeseries.csv
@@ -286,15 +272,13 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
     Raises NumericalError when the run diverged, RuntimeError when LIGGGHTS stopped with an error.
     processors: LIGGGHTS `processors` argument (e.g. "2 1 1"); restart_at, bond_by: see write_inputs.
     """
-    if isinstance(prepared, Prepared):
-        prep = prepared
-    elif prepared is not None:
+    if prepared is None:
+        prep = prepare(scene)
+    else:  # the same decisions as the reference: only check that this engine is built
         ok, why = launcher_available()
         if not ok:
             raise EngineUnavailable(why)
-        prep = Prepared(prepared, [str(LAUNCHER)])
-    else:
-        prep = prepare(scene)
+        prep = prepared
     start = wallclock.perf_counter()
     if out is None:
         with tempfile.TemporaryDirectory(prefix="tbbm-liggghts-") as tmp:

@@ -20,7 +20,6 @@ import os
 import subprocess
 import tempfile
 import time as wallclock
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +27,7 @@ import numpy as np
 from .engines import EngineUnavailable
 from .output import NumericalError, TimeSeries
 from .reference import engine as _reference
-from .scene import Scene, SceneError
+from .scene import Scene
 
 ROOT = Path(__file__).resolve().parents[2]
 PLUGIN_DIR = ROOT / "yade_plugin"
@@ -50,16 +49,6 @@ _ATTRIBUTE_KEYS = {
 }
 
 
-@dataclass
-class Prepared:
-    """The reference's Prepared (bonds, effects, time steps, dt, steps) plus the YADE command."""
-    reference: _reference.Prepared
-    command: list
-
-    def __getattr__(self, name):  # scene, bonds, effects, time_steps, dt, steps
-        return getattr(self.reference, name)
-
-
 def plugin_available() -> tuple[bool, str]:
     """(True, "") when the wrapper, the runner and the installed plugin library exist."""
     for path, what in ((WRAPPER, "wrapper"), (RUNNER, "scene runner"), (PLUGIN_LIB, "plugin library")):
@@ -71,19 +60,16 @@ def plugin_available() -> tuple[bool, str]:
     return True, ""
 
 
-def prepare(scene: Scene) -> Prepared:
+def prepare(scene: Scene) -> _reference.Prepared:
     """Validate the scene exactly as the reference does (same SceneError), then the plugin."""
-    seed = scene.simulation["seed"]
-    if not 0 <= seed < 2 ** 64:  # the scene schema lets it through; numpy and the plugin cannot hold it
-        raise SceneError("simulation.seed", seed, "must be below 2^64 (the strengths' generator is 64-bit)")
-    ref = _reference.prepare(scene)
+    prep = _reference.prepare(scene)
     ok, why = plugin_available()
     if not ok:
         raise EngineUnavailable(why)
-    return Prepared(ref, [str(WRAPPER)])
+    return prep
 
 
-def _job(scene: Scene, prep: Prepared, save_at: int | None = None) -> dict:
+def _job(scene: Scene, prep: _reference.Prepared, save_at: int | None = None) -> dict:
     bonds = prep.bonds
     job = {
         "source": scene.source, "name": scene.name,
@@ -154,7 +140,7 @@ def run_job(job: dict, out: Path, threads: int = 1, timeout: float | None = None
     return summary
 
 
-def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None, progress=None,
+def run(scene: Scene, out: Path | None = None, prepared: _reference.Prepared | None = None, progress=None,
         threads: int = 1, save_at: int | None = None) -> dict:
     """Run the scene in YADE; write OUT/summary.json and OUT/timeseries.csv (a temporary folder
     when out is None). Returns the summary dict with "_timeseries". Raises NumericalError when
@@ -163,15 +149,13 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
     save_at (tests only): at that iteration the runner does O.save, O.load and continues in the
     loaded scene.
     """
-    if isinstance(prepared, Prepared):
-        prep = prepared
-    elif prepared is not None:  # the reference's Prepared: same decisions, check the plugin only
+    if prepared is None:
+        prep = prepare(scene)
+    else:  # the same decisions as the reference: only check that this engine is built
         ok, why = plugin_available()
         if not ok:
             raise EngineUnavailable(why)
-        prep = Prepared(prepared, [str(WRAPPER)])
-    else:
-        prep = prepare(scene)
+        prep = prepared
     job = _job(scene, prep, save_at)
     start = wallclock.perf_counter()
     if out is None:
