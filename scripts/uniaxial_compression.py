@@ -98,6 +98,12 @@ DEFAULTS = {
         "dt": None,  # absolute dt overrides xi
         "seed": 1,
         "frame_rule": "carried",
+        # "lean": Ig2_Sphere_Sphere_TbbmGeom (skips ScGeom's shear/rotation update, which nothing here reads);
+        # "scgeom6d": YADE's Ig2_Sphere_Sphere_ScGeom6D (slower, for comparison)
+        "sphere_geometry": "lean",
+        # a Python file run (exec) right after the bonding step, with this script's globals (O, P, np,
+        # TimoshenkoBondPhys, ...): for experiments on the bonded state, e.g. validation/experiments/
+        "post_bonding_hook": None,
         # recording / stopping
         "record_every": None,  # steps; None: every record_strain of axial strain
         "record_strain": 1e-5,
@@ -212,6 +218,9 @@ beta_pg = math.sqrt(5.0 / 6.0) * edem_beta(P["e_pg"])
 if P["mu_r_pg"] != 0:
 	print("uniaxial_compression: mu_r_pg != 0 is not supported for the platens (Mindlin law without moments); using 0",
 	      file=sys.stderr)
+SPHERE_IG2 = {"lean": Ig2_Sphere_Sphere_TbbmGeom, "scgeom6d": Ig2_Sphere_Sphere_ScGeom6D}.get(P["sphere_geometry"])
+if SPHERE_IG2 is None:
+	raise ValueError("sphere_geometry = %r: 'lean' or 'scgeom6d'" % P["sphere_geometry"])
 law = Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam(label="law")
 ip2 = Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys(label="ip2")
 ip2m = Ip2_FrictMat_FrictMat_MindlinPhys(frictAngle=MatchMaker(algo="val", val=math.atan(P["mu_pg"])),
@@ -221,7 +230,7 @@ newton = NewtonIntegrator(damping=P["damping"], gravity=(0, 0, 0), label="newton
 O.engines = [
         ForceResetter(),
         InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=P["eta"], label="bo1"), Bo1_Wall_Aabb()], label="collider"),
-        InteractionLoop([Ig2_Sphere_Sphere_ScGeom6D(interactionDetectionFactor=P["eta"], label="ig2"),
+        InteractionLoop([SPHERE_IG2(interactionDetectionFactor=P["eta"], label="ig2"),
                          Ig2_Wall_Sphere_ScGeom(hertzian=True)], [ip2, ip2m],
                         [law, Law2_ScGeom_MindlinPhys_Mindlin(includeMoment=False)]),
         newton,
@@ -230,6 +239,10 @@ O.dt = 1e-12
 O.step()  # bonding step (no motion yet: all velocities are zero)
 bo1.aabbEnlargeFactor = ig2.interactionDetectionFactor = -1
 nBonds = int(ip2.nBondsCreated)
+if P["post_bonding_hook"]:
+	print("uniaxial_compression: running post_bonding_hook %s" % P["post_bonding_hook"])
+	with open(P["post_bonding_hook"]) as _hook:
+		exec(compile(_hook.read(), P["post_bonding_hook"], "exec"))
 ts = Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam.criticalTimeStep(contacts=True)
 ts = {k: (float(v) if isinstance(v, float) else int(v)) for k, v in dict(ts).items()}
 O.dt = float(P["dt"]) if P["dt"] else P["xi"] * ts["dtCrit"]

@@ -127,3 +127,24 @@ def test_tiny_specimen_end_to_end(tmp_path):
     assert all(run["active_effects"][k] for k in ("bonds", "breakage", "contacts", "rolling_friction", "damping"))
     assert {"InsertionSortCollider", "Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam",
             "Law2_ScGeom_MindlinPhys_Mindlin", "NewtonIntegrator"} <= set(run["yade_engines"])
+
+
+@pytest.mark.yade
+@pytest.mark.skipif(not u.plugin_built(), reason="TBBM YADE plugin not built (make -C yade_plugin)")
+@pytest.mark.skipif(not HAVE_PACKING, reason="tbbm.packing (cached_cylinder_packing) not available")
+def test_lean_geometry_gives_the_same_curve_as_scgeom6d(tmp_path):
+    # the lean functor only skips ScGeom's shear/rotation update, which neither the TBBM law nor the
+    # platens' (Wall) geometry reads: the curves must agree bit for bit (1 thread, same order)
+    curves = {}
+    for g in ("lean", "scgeom6d"):
+        out = tmp_path / g
+        u.run_uniaxial(48, size="tiny", threads=1, out=out, packing=PACKING_FILE, quiet=True, plots=False, xi=0.8,
+                       strain_rate=4.0, max_strain=0.0015, sphere_geometry=g, timeout=300)
+        curves[g] = np.genfromtxt(out / "curves.csv", delimiter=",", names=True)
+        run = json.loads((out / "run.json").read_text())
+        want = "Ig2_Sphere_Sphere_TbbmGeom" if g == "lean" else "Ig2_Sphere_Sphere_ScGeom6D"
+        assert want in run["yade_engines"]
+    a, b = curves["lean"], curves["scgeom6d"]
+    assert len(a) == len(b) > 10 and np.max(a["broken"]) > 0
+    for col in ("stress", "eps_lat", "broken"):
+        assert np.array_equal(a[col], b[col]), col

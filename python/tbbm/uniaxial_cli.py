@@ -85,6 +85,32 @@ def cmd_calibrate(args) -> int:
     return 0
 
 
+def cmd_table4(args) -> int:
+    from pathlib import Path
+
+    from . import table4, uniaxial
+
+    if args.run:
+        if not uniaxial.plugin_built():
+            print(f"tbbm table4: the YADE plugin is not built; run: make -C {uniaxial.ROOT / 'yade_plugin'}", file=sys.stderr)
+            return 4
+        print(f"tbbm table4: running the missing cases at size {args.size} with {table4.RUN_SETTINGS}, "
+              f"{args.threads} thread(s), into {args.runs}", file=sys.stderr, flush=True)
+        try:
+            table4.run_missing(Path(args.runs), size=args.size, threads=args.threads)
+        except uniaxial.UniaxialError as err:
+            print(f"tbbm table4: {err}", file=sys.stderr)
+            return 3
+    rows = table4.collect(Path(args.runs), Path(args.dest))
+    if not rows:
+        print(f"tbbm table4: no finished case in {args.runs} (case28/, case48/, case68/ with summary.json); "
+              "use --run to run them", file=sys.stderr)
+        return 3
+    print(table4.markdown(rows))
+    print(f"written: {Path(args.dest) / 'table4.csv'}, table4.md, stress_strain_cases.png, broken_bonds_cases.png")
+    return 0
+
+
 def add_subcommands(subparsers) -> None:
     """Register `uniaxial` and `calibrate` on an argparse subparsers object."""
     u = subparsers.add_parser("uniaxial", help="uniaxial compression of the concrete cylinder (paper section 4)")
@@ -106,3 +132,10 @@ def add_subcommands(subparsers) -> None:
     c.add_argument("--out", help="output folder (default out/calibrate_<fc>_<size>)")
     c.add_argument("--json", action="store_true")
     c.set_defaults(func=cmd_calibrate)
+    t = subparsers.add_parser("table4", help="Table 4 of our own: collect (and --run) the three cases, compare, plot")
+    t.add_argument("--runs", default="out/full", help="folder of the run folders case28/ case48/ case68/")
+    t.add_argument("--dest", default="validation/results", help="where table4.csv/.md, plots and light files go")
+    t.add_argument("--run", action="store_true", help="run the cases that have no summary.json first")
+    t.add_argument("--size", default="paper", choices=SIZES, help="specimen size for --run")
+    t.add_argument("--threads", type=int, default=2, help="OpenMP threads of yade for --run")
+    t.set_defaults(func=cmd_table4)

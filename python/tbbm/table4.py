@@ -1,0 +1,206 @@
+"""The paper's Table 4 from our own full-scale runs: collect, compare, plot (`tbbm table4`).
+
+    tbbm table4 [--runs out/full] [--dest validation/results] [--run] [--size paper] [--threads 2]
+
+Each case (28, 48, 68 MPa, Table 3 parameters) is one `tbbm uniaxial` run folder ``<runs>/case<N>``.
+``--run`` first runs the cases whose folder has no summary.json, with the settings of
+``RUN_SETTINGS`` (stated in the output). The light files of each run (curves, summary, plots) are
+copied to ``<dest>/case<N>/``; ``<dest>/table4.csv`` and ``table4.md`` put our numbers beside the
+paper's and Eurocode 2's, and two PNGs overlay the cases as the paper's Figs 10 and 11.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from . import eurocode as ec
+
+CASES = (28, 48, 68)
+#: The columns the issue fixes first, then the comparison columns.
+COLUMNS = ["case", "fc_mpa", "Ec_gpa", "eps_c", "nu_c", "particles", "bonds",
+           "Ec_gauge_gpa", "nu_c_gauge", "porosity", "broken_fraction", "tensile_share",
+           "band_inclination_deg", "paper_fc_mpa", "paper_Ec_gpa", "paper_eps_c", "paper_nu_c",
+           "dev_fc_pct", "dev_Ec_pct", "dev_eps_c_pct", "eurocode_eps_c1", "eurocode_Ecm_gpa_0.3",
+           "eurocode_Ecm_gpa_1/3", "xi", "dt", "steps", "threads", "wall_seconds"]
+#: Settings of the committed full-scale runs (xi 0.8 is justified in docs/accuracy-cost.md and
+#: benchmarks/results/results.md: 1.0 held, 1.2 diverged; the stop rules end the run once the
+#: softening branch is clear, at 0.8 x peak or 1.3 x the strain at peak).
+RUN_SETTINGS = {"xi": 0.8, "stop_drop": 0.8, "stop_strain_factor": 1.3}
+#: Light files of a run folder that are committed (VTK and the full bond list stay in the run folder).
+LIGHT_FILES = ("summary.json", "run.json", "curves.csv", "broken_bonds.csv", "stress_strain.png",
+               "broken_bonds.png", "failure_modes.png", "slice.png")
+
+
+def band_inclination_deg(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> float:
+    """Inclination (degrees from the horizontal) of the plane that best fits points (m).
+
+    The plane's normal is the direction of least spread (smallest principal axis of the point
+    cloud); 0 is a horizontal band, 90 a vertical split. NaN for fewer than 10 points.
+    """
+    pts = np.column_stack([x, y, z]).astype(float)
+    if len(pts) < 10:
+        return float("nan")
+    cov = np.cov((pts - pts.mean(axis=0)).T)
+    w, v = np.linalg.eigh(cov)
+    normal = v[:, 0]
+    return float(np.degrees(np.arccos(min(1.0, abs(normal[2])))))
+
+
+def post_peak_band(broken_csv: Path, eps_c: float) -> float:
+    """Band inclination of the bonds that broke after the peak (from broken_bonds.csv)."""
+    if not Path(broken_csv).is_file():
+        return float("nan")
+    d = np.genfromtxt(broken_csv, delimiter=",", names=True, dtype=None, encoding="utf-8")
+    late = np.atleast_1d(d["strain"] > eps_c)
+    return band_inclination_deg(d["x"][late], d["y"][late], d["z"][late])
+
+
+def case_row(case: int, run_dir: Path) -> dict:
+    """One Table 4 row from a run folder's summary.json (and broken_bonds.csv)."""
+    s = json.loads((Path(run_dir) / "summary.json").read_text())
+    paper = ec.PAPER_CASES[case]
+    t = ec.targets(case)
+    bm = s.get("broken_by_mode") or {}
+    total = sum(bm.values()) or 1
+    return {
+        "case": case, "fc_mpa": s["fc_mpa"], "Ec_gpa": s["Ec_gpa"], "eps_c": s["eps_c"], "nu_c": s["nu_c"],
+        "particles": s["particles"], "bonds": s["bonds"], "Ec_gauge_gpa": s.get("Ec_gauge_gpa"),
+        "nu_c_gauge": s.get("nu_c_gauge"), "porosity": s.get("porosity"), "broken_fraction": s.get("broken_fraction"),
+        "tensile_share": bm.get("tensile", 0) / total,
+        "band_inclination_deg": post_peak_band(Path(run_dir) / "broken_bonds.csv", s["eps_c"]),
+        "paper_fc_mpa": paper["fc_mpa"], "paper_Ec_gpa": paper["Ec_gpa"], "paper_eps_c": paper["eps_c"],
+        "paper_nu_c": paper["nu_c"],
+        "dev_fc_pct": ec.deviation(s["fc_mpa"], paper["fc_mpa"]),
+        "dev_Ec_pct": ec.deviation(s["Ec_gpa"], paper["Ec_gpa"]),
+        "dev_eps_c_pct": ec.deviation(s["eps_c"], paper["eps_c"]),
+        "eurocode_eps_c1": t["eps_c1"], "eurocode_Ecm_gpa_0.3": t["E_cm_gpa_0.3"], "eurocode_Ecm_gpa_1/3": t["E_cm_gpa_1/3"],
+        "xi": s.get("xi"), "dt": s.get("dt"), "steps": s.get("steps"), "threads": s.get("threads"),
+        "wall_seconds": s.get("wall_seconds"),
+    }
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return "nan" if math.isnan(v) else f"{v:.6g}"
+    return str(v)
+
+
+def write_csv(rows: list[dict], path: Path) -> None:
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(COLUMNS)
+        for r in rows:
+            w.writerow([_fmt(r.get(c)) for c in COLUMNS])
+
+
+def markdown(rows: list[dict]) -> str:
+    """Table 4 beside the paper's, one column pair per case."""
+    head = "| quantity | " + " | ".join(f"case {r['case']}: ours | paper | dev %" for r in rows) + " |"
+    sep = "|---|" + "---|---|---|" * len(rows)
+    lines = [head, sep]
+
+    def line(label, key, pkey, fmt):
+        cells = []
+        for r in rows:
+            ours, paper = r[key], r[pkey]
+            dev = "" if paper is None else f"{ec.deviation(ours, paper):+.1f}"
+            cells.append(f"{fmt(ours)} | {'' if paper is None else fmt(paper)} | {dev}")
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+
+    line("fc' (MPa)", "fc_mpa", "paper_fc_mpa", lambda v: f"{v:.1f}")
+    line("Ec(0.4) (GPa), platen gap", "Ec_gpa", "paper_Ec_gpa", lambda v: f"{v:.1f}")
+    line("Ec(0.4) (GPa), particle gauge", "Ec_gauge_gpa", "paper_Ec_gpa", lambda v: f"{v:.1f}")
+    line("eps_c", "eps_c", "paper_eps_c", lambda v: f"{v:.6f}")
+    line("nu_c(0.4), shell", "nu_c", "paper_nu_c", lambda v: f"{v:.3f}")
+    line("nu_c(0.4), gauge", "nu_c_gauge", "paper_nu_c", lambda v: f"{v:.3f}")
+    extra = ["", "| run | " + " | ".join(f"case {r['case']}" for r in rows) + " |", "|---|" + "---|" * len(rows)]
+    for label, key, fmt in (("particles", "particles", str), ("bonds", "bonds", str),
+                            ("broken bonds at the end (% of bonds)", "broken_fraction", lambda v: f"{100 * v:.1f}"),
+                            ("tensile share of broken bonds (%)", "tensile_share", lambda v: f"{100 * v:.1f}"),
+                            ("post-peak band inclination (deg)", "band_inclination_deg", lambda v: f"{v:.0f}"),
+                            ("Eurocode eps_c1", "eurocode_eps_c1", lambda v: f"{v:.6f}"),
+                            ("Eurocode E_cm exp 0.3 / 1/3 (GPa)", None, None),
+                            ("xi, steps, threads", None, None), ("wall time (min)", "wall_seconds", lambda v: f"{v / 60:.1f}")):
+        if key is None and label.startswith("Eurocode"):
+            cells = [f"{r['eurocode_Ecm_gpa_0.3']:.1f} / {r['eurocode_Ecm_gpa_1/3']:.1f}" for r in rows]
+        elif key is None:
+            cells = [f"{r['xi']:.2f}, {r['steps']}, {r['threads']}" for r in rows]
+        else:
+            cells = [fmt(r[key]) if r.get(key) is not None else "" for r in rows]
+        extra.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines + extra) + "\n"
+
+
+def plot_cases(run_dirs: dict[int, Path], dest: Path) -> list[str]:
+    """stress_strain_cases.png (cf. Fig. 10) and broken_bonds_cases.png (cf. Fig. 11)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    colours = {28: "tab:blue", 48: "tab:green", 68: "tab:red"}
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig2, ax2 = plt.subplots(figsize=(7, 4.5))
+    for case, d in sorted(run_dirs.items()):
+        cv = np.genfromtxt(Path(d) / "curves.csv", delimiter=",", names=True)
+        run = json.loads((Path(d) / "run.json").read_text())
+        c = colours.get(case, "k")
+        ax.plot(cv["strain"] * 1e3, cv["stress"] / 1e6, "-", color=c, lw=1.5, label=f"DEM case {case}")
+        e, s = ec.curve(case, ec.EXPONENT_CODE)
+        ax.plot(e * 1e3, s, "--", color=c, lw=1, label=f"Eurocode 2, f_cm = {case} MPa")
+        p = ec.PAPER_CASES[case]
+        ax.plot([p["eps_c"] * 1e3], [p["fc_mpa"]], "s", color=c, mfc="none", ms=6)
+        ax2.plot(cv["strain"] * 1e3, 100.0 * cv["broken"] / max(run["bonds"], 1), "-", color=c, label=f"case {case}")
+    ax.plot([], [], "ks", mfc="none", label="paper Table 4 peaks")
+    ax.set_xlabel("axial strain (‰)")
+    ax.set_ylabel("axial stress (MPa)")
+    ax.set_title("DEM against Eurocode 2 for three concrete strengths (cf. Fig. 10)")
+    ax.set_ylim(bottom=0)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(dest / "stress_strain_cases.png", dpi=130)
+    ax2.set_xlabel("axial strain (‰)")
+    ax2.set_ylabel("broken bonds (% of initial bonds)")
+    ax2.set_title("Progression of broken bonds (cf. Fig. 11)")
+    ax2.legend()
+    fig2.tight_layout()
+    fig2.savefig(dest / "broken_bonds_cases.png", dpi=130)
+    plt.close(fig)
+    plt.close(fig2)
+    return ["stress_strain_cases.png", "broken_bonds_cases.png"]
+
+
+def collect(runs: Path, dest: Path, cases=CASES) -> list[dict]:
+    """Rows for the cases whose run folder is complete; copies their light files and writes the tables."""
+    runs, dest = Path(runs), Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    found = {c: runs / f"case{c}" for c in cases if (runs / f"case{c}" / "summary.json").is_file()}
+    rows = [case_row(c, d) for c, d in sorted(found.items())]
+    for c, d in found.items():
+        (dest / f"case{c}").mkdir(exist_ok=True)
+        for name in LIGHT_FILES:
+            if (d / name).is_file():
+                shutil.copy2(d / name, dest / f"case{c}" / name)
+    if rows:
+        write_csv(rows, dest / "table4.csv")
+        (dest / "table4.md").write_text(markdown(rows))
+        plot_cases(found, dest)
+    return rows
+
+
+def run_missing(runs: Path, size: str = "paper", threads: int = 2, cases=CASES, quiet: bool = False) -> None:
+    """Run `tbbm uniaxial` with RUN_SETTINGS for each case that has no summary.json yet."""
+    from .uniaxial import run_uniaxial
+
+    for c in cases:
+        out = Path(runs) / f"case{c}"
+        if (out / "summary.json").is_file():
+            continue
+        run_uniaxial(c, size=size, threads=threads, out=out, quiet=quiet, **RUN_SETTINGS)

@@ -1,0 +1,66 @@
+"""tbbm.table4: band inclination of a point cloud (analytic planes) and a Table 4 from run folders."""
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from tbbm import eurocode as ec
+from tbbm import table4
+
+
+@pytest.mark.parametrize("angle", [0.0, 30.0, 55.0, 90.0])
+def test_band_inclination_of_a_noisy_plane(angle):
+    # points spread 50 mm in the plane and 1 mm across it: the fit must find the plane within 1 degree
+    # (the across/in-plane spread ratio 0.02 bounds the error of the smallest principal axis far below that)
+    rng = np.random.default_rng(3)
+    a = np.radians(angle)
+    u = np.array([np.cos(a), 0.0, np.sin(a)])          # in-plane direction tilted by angle
+    v = np.array([0.0, 1.0, 0.0])
+    n = np.cross(u, v)
+    s, t, w = rng.uniform(-0.05, 0.05, 2000), rng.uniform(-0.05, 0.05, 2000), rng.normal(0, 0.001, 2000)
+    p = s[:, None] * u + t[:, None] * v + w[:, None] * n
+    assert table4.band_inclination_deg(p[:, 0], p[:, 1], p[:, 2]) == pytest.approx(angle, abs=1.0)
+    assert np.isnan(table4.band_inclination_deg(p[:5, 0], p[:5, 1], p[:5, 2]))
+
+
+def _fake_run(d, case, fc, Ec, eps_c):
+    d.mkdir(parents=True)
+    summary = {"fc_mpa": fc, "Ec_gpa": Ec, "eps_c": eps_c, "nu_c": 0.19, "particles": 100, "bonds": 400,
+               "Ec_gauge_gpa": Ec * 1.2, "nu_c_gauge": 0.2, "porosity": 0.37, "broken_fraction": 0.2,
+               "broken_by_mode": {"tensile": 75, "compressive": 5, "shear": 20}, "xi": 0.8, "dt": 2e-7,
+               "steps": 1000, "threads": 2, "wall_seconds": 60.0}
+    (d / "summary.json").write_text(json.dumps(summary))
+    (d / "run.json").write_text(json.dumps({"bonds": 400}))
+    eps = np.linspace(0, 2 * eps_c, 50)
+    with open(d / "curves.csv", "w") as f:
+        f.write("strain,stress,broken\n")
+        for e in eps:
+            f.write(f"{e},{1e6 * fc * ec.stress_ratio(min(e, eps_c), fc)},{int(1e5 * e)}\n")
+    # broken after the peak on the plane z = x (45 degrees)
+    rng = np.random.default_rng(1)
+    x, y = rng.uniform(-0.05, 0.05, 200), rng.uniform(-0.05, 0.05, 200)
+    with open(d / "broken_bonds.csv", "w") as f:
+        f.write("iter,time,strain,x,y,z,mode,mode_name,id1,id2\n")
+        for k in range(200):
+            f.write(f"{k},0,{1.5 * eps_c},{x[k]},{y[k]},{x[k] + rng.normal(0, 1e-4)},1,tensile,{k},{k + 1}\n")
+
+
+def test_collect_writes_the_issue_columns_and_deviations(tmp_path):
+    runs, dest = tmp_path / "runs", tmp_path / "dest"
+    _fake_run(runs / "case48", 48, 50.0, 25.0, 0.0025)
+    _fake_run(runs / "case28", 28, 28.4, 18.5, 0.001969)
+    rows = table4.collect(runs, dest)
+    assert [r["case"] for r in rows] == [28, 48]  # case 68 has no folder: left out, not invented
+    with open(dest / "table4.csv") as f:
+        got = list(csv.DictReader(f))
+    assert list(got[0])[:7] == ["case", "fc_mpa", "Ec_gpa", "eps_c", "nu_c", "particles", "bonds"]
+    r48 = got[1]
+    assert float(r48["dev_fc_pct"]) == pytest.approx(100 * (50.0 - 48.5) / 48.5, rel=1e-5)
+    assert float(r48["dev_eps_c_pct"]) == pytest.approx(100 * (0.0025 - 0.00232) / 0.00232, rel=1e-5)
+    assert float(got[0]["dev_fc_pct"]) == pytest.approx(0.0, abs=1e-9)  # the paper's own numbers give 0
+    assert float(r48["tensile_share"]) == pytest.approx(0.75)
+    assert float(r48["band_inclination_deg"]) == pytest.approx(45.0, abs=1.0)
+    for f in ("table4.md", "stress_strain_cases.png", "broken_bonds_cases.png", "case48/curves.csv"):
+        assert (dest / f).is_file(), f
+    assert "| fc' (MPa) | 28.4 | 28.4 | +0.0 |" in (dest / "table4.md").read_text()
