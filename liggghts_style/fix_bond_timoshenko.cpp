@@ -625,7 +625,8 @@ void FixBondTimoshenko::refresh_local() {
       row[4] = rec[1 + TimoshenkoBeamBond::kPropertySize];
       for (int c = 0; c < 3; c++) row[5 + c] = rec[2 + TimoshenkoBeamBond::kPropertySize + c];
       for (int c = 0; c < 12; c++) row[8 + c] = p[TimoshenkoBeamBond::kForceLocal + c];
-      for (int c = 0; c < 3; c++) row[20 + c] = p[TimoshenkoBeamBond::kStress + c];
+      const tbbm::BondStresses st = tbbm::bondStresses(p);  // current ones, also where the step skipped them
+      row[20] = st.tensile; row[21] = st.compressive; row[22] = st.shear;
       for (int c = 0; c < 3; c++) row[23 + c] = p[TimoshenkoBeamBond::kStrength + c];
       row[26] = mode == 0 ? tbbm::bondEnergy(p + TimoshenkoBeamBond::kForceLocal, p + TimoshenkoBeamBond::kStiffness).total : 0.0;
       row[27] = p[TimoshenkoBeamBond::kLength0];

@@ -92,6 +92,8 @@ void TimoshenkoBeamBond::setup(const BondParameters& p) {
         throw ParameterError("bond.frame_rule", std::to_string(static_cast<int>(p.frame_rule)),
                              "must be carried or paper");
     p_ = p;
+    breakable_ = std::isfinite(p.tensile_strength) || std::isfinite(p.compressive_strength) ||
+                 std::isfinite(p.shear_strength);
     set_up_ = true;
 }
 
@@ -239,6 +241,22 @@ inline void addStiffnessIncrement(const double K[6], const double du[12], double
 
 }  // namespace
 
+BondStresses bondStresses(const double* props) noexcept {
+    const double* F = props + TimoshenkoBeamBond::kForceLocal;
+    const double* sec = props + TimoshenkoBeamBond::kSection;
+    const double r = sec[0], A = sec[1], I = sec[2], J = sec[3];
+    const double Fn = F[6];  // tension positive
+    // the worst end has the larger bending moment (r/I > 0), so one square root
+    const double Mmax2 = std::max(F[4] * F[4] + F[5] * F[5], F[10] * F[10] + F[11] * F[11]);
+    const double axial = Fn / A, bending = r * std::sqrt(Mmax2) / I;
+    BondStresses s;
+    s.tensile = axial + bending;       // eqs 26-30: worst end
+    s.compressive = -axial + bending;  // eqs 26-30
+    // eqs 26-30: torsion + peak transverse shear (4/3 of the mean on a circle)
+    s.shear = std::abs(F[9]) * r / J + (4.0 / 3.0) * std::sqrt(F[7] * F[7] + F[8] * F[8]) / A;
+    return s;
+}
+
 ContactResult TimoshenkoBeamBond::calculateForce(const ElementData& a_in, const ElementData& b_in, double dt,
                                                  double* props) const noexcept {
     ContactResult out;
@@ -272,36 +290,31 @@ ContactResult TimoshenkoBeamBond::calculateForce(const ElementData& a_in, const 
     // Step 4: dF = K du, F <- F + dF (eqs 3, 24).
     addStiffnessIncrement(K, du, F);
 
-    // Step 5: stresses and failure (eqs 26-30).
-    const double r = props[kSection], A = props[kSection + 1], I = props[kSection + 2], J = props[kSection + 3];
-    const double Fn = F[6];  // tension positive
-    // eqs 26-30: the worst end has the larger bending moment (r/I > 0), so one square root
-    const double Mmax2 = std::max(F[4] * F[4] + F[5] * F[5], F[10] * F[10] + F[11] * F[11]);
-    const double axial = Fn / A, bending = r * std::sqrt(Mmax2) / I;
-    const double sT = axial + bending;   // eqs 26-30: worst end
-    const double sC = -axial + bending;  // eqs 26-30
-    const double tau = std::abs(F[9]) * r / J + (4.0 / 3.0) * std::sqrt(F[7] * F[7] + F[8] * F[8]) / A;  // eqs 26-30: torsion + peak transverse shear
-    double* stress = props + kStress;
-    stress[0] = sT; stress[1] = sC; stress[2] = tau;
-    out.sigma_tensile = sT; out.sigma_compressive = sC; out.tau_shear = tau;
-
-    const double stresses[3] = {sT, sC, tau};
-    const double* S = props + kStrength;
-    int mode = NotFailed;
-    double worst = -std::numeric_limits<double>::infinity();
-    for (int m = 0; m < 3; ++m) {
-        if (!(stresses[m] >= S[m])) continue;  // eqs 26-30: fails when the stress reaches the strength
-        const double ratio = S[m] > 0 ? stresses[m] / S[m] : std::numeric_limits<double>::infinity();
-        if (ratio > worst) {  // strict: ties keep the earlier mode (tensile, compressive, shear)
-            worst = ratio;
-            mode = m + 1;
+    // Step 5: stresses and failure (eqs 26-30), only where a strength is finite: an unbreakable
+    // scene skips the two square roots and the checks (hosts get stresses from bondStresses).
+    if (breakable_) {
+        const BondStresses st = bondStresses(props);
+        double* stress = props + kStress;
+        stress[0] = st.tensile; stress[1] = st.compressive; stress[2] = st.shear;
+        out.sigma_tensile = st.tensile; out.sigma_compressive = st.compressive; out.tau_shear = st.shear;
+        const double stresses[3] = {st.tensile, st.compressive, st.shear};
+        const double* S = props + kStrength;
+        int mode = NotFailed;
+        double worst = -std::numeric_limits<double>::infinity();
+        for (int m = 0; m < 3; ++m) {
+            if (!(stresses[m] >= S[m])) continue;  // eqs 26-30: fails when the stress reaches the strength
+            const double ratio = S[m] > 0 ? stresses[m] / S[m] : std::numeric_limits<double>::infinity();
+            if (ratio > worst) {  // strict: ties keep the earlier mode (tensile, compressive, shear)
+                worst = ratio;
+                mode = m + 1;
+            }
         }
-    }
-    if (mode != NotFailed) {  // no force in the step it fails, nor ever again
-        props[kFailure] = mode;
-        out.failure = mode;
-        out.failed_now = true;
-        return out;
+        if (mode != NotFailed) {  // no force in the step it fails, nor ever again
+            props[kFailure] = mode;
+            out.failure = mode;
+            out.failed_now = true;
+            return out;
+        }
     }
 
     // Step 6: reactions on the particles.

@@ -331,8 +331,10 @@ static void testAxial() {
                 CHECK_CLOSE(res.element2.force[c], -Fx * dir[c], 1e-9, 1e-12 * std::abs(Fx));
                 CHECK_CLOSE(res.element1.force[c], Fx * dir[c], 1e-9, 1e-12 * std::abs(Fx));
             }
-            CHECK_CLOSE(res.sigma_tensile, Fx / A, 1e-9, 0);
-            CHECK_CLOSE(res.sigma_compressive, -Fx / A, 1e-9, 0);
+            // (unbreakable model: the step skips the stresses, the host reads them from the state)
+            CHECK(std::isnan(res.sigma_tensile) && std::isnan(res.tau_shear));
+            CHECK_CLOSE(bondStresses(pr.data()).tensile, Fx / A, 1e-9, 0);
+            CHECK_CLOSE(bondStresses(pr.data()).compressive, -Fx / A, 1e-9, 0);
             CHECK_CLOSE(res.energy.axial, 0.5 * E * A / L0 * dL * dL, 1e-9, 0);
             CHECK_CLOSE(res.energy.total, res.energy.axial, 1e-12, 0);
         }
@@ -361,7 +363,7 @@ static void testTwist() {
             CHECK_CLOSE(res.element2.torque[c], -Mx * dir[c], 1e-12, 1e-12 * Mx);
             CHECK_CLOSE(res.element1.torque[c], Mx * dir[c], 1e-12, 1e-12 * Mx);
         }
-        CHECK_CLOSE(res.tau_shear, Mx * r / J, 1e-12, 0);  // eqs 26-30
+        CHECK_CLOSE(bondStresses(pr.data()).shear, Mx * r / J, 1e-12, 0);  // eqs 26-30
         CHECK_CLOSE(res.energy.twist, 0.5 * G * J / L0 * dth * dth, 1e-12, 0);
         // and the carried frame turned about the axis by the mean spin dtheta/2.
         if (rule == FrameRule::Carried) {
@@ -648,6 +650,7 @@ static void testFailure() {
     // strengths, then the strengths are set to exactly those stresses and a zero step re-evaluates.
     {
         BondParameters q = concreteLike();
+        q.tensile_strength = 1e300;  // finite: the model checks breakage; the strengths are set per bond below
         const TimoshenkoBeamBond mi = model(q);
         auto tie = [&](const Vec3& vb, const Vec3& wb, bool t, bool c, bool s) {
             ElementData a2 = element(1, {0, 0, 0}, 1e-3), b2 = element(2, vscale(dir, L0), 1e-3);
@@ -655,10 +658,11 @@ static void testFailure() {
             mi.initialiseBond(a2, b2, p2.data());
             b2.velocity = vb;
             b2.angular_velocity = wb;
-            const ContactResult r1 = mi.calculateForce(a2, b2, dt, p2.data());
-            p2[TimoshenkoBeamBond::kStrength + 0] = t ? r1.sigma_tensile : INFINITY;
-            p2[TimoshenkoBeamBond::kStrength + 1] = c ? r1.sigma_compressive : INFINITY;
-            p2[TimoshenkoBeamBond::kStrength + 2] = s ? r1.tau_shear : INFINITY;
+            mi.calculateForce(a2, b2, dt, p2.data());
+            const BondStresses r1 = bondStresses(p2.data());
+            p2[TimoshenkoBeamBond::kStrength + 0] = t ? r1.tensile : INFINITY;
+            p2[TimoshenkoBeamBond::kStrength + 1] = c ? r1.compressive : INFINITY;
+            p2[TimoshenkoBeamBond::kStrength + 2] = s ? r1.shear : INFINITY;
             b2.velocity = b2.angular_velocity = {0, 0, 0};
             return mi.calculateForce(a2, b2, dt, p2.data()).failure;
         };
@@ -737,6 +741,34 @@ static void testStrengths() {
     Props p3(TimoshenkoBeamBond::propertySize());
     m3.initialiseBond(a, b, p3.data());
     CHECK(p3[TimoshenkoBeamBond::kStrength] != p1[TimoshenkoBeamBond::kStrength]);
+}
+
+static void testUnbreakableSkipsStresses() {
+    // Given the same loaded bond in a model with infinite strengths and in one with a finite one,
+    const Vec3 dir = vunit({0.3, 0.4, -0.8});
+    const double L0 = 2.0e-3, dt = 1e-6;
+    BondParameters finite = concreteLike();
+    finite.tensile_strength = 1e12;
+    const TimoshenkoBeamBond unbreakable = model(concreteLike()), breakable = model(finite);
+    CHECK(!unbreakable.checksBreakage() && breakable.checksBreakage());
+    ElementData a = element(1, {0, 0, 0}, 1e-3), b = element(2, vscale(dir, L0), 0.9e-3);
+    b.velocity = {2e-3, -1e-3, 3e-3};
+    b.angular_velocity = {0.5, 0.2, -0.4};
+    Props pu(TimoshenkoBeamBond::propertySize()), pb(TimoshenkoBeamBond::propertySize());
+    unbreakable.initialiseBond(a, b, pu.data());
+    breakable.initialiseBond(a, b, pb.data());
+    const ContactResult ru = unbreakable.calculateForce(a, b, dt, pu.data());
+    const ContactResult rb = breakable.calculateForce(a, b, dt, pb.data());
+    // then both apply the same forces (bit for bit: the stresses do not feed back),
+    for (int i = 0; i < 12; ++i) CHECK(pu[kF + i] == pb[kF + i]);
+    for (int c = 0; c < 3; ++c) CHECK(ru.element2.force[c] == rb.element2.force[c] && ru.element1.torque[c] == rb.element1.torque[c]);
+    // the unbreakable step evaluates no stress (NaN in the result, the state slots untouched),
+    CHECK(std::isnan(ru.sigma_tensile) && std::isnan(ru.sigma_compressive) && std::isnan(ru.tau_shear));
+    for (int c = 0; c < 3; ++c) CHECK(pu[TimoshenkoBeamBond::kStress + c] == 0.0);
+    // and bondStresses gives on demand what the breakable step evaluated.
+    const BondStresses su = bondStresses(pu.data());
+    CHECK(su.tensile == rb.sigma_tensile && su.compressive == rb.sigma_compressive && su.shear == rb.tau_shear);
+    CHECK(pb[TimoshenkoBeamBond::kStress] == rb.sigma_tensile && rb.sigma_tensile > 0);
 }
 
 static void testTimeSteps() {
@@ -1099,6 +1131,7 @@ int main() {
         {"frame continuity: carried vs paper through +Z", testFrameContinuity},
         {"failure criteria and mode selection (eqs 26-30)", testFailure},
         {"reproducible strengths (eqs 32-34, splitmix64)", testStrengths},
+        {"unbreakable bonds skip the stresses; bondStresses on demand", testUnbreakableSkipsStresses},
         {"critical time steps (eqs 38-40, Gershgorin)", testTimeSteps},
         {"parameter errors name their key", testParameterErrors},
         {"energy U(F) = 1/2 u^T K u", testEnergy},

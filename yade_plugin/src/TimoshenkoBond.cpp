@@ -301,6 +301,17 @@ Real TimoshenkoBondPhys::bondValue(int offset) const
 	return bondState[size_t(offset)];
 }
 
+tbbm::BondStresses TimoshenkoBondPhys::stresses() const
+{
+	if (bondState.size() != size_t(tbbm::TimoshenkoBeamBond::kPropertySize)) {
+		const Real nan = std::numeric_limits<Real>::quiet_NaN();
+		tbbm::BondStresses none;
+		none.tensile = none.compressive = none.shear = nan;
+		return none;
+	}
+	return tbbm::bondStresses(bondState.data());
+}
+
 int TimoshenkoBondPhys::getFailureMode() const
 {
 	if (bondState.size() != size_t(tbbm::TimoshenkoBeamBond::propertySize())) return 0;

@@ -101,9 +101,11 @@ public:
 	std::shared_ptr<const tbbm::HertzMindlinContact> contactModel;
 
 	Real       bondValue(int offset) const;
-	Real       getSigmaT() const { return bondValue(tbbm::TimoshenkoBeamBond::kStress + 0); }
-	Real       getSigmaC() const { return bondValue(tbbm::TimoshenkoBeamBond::kStress + 1); }
-	Real       getTau() const { return bondValue(tbbm::TimoshenkoBeamBond::kStress + 2); }
+	// from the current end forces (the core skips them in the step when no strength is finite)
+	tbbm::BondStresses stresses() const;
+	Real               getSigmaT() const { return stresses().tensile; }
+	Real               getSigmaC() const { return stresses().compressive; }
+	Real               getTau() const { return stresses().shear; }
 	Real       getStrengthT() const { return bondValue(tbbm::TimoshenkoBeamBond::kStrength + 0); }
 	Real       getStrengthC() const { return bondValue(tbbm::TimoshenkoBeamBond::kStrength + 1); }
 	Real       getStrengthS() const { return bondValue(tbbm::TimoshenkoBeamBond::kStrength + 2); }
@@ -143,9 +145,9 @@ public:
 		/*py*/
 		.add_property("failureMode", &TimoshenkoBondPhys::getFailureMode, "Failure mode [-]: 0 not failed, 1 tensile, 2 compressive, 3 shear.")
 		.add_property("failureModeName", &TimoshenkoBondPhys::getFailureModeName, "Failure mode as text: 'none', 'tensile', 'compressive', 'shear'.")
-		.add_property("sigmaT", &TimoshenkoBondPhys::getSigmaT, "Tensile stress $\\sigma_T$ of the last step [Pa] (eq. 27).")
-		.add_property("sigmaC", &TimoshenkoBondPhys::getSigmaC, "Compressive stress $\\sigma_C$ of the last step [Pa] (eq. 28).")
-		.add_property("tau", &TimoshenkoBondPhys::getTau, "Shear stress $\\tau$ of the last step [Pa] (eq. 29).")
+		.add_property("sigmaT", &TimoshenkoBondPhys::getSigmaT, "Tensile stress $\\sigma_T$ from the current end forces [Pa] (eqs 26-30; for a failed bond, the stress that broke it).")
+		.add_property("sigmaC", &TimoshenkoBondPhys::getSigmaC, "Compressive stress $\\sigma_C$ from the current end forces [Pa] (eqs 26-30).")
+		.add_property("tau", &TimoshenkoBondPhys::getTau, "Shear stress $\\tau$ from the current end forces [Pa] (eqs 26-30).")
 		.add_property("tensileStrength", &TimoshenkoBondPhys::getStrengthT, "This bond's tensile strength $S_T$ [Pa].")
 		.add_property("compressiveStrength", &TimoshenkoBondPhys::getStrengthC, "This bond's compressive strength $S_C$ [Pa].")
 		.add_property("shearStrength", &TimoshenkoBondPhys::getStrengthS, "This bond's shear strength $S_S$ [Pa].")

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <limits>
 #include <vector>
 
 #include "tbbm/common.hpp"
@@ -55,13 +56,23 @@ struct BondEnergy {
 // Elastic energy as a function of the local end forces alone (bond-algorithm.md step 7).
 BondEnergy bondEnergy(const double F[12], const double K[6]) noexcept;
 
+// Bond stresses of eqs 26-30 from a bond's properties (its local end forces and section).
+struct BondStresses {
+    double tensile = 0;      // sigma_T, Pa
+    double compressive = 0;  // sigma_C, Pa
+    double shear = 0;        // tau, Pa
+};
+BondStresses bondStresses(const double* props) noexcept;
+
 struct ContactResult {
     ElementForces element1;  // on the first element as passed by the host
     ElementForces element2;  // on the second element as passed by the host
     BondEnergy energy;
-    double sigma_tensile = 0;      // Pa
-    double sigma_compressive = 0;  // Pa
-    double tau_shear = 0;          // Pa
+    // Stresses of this step, evaluated only when the model checks breakage (some finite mean
+    // strength); otherwise NaN, and bondStresses(props) gives them on demand.
+    double sigma_tensile = std::numeric_limits<double>::quiet_NaN();      // Pa
+    double sigma_compressive = std::numeric_limits<double>::quiet_NaN();  // Pa
+    double tau_shear = std::numeric_limits<double>::quiet_NaN();          // Pa
     int failure = NotFailed;       // FailureMode of the bond after this call
     bool failed_now = false;       // the bond broke in this call
     bool intact = false;           // an initialised, unbroken bond applied its force
@@ -90,6 +101,8 @@ public:
 
     bool isSetUp() const noexcept { return set_up_; }
     bool isRunning() const noexcept { return running_; }
+    // Some mean strength is finite: calculateForce evaluates stresses and checks failure.
+    bool checksBreakage() const noexcept { return breakable_; }
     const BondParameters& parameters() const noexcept { return p_; }
 
     static const std::vector<PropertyDeclaration>& contactProperties();
@@ -110,6 +123,7 @@ private:
     BondParameters p_{1.0, 0.0};
     bool set_up_ = false;
     bool running_ = false;
+    bool breakable_ = false;
 };
 
 }  // namespace tbbm
