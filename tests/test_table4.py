@@ -24,19 +24,38 @@ def test_band_inclination_of_a_noisy_plane(angle):
     assert np.isnan(table4.band_inclination_deg(p[:5, 0], p[:5, 1], p[:5, 2]))
 
 
+def test_band_in_a_tall_cylinder_needs_the_cylinder_metric():
+    # uniform points in a 100 x 200 mm cylinder: plain PCA calls the shape itself a vertical band,
+    # the cylinder metric sees no band (concentration ~1: 20,000 points give a few % of noise)
+    rng = np.random.default_rng(5)
+    n = 20000
+    rad, phi = 0.05 * np.sqrt(rng.uniform(0, 1, n)), rng.uniform(0, 2 * np.pi, n)
+    x, y, z = rad * np.cos(phi), rad * np.sin(phi), rng.uniform(0, 0.2, n)
+    cyl = table4.cylinder_cov(0.1, 0.2)
+    assert table4.band_inclination_deg(x, y, z) == pytest.approx(90.0, abs=2.0)
+    assert table4.band_plane(x, y, z, cyl)[1] == pytest.approx(1.0, abs=0.05)
+    # the points within 3 mm of a plane at 50 degrees: found within 2 degrees, concentration << 1
+    a = np.radians(50.0)
+    normal = np.array([-np.sin(a), 0.0, np.cos(a)])
+    keep = np.abs((np.column_stack([x, y, z - 0.1])) @ normal) < 0.003
+    ang, conc = table4.band_plane(x[keep], y[keep], z[keep], cyl)
+    assert ang == pytest.approx(50.0, abs=2.0) and conc < 0.05
+
+
 def _fake_run(d, case, fc, Ec, eps_c):
     d.mkdir(parents=True)
     summary = {"fc_mpa": fc, "Ec_gpa": Ec, "eps_c": eps_c, "nu_c": 0.19, "particles": 100, "bonds": 400,
                "Ec_gauge_gpa": Ec * 1.2, "nu_c_gauge": 0.2, "porosity": 0.37, "broken_fraction": 0.2,
                "broken_by_mode": {"tensile": 75, "compressive": 5, "shear": 20}, "xi": 0.8, "dt": 2e-7,
-               "steps": 1000, "threads": 2, "wall_seconds": 60.0}
+               "steps": 1000, "threads": 2, "wall_seconds": 60.0, "seconds_per_step": 0.05,
+               "diameter_m": 0.1, "height_m": 0.1}
     (d / "summary.json").write_text(json.dumps(summary))
     (d / "run.json").write_text(json.dumps({"bonds": 400}))
     eps = np.linspace(0, 2 * eps_c, 50)
     with open(d / "curves.csv", "w") as f:
-        f.write("strain,stress,broken\n")
-        for e in eps:
-            f.write(f"{e},{1e6 * fc * ec.stress_ratio(min(e, eps_c), fc)},{int(1e5 * e)}\n")
+        f.write("iter,strain,stress,broken\n")
+        for k, e in enumerate(eps):
+            f.write(f"{10 * k},{e},{1e6 * fc * ec.stress_ratio(min(e, eps_c), fc)},{int(1e5 * e)}\n")
     # broken after the peak on the plane z = x (45 degrees)
     rng = np.random.default_rng(1)
     x, y = rng.uniform(-0.05, 0.05, 200), rng.uniform(-0.05, 0.05, 200)
@@ -61,6 +80,8 @@ def test_collect_writes_the_issue_columns_and_deviations(tmp_path):
     assert float(got[0]["dev_fc_pct"]) == pytest.approx(0.0, abs=1e-9)  # the paper's own numbers give 0
     assert float(r48["tensile_share"]) == pytest.approx(0.75)
     assert float(r48["band_inclination_deg"]) == pytest.approx(45.0, abs=1.0)
+    # strain 0.003 is first reached at record k = ceil(0.003 / (2 eps_c / 49)) = 30 (iter 300): 15 s at 0.05 s/step
+    assert float(r48["steps_to_0.003"]) == 300 and float(r48["wall_seconds_to_0.003"]) == pytest.approx(15.0)
     for f in ("table4.md", "stress_strain_cases.png", "broken_bonds_cases.png", "case48/curves.csv"):
         assert (dest / f).is_file(), f
     assert "| fc' (MPa) | 28.4 | 28.4 | +0.0 |" in (dest / "table4.md").read_text()

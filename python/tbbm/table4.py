@@ -24,9 +24,10 @@ CASES = (28, 48, 68)
 #: The columns the issue fixes first, then the comparison columns.
 COLUMNS = ["case", "fc_mpa", "Ec_gpa", "eps_c", "nu_c", "particles", "bonds",
            "Ec_gauge_gpa", "nu_c_gauge", "porosity", "broken_fraction", "tensile_share",
-           "band_inclination_deg", "paper_fc_mpa", "paper_Ec_gpa", "paper_eps_c", "paper_nu_c",
+           "band_inclination_deg", "band_concentration", "paper_fc_mpa", "paper_Ec_gpa", "paper_eps_c", "paper_nu_c",
            "dev_fc_pct", "dev_Ec_pct", "dev_eps_c_pct", "eurocode_eps_c1", "eurocode_Ecm_gpa_0.3",
-           "eurocode_Ecm_gpa_1/3", "xi", "dt", "steps", "threads", "wall_seconds"]
+           "eurocode_Ecm_gpa_1/3", "xi", "dt", "steps", "threads", "wall_seconds",
+           "steps_to_0.003", "wall_seconds_to_0.003"]
 #: Settings of the committed full-scale runs (xi 0.8 is justified in docs/accuracy-cost.md and
 #: benchmarks/results/results.md: 1.0 held, 1.2 diverged; the stop rules end the run once the
 #: softening branch is clear, at 0.8 x peak or 1.3 x the strain at peak).
@@ -36,33 +37,60 @@ LIGHT_FILES = ("summary.json", "run.json", "curves.csv", "broken_bonds.csv", "st
                "broken_bonds.png", "failure_modes.png", "slice.png")
 
 
-def band_inclination_deg(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> float:
-    """Inclination (degrees from the horizontal) of the plane that best fits points (m).
+def band_plane(x: np.ndarray, y: np.ndarray, z: np.ndarray, reference_cov: np.ndarray | None = None) -> tuple[float, float]:
+    """(inclination in degrees from the horizontal, concentration) of the plane best fitting points (m).
 
-    The plane's normal is the direction of least spread (smallest principal axis of the point
-    cloud); 0 is a horizontal band, 90 a vertical split. NaN for fewer than 10 points.
+    The normal n minimises the spread of the points along n relative to reference_cov, the
+    covariance of points spread uniformly over the specimen (n^T C n / n^T C_ref n, a generalised
+    eigenproblem): without it a tall cylinder's own shape would pass for a vertical band.
+    Concentration is that smallest ratio: 1 for points spread like the specimen, near 0 for a thin
+    band. 0 degrees is a horizontal band, 90 a vertical split. NaNs for fewer than 10 points.
     """
     pts = np.column_stack([x, y, z]).astype(float)
     if len(pts) < 10:
-        return float("nan")
+        return float("nan"), float("nan")
     cov = np.cov((pts - pts.mean(axis=0)).T)
-    w, v = np.linalg.eigh(cov)
-    normal = v[:, 0]
-    return float(np.degrees(np.arccos(min(1.0, abs(normal[2])))))
+    ref = np.eye(3) if reference_cov is None else np.asarray(reference_cov, dtype=float)
+    from scipy.linalg import eigh
+
+    w, v = eigh(cov, ref)
+    normal = v[:, 0] / np.linalg.norm(v[:, 0])
+    return float(np.degrees(np.arccos(min(1.0, abs(normal[2]))))), float(w[0])
 
 
-def post_peak_band(broken_csv: Path, eps_c: float) -> float:
-    """Band inclination of the bonds that broke after the peak (from broken_bonds.csv)."""
+def band_inclination_deg(x, y, z, reference_cov=None) -> float:
+    """Inclination only of :func:`band_plane`."""
+    return band_plane(x, y, z, reference_cov)[0]
+
+
+def cylinder_cov(diameter: float, height: float) -> np.ndarray:
+    """Covariance (m^2) of points uniform in a cylinder with axis z: R^2/4, R^2/4, H^2/12."""
+    r2 = (0.5 * diameter) ** 2
+    return np.diag([r2 / 4.0, r2 / 4.0, height ** 2 / 12.0])
+
+
+def post_peak_band(broken_csv: Path, eps_c: float, diameter: float, height: float) -> tuple[float, float]:
+    """band_plane of the bonds that broke after the peak (from broken_bonds.csv), cylinder metric."""
     if not Path(broken_csv).is_file():
-        return float("nan")
+        return float("nan"), float("nan")
     d = np.genfromtxt(broken_csv, delimiter=",", names=True, dtype=None, encoding="utf-8")
     late = np.atleast_1d(d["strain"] > eps_c)
-    return band_inclination_deg(d["x"][late], d["y"][late], d["z"][late])
+    return band_plane(d["x"][late], d["y"][late], d["z"][late], cylinder_cov(diameter, height))
+
+
+def steps_to_strain(curves_csv: Path, strain: float = 0.003) -> float:
+    """Steps from the start of loading to the first record at or beyond an axial strain (NaN if never)."""
+    cv = np.genfromtxt(curves_csv, delimiter=",", names=True)
+    hit = np.nonzero(cv["strain"] >= strain)[0]
+    return float(cv["iter"][hit[0]]) if len(hit) else float("nan")
 
 
 def case_row(case: int, run_dir: Path) -> dict:
-    """One Table 4 row from a run folder's summary.json (and broken_bonds.csv)."""
+    """One Table 4 row from a run folder's summary.json (and curves.csv, broken_bonds.csv)."""
     s = json.loads((Path(run_dir) / "summary.json").read_text())
+    n3 = steps_to_strain(Path(run_dir) / "curves.csv")
+    band = post_peak_band(Path(run_dir) / "broken_bonds.csv", s["eps_c"], s.get("diameter_m") or 0.1,
+                          s.get("height_m") or 0.2)
     paper = ec.PAPER_CASES[case]
     t = ec.targets(case)
     bm = s.get("broken_by_mode") or {}
@@ -72,7 +100,7 @@ def case_row(case: int, run_dir: Path) -> dict:
         "particles": s["particles"], "bonds": s["bonds"], "Ec_gauge_gpa": s.get("Ec_gauge_gpa"),
         "nu_c_gauge": s.get("nu_c_gauge"), "porosity": s.get("porosity"), "broken_fraction": s.get("broken_fraction"),
         "tensile_share": bm.get("tensile", 0) / total,
-        "band_inclination_deg": post_peak_band(Path(run_dir) / "broken_bonds.csv", s["eps_c"]),
+        "band_inclination_deg": band[0], "band_concentration": band[1],
         "paper_fc_mpa": paper["fc_mpa"], "paper_Ec_gpa": paper["Ec_gpa"], "paper_eps_c": paper["eps_c"],
         "paper_nu_c": paper["nu_c"],
         "dev_fc_pct": ec.deviation(s["fc_mpa"], paper["fc_mpa"]),
@@ -81,6 +109,8 @@ def case_row(case: int, run_dir: Path) -> dict:
         "eurocode_eps_c1": t["eps_c1"], "eurocode_Ecm_gpa_0.3": t["E_cm_gpa_0.3"], "eurocode_Ecm_gpa_1/3": t["E_cm_gpa_1/3"],
         "xi": s.get("xi"), "dt": s.get("dt"), "steps": s.get("steps"), "threads": s.get("threads"),
         "wall_seconds": s.get("wall_seconds"),
+        # issue 7's target: strain 0.003 (at the run's mean cost per step, setup excluded)
+        "steps_to_0.003": n3, "wall_seconds_to_0.003": n3 * s["seconds_per_step"] if s.get("seconds_per_step") else None,
     }
 
 
@@ -124,10 +154,12 @@ def markdown(rows: list[dict]) -> str:
     for label, key, fmt in (("particles", "particles", str), ("bonds", "bonds", str),
                             ("broken bonds at the end (% of bonds)", "broken_fraction", lambda v: f"{100 * v:.1f}"),
                             ("tensile share of broken bonds (%)", "tensile_share", lambda v: f"{100 * v:.1f}"),
-                            ("post-peak band inclination (deg)", "band_inclination_deg", lambda v: f"{v:.0f}"),
+                            ("post-peak band inclination (deg from horizontal)", "band_inclination_deg", lambda v: f"{v:.0f}"),
+                            ("post-peak band concentration (1 = diffuse)", "band_concentration", lambda v: f"{v:.2f}"),
                             ("Eurocode eps_c1", "eurocode_eps_c1", lambda v: f"{v:.6f}"),
                             ("Eurocode E_cm exp 0.3 / 1/3 (GPa)", None, None),
-                            ("xi, steps, threads", None, None), ("wall time (min)", "wall_seconds", lambda v: f"{v / 60:.1f}")):
+                            ("xi, steps, threads", None, None), ("wall time (min)", "wall_seconds", lambda v: f"{v / 60:.1f}"),
+                            ("wall time to strain 0.003 (min)", "wall_seconds_to_0.003", lambda v: f"{v / 60:.1f}")):
         if key is None and label.startswith("Eurocode"):
             cells = [f"{r['eurocode_Ecm_gpa_0.3']:.1f} / {r['eurocode_Ecm_gpa_1/3']:.1f}" for r in rows]
         elif key is None:
