@@ -61,6 +61,10 @@ import time
 import numpy as np
 from yade import utils
 
+# the tbbm package's NumPy-only helpers (python/ of this checkout), importable from yade's interpreter
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "python"))
+from tbbm.specimen import seat_packing  # noqa: E402
+
 T_START = time.time()
 
 DEFAULTS = {
@@ -154,28 +158,10 @@ os.makedirs(OUT, exist_ok=True)
 VTK_DIR = os.path.join(OUT, "vtk")
 pos0, rad0, META = read_packing(P["packing"])
 rad_packing = rad0.copy()
-# platen planes: "trim" (default) puts them at the packing's end planes (meta: base z=0 or
-# meta["z0"], height meta["height"]; without meta the 1st and 99th percentiles of z -/+ r) and trims
-# every sphere crossing a plane to touch it (r <- distance of its centre to the plane), dropping
-# those left smaller than trim_min x r_min: flat ends, every end particle in contact, no initial
-# overlap (the paper's "particle-geometry overlaps set to zero"). "touch": the platens touch the
-# lowest and highest sphere surface (no sphere changed; rough ends give a seating toe).
+# platen seating (tbbm/specimen.py, the same function the LIGGGHTS deck writer uses): "trim" puts the
+# platens at the packing's end planes and trims the spheres crossing them; "touch" changes nothing
 seating = P.get("platen_seating", "trim")
-trim_info = {"platen_seating": seating, "trimmed": 0, "removed": 0, "max_trim": 0.0}
-if seating == "trim":
-	if "height" in META:
-		zb = float(META.get("z0", 0.0))
-		zt = zb + float(META["height"])
-	else:
-		zb = float(np.percentile(pos0[:, 2] - rad0, 1.0))
-		zt = float(np.percentile(pos0[:, 2] + rad0, 99.0))
-	r_new = np.minimum(rad0, np.minimum(pos0[:, 2] - zb, zt - pos0[:, 2]))
-	keep = r_new >= P["trim_min"] * float(np.min(rad0))
-	trim_info.update({"trimmed": int(np.count_nonzero(keep & (r_new < rad0))), "removed": int(np.count_nonzero(~keep)),
-	                  "max_trim": float(np.max(rad0 - np.where(keep, r_new, rad0))), "z_bottom": zb, "z_top": zt})
-	pos0, rad0 = pos0[keep], r_new[keep]
-elif seating != "touch":
-	raise ValueError("platen_seating = %r: 'trim' or 'touch'" % seating)
+pos0, rad0, trim_info = seat_packing(pos0, rad0, META, seating, P["trim_min"])
 n = len(rad0)
 # cylinder axis z through (meta centre or the centroid of x, y)
 cx = float(META.get("center", [np.mean(pos0[:, 0])])[0]) if isinstance(META.get("center"), list) else float(np.mean(pos0[:, 0]))

@@ -40,6 +40,7 @@ import numpy as np
 from . import eurocode as ec
 from . import uniaxial as U
 from .liggghts_engine import LAUNCHER, _mpirun, _read_bonds, _read_state, launcher_available
+from .specimen import seat_packing
 
 ROOT = Path(__file__).resolve().parents[2]
 DECK = ROOT / "liggghts_style" / "examples" / "in.uniaxial"
@@ -66,30 +67,6 @@ def _g(v) -> str:
 
 
 # ------------------------------------------------------------------ packing -> data file
-
-def seat_packing(pos, rad, meta, seating="trim", trim_min=0.5):
-    """The YADE script's platen seating: returns pos, rad, info (z_bottom, z_top, trimmed, removed)."""
-    pos = np.asarray(pos, float)
-    rad = np.asarray(rad, float)
-    info = {"platen_seating": seating, "trimmed": 0, "removed": 0, "max_trim": 0.0}
-    if seating == "trim":
-        if "height" in meta:
-            zb = float(meta.get("z0", 0.0))
-            zt = zb + float(meta["height"])
-        else:
-            zb = float(np.percentile(pos[:, 2] - rad, 1.0))
-            zt = float(np.percentile(pos[:, 2] + rad, 99.0))
-        r_new = np.minimum(rad, np.minimum(pos[:, 2] - zb, zt - pos[:, 2]))
-        keep = r_new >= trim_min * float(np.min(rad))
-        info.update({"trimmed": int(np.count_nonzero(keep & (r_new < rad))), "removed": int(np.count_nonzero(~keep)),
-                     "max_trim": float(np.max(rad - np.where(keep, r_new, rad))), "z_bottom": zb, "z_top": zt})
-        pos, rad = pos[keep], r_new[keep]
-    elif seating == "touch":
-        info.update({"z_bottom": float(np.min(pos[:, 2] - rad)), "z_top": float(np.max(pos[:, 2] + rad))})
-    else:
-        raise ValueError(f"platen_seating = {seating!r}: 'trim' or 'touch'")
-    return pos, rad, info
-
 
 def eta_pairs(pos, rad, eta):
     """Pairs (i < j) with |x_j - x_i| <= eta (r_i + r_j): the bonds the fix (and YADE) create."""
