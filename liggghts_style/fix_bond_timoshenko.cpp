@@ -190,6 +190,13 @@ void FixBondTimoshenko::parse(int narg, char **arg) {
       else if (v == "paper") params_.frame_rule = tbbm::FrameRule::Paper;
       else illegal("frame " + v + " must be carried or paper");
       iarg += 2;
+    } else if (k == "strength_limit") {
+      need(1);
+      std::string v(arg[iarg + 1]);
+      if (v == "clip") params_.strength_limit = tbbm::StrengthLimit::Clip;
+      else if (v == "truncate") params_.strength_limit = tbbm::StrengthLimit::Truncate;
+      else illegal("strength_limit " + v + " must be clip or truncate");
+      iarg += 2;
     } else if (k == "pairs") {
       need(1);
       pairs_file_ = arg[iarg + 1];

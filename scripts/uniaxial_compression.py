@@ -102,6 +102,7 @@ DEFAULTS = {
         "dt": None,  # absolute dt overrides xi
         "seed": 1,
         "frame_rule": "carried",
+        "strength_limit": "clip",  # eq 34's [0, 2 S_mean]: "clip" or "truncate" (TimoshenkoBondMat.strengthLimit)
         # "lean": Ig2_Sphere_Sphere_TbbmGeom (skips ScGeom's shear/rotation update, which nothing here reads);
         # "scgeom6d": YADE's Ig2_Sphere_Sphere_ScGeom6D (slower, for comparison)
         "sphere_geometry": "lean",
@@ -184,7 +185,7 @@ concrete = O.materials.append(
                           contactRadiusMultiplier=P["eta"], tensileStrength=P["S_T"],
                           compressiveStrength=P["S_C_factor"] * P["S_T"], shearStrength=P["S_S_factor"] * P["S_T"],
                           covTensile=P["cov_T"], covCompressive=P["cov_C"], covShear=P["cov_S"], seed=int(P["seed"]),
-                          frameRule=P["frame_rule"], rollingFriction=P["mu_r_pp"], restitution=P["e_pp"], label="concrete"))
+                          frameRule=P["frame_rule"], strengthLimit=P["strength_limit"], rollingFriction=P["mu_r_pp"], restitution=P["e_pp"], label="concrete"))
 steel = O.materials.append(
         FrictMat(young=P["platen_young"], poisson=P["platen_poisson"], density=7800, frictionAngle=math.atan(P["mu_pg"]),
                  label="platen"))

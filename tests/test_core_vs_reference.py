@@ -71,7 +71,8 @@ def compare(axis, params, ids=(0, 1), seed_strength=7, steps=400):
     lines = [" ".join(["params", _fmt(p["young"]), _fmt(p["poisson"]), _fmt(p["shear_form_factor"]),
                        _fmt(p["radius"]), _fmt(p["radius_multiplier"]), _fmt(p["contact_radius_multiplier"]),
                        _fmt(p["tensile_strength"]), _fmt(p["compressive_strength"]), _fmt(p["shear_strength"]),
-                       _fmt(cov_c), _fmt(cov_t), _fmt(cov_s), str(seed_strength), p["frame_rule"]]),
+                       _fmt(cov_c), _fmt(cov_t), _fmt(cov_s), str(seed_strength), p["frame_rule"],
+                       p.get("strength_limit", "clip")]),
              " ".join(["bond", str(ids[0]), str(ids[1])] + [_fmt(v) for v in (*pos0[0], *pos0[1])]
                       + [_fmt(radius[0]), _fmt(radius[1])])]
     for xa, xb, va, vb, wa, wb in states:
@@ -98,6 +99,22 @@ def test_core_matches_reference_along_every_direction(axis):
     expected = np.concatenate([ref[:, :12], ref[:, 13:]], axis=1)
     assert np.abs(forces - expected).max() <= 1e-9 * scale
     assert np.abs(cpp[:, 12] - ref[:, 12]).max() <= 1e-9 * ref[:, 12].max()
+
+
+def test_truncated_strengths_agree():
+    """eq 34 read as a truncated normal: over 60 seeds (about 13 redraw a clipped first draw at
+    cov 0.8), both implementations draw the same strengths to round-off, and none is 0 or 2 S_mean."""
+    params = {**PARAMS, "tensile_strength": 2e6, "compressive_strength": 10e6, "shear_strength": 2e6,
+              "strength_cov": [0.0, 0.8, 0.8], "strength_limit": "truncate"}
+    clip = {**params, "strength_limit": "clip"}
+    differ = 0
+    for seed in range(1, 61):
+        bonds, bond_line, _, _, _ = compare([0.0, 0.0, 1.0], params, seed_strength=seed, steps=2)
+        np.testing.assert_allclose(bond_line[7:10], bonds.strength[0], rtol=1e-14)
+        assert 0 < bonds.strength[0][0] < 4e6 and bonds.strength[0][2] == bonds.strength[0][0]
+        clipped = compare([0.0, 0.0, 1.0], clip, seed_strength=seed, steps=2)[0].strength[0]
+        differ += not np.array_equal(clipped, bonds.strength[0])
+    assert differ >= 3  # some first draws were out of range (expected 21 % of 60 = 13)
 
 
 def test_core_matches_reference_with_the_paper_frame_rule():

@@ -169,6 +169,22 @@ def test_breakage_matches_reference_and_mpi():
     assert np.abs(_array(lig, "particles", "pos") - pos_ref).max() <= 1e-12 * np.abs(pos_ref).max()
 
 
+def test_truncated_strengths_match_reference():
+    """bond.strength_limit = "truncate" (eq 34 as a truncated normal): the fix draws the reference's
+    strengths (the same hash chain; to 1e-14: numpy's and libm's log/cos may differ in the last bit,
+    measured 3e-15), none is 0, and the same bonds break in the same step."""
+    data = breaking_data()
+    data["bond"]["strength_limit"] = "truncate"
+    scene = scene_from_dict(data)
+    ref = reference.run(scene)
+    lig = liggghts_engine.run(scene, bond_by="eta")
+    s_ref = _array(ref, "bonds", "strength")
+    np.testing.assert_allclose(_array(lig, "bonds", "strength"), s_ref, rtol=1e-14)
+    assert np.all(s_ref[:, [0, 2]] > 0) and np.all(s_ref[:, [0, 2]] < 4e6)
+    keys = ("intact", "failure", "failure_time")
+    assert [{k: b[k] for k in keys} for b in lig["bonds"]] == [{k: b[k] for k in keys} for b in ref["bonds"]]
+
+
 def test_restart_round_trip_equals_uninterrupted_run():
     """write_restart at step 200, `clear`, read_restart, re-defined fixes (same IDs), continue to
     400: bond tables (per-atom restart data), the integrator's quaternions, masses and energy
@@ -203,6 +219,8 @@ def _deck(tmp_path, fix_args):
     ("young -1 poisson 0.3", "Illegal fix bond/timoshenko command: young -1 (bond.young = -1: must be > 0 and finite)"),
     ("young 1e9 poisson 0.3 cov 0 -1 0", "Illegal fix bond/timoshenko command: cov -1"),
     ("young 1e9 poisson 0.3 frame twisted", "Illegal fix bond/timoshenko command: frame twisted must be carried or paper"),
+    ("young 1e9 poisson 0.3 strength_limit floor",
+     "Illegal fix bond/timoshenko command: strength_limit floor must be clip or truncate"),
 ])
 def test_bad_keyword_stops_with_an_error_naming_it(tmp_path, args, message):
     """A bad keyword or value stops LIGGGHTS with "Illegal fix bond/timoshenko command: ..." naming

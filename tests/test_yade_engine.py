@@ -223,6 +223,20 @@ def test_breaking_cluster_matches_reference():
     assert yade["yade_engines"][:3] == ["ForceResetter", "InsertionSortCollider", "Bo1_Sphere_Aabb"]
 
 
+def test_truncated_strengths_match_reference():
+    """bond.strength_limit = "truncate": the plugin draws the reference's strengths (same hash chain,
+    to 1e-14), no bond has zero strength, and the same bonds fail in the same steps."""
+    data = breaking_cluster_data(steps=600)
+    data["bond"]["strength_limit"] = "truncate"
+    scene = scene_from_dict(data)
+    ref, yade = reference.run(scene), yade_engine.run(scene)
+    s_ref = _array(ref, "bonds", "strength")
+    np.testing.assert_allclose(_array(yade, "bonds", "strength"), s_ref, rtol=1e-14)
+    assert np.all(s_ref[:, [0, 2]] > 0)
+    assert [(b["intact"], b["failure"], b["failure_time"]) for b in ref["bonds"]] == \
+           [(b["intact"], b["failure"], b["failure_time"]) for b in yade["bonds"]]
+
+
 def test_bad_parameters_fail_before_the_first_step(tmp_path):
     """Bad input is refused before yade starts, by the harness's own checks (same SceneError as
     the reference); a value the harness schema lets through but the engines cannot hold

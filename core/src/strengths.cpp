@@ -12,14 +12,38 @@ std::uint64_t splitmix64(std::uint64_t z) noexcept {
     return z ^ (z >> 31);
 }
 
-double bondStandardNormal(std::uint64_t seed, long a, long b) noexcept {
+namespace {
+constexpr double kTwo53 = 9007199254740992.0;  // 2^53
+
+std::uint64_t bondHash(std::uint64_t seed, long a, long b) noexcept {
     if (a > b) std::swap(a, b);  // canonical order: the bond draws the same N from either side
-    const double two53 = 9007199254740992.0;  // 2^53
-    const std::uint64_t h = splitmix64(splitmix64(splitmix64(seed) ^ static_cast<std::uint64_t>(a)) ^
-                                       static_cast<std::uint64_t>(b));
-    const double u1 = (static_cast<double>(h >> 11) + 0.5) / two53;  // in (0, 1): log is finite
-    const double u2 = static_cast<double>(splitmix64(h) >> 11) / two53;
+    return splitmix64(splitmix64(splitmix64(seed) ^ static_cast<std::uint64_t>(a)) ^ static_cast<std::uint64_t>(b));
+}
+
+// Box-Muller on the uniforms of hash h and of g = splitmix64(h).
+double normalFromHash(std::uint64_t h, std::uint64_t g) noexcept {
+    const double u1 = (static_cast<double>(h >> 11) + 0.5) / kTwo53;  // in (0, 1): log is finite
+    const double u2 = static_cast<double>(g >> 11) / kTwo53;
     return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
+}
+}  // namespace
+
+double bondStandardNormal(std::uint64_t seed, long a, long b) noexcept {
+    const std::uint64_t h = bondHash(seed, a, b);
+    return normalFromHash(h, splitmix64(h));
+}
+
+double bondStandardNormal(std::uint64_t seed, long a, long b, StrengthLimit limit, double bound) noexcept {
+    std::uint64_t h = bondHash(seed, a, b);
+    std::uint64_t g = splitmix64(h);
+    double n = normalFromHash(h, g);
+    if (limit != StrengthLimit::Truncate || !(bound < INFINITY)) return n;
+    for (int k = 1; std::abs(n) > bound && k < kMaxRedraws; ++k) {  // draw k of the chain h <- splitmix64(g)
+        h = splitmix64(g);
+        g = splitmix64(h);
+        n = normalFromHash(h, g);
+    }
+    return n;  // beyond kMaxRedraws (bound below ~0.003) the caller's clip applies
 }
 
 double drawStrength(double mean, double cov, double standard_normal) noexcept {
@@ -29,8 +53,14 @@ double drawStrength(double mean, double cov, double standard_normal) noexcept {
 
 BondStrengths drawBondStrengths(std::uint64_t seed, long id_a, long id_b, double tensile_mean,
                                 double compressive_mean, double shear_mean, double cov_tensile,
-                                double cov_compressive, double cov_shear) noexcept {
-    const double n = bondStandardNormal(seed, id_a, id_b);
+                                double cov_compressive, double cov_shear, StrengthLimit limit) noexcept {
+    // bound on |N| that keeps every finite strength within [0, 2 mean]
+    double cov_max = 0;
+    if (std::isfinite(tensile_mean)) cov_max = std::max(cov_max, cov_tensile);
+    if (std::isfinite(compressive_mean)) cov_max = std::max(cov_max, cov_compressive);
+    if (std::isfinite(shear_mean)) cov_max = std::max(cov_max, cov_shear);
+    const double bound = cov_max > 0 ? 1.0 / cov_max : INFINITY;
+    const double n = bondStandardNormal(seed, id_a, id_b, limit, bound);
     return {drawStrength(tensile_mean, cov_tensile, n), drawStrength(compressive_mean, cov_compressive, n),
             drawStrength(shear_mean, cov_shear, n)};
 }

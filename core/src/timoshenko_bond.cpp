@@ -91,6 +91,9 @@ void TimoshenkoBeamBond::setup(const BondParameters& p) {
     if (p.frame_rule != FrameRule::Carried && p.frame_rule != FrameRule::Paper)
         throw ParameterError("bond.frame_rule", std::to_string(static_cast<int>(p.frame_rule)),
                              "must be carried or paper");
+    if (p.strength_limit != StrengthLimit::Clip && p.strength_limit != StrengthLimit::Truncate)
+        throw ParameterError("bond.strength_limit", std::to_string(static_cast<int>(p.strength_limit)),
+                             "must be clip or truncate");
     p_ = p;
     breakable_ = std::isfinite(p.tensile_strength) || std::isfinite(p.compressive_strength) ||
                  std::isfinite(p.shear_strength);
@@ -163,7 +166,8 @@ void TimoshenkoBeamBond::initialiseBond(const ElementData& a_in, const ElementDa
     double* sec = props + kSection;
     sec[0] = s.r; sec[1] = s.A; sec[2] = s.I; sec[3] = s.J;
     const BondStrengths S = drawBondStrengths(p_.seed, a.id, b.id, p_.tensile_strength, p_.compressive_strength,
-                                              p_.shear_strength, p_.cov_tensile, p_.cov_compressive, p_.cov_shear);
+                                              p_.shear_strength, p_.cov_tensile, p_.cov_compressive, p_.cov_shear,
+                                              p_.strength_limit);
     props[kStrength + 0] = S.tensile;
     props[kStrength + 1] = S.compressive;
     props[kStrength + 2] = S.shear;

@@ -743,6 +743,61 @@ static void testStrengths() {
     CHECK(p3[TimoshenkoBeamBond::kStrength] != p1[TimoshenkoBeamBond::kStrength]);
 }
 
+static void testTruncatedStrengths() {
+    // Given cov 0.8 (the paper's), the truncated reading of eq 34 over 2e5 bonds,
+    const int n = 200000;
+    const double bound = 1.0 / 0.8;
+    double s1 = 0, s2 = 0;
+    int redrawn = 0;
+    for (int i = 0; i < n; ++i) {
+        const double first = bondStandardNormal(3, i, i + 1 + (i % 7));
+        const double x = bondStandardNormal(3, i, i + 1 + (i % 7), StrengthLimit::Truncate, bound);
+        // keeps every in-range first draw (so the two readings differ only on the clipped bonds),
+        if (std::abs(first) <= bound) CHECK(x == first);
+        redrawn += std::abs(first) > bound;
+        CHECK(std::abs(x) <= bound);
+        s1 += x;
+        s2 += x * x;
+    }
+    // redraws the 21.1 % outside +-1.25 (2 (1 - Phi(1.25)); standard error 0.09 % at n = 2e5),
+    CHECK(std::abs(redrawn / double(n) - 0.2113) < 0.005);
+    // and has the truncated normal's moments: mean 0, variance 1 - 2 c phi(c) / (2 Phi(c) - 1) = 0.4210
+    // for c = 1.25 (standard errors 0.0015 and 0.0010: tolerances are 5 of them).
+    const double mean = s1 / n, var = s2 / n - mean * mean;
+    CHECK(std::abs(mean) < 0.0075);
+    CHECK(std::abs(var - 0.4210) < 0.005);
+    // The chain is section 5's: the second draw uses h1 = splitmix64(splitmix64(h0)).
+    for (long i = 0;; ++i) {
+        if (std::abs(bondStandardNormal(11, i, i + 1)) <= bound) continue;
+        const std::uint64_t h0 = splitmix64(splitmix64(splitmix64(11) ^ std::uint64_t(i)) ^ std::uint64_t(i + 1));
+        const std::uint64_t h1 = splitmix64(splitmix64(h0)), g1 = splitmix64(h1);
+        const double u1 = (double(h1 >> 11) + 0.5) / 9007199254740992.0, u2 = double(g1 >> 11) / 9007199254740992.0;
+        const double n1 = std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
+        if (std::abs(n1) <= bound) {
+            CHECK(bondStandardNormal(11, i, i + 1, StrengthLimit::Truncate, bound) == n1);
+            break;
+        }
+    }
+    // Strengths then never clip: no zero and no 2 S_mean, all three from the same N, order-free.
+    for (int i = 0; i < 5000; ++i) {
+        const BondStrengths S = drawBondStrengths(9, 5000 + i, i, 105e6, 525e6, 105e6, 0.8, 0.0, 0.8, StrengthLimit::Truncate);
+        const BondStrengths T = drawBondStrengths(9, i, 5000 + i, 105e6, 525e6, 105e6, 0.8, 0.0, 0.8, StrengthLimit::Truncate);
+        CHECK(S.tensile > 0 && S.tensile < 2 * 105e6 && S.tensile == S.shear && S.compressive == 525e6);
+        CHECK(S.tensile == T.tensile);
+    }
+    // A bad limit is refused, naming the key.
+    BondParameters q{30e9, 0.2};
+    q.strength_limit = static_cast<StrengthLimit>(7);
+    TimoshenkoBeamBond m;
+    bool named = false;
+    try {
+        m.setup(q);
+    } catch (const ParameterError& e) {
+        named = std::string(e.what()).find("bond.strength_limit") != std::string::npos;
+    }
+    CHECK(named);
+}
+
 static void testUnbreakableSkipsStresses() {
     // Given the same loaded bond in a model with infinite strengths and in one with a finite one,
     const Vec3 dir = vunit({0.3, 0.4, -0.8});
@@ -1131,6 +1186,7 @@ int main() {
         {"frame continuity: carried vs paper through +Z", testFrameContinuity},
         {"failure criteria and mode selection (eqs 26-30)", testFailure},
         {"reproducible strengths (eqs 32-34, splitmix64)", testStrengths},
+        {"truncated strengths (eq 34 read as a truncated normal)", testTruncatedStrengths},
         {"unbreakable bonds skip the stresses; bondStresses on demand", testUnbreakableSkipsStresses},
         {"critical time steps (eqs 38-40, Gershgorin)", testTimeSteps},
         {"parameter errors name their key", testParameterErrors},

@@ -1,6 +1,6 @@
 // Command-line driver of one Timoshenko beam bond, for comparison with the NumPy reference.
 // stdin, one command per line (blank lines and lines starting with '#' are ignored):
-//   params E nu fs radius lambda eta ST SC SS covC covT covS seed frame_rule(carried|paper)
+//   params E nu fs radius lambda eta ST SC SS covC covT covS seed frame_rule(carried|paper) [clip|truncate]
 //   bond ida idb xa(3) xb(3) ra rb      -> prints "bond L0 K1..K6 ST SC SS"
 //   step dt xa(3) xb(3) va(3) vb(3) wa(3) wb(3)
 //                                       -> prints "result fa(3) ma(3) fb(3) mb(3) energy failure F_local(12)"
@@ -63,7 +63,7 @@ int main() {
             };
             auto vec = [&](std::size_t i) { return tbbm::Vec3{number(tok[i]), number(tok[i + 1]), number(tok[i + 2])}; };
             if (cmd == "params") {
-                need(14);
+                if (tok.size() != 16) need(14);  // optional 15th value: strength limit (clip|truncate)
                 tbbm::BondParameters p{number(tok[1]), number(tok[2])};
                 p.shear_form_factor = number(tok[3]);
                 p.radius = number(tok[4]);
@@ -84,6 +84,14 @@ int main() {
                     p.frame_rule = tbbm::FrameRule::Paper;
                 else
                     throw tbbm::ParameterError("bond.frame_rule", tok[14], "must be carried or paper");
+                if (tok.size() == 16) {
+                    if (tok[15] == "clip")
+                        p.strength_limit = tbbm::StrengthLimit::Clip;
+                    else if (tok[15] == "truncate")
+                        p.strength_limit = tbbm::StrengthLimit::Truncate;
+                    else
+                        throw tbbm::ParameterError("bond.strength_limit", tok[15], "must be clip or truncate");
+                }
                 model.stopping();
                 model.setup(p);
                 model.starting();

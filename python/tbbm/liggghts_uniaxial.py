@@ -51,7 +51,7 @@ E_MIN_LIGGGHTS = 0.051
 
 #: keys of the YADE script's DEFAULTS that the deck uses (the rest are host-side)
 DECK_DEFAULTS = {
-    "platen_young": 70e9, "platen_poisson": 0.25, "seed": 1, "frame_rule": "carried", "dt": None,
+    "platen_young": 70e9, "platen_poisson": 0.25, "seed": 1, "frame_rule": "carried", "strength_limit": "clip", "dt": None,
     "record_every": None, "record_strain": 1e-5, "stop_drop": 0.7, "stop_strain_factor": 1.5,
     "min_peak_strain": 3e-4, "max_strain": 0.02, "platen_seating": "trim", "trim_min": 0.5,
     "check_every": 10, "shear_form_factor": 10.0 / 9.0,
@@ -91,7 +91,8 @@ def critical_steps(pos, rad, pairs, p) -> dict:
     bp = {"young": p["E_b"], "poisson": p["nu_b"], "shear_form_factor": p.get("shear_form_factor", 10.0 / 9.0),
           "radius": 0.0, "radius_multiplier": p["lambda"], "tensile_strength": p["S_T"],
           "compressive_strength": p["S_C_factor"] * p["S_T"], "shear_strength": p["S_S_factor"] * p["S_T"],
-          "strength_cov": [p["cov_C"], p["cov_T"], p["cov_S"]], "frame_rule": p.get("frame_rule", "carried")}
+          "strength_cov": [p["cov_C"], p["cov_T"], p["cov_S"]], "frame_rule": p.get("frame_rule", "carried"),
+          "strength_limit": p.get("strength_limit", "clip")}
     bs = create_bonds(pairs, pos, rad, bp, int(p.get("seed", 1)))
     # YADE evaluates criticalTimeStep after the bonding step, on the intact bonds: the zero-strength
     # bonds (clipped draws) have broken by then
@@ -178,6 +179,7 @@ def prepare_inputs(params: dict, work) -> dict:
         "eta": _g(p["eta"]), "S_T": _g(p["S_T"]), "S_C": _g(p["S_C_factor"] * p["S_T"]),
         "S_S": _g(p["S_S_factor"] * p["S_T"]), "cov_C": _g(p["cov_C"]), "cov_T": _g(p["cov_T"]),
         "cov_S": _g(p["cov_S"]), "seed": str(int(p["seed"])), "frame_rule": p["frame_rule"],
+        "strength_limit": p["strength_limit"],
         "damping": _g(p["damping"]), "rec": str(rec), "z_bot0": _g(zb), "H0": _g(H0), "cx": _g(cx), "cy": _g(cy),
         "rho_shell": _g(R_out - 2.0 * r_max), "rate": _g(rate), "area": _g(area),
         "check_every": str(int(p["check_every"])), "thermo_every": str(100 * rec), "snap_every": str(snap_every),
@@ -185,7 +187,7 @@ def prepare_inputs(params: dict, work) -> dict:
         "stop_strain_factor": _g(p["stop_strain_factor"]), "max_strain": _g(p["max_strain"]),
     }
     (work / "uniaxial_params.in").write_text("# written by tbbm.liggghts_uniaxial\n" + "".join(
-        f'variable        {k} {"string" if k in ("data_file", "stl_bot", "stl_top", "frame_rule") else "equal"} {val}\n'
+        f'variable        {k} {"string" if k in ("data_file", "stl_bot", "stl_top", "frame_rule", "strength_limit") else "equal"} {val}\n'
         for k, val in v.items()))
 
     zrel = pos0[:, 2] - zb

@@ -42,7 +42,7 @@ _ATTRIBUTE_KEYS = {
     "contactRadiusMultiplier": "bond.contact_radius_multiplier", "tensileStrength": "bond.tensile_strength",
     "compressiveStrength": "bond.compressive_strength", "shearStrength": "bond.shear_strength",
     "covTensile": "bond.strength_cov", "covCompressive": "bond.strength_cov", "covShear": "bond.strength_cov",
-    "frameRule": "bond.frame_rule", "seed": "simulation.seed", "density": "particle_material.density",
+    "frameRule": "bond.frame_rule", "strengthLimit": "bond.strength_limit", "seed": "simulation.seed", "density": "particle_material.density",
     "young": "particle_material.young", "poisson": "particle_material.poisson",
     "frictionAngle": "particle_material.friction", "rollingFriction": "particle_material.rolling_friction",
     "restitution": "particle_material.restitution",

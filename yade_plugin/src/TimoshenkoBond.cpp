@@ -46,6 +46,7 @@ namespace {
 			{ "bond.cov_compressive", "covCompressive" },
 			{ "bond.cov_shear", "covShear" },
 			{ "bond.frame_rule", "frameRule" },
+			{ "bond.strength_limit", "strengthLimit" },
 			{ "contact.density", "density" },
 			{ "contact.young", "young" },
 			{ "contact.poisson", "poisson" },
@@ -70,7 +71,7 @@ namespace {
 		        && same(a.contact_radius_multiplier, b.contact_radius_multiplier) && same(a.tensile_strength, b.tensile_strength)
 		        && same(a.compressive_strength, b.compressive_strength) && same(a.shear_strength, b.shear_strength)
 		        && same(a.cov_compressive, b.cov_compressive) && same(a.cov_tensile, b.cov_tensile) && same(a.cov_shear, b.cov_shear)
-		        && a.seed == b.seed && a.frame_rule == b.frame_rule;
+		        && a.seed == b.seed && a.frame_rule == b.frame_rule && a.strength_limit == b.strength_limit;
 	}
 
 	bool sameMaterial(const tbbm::ContactMaterial& a, const tbbm::ContactMaterial& b)
@@ -197,6 +198,11 @@ tbbm::BondParameters TimoshenkoBondMat::bondParameters() const
 		p.frame_rule = tbbm::FrameRule::Paper;
 	else
 		throw std::invalid_argument("TimoshenkoBondMat.frameRule = '" + frameRule + "': must be 'carried' or 'paper'");
+	if (strengthLimit == "clip") p.strength_limit = tbbm::StrengthLimit::Clip;
+	else if (strengthLimit == "truncate")
+		p.strength_limit = tbbm::StrengthLimit::Truncate;
+	else
+		throw std::invalid_argument("TimoshenkoBondMat.strengthLimit = '" + strengthLimit + "': must be 'clip' or 'truncate'");
 	return p;
 }
 
@@ -240,7 +246,7 @@ TimoshenkoBondMat::Snapshot TimoshenkoBondMat::snapshot() const
 {
 	return Snapshot { bondYoung,      bondPoisson,    shearFormFactor, bondRadius, radiusMultiplier, contactRadiusMultiplier,
 		          tensileStrength, compressiveStrength, shearStrength, covTensile, covCompressive, covShear,
-		          seed,           frameRule,      rollingFriction, restitution };
+		          seed,           frameRule,      strengthLimit,   rollingFriction, restitution };
 }
 
 void TimoshenkoBondMat::restore(const Snapshot& s)
@@ -259,6 +265,7 @@ void TimoshenkoBondMat::restore(const Snapshot& s)
 	covShear                = s.covShear;
 	seed                    = s.seed;
 	frameRule               = s.frameRule;
+	strengthLimit           = s.strengthLimit;
 	rollingFriction         = s.rollingFriction;
 	restitution             = s.restitution;
 }

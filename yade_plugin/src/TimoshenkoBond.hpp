@@ -44,6 +44,7 @@ private:
 		Real   tensileStrength, compressiveStrength, shearStrength, covTensile, covCompressive, covShear;
 		long   seed;
 		string frameRule;
+		string strengthLimit;
 		Real   rollingFriction, restitution;
 	};
 	Snapshot lastValid;
@@ -63,7 +64,7 @@ public:
 		"$\\Phi=12E_bIf_s/(G_bAL_0^2)$), loaded incrementally from the particle velocities in a bond frame "
 		"that follows the particles. A bond fails for good when $\\sigma_T=\\max_i(F_n/A+r_b|M_i|/I)\\ge S_T$, "
 		"$\\sigma_C=\\max_i(-F_n/A+r_b|M_i|/I)\\ge S_C$ or $\\tau=|M_x|r_b/J+\\frac43|F_s|/A\\ge S_S$; each bond draws its "
-		"strengths $S=S_{mean}(1+\\mathrm{cov}\\,N)$ (clipped to $[0,2S_{mean}]$) from one standard normal $N$ seeded by "
+		"strengths $S=S_{mean}(1+\\mathrm{cov}\\,N)$ (limited to $[0,2S_{mean}]$, see :yref:`strengthLimit<TimoshenkoBondMat.strengthLimit>`) from one standard normal $N$ seeded by "
 		"(:yref:`seed<TimoshenkoBondMat.seed>`, id1, id2). Particles without an intact bond interact by Hertz-Mindlin "
 		"no-slip (EDEM's form) with the inherited :yref:`young<ElastMat.young>`, :yref:`poisson<ElastMat.poisson>`, "
 		":yref:`frictionAngle<FrictMat.frictionAngle>` ($\\mu=\\tan$), :yref:`density<Material.density>` and the "
@@ -82,6 +83,7 @@ public:
 		((Real, covCompressive, 0, Attr::triggerPostLoad, "Coefficient of variation of the compressive strength [-] (paper: 0)."))
 		((Real, covShear, 0, Attr::triggerPostLoad, "Coefficient of variation of the shear strength [-] (paper: 0.8)."))
 		((long, seed, 1, Attr::triggerPostLoad, "Seed of the per-bond strengths [-]: the same (seed, id1, id2) give the same strengths in every host."))
+		((string, strengthLimit, "clip", Attr::triggerPostLoad, "Reading of the limits $[0,2S_{mean}]$ of eq. 34 [-]: ``'clip'`` (the drawn strength is clipped; at cov 0.8 a tenth of the bonds get $S=0$ and fail at once) or ``'truncate'`` ($N$ is redrawn from a fixed per-bond hash chain until $|N|\\max(\\mathrm{cov})\\le1$: a truncated normal, no zero strength)."))
 		((string, frameRule, "carried", Attr::triggerPostLoad, "Bond frame update [-]: ``'carried'`` (frame transported with the bond axis and twisted by the mean spin; continuous) or ``'paper'`` (rebuilt from the axis every step, eqs 21-23; jumps when the axis passes the global Z direction)."))
 		((Real, rollingFriction, 0, Attr::triggerPostLoad, "Rolling friction coefficient $\\mu_r$ [-] of the Hertz-Mindlin contact (EDEM's constant directional torque)."))
 		((Real, restitution, 1, Attr::triggerPostLoad, "Coefficient of restitution $e$ [-], in (0, 1], of the Hertz-Mindlin contact (1: no contact damping).")),

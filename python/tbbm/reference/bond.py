@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .strengths import bond_standard_normal, bond_strengths
+from .strengths import bond_standard_normal, bond_strengths, truncation_bound
 
 FAILURE_MODES = (None, "tensile", "compressive", "shear")
 Z_AXIS = np.array([0.0, 0.0, 1.0])
@@ -167,7 +167,8 @@ def create_bonds(pairs: np.ndarray, pos: np.ndarray, radius: np.ndarray, params:
     """Bond state at creation (section 1 of docs/bond-algorithm.md): stress-free, frame by eqs 21-23.
 
     `params` holds the scene's [bond] table (young, poisson, shear_form_factor, radius,
-    radius_multiplier, strengths, strength_cov = [compressive, tensile, shear], frame_rule).
+    radius_multiplier, strengths, strength_cov = [compressive, tensile, shear], strength_limit,
+    frame_rule).
     """
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     a, b = pairs.min(axis=1), pairs.max(axis=1)
@@ -181,7 +182,9 @@ def create_bonds(pairs: np.ndarray, pos: np.ndarray, radius: np.ndarray, params:
                                  bond_radius, length0)
     cov_c, cov_t, cov_s = params["strength_cov"]
     mean = [params["tensile_strength"], params["compressive_strength"], params["shear_strength"]]
-    strength = bond_strengths(mean, [cov_t, cov_c, cov_s], bond_standard_normal(seed, a, b))
+    cov = [cov_t, cov_c, cov_s]
+    bound = truncation_bound(mean, cov) if params.get("strength_limit", "clip") == "truncate" else np.inf
+    strength = bond_strengths(mean, cov, bond_standard_normal(seed, a, b, bound))
     nb = len(a)
     return BondState(
         a=a, b=b, length0=length0, section=section_properties(bond_radius), terms=terms,
