@@ -110,6 +110,20 @@ def test_splitmix64_published_value_and_strength_draws():
     assert (s[:, 0] == 0).mean() == pytest.approx(0.106, abs=0.03)  # P(N < -1.25) = 0.106
 
 
+def test_truncated_draws_are_a_truncated_normal():
+    # 20000 bonds, bound 1.25 (cov 0.8): |N| <= bound, in-range first draws kept, the truncated
+    # normal's variance 1 - 2 c phi(c) / (2 Phi(c) - 1) = 0.4210 (standard error 0.0023; tolerance 5 of them)
+    i = np.arange(20000)
+    first = bond_standard_normal(1, i, i + 1)
+    n = bond_standard_normal(1, i, i + 1, bound=1.25)
+    inside = np.abs(first) <= 1.25
+    assert np.abs(n).max() <= 1.25 and np.array_equal(n[inside], first[inside])
+    assert (~inside).mean() == pytest.approx(0.2113, abs=0.015)  # 2 (1 - Phi(1.25)); 5 sigma
+    assert n.var() == pytest.approx(0.4210, abs=0.012) and abs(n.mean()) < 0.025
+    s = bond_strengths([2e6, math.inf, 1e6], [0.8, 0.0, 0.8], n)
+    assert s[:, 0].min() > 0.0 and s[:, 0].max() < 4e6  # no zero strength left
+
+
 def test_time_steps_for_two_particles():
     t = terms(r=0.01, L=0.02)
     m, I = np.array([1.0, 1.0]), np.array([1e-4, 1e-4])
