@@ -85,6 +85,10 @@ def test_cli_registers_subcommands():
     uniaxial_cli.add_subcommands(sub)
     a = p.parse_args(["uniaxial", "--case", "48", "--size", "small", "--threads", "2", "--json"])
     assert a.func is uniaxial_cli.cmd_uniaxial and a.case == "48" and a.size == "small" and a.json
+    a = p.parse_args(["uniaxial", "--strength-limit", "truncate"])
+    assert uniaxial_cli._overrides(a) == {"strength_limit": "truncate"}
+    a = p.parse_args(["table4", "--run", "--strength-limit", "truncate"])
+    assert a.func is uniaxial_cli.cmd_table4 and a.run and a.strength_limit == "truncate"
     a = p.parse_args(["calibrate", "--target-fc", "48", "--target-eps-c", "0.00232"])
     assert a.target_fc == 48.0 and a.target_eps_c == 0.00232
 

@@ -227,12 +227,13 @@ def collect(runs: Path, dest: Path, cases=CASES) -> list[dict]:
     return rows
 
 
-def run_missing(runs: Path, size: str = "paper", threads: int = 2, cases=CASES, quiet: bool = False) -> None:
-    """Run `tbbm uniaxial` with RUN_SETTINGS for each case that has no summary.json yet."""
+def run_missing(runs: Path, size: str = "paper", threads: int = 2, cases=CASES, quiet: bool = False,
+                **overrides) -> None:
+    """Run `tbbm uniaxial` with RUN_SETTINGS (and overrides) for each case that has no summary.json yet."""
     from .uniaxial import run_uniaxial
 
     for c in cases:
         out = Path(runs) / f"case{c}"
         if (out / "summary.json").is_file():
             continue
-        run_uniaxial(c, size=size, threads=threads, out=out, quiet=quiet, **RUN_SETTINGS)
+        run_uniaxial(c, size=size, threads=threads, out=out, quiet=quiet, **{**RUN_SETTINGS, **overrides})

@@ -17,7 +17,8 @@ SIZES = ("tiny", "small", "medium", "paper")
 
 def _overrides(args) -> dict:
     o = {}
-    for k in ("xi", "strain_rate", "stop_drop", "stop_strain_factor", "max_strain", "E_b", "S_T", "damping"):
+    for k in ("xi", "strain_rate", "stop_drop", "stop_strain_factor", "max_strain", "E_b", "S_T", "damping",
+              "strength_limit"):
         v = getattr(args, k, None)
         if v is not None:
             o[k] = v
@@ -37,6 +38,8 @@ def _common(p):
                    help="stop when strain > this x strain at peak (default 1.5)")
     p.add_argument("--max-strain", dest="max_strain", type=float, help="stop at this axial strain (default 0.02)")
     p.add_argument("--damping", type=float, help="non-viscous damping (default 0.5)")
+    p.add_argument("--strength-limit", dest="strength_limit", choices=["clip", "truncate"],
+                   help="eq 34's [0, 2 S_mean]: clip the strengths (default) or truncate the normal")
 
 
 def cmd_uniaxial(args) -> int:
@@ -97,7 +100,8 @@ def cmd_table4(args) -> int:
         print(f"tbbm table4: running the missing cases at size {args.size} with {table4.RUN_SETTINGS}, "
               f"{args.threads} thread(s), into {args.runs}", file=sys.stderr, flush=True)
         try:
-            table4.run_missing(Path(args.runs), size=args.size, threads=args.threads)
+            table4.run_missing(Path(args.runs), size=args.size, threads=args.threads,
+                               **({"strength_limit": args.strength_limit} if args.strength_limit else {}))
         except uniaxial.UniaxialError as err:
             print(f"tbbm table4: {err}", file=sys.stderr)
             return 3
@@ -138,4 +142,6 @@ def add_subcommands(subparsers) -> None:
     t.add_argument("--run", action="store_true", help="run the cases that have no summary.json first")
     t.add_argument("--size", default="paper", choices=SIZES, help="specimen size for --run")
     t.add_argument("--threads", type=int, default=2, help="OpenMP threads of yade for --run")
+    t.add_argument("--strength-limit", dest="strength_limit", choices=["clip", "truncate"],
+                   help="for --run: eq 34 read as clip (default) or truncate")
     t.set_defaults(func=cmd_table4)

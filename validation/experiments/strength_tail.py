@@ -4,8 +4,10 @@
 
 - clip (ours, docs/bond-algorithm.md section 5): S = clip(S_mean (1 + cov N), 0, 2 S_mean);
   10.6 % of bonds get S = 0 and fail in the bonding step;
-- redraw (redraw_strength_tail.py): a truncated normal instead: no zero-strength bond;
-- strict (keep_zero_strength_bonds.py): zero-strength bonds fail only once a stress exceeds 0.
+- truncate (bond.strength_limit = "truncate", TimoshenkoBondMat.strengthLimit): a truncated
+  normal instead (N redrawn from the bond's hash chain): no zero-strength bond;
+- strict (keep_zero_strength_bonds.py, a post_bonding_hook): clipped, but zero-strength bonds
+  fail only once a stress exceeds 0 (the paper's word "exceeds").
 
 Writes results.csv next to this file (fc', Ec(0.4) on the platen gap and on the particle gauge,
 eps_c, nu_c, broken bonds in the bonding step).
@@ -20,7 +22,8 @@ from pathlib import Path
 from tbbm import uniaxial as u
 
 HERE = Path(__file__).resolve().parent
-VARIANTS = {"clip": None, "redraw": HERE / "redraw_strength_tail.py", "strict": HERE / "keep_zero_strength_bonds.py"}
+VARIANTS = {"clip": {}, "truncate": {"strength_limit": "truncate"},
+            "strict": {"post_bonding_hook": str(HERE / "keep_zero_strength_bonds.py")}}
 COLUMNS = ["variant", "size", "fc_mpa", "Ec_gpa", "Ec_gauge_gpa", "eps_c", "nu_c", "nu_c_gauge", "broken_at_start",
            "broken_end", "tensile", "shear", "compressive", "wall_seconds"]
 
@@ -30,12 +33,12 @@ def main(argv=None) -> int:
     ap.add_argument("--size", default="medium")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--out", default=str(u.ROOT / "out" / "strength_tail"))
+    ap.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
     a = ap.parse_args(argv)
     rows = []
-    for name, hook in VARIANTS.items():
+    for name in a.variants:
         out = Path(a.out) / f"{name}_{a.size}"
-        s = u.run_uniaxial(48, a.size, threads=a.threads, out=out, quiet=True, plots=False, xi=0.8,
-                           post_bonding_hook=str(hook) if hook else None)
+        s = u.run_uniaxial(48, a.size, threads=a.threads, out=out, quiet=True, plots=False, xi=0.8, **VARIANTS[name])
         cv = u.load_results(out)["curves"]
         bm = s["broken_by_mode"]
         rows.append({"variant": name, "size": a.size, "fc_mpa": s["fc_mpa"], "Ec_gpa": s["Ec_gpa"],
@@ -44,9 +47,16 @@ def main(argv=None) -> int:
                      "broken_end": sum(bm.values()), "tensile": bm["tensile"], "shear": bm["shear"],
                      "compressive": bm["compressive"], "wall_seconds": s["wall_seconds"]})
         print(json.dumps(rows[-1], default=float), flush=True)
-    with open(HERE / "results.csv", "w", newline="") as f:
+    path = HERE / "results.csv"
+    kept = []  # rows of variants not rerun now stay
+    if path.is_file():
+        with open(path) as f:
+            kept = [r for r in csv.DictReader(f) if r["variant"] not in a.variants or r["size"] != a.size]
+    with open(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=COLUMNS)
         w.writeheader()
+        for r in kept:
+            w.writerow(r)
         for r in rows:
             w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
     return 0
