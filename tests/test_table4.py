@@ -85,3 +85,11 @@ def test_collect_writes_the_issue_columns_and_deviations(tmp_path):
     for f in ("table4.md", "stress_strain_cases.png", "broken_bonds_cases.png", "case48/curves.csv"):
         assert (dest / f).is_file(), f
     assert "| fc' (MPa) | 28.4 | 28.4 | +0.0 |" in (dest / "table4.md").read_text()
+
+
+def test_committed_json_has_no_machine_paths():
+    from pathlib import Path
+
+    root = Path(table4.__file__).resolve().parents[2]
+    text = f'{{"out": "{root}/out/full/case48", "packing": "{Path.home()}/.cache/tbbm/p.csv", "root": "{root}"}}'
+    assert table4.portable_paths(text) == '{"out": "out/full/case48", "packing": "~/.cache/tbbm/p.csv", "root": "."}'

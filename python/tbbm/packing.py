@@ -554,6 +554,7 @@ def main(argv=None):
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--cache-dir", default=None)
     parser.add_argument("--quiet", action="store_true")
+    parser.add_argument("--plot", help="PNG of the bonds-per-particle histogram (cf. the paper's Fig. 6)")
     args = parser.parse_args(argv)
     diameter, height = SPECIMEN_SIZES[args.size]
     r_min, r_max = PAPER_RADII
@@ -579,7 +580,28 @@ def main(argv=None):
     print(f"{'wall seconds (generation)':28s}{meta['wall_seconds']:12.1f}")
     hist = rep["bond_histogram"]
     print("bonds per particle histogram: " + ", ".join(f"{k}:{c}" for k, c in enumerate(hist) if c))
+    if args.plot:
+        plot_coordination(hist, rep, args.plot)
+        print(f"histogram plot {args.plot}")
     return 0
+
+
+def plot_coordination(hist, rep: dict, path) -> None:
+    """Bar chart of the number of particles with k bonds (eta 1.1), as the paper's Fig. 6."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    ax.bar(np.arange(len(hist)), hist, color="0.4")
+    ax.set_xlabel("bonds per particle")
+    ax.set_ylabel("particles")
+    ax.set_title(f"{rep['spheres']} spheres, {rep['bonds']} bonds, {rep['bonds_per_particle']:.2f} per particle "
+                 f"(paper: {PAPER_VALUES['bonds_per_particle']})", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
 
 
 if __name__ == "__main__":

@@ -209,6 +209,12 @@ def plot_cases(run_dirs: dict[int, Path], dest: Path) -> list[str]:
     return ["stress_strain_cases.png", "broken_bonds_cases.png"]
 
 
+def portable_paths(text: str) -> str:
+    """Text with this checkout's absolute path made relative and the home folder written ~."""
+    root = str(Path(__file__).resolve().parents[2])
+    return text.replace(root + "/", "").replace(root, ".").replace(str(Path.home()), "~")
+
+
 def collect(runs: Path, dest: Path, cases=CASES) -> list[dict]:
     """Rows for the cases whose run folder is complete; copies their light files and writes the tables."""
     runs, dest = Path(runs), Path(dest)
@@ -218,7 +224,11 @@ def collect(runs: Path, dest: Path, cases=CASES) -> list[dict]:
     for c, d in found.items():
         (dest / f"case{c}").mkdir(exist_ok=True)
         for name in LIGHT_FILES:
-            if (d / name).is_file():
+            if not (d / name).is_file():
+                continue
+            if name.endswith(".json"):  # paths of this machine become checkout-relative or ~
+                (dest / f"case{c}" / name).write_text(portable_paths((d / name).read_text()))
+            else:
                 shutil.copy2(d / name, dest / f"case{c}" / name)
     if rows:
         write_csv(rows, dest / "table4.csv")
