@@ -82,6 +82,8 @@ def test_collect_writes_the_issue_columns_and_deviations(tmp_path):
     assert float(r48["band_inclination_deg"]) == pytest.approx(45.0, abs=1.0)
     # strain 0.003 is first reached at record k = ceil(0.003 / (2 eps_c / 49)) = 30 (iter 300): 15 s at 0.05 s/step
     assert float(r48["steps_to_0.003"]) == 300 and float(r48["wall_seconds_to_0.003"]) == pytest.approx(15.0)
+    back = np.genfromtxt(dest / "case48" / "broken_bonds.csv.gz", delimiter=",", names=True, dtype=None, encoding="utf-8")
+    assert len(back) == 200
     for f in ("table4.md", "stress_strain_cases.png", "broken_bonds_cases.png", "case48/curves.csv"):
         assert (dest / f).is_file(), f
     assert "| fc' (MPa) | 28.4 | 28.4 | +0.0 |" in (dest / "table4.md").read_text()

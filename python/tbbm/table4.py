@@ -11,6 +11,7 @@ paper's and Eurocode 2's, and two PNGs overlay the cases as the paper's Figs 10 
 from __future__ import annotations
 
 import csv
+import gzip
 import json
 import math
 import shutil
@@ -228,6 +229,9 @@ def collect(runs: Path, dest: Path, cases=CASES) -> list[dict]:
                 continue
             if name.endswith(".json"):  # paths of this machine become checkout-relative or ~
                 (dest / f"case{c}" / name).write_text(portable_paths((d / name).read_text()))
+            elif name == "broken_bonds.csv":  # ~40,000 rows: gzip (numpy.genfromtxt reads it as is)
+                with open(d / name, "rb") as src, gzip.GzipFile(dest / f"case{c}" / (name + ".gz"), "wb", mtime=0) as dst:
+                    shutil.copyfileobj(src, dst)
             else:
                 shutil.copy2(d / name, dest / f"case{c}" / name)
     if rows:
