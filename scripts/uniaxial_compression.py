@@ -171,8 +171,7 @@ rho_xy = np.hypot(pos0[:, 0] - cx, pos0[:, 1] - cy)
 R_out = float(np.max(rho_xy + rad0))
 D = float(META.get("diameter", 2 * R_out))
 AREA = math.pi * D**2 / 4
-z_bot0 = trim_info["z_bottom"] if seating == "trim" else float(np.min(pos0[:, 2] - rad0))
-z_top0 = trim_info["z_top"] if seating == "trim" else float(np.max(pos0[:, 2] + rad0))
+z_bot0, z_top0 = trim_info["z_bottom"], trim_info["z_top"]  # platen planes, for either seating
 H0 = z_top0 - z_bot0
 V_solid = float(np.sum(4.0 / 3.0 * math.pi * rad0**3))
 porosity = 1.0 - V_solid / (AREA * H0)
