@@ -129,34 +129,30 @@ def main():
             return
         steps = None
         max_bonds = int(np.bincount(pairs.ravel()).max())
+
+        def timed_run(n_steps, np_):
+            """(loop seconds from LIGGGHTS's log, process seconds) of one deck of n_steps."""
+            sc = make_scene(pos, rad, pairs, n_steps, prep.dt)
+            lp = liggghts_engine.prepare(sc)
+            with tempfile.TemporaryDirectory(prefix="tbbm-bench-lig-") as tmp:
+                deck = write_deck(sc, lp, Path(tmp), max_bonds)
+                t = time.perf_counter()
+                liggghts_engine.run_deck(deck, np_=np_)
+                total = time.perf_counter() - t
+                log = (Path(tmp) / "log.liggghts").read_text()
+            loops = [float(x) for x in re.findall(r"Loop time of ([0-9.eE+-]+) on", log)]
+            return (sum(loops) if loops else total), total
+
         for np_ in o["ranks"]:
             for rep in range(2):
                 # a warm-up run fixes the step count (>= seconds) on the first rank count
                 n_try = steps or 50
-                sc = make_scene(pos, rad, pairs, n_try, prep.dt)
-                lp = liggghts_engine.prepare(sc)
-                with tempfile.TemporaryDirectory(prefix="tbbm-bench-lig-") as tmp:
-                    deck = write_deck(sc, lp, Path(tmp), max_bonds)
-                    t = time.perf_counter()
-                    liggghts_engine.run_deck(deck, np_=np_)
-                    total = time.perf_counter() - t
-                    log = (Path(tmp) / "log.liggghts").read_text()
-                loops = [float(x) for x in re.findall(r"Loop time of ([0-9.eE+-]+) on", log)]
-                wall = sum(loops) if loops else total
+                wall, total = timed_run(n_try, np_)
                 if steps is None:
                     steps = max(50, int(math.ceil(o["seconds"] * n_try / wall / 10.0) * 10))
                     print("liggghts warm-up: %d steps in %.2f s (process %.1f s) -> %d steps" % (n_try, wall, total, steps),
                           flush=True)
-                    sc = make_scene(pos, rad, pairs, steps, prep.dt)
-                    lp = liggghts_engine.prepare(sc)
-                    with tempfile.TemporaryDirectory(prefix="tbbm-bench-lig-") as tmp:
-                        deck = write_deck(sc, lp, Path(tmp), max_bonds)
-                        t = time.perf_counter()
-                        liggghts_engine.run_deck(deck, np_=np_)
-                        total = time.perf_counter() - t
-                        log = (Path(tmp) / "log.liggghts").read_text()
-                    loops = [float(x) for x in re.findall(r"Loop time of ([0-9.eE+-]+) on", log)]
-                    wall = sum(loops) if loops else total
+                    wall, total = timed_run(steps, np_)
                 rec = dict(base, kind="liggghts", law="liggghts (MPI ranks)", threads=np_, rep=rep, steps=steps,
                            seconds=wall, process_seconds=total, dt=prep.dt, steps_per_s=steps / wall,
                            interaction_steps_per_s=steps * len(pairs) / wall, loadavg_after=os.getloadavg()[0])

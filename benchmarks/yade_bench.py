@@ -71,6 +71,18 @@ def drop_collider():
     O.engines = [e for e in O.engines if not isinstance(e, Collider)]
 
 
+def bond_in_one_step(bo1, ig2, ip2, law, dt):
+    """Engines for one bonded packing; bond in a 1e-12 s step at the enlarged range, then drop the
+    range and the collider (no new contacts in the benchmark) and set dt."""
+    O.engines = [ForceResetter(), InsertionSortCollider([bo1]), InteractionLoop([ig2], [ip2], [law]),
+                 NewtonIntegrator(damping=0.0)]
+    O.dt = 1e-12
+    O.step()
+    bo1.aabbEnlargeFactor = ig2.interactionDetectionFactor = -1
+    drop_collider()
+    O.dt = dt
+
+
 def tbbm_material():
     return O.materials.append(TimoshenkoBondMat(young=E_P, poisson=NU_P, density=RHO, frictionAngle=math.atan(0.5),
                                                 bondYoung=E_B, bondPoisson=NU_B, contactRadiusMultiplier=packings.ETA,
@@ -95,13 +107,7 @@ def build_tbbm_scgeom(pos, rad, dt, lean=False):
     ig2 = (Ig2_Sphere_Sphere_TbbmGeom if lean else Ig2_Sphere_Sphere_ScGeom)(interactionDetectionFactor=packings.ETA)
     ip2 = Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys(setBonds=True)
     law = Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam()
-    O.engines = [ForceResetter(), InsertionSortCollider([bo1]), InteractionLoop([ig2], [ip2], [law]),
-                 NewtonIntegrator(damping=0.0)]
-    O.dt = 1e-12
-    O.step()
-    bo1.aabbEnlargeFactor = ig2.interactionDetectionFactor = -1
-    drop_collider()
-    O.dt = dt
+    bond_in_one_step(bo1, ig2, ip2, law, dt)
     return {'ids': ids, 'law': law, 'bonds': ip2.nBondsCreated}
 
 
@@ -115,13 +121,7 @@ def build_cohfrict(pos, rad, dt):
     ig2 = Ig2_Sphere_Sphere_ScGeom6D(interactionDetectionFactor=packings.ETA)
     ip2 = Ip2_CohFrictMat_CohFrictMat_CohFrictPhys(setCohesionNow=True, setCohesionOnNewContacts=False)
     law = Law2_ScGeom6D_CohFrictPhys_CohesionMoment(always_use_moment_law=True)
-    O.engines = [ForceResetter(), InsertionSortCollider([bo1]), InteractionLoop([ig2], [ip2], [law]),
-                 NewtonIntegrator(damping=0.0)]
-    O.dt = 1e-12
-    O.step()
-    bo1.aabbEnlargeFactor = ig2.interactionDetectionFactor = -1
-    drop_collider()
-    O.dt = dt
+    bond_in_one_step(bo1, ig2, ip2, law, dt)
     return {'ids': ids, 'law': law}
 
 
