@@ -107,7 +107,10 @@ def test_tiny_specimen_end_to_end(tmp_path):
     # xi 0.3 (dt about the paper's 1e-7 s): the same curve as xi 0.05 within 0.3 % (docs/uniaxial.md),
     # 6x fewer steps; strain rate 4/s (the tiny specimen's wave transit time is still < 2 % of the
     # time to the peak) to stay within the time budget
-    s = u.run_uniaxial(48, size="tiny", threads=2, out=out, packing=PACKING_FILE, quiet=True, xi=0.3, strain_rate=4.0,
+    # 1 thread: deterministic. On 2 threads YADE's force sums change order from run to run, and the
+    # Ec / E_initial comparison below (measured 1.24 against its bound 1.25, the platens' Hertz toe)
+    # then fell on either side of the bound
+    s = u.run_uniaxial(48, size="tiny", threads=1, out=out, packing=PACKING_FILE, quiet=True, xi=0.3, strain_rate=4.0,
                        timeout=600)
     assert s["wall_seconds"] < 240
     # a peak exists: the run stopped after it, on the post-peak criteria
