@@ -2,7 +2,7 @@
 # Out-of-source: everything goes to build/. Nothing is downloaded.
 
 CXX      ?= g++
-CXXFLAGS ?= -O2
+CXXFLAGS ?= -O3
 CXXFLAGS += -std=c++17 -fPIC -Wall -Wextra -Wpedantic
 CPPFLAGS += -Iinclude
 AR       ?= ar

@@ -1,6 +1,10 @@
-// Micro benchmark of the core's hot path: tbbm::TimoshenkoBeamBond::calculateForce on N bonds
-// (random geometry near touching equal spheres, small random velocities), M sweeps.
-// Prints ns per call. Build: see benchmarks/Makefile (links ../core/build/libtbbm_core.a).
+// Micro benchmark of the core's hot path on N bonds (random geometry near touching equal spheres,
+// small random velocities), M sweeps, ns per bond-step:
+//   single  tbbm::TimoshenkoBeamBond::calculateForce, one call per bond (the Law2 route)
+//   batch   calculateForces over the flat list (bodies gathered as BodyState) + BondIncidence::sumLoads
+//           (the bond-engine route), reported as the kernel alone and kernel + sum
+// Bodies are shared as in a packing: bond k joins body k and body (k + 1 + k % 5) % N_bodies, with
+// N_bodies = N / 5 (about the coordination of the benchmark packings). Build: benchmarks/Makefile.
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -9,9 +13,12 @@
 
 #include "tbbm/tbbm.hpp"
 
+using Clock = std::chrono::steady_clock;
+
 int main(int argc, char** argv) {
     const int N = argc > 1 ? std::atoi(argv[1]) : 134145;
     const int M = argc > 2 ? std::atoi(argv[2]) : 50;
+    const int nb = std::max(2, N / 5);
     tbbm::BondParameters p{};
     p.young = 40e9;
     p.poisson = 0.2;
@@ -22,30 +29,81 @@ int main(int argc, char** argv) {
     std::mt19937_64 rng(1);
     std::uniform_real_distribution<double> u(-1, 1);
     const double r = 2.2e-3, dt = 3.2e-8;
-    std::vector<tbbm::ElementData> A(N), B(N);
-    std::vector<double> props(size_t(N) * tbbm::TimoshenkoBeamBond::propertySize());
-    for (int k = 0; k < N; ++k) {
-        A[k].id = 2 * k; B[k].id = 2 * k + 1;
-        A[k].radius = B[k].radius = r;
-        double d[3] = {u(rng), u(rng), u(rng)}, n = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    const int P = tbbm::TimoshenkoBeamBond::propertySize();
+    // bodies on a jittered line so that every bond is about 2r long
+    std::vector<tbbm::ElementData> body(nb);
+    for (int i = 0; i < nb; ++i) {
+        body[i].id = i;
+        body[i].radius = r;
         for (int c = 0; c < 3; ++c) {
-            A[k].position[c] = 0.01 * u(rng);
-            B[k].position[c] = A[k].position[c] + 2 * r * d[c] / n;
-            A[k].velocity[c] = 0.01 * u(rng); B[k].velocity[c] = 0.01 * u(rng);
-            A[k].angular_velocity[c] = 0.01 / r * u(rng); B[k].angular_velocity[c] = 0.01 / r * u(rng);
+            body[i].position[c] = 0.05 * r * u(rng);
+            body[i].velocity[c] = 0.01 * u(rng);
+            body[i].angular_velocity[c] = 0.01 / r * u(rng);
         }
-        model.initialiseBond(A[k], B[k], props.data() + size_t(k) * tbbm::TimoshenkoBeamBond::propertySize());
     }
+    std::vector<std::int32_t> ea(N), eb(N);
+    std::vector<tbbm::ElementData> A(N), B(N);
+    std::vector<double> props_single(size_t(N) * P), props_batch;
+    for (int k = 0; k < N; ++k) {
+        const int i = k % nb, j = (i + 1 + k % 5) % nb;
+        ea[k] = std::min(i, j);
+        eb[k] = std::max(i, j);
+        A[k] = body[ea[k]];
+        B[k] = body[eb[k]];
+        double d[3] = {u(rng), u(rng), u(rng)}, n = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+        for (int c = 0; c < 3; ++c) B[k].position[c] = A[k].position[c] + 2 * r * d[c] / n;  // single: own geometry
+        model.initialiseBond(A[k], B[k], props_single.data() + size_t(k) * P);
+    }
+    // batch: bodies placed so that each bond's geometry is that of the single run's first end
+    std::vector<tbbm::BodyState> bs(nb);
+    for (int i = 0; i < nb; ++i)
+        for (int c = 0; c < 3; ++c) {
+            bs[i].position[c] = body[i].position[c] + 2.0 * r * i;  // spread: bonds ~ i-j apart... re-initialised below
+            bs[i].velocity[c] = body[i].velocity[c];
+            bs[i].angular_velocity[c] = body[i].angular_velocity[c];
+        }
+    props_batch.resize(size_t(N) * P);
+    for (int k = 0; k < N; ++k) {
+        tbbm::ElementData a = body[ea[k]], b = body[eb[k]];
+        for (int c = 0; c < 3; ++c) { a.position[c] = bs[ea[k]].position[c]; b.position[c] = bs[eb[k]].position[c]; }
+        model.initialiseBond(a, b, props_batch.data() + size_t(k) * P);
+    }
+    std::vector<tbbm::BondLoads> loads(N);
+    tbbm::BondList list;
+    list.end_a = ea.data();
+    list.end_b = eb.data();
+    list.props = props_batch.data();
+    list.loads = loads.data();
+    tbbm::BondIncidence inc;
+    inc.build(size_t(nb), ea.data(), eb.data(), size_t(N));
+    std::vector<double> force(3 * size_t(nb)), torque(3 * size_t(nb));
+
     double sink = 0;
-    auto t0 = std::chrono::steady_clock::now();
+    auto t0 = Clock::now();
     for (int m = 0; m < M; ++m)
         for (int k = 0; k < N; ++k) {
-            const tbbm::ContactResult res =
-                model.calculateForce(A[k], B[k], dt, props.data() + size_t(k) * tbbm::TimoshenkoBeamBond::propertySize());
+            const tbbm::ContactResult res = model.calculateForce(A[k], B[k], dt, props_single.data() + size_t(k) * P);
             sink += res.element1.force[0] + res.energy.total;
         }
-    auto t1 = std::chrono::steady_clock::now();
-    const double ns = std::chrono::duration<double, std::nano>(t1 - t0).count() / (double(N) * M);
-    std::printf("calculateForce: %.1f ns per call (%d bonds x %d sweeps) [checksum %.17g]\n", ns, N, M, sink);
+    auto t1 = Clock::now();
+    double kernel_ns = 0, sum_ns = 0, sink2 = 0;
+    for (int m = 0; m < M; ++m) {
+        auto s0 = Clock::now();
+        model.calculateForces(bs.data(), list, 0, size_t(N), dt);
+        auto s1 = Clock::now();
+        inc.sumLoads(loads.data(), 0, size_t(nb), force.data(), torque.data());
+        auto s2 = Clock::now();
+        kernel_ns += std::chrono::duration<double, std::nano>(s1 - s0).count();
+        sum_ns += std::chrono::duration<double, std::nano>(s2 - s1).count();
+        sink2 += force[0] + torque[4];
+    }
+    const double single = std::chrono::duration<double, std::nano>(t1 - t0).count() / (double(N) * M);
+    const double per = double(N) * M;
+    std::printf("single calculateForce: %.1f ns per bond-step (%d bonds x %d sweeps) [checksum %.17g]\n", single, N, M, sink);
+    std::printf("batch  calculateForces: %.1f ns per bond-step, + sumLoads %.1f = %.1f ns (%d bodies) [checksum %.17g]\n",
+                kernel_ns / per, sum_ns / per, (kernel_ns + sum_ns) / per, nb, sink2);
+    std::printf("bytes per bond: state %zu (props %d doubles + 2 int32 ends), loads %zu, incidence %.1f\n",
+                size_t(P) * sizeof(double) + 2 * sizeof(std::int32_t), P, sizeof(tbbm::BondLoads),
+                double(inc.bytes()) / N);
     return 0;
 }

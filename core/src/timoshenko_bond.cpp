@@ -180,7 +180,7 @@ void TimoshenkoBeamBond::initialiseBond(const ElementData& a_in, const ElementDa
 namespace {
 
 // Step 2, rule carried: smallest rotation e1 -> n (Rodrigues), twist by the mean spin, re-orthonormalise.
-void carryFrame(double Q[9], const Vec3& n, const Vec3& wa, const Vec3& wb, double dt) noexcept {
+inline void carryFrame(double Q[9], const Vec3& n, const double* wa, const double* wb, double dt) noexcept {
     const Vec3 e1{Q[0], Q[1], Q[2]}, e2{Q[3], Q[4], Q[5]}, e3{Q[6], Q[7], Q[8]};
     const double c = dot(e1, n);
     if (!(1.0 + c > 1e-12)) {  // cannot happen (a bond never turns by pi in one step): rebuild
@@ -191,7 +191,8 @@ void carryFrame(double Q[9], const Vec3& n, const Vec3& wa, const Vec3& wb, doub
     const double inv1c = 1.0 / (1.0 + c);
     auto rotate = [&](const Vec3& v) { return add(add(scale(v, c), cross(s, v)), scale(s, dot(s, v) * inv1c)); };
     const Vec3 e2p = rotate(e2), e3p = rotate(e3);
-    const double tau = dt * dot(add(wa, wb), n) / 2.0;
+    const Vec3 wsum{wa[0] + wb[0], wa[1] + wb[1], wa[2] + wb[2]};
+    const double tau = dt * dot(wsum, n) / 2.0;
     double ct, st;
     if (std::abs(tau) < 1e-4) {  // Taylor: the dropped terms tau^4/24, tau^5/120 are below round-off here
         const double t2 = tau * tau;
@@ -212,15 +213,16 @@ void carryFrame(double Q[9], const Vec3& n, const Vec3& wa, const Vec3& wb, doub
     }
 }
 
-inline void toLocal(const double Q[9], const Vec3& v, double dt, double* out) noexcept {  // eqs 15-16
+inline void toLocal(const double Q[9], const double* v, double dt, double* out) noexcept {  // eqs 15-16
     out[0] = (Q[0] * v[0] + Q[1] * v[1] + Q[2] * v[2]) * dt;
     out[1] = (Q[3] * v[0] + Q[4] * v[1] + Q[5] * v[2]) * dt;
     out[2] = (Q[6] * v[0] + Q[7] * v[1] + Q[8] * v[2]) * dt;
 }
 
-inline Vec3 minusToGlobal(const double Q[9], const double* f) noexcept {  // -Q^T f: reaction on the particle
-    return {-(Q[0] * f[0] + Q[3] * f[1] + Q[6] * f[2]), -(Q[1] * f[0] + Q[4] * f[1] + Q[7] * f[2]),
-            -(Q[2] * f[0] + Q[5] * f[1] + Q[8] * f[2])};
+inline void minusToGlobal(const double Q[9], const double* f, double* out) noexcept {  // -Q^T f: reaction on the particle
+    out[0] = -(Q[0] * f[0] + Q[3] * f[1] + Q[6] * f[2]);
+    out[1] = -(Q[1] * f[0] + Q[4] * f[1] + Q[7] * f[2]);
+    out[2] = -(Q[2] * f[0] + Q[5] * f[1] + Q[8] * f[2]);
 }
 
 // dF = K du with the sparse 12x12 of eq 3 (tbbm-equations.md), added to the totals (eq 24).
@@ -241,6 +243,78 @@ inline void addStiffnessIncrement(const double K[6], const double du[12], double
     F[9] -= mx;
     F[10] += cy + K6 * ta[1] + K5 * tb[1];
     F[11] += cz + K6 * ta[2] + K5 * tb[2];
+}
+
+// Step 5: failure mode of a bond whose stresses are st (0: holds). Strict: ties keep the earlier
+// mode (tensile, compressive, shear).
+inline int failureMode(const BondStresses& st, const double* S) noexcept {
+    const double stresses[3] = {st.tensile, st.compressive, st.shear};
+    int mode = NotFailed;
+    double worst = -std::numeric_limits<double>::infinity();
+    for (int m = 0; m < 3; ++m) {
+        if (!(stresses[m] >= S[m])) continue;  // eqs 26-30: fails when the stress reaches the strength
+        const double ratio = S[m] > 0 ? stresses[m] / S[m] : std::numeric_limits<double>::infinity();
+        if (ratio > worst) {
+            worst = ratio;
+            mode = m + 1;
+        }
+    }
+    return mode;
+}
+
+// Steps 1-6 of one bond in canonical order (a = smaller id): the one place the step is written,
+// for calculateForce and calculateForces alike. Returns -1 for a bond that is broken or was never
+// initialised (loads zero), 0 for an intact bond (loads written), the failure mode if it fails now
+// (loads zero, stresses of the step stored).
+inline int stepBond(const double* xa, const double* va, const double* wa, const double* xb, const double* vb,
+                    const double* wb, double dt, FrameRule rule, bool breakable, double* props,
+                    BondLoads& out) noexcept {
+    if (props[TimoshenkoBeamBond::kFailure] != NotFailed || !(props[TimoshenkoBeamBond::kLength0] > 0)) {
+        out = BondLoads{};
+        return -1;
+    }
+    double* Q = props + TimoshenkoBeamBond::kFrame;
+    double* F = props + TimoshenkoBeamBond::kForceLocal;
+    const double* K = props + TimoshenkoBeamBond::kStiffness;
+
+    // Steps 1-2: new axis and frame.
+    const Vec3 d{xb[0] - xa[0], xb[1] - xa[1], xb[2] - xa[2]};
+    const double len = norm(d);
+    const Vec3 n = len > 0 ? scale(d, 1.0 / len) : Vec3{Q[0], Q[1], Q[2]};
+    if (rule == FrameRule::Carried)
+        carryFrame(Q, n, wa, wb, dt);
+    else
+        initialFrame(n, Q);  // eqs 21-23 every step
+
+    // Step 3: local increments in the new frame (eqs 15-16).
+    double du[12];
+    toLocal(Q, va, dt, du);
+    toLocal(Q, wa, dt, du + 3);
+    toLocal(Q, vb, dt, du + 6);
+    toLocal(Q, wb, dt, du + 9);
+
+    // Step 4: dF = K du, F <- F + dF (eqs 3, 24).
+    addStiffnessIncrement(K, du, F);
+
+    // Step 5: stresses and failure (eqs 26-30), only where a strength is finite: an unbreakable
+    // scene skips the two square roots and the checks (hosts get stresses from bondStresses).
+    if (breakable) {
+        const BondStresses st = bondStresses(props);
+        double* stress = props + TimoshenkoBeamBond::kStress;
+        stress[0] = st.tensile; stress[1] = st.compressive; stress[2] = st.shear;
+        const int mode = failureMode(st, props + TimoshenkoBeamBond::kStrength);
+        if (mode != NotFailed) {  // no force in the step it fails, nor ever again
+            props[TimoshenkoBeamBond::kFailure] = mode;
+            out = BondLoads{};
+            return mode;
+        }
+    }
+
+    // Step 6: reactions on the particles; F_b = -F_a exactly (step 4), so -Q^T F_b = Q^T F_a.
+    minusToGlobal(Q, F, out.force_a);
+    minusToGlobal(Q, F + 3, out.torque_a);
+    minusToGlobal(Q, F + 9, out.torque_b);
+    return 0;
 }
 
 }  // namespace
@@ -264,76 +338,105 @@ BondStresses bondStresses(const double* props) noexcept {
 ContactResult TimoshenkoBeamBond::calculateForce(const ElementData& a_in, const ElementData& b_in, double dt,
                                                  double* props) const noexcept {
     ContactResult out;
-    out.failure = static_cast<int>(props[kFailure]);
-    const double L0 = props[kLength0];
-    if (out.failure != NotFailed || !(L0 > 0)) return out;  // broken for good, or never initialised
-
     const bool swapped = a_in.id > b_in.id;  // the algorithm runs in canonical order, a = smaller id
     const ElementData& a = swapped ? b_in : a_in;
     const ElementData& b = swapped ? a_in : b_in;
-    double* Q = props + kFrame;
-    double* F = props + kForceLocal;
-    const double* K = props + kStiffness;
-
-    // Steps 1-2: new axis and frame.
-    const Vec3 d = sub(b.position, a.position);
-    const double len = norm(d);
-    const Vec3 n = len > 0 ? scale(d, 1.0 / len) : Vec3{Q[0], Q[1], Q[2]};
-    if (p_.frame_rule == FrameRule::Carried)
-        carryFrame(Q, n, a.angular_velocity, b.angular_velocity, dt);
-    else
-        initialFrame(n, Q);  // eqs 21-23 every step
-
-    // Step 3: local increments in the new frame (eqs 15-16).
-    double du[12];
-    toLocal(Q, a.velocity, dt, du);
-    toLocal(Q, a.angular_velocity, dt, du + 3);
-    toLocal(Q, b.velocity, dt, du + 6);
-    toLocal(Q, b.angular_velocity, dt, du + 9);
-
-    // Step 4: dF = K du, F <- F + dF (eqs 3, 24).
-    addStiffnessIncrement(K, du, F);
-
-    // Step 5: stresses and failure (eqs 26-30), only where a strength is finite: an unbreakable
-    // scene skips the two square roots and the checks (hosts get stresses from bondStresses).
+    BondLoads loads;
+    const int res = stepBond(a.position.data(), a.velocity.data(), a.angular_velocity.data(), b.position.data(),
+                             b.velocity.data(), b.angular_velocity.data(), dt, p_.frame_rule, breakable_, props, loads);
+    out.failure = static_cast<int>(props[kFailure]);
+    if (res < 0) return out;  // broken for good, or never initialised
     if (breakable_) {
-        const BondStresses st = bondStresses(props);
-        double* stress = props + kStress;
-        stress[0] = st.tensile; stress[1] = st.compressive; stress[2] = st.shear;
-        out.sigma_tensile = st.tensile; out.sigma_compressive = st.compressive; out.tau_shear = st.shear;
-        const double stresses[3] = {st.tensile, st.compressive, st.shear};
-        const double* S = props + kStrength;
-        int mode = NotFailed;
-        double worst = -std::numeric_limits<double>::infinity();
-        for (int m = 0; m < 3; ++m) {
-            if (!(stresses[m] >= S[m])) continue;  // eqs 26-30: fails when the stress reaches the strength
-            const double ratio = S[m] > 0 ? stresses[m] / S[m] : std::numeric_limits<double>::infinity();
-            if (ratio > worst) {  // strict: ties keep the earlier mode (tensile, compressive, shear)
-                worst = ratio;
-                mode = m + 1;
-            }
-        }
-        if (mode != NotFailed) {  // no force in the step it fails, nor ever again
-            props[kFailure] = mode;
-            out.failure = mode;
-            out.failed_now = true;
-            return out;
-        }
+        out.sigma_tensile = props[kStress + 0];
+        out.sigma_compressive = props[kStress + 1];
+        out.tau_shear = props[kStress + 2];
     }
-
-    // Step 6: reactions on the particles.
+    if (res > 0) {
+        out.failed_now = true;
+        return out;
+    }
     ElementForces fa, fb;
-    fa.force = minusToGlobal(Q, F);
-    fa.torque = minusToGlobal(Q, F + 3);
-    fb.force = minusToGlobal(Q, F + 6);
-    fb.torque = minusToGlobal(Q, F + 9);
+    for (int i = 0; i < 3; ++i) {
+        fa.force[i] = loads.force_a[i];
+        fa.torque[i] = loads.torque_a[i];
+        fb.force[i] = -loads.force_a[i];
+        fb.torque[i] = loads.torque_b[i];
+    }
     out.element1 = swapped ? fb : fa;
     out.element2 = swapped ? fa : fb;
-
     // Step 7: energy.
-    out.energy = bondEnergy(F, K);
+    out.energy = bondEnergy(props + kForceLocal, props + kStiffness);
     out.intact = true;
     return out;
+}
+
+std::size_t TimoshenkoBeamBond::calculateForces(const BodyState* bodies, const BondList& list, std::size_t begin,
+                                                std::size_t end, double dt, std::vector<std::size_t>* failed) const {
+    std::size_t n_failed = 0;
+    const FrameRule rule = p_.frame_rule;
+    const bool breakable = breakable_;
+    for (std::size_t k = begin; k < end; ++k) {
+        const BodyState& a = bodies[list.end_a[k]];
+        const BodyState& b = bodies[list.end_b[k]];
+        const int res = stepBond(a.position, a.velocity, a.angular_velocity, b.position, b.velocity,
+                                 b.angular_velocity, dt, rule, breakable, list.props + k * kPropertySize, list.loads[k]);
+        if (res > 0) {
+            ++n_failed;
+            if (failed) failed->push_back(k);
+        }
+    }
+    return n_failed;
+}
+
+// ---------------------------------------------------------------- deterministic accumulation
+
+void BondIncidence::build(std::size_t n_bodies, const std::int32_t* end_a, const std::int32_t* end_b,
+                          std::size_t n_bonds) {
+    start_.assign(n_bodies + 1, 0);
+    for (std::size_t k = 0; k < n_bonds; ++k) {
+        for (const std::int32_t e : {end_a[k], end_b[k]}) {
+            if (e < 0 || std::size_t(e) >= n_bodies)
+                throw std::out_of_range("BondIncidence: bond " + std::to_string(k) + " refers to body " +
+                                        std::to_string(e) + " of " + std::to_string(n_bodies));
+            ++start_[std::size_t(e) + 1];
+        }
+    }
+    for (std::size_t i = 0; i < n_bodies; ++i) start_[i + 1] += start_[i];
+    entry_.assign(std::size_t(start_[n_bodies]), 0);
+    std::vector<std::int64_t> fill(start_.begin(), start_.end() - 1);
+    for (std::size_t k = 0; k < n_bonds; ++k) {  // bonds in increasing index: each body's list is sorted
+        entry_[std::size_t(fill[std::size_t(end_a[k])]++)] = std::int32_t(2 * k);
+        entry_[std::size_t(fill[std::size_t(end_b[k])]++)] = std::int32_t(2 * k + 1);
+    }
+}
+
+void BondIncidence::sumLoads(const BondLoads* loads, std::size_t first, std::size_t last, double* force,
+                             double* torque) const noexcept {
+    for (std::size_t i = first; i < last; ++i) {
+        double f[3] = {0, 0, 0}, t[3] = {0, 0, 0};
+        for (std::int64_t e = start_[i]; e < start_[i + 1]; ++e) {
+            const std::int32_t code = entry_[std::size_t(e)];
+            const BondLoads& L = loads[code >> 1];
+            if (code & 1) {  // end b: the opposite force, its own torque
+                for (int c = 0; c < 3; ++c) { f[c] -= L.force_a[c]; t[c] += L.torque_b[c]; }
+            } else {
+                for (int c = 0; c < 3; ++c) { f[c] += L.force_a[c]; t[c] += L.torque_a[c]; }
+            }
+        }
+        for (int c = 0; c < 3; ++c) { force[3 * i + c] = f[c]; torque[3 * i + c] = t[c]; }
+    }
+}
+
+long BondIncidence::find(std::int32_t a, std::int32_t b, const std::int32_t* end_a,
+                         const std::int32_t* end_b) const noexcept {
+    if (a < 0 || b < 0 || std::size_t(a) >= bodies() || std::size_t(b) >= bodies()) return -1;
+    for (std::int64_t e = start_[std::size_t(a)]; e < start_[std::size_t(a) + 1]; ++e) {
+        const std::int32_t code = entry_[std::size_t(e)];
+        const std::size_t k = std::size_t(code >> 1);
+        const std::int32_t other = (code & 1) ? end_a[k] : end_b[k];
+        if (other == b) return long(k);
+    }
+    return -1;
 }
 
 }  // namespace tbbm

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <limits>
@@ -80,6 +81,51 @@ struct ContactResult {
     bool intact = false;           // an initialised, unbroken bond applied its force
 };
 
+// ---------------------------------------------------------------- batch interface
+// One body as a batch reads it: position at step n, velocities at n-1/2, packed so that a bond
+// end is one contiguous 72-byte read. Hosts gather these once per step, by their dense index.
+struct BodyState {
+    double position[3];          // m
+    double velocity[3];          // m/s
+    double angular_velocity[3];  // rad/s
+};
+
+// Global loads of one bond on its two bodies, end a being the smaller id; the force on end b is
+// -force_a (equal and opposite, eq 3), so it is not stored.
+struct BondLoads {
+    double force_a[3];   // N, on body a
+    double torque_a[3];  // N m, on body a
+    double torque_b[3];  // N m, on body b
+};
+
+// A host's flat bond list: bond k joins bodies end_a[k] (the smaller id) and end_b[k] (dense
+// indices into the BodyState array); its state is props[k * kPropertySize ...].
+struct BondList {
+    const std::int32_t* end_a = nullptr;
+    const std::int32_t* end_b = nullptr;
+    double* props = nullptr;
+    BondLoads* loads = nullptr;  // out: one per bond (zero for a bond that is broken or fails now)
+};
+
+// Which bond ends each body carries, in increasing bond index: the fixed order in which a body's
+// bond loads are summed, so that the sum does not depend on how the bonds were split over
+// threads or ranks.
+class BondIncidence {
+public:
+    void build(std::size_t n_bodies, const std::int32_t* end_a, const std::int32_t* end_b, std::size_t n_bonds);
+    std::size_t bodies() const noexcept { return start_.empty() ? 0 : start_.size() - 1; }
+    std::size_t degree(std::size_t body) const noexcept { return std::size_t(start_[body + 1] - start_[body]); }
+    // Force and torque of the bonds on bodies [first, last), 3 + 3 per body, written (not added).
+    void sumLoads(const BondLoads* loads, std::size_t first, std::size_t last, double* force, double* torque) const noexcept;
+    // Index of the bond joining bodies a and b (either order), -1 if none.
+    long find(std::int32_t a, std::int32_t b, const std::int32_t* end_a, const std::int32_t* end_b) const noexcept;
+    std::size_t bytes() const noexcept { return start_.size() * sizeof(std::int64_t) + entry_.size() * sizeof(std::int32_t); }
+
+private:
+    std::vector<std::int64_t> start_;  // n_bodies + 1
+    std::vector<std::int32_t> entry_;  // 2 bond + side (0: end a, 1: end b)
+};
+
 class TimoshenkoBeamBond {
 public:
     // Fixed property layout (offsets into the host's per-bond array).
@@ -120,6 +166,14 @@ public:
 
     // One step of one bond (section 2). Mutates only props; thread-safe for distinct props.
     ContactResult calculateForce(const ElementData& a, const ElementData& b, double dt, double* props) const noexcept;
+
+    // One step of bonds [begin, end) of a flat list (section 2, the same arithmetic as
+    // calculateForce): writes list.loads[k] and mutates list.props of those bonds only, so
+    // disjoint ranges may run concurrently. No energy (bondEnergy gives it from the forces on
+    // demand). Returns the number of bonds that failed in this call and appends their indices,
+    // in increasing order, to *failed when given.
+    std::size_t calculateForces(const BodyState* bodies, const BondList& list, std::size_t begin, std::size_t end,
+                                double dt, std::vector<std::size_t>* failed = nullptr) const;
 
 private:
     BondParameters p_{1.0, 0.0};
