@@ -34,9 +34,11 @@ PLUGIN_DIR := $(PREFIX)/lib/$(YADE_MULTIARCH)/yade-double
 LIB        := $(BUILD)/libtbbm_yade.so
 INSTALLED  := $(PLUGIN_DIR)/libtbbm_yade.so
 SYMSTAMP   := $(BUILD)/symbols.ok
+# Written by `tbbm-yade --selfcheck` when the layout probe (a separate yade process) passed.
+LAYOUT_OK  := $(PLUGIN_DIR)/.tbbm-selfcheck.ok
 
 # Few translation units: each one with YADE headers takes ~75 s.
-SRCS ?= TbbmSelfCheck.cpp TimoshenkoBond.cpp
+SRCS ?= TbbmSelfCheck.cpp TimoshenkoBond.cpp TbbmBondEngine.cpp
 OBJS := $(addprefix $(OBJDIR)/,$(SRCS:.cpp=.o))
 
 PY_INC ?= $(shell /usr/bin/python3 -c 'import sysconfig; print(sysconfig.get_paths()["include"])' 2>/dev/null || echo /usr/include/python3.11)
@@ -99,12 +101,20 @@ $(PLUGIN_DIR)/py:
 	@mkdir -p $(PLUGIN_DIR)
 	ln -sfn $(YADE_LIBDIR)/py $@
 
-install: $(INSTALLED) $(PLUGIN_DIR)/py
+# The layout self-check of the installed plugin, in a separate yade process: a build whose class
+# layouts do not match Debian's yade (e.g. a define of YADE_DEFS missing) fails here, with the
+# mismatching values or, if the probe crashed, the signal, instead of at the first script.
+$(LAYOUT_OK): $(INSTALLED) $(PLUGIN_DIR)/py $(HERE)/tbbm-yade $(HERE)/py/tbbm_run.py $(HERE)/py/tbbm_yade.py
+	@echo "layout self-check of $(INSTALLED) (a separate yade process, ~2 s)"
+	@rm -f $@; TBBM_YADE_PREFIX=$(PREFIX) $(HERE)/tbbm-yade --selfcheck || { \
+	  echo "ERROR: the plugin in $(PREFIX) does not match this yade (see above); the build failed" >&2; exit 1; }
+
+install: $(INSTALLED) $(PLUGIN_DIR)/py $(LAYOUT_OK)
 	@echo "installed: $(INSTALLED)"
 	@echo "run:       $(HERE)/tbbm-yade script.py [args]"
 
 selfcheck: install
-	$(HERE)/tbbm-yade --selfcheck
+	TBBM_YADE_PREFIX=$(PREFIX) $(HERE)/tbbm-yade --selfcheck
 
 # Each check script (raises on failure) with 1 and 2 OpenMP threads.
 CHECK_THREADS ?= 1 2

@@ -17,7 +17,8 @@ import yade
 from yade import O  # noqa: F401  (the Omega instance)
 import yade.wrapper as _w
 
-__all__ = ['LayoutMismatch', 'selfcheck', 'selfcheckPassed', 'criticalTimeStep', 'bondedAssembly']
+__all__ = ['LayoutMismatch', 'selfcheck', 'selfcheckPassed', 'criticalTimeStep', 'bondedAssembly', 'nBroken', 'bondEnergy',
+           'exportBondsVtk']
 
 _state = {'passed': False, 'report': None}
 _py_records = []
@@ -122,19 +123,23 @@ _LEVELS = {0: 'scene scalars (Scene::dt, iter, time)', 1: 'bodies (Body, State, 
 
 def _fail(bad):
 	msg = ('TBBM plugin layout self-check FAILED: the plugin (compiled against the YADE 2025.2.0 headers) reads '
-	       'values that differ from what yade %s reports, so its class layouts do not match this yade. '
-	       'Refusing to run.\n  ' % yade.config.version) + '\n  '.join(bad)
+	       'values that differ from what yade %s reports, so its class layouts do not match this yade; '
+	       'rebuild with the flags of yade_plugin/Makefile. Refusing to run.\n  ' % yade.config.version) + '\n  '.join(bad)
 	raise LayoutMismatch(msg)
 
 
-def selfcheck(verbose=True, force=False):
+def selfcheck(verbose=True, force=False, progress=None):
 	"""Compare values read in C++ (through the headers the plugin was compiled with) with yade's
 	Python API, in a scratch scene (the current scene is left alone). Goes level by level (scene
 	scalars, then bodies, then forces and interactions) so that a wrong layout is reported before a
 	wrong pointer is followed. Raises LayoutMismatch naming each differing value. Runs once per
-	process unless force=True. Returns a short report."""
+	process unless force=True. Returns a short report. ``progress(stage)``, if given, is called with
+	a description of each stage before it runs (the wrapper's separate probe process records them,
+	so that a crash, e.g. a null pointer read at a wrong offset, can be reported with its stage)."""
 	if _state['passed'] and not force:
 		return _state['report']
+	if progress is None:
+		progress = lambda stage: None  # noqa: E731
 	if 'TbbmLayoutProbe' not in O.plugins():
 		raise LayoutMismatch('TbbmLayoutProbe is not loaded: run through yade_plugin/tbbm-yade (YADE_PREFIX=<prefix>)')
 	home = O.thisScene
@@ -142,6 +147,7 @@ def selfcheck(verbose=True, force=False):
 	O.switchToScene(scratch)
 	ncompared = 0
 	try:
+		progress('setting up the scratch scene (no plugin code yet)')
 		O.resetThisScene()
 		mat = O.materials.append(_w.FrictMat(young=3.1e7, poisson=0.27, density=2345.6, frictionAngle=0.41))
 		from yade import utils
@@ -167,6 +173,7 @@ def selfcheck(verbose=True, force=False):
 		O.dt = 1.2345678e-5
 		nsteps = 0
 		for level in (0, 1, 2):
+			progress('level %d, %s' % (level, _LEVELS[level]))
 			probe.level = level
 			O.run(2, True)
 			nsteps += 2
@@ -180,6 +187,7 @@ def selfcheck(verbose=True, force=False):
 				_fail(bad)
 		if cpp.get('nRealInteractions', 0) < 2:
 			_fail(['the self-check scene has %r real interactions in C++, expected 2' % cpp.get('nRealInteractions')])
+		progress('after the run, through Omega::getScene')
 		now = probe.probeNow()
 		ncompared += len(now)
 		bad = _compare(now, _python_side(), 'after the run, through Omega::getScene')
@@ -213,16 +221,23 @@ def criticalTimeStep(contacts=True, safety=None):
 	return ts
 
 
-def bondedAssembly(positions, radii, material, damping=0.0, gravity=(0, 0, 0), safety=0.1, extraEngines=()):
+def bondedAssembly(positions, radii, material, damping=0.0, gravity=(0, 0, 0), safety=0.1, extraEngines=(), route='engine',
+                   contacts=True):
 	"""Add spheres at `positions` (m) with `radii` (m) made of `material` (a TimoshenkoBondMat or
-	its id), set O.engines for a bonded run, make the bonds in one bonding step and set
-	O.dt = safety x critical step / sqrt(1 + damping) (docs/bond-algorithm.md section 3). Returns a dict with the body ids, the Ip2 (``nBondsCreated``),
-	the Law2 (``bondEnergy``, ``nBroken``) and the critical time steps.
+	its id), set O.engines for a bonded run, make the bonds and set
+	O.dt = safety x critical step / sqrt(1 + damping) (docs/bond-algorithm.md section 3). Returns a dict with the body ids,
+	the engine (route 'engine': ``TbbmBondEngine``, read ``nBroken``, ``bondEnergy()``, ``arrays()``), the Ip2, the Law2,
+	``bonds`` (number made) and the critical time steps.
 
 	Bonds join every pair with |x_j - x_i| <= eta (r_i + r_j), eta = the material's
-	contactRadiusMultiplier, stress-free (the incremental law starts from zero force). After the
-	bonding step the detection range is set back to touching spheres, so later pairs are
-	Hertz-Mindlin contacts. `extraEngines` (e.g. a PyRunner) are appended after the integrator.
+	contactRadiusMultiplier, stress-free (the incremental law starts from zero force).
+
+	route='engine' (default): the bonds live in one TbbmBondEngine (flat array, one OpenMP loop),
+	made by ``bondInRange()`` before the first step; the collider (only with `contacts`) and the
+	InteractionLoop see only pairs without an intact bond (broken bonds and new contacts, Hertz-Mindlin).
+	route='law2': every bond is an interaction computed by Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam,
+	made in one bonding step with enlarged detection factors, after which the detection range is set
+	back to touching spheres. `extraEngines` (e.g. a PyRunner) are appended after the integrator.
 
 	Example (inside a script run by ``tbbm-yade``)::
 
@@ -233,12 +248,15 @@ def bondedAssembly(positions, radii, material, damping=0.0, gravity=(0, 0, 0), s
 		                                           shearStrength=105e6, covTensile=0.8, covShear=0.8))
 		made = tbbm_yade.bondedAssembly(pos, rad, mat, damping=0.5)
 		O.run(10000, True)
+		print(made['engine'].nBroken)
 	"""
 	from yade import utils
 	if len(positions) != len(radii):
 		raise ValueError('bondedAssembly: %d positions but %d radii' % (len(positions), len(radii)))
 	if not (0 < safety <= 1):
 		raise ValueError('bondedAssembly: safety = %r must be in (0, 1]' % safety)
+	if route not in ('engine', 'law2'):
+		raise ValueError("bondedAssembly: route = %r must be 'engine' or 'law2'" % (route,))
 	mat = O.materials[material] if isinstance(material, int) else material
 	if not isinstance(mat, _w.TimoshenkoBondMat):
 		raise ValueError('bondedAssembly: material must be a TimoshenkoBondMat, not %s' % type(mat).__name__)
@@ -247,17 +265,70 @@ def bondedAssembly(positions, radii, material, damping=0.0, gravity=(0, 0, 0), s
 	else:
 		matId = mat.id if mat.id >= 0 else O.materials.append(mat)
 	ids = [O.bodies.append(utils.sphere(tuple(p), float(r), material=matId)) for p, r in zip(positions, radii)]
-	eta = float(mat.contactRadiusMultiplier)
-	bo1 = _w.Bo1_Sphere_Aabb(aabbEnlargeFactor=eta)
-	ig2 = _w.Ig2_Sphere_Sphere_ScGeom6D(interactionDetectionFactor=eta)
-	ip2 = _w.Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys(setBonds=True)
-	law = _w.Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam()
-	O.engines = [_w.ForceResetter(), _w.InsertionSortCollider([bo1]), _w.InteractionLoop([ig2], [ip2], [law]),
-	             _w.NewtonIntegrator(damping=damping, gravity=tuple(gravity))] + list(extraEngines)
-	O.dt = 1e-12  # the bonding step moves nothing measurable; the real step follows from the bonds
-	O.step()
-	bo1.aabbEnlargeFactor = ig2.interactionDetectionFactor = -1  # touching spheres only from now on
+	ip2 = _w.Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys(setBonds=(route == 'law2'))
+	law = _w.Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam(contacts=bool(contacts))
+	newton = _w.NewtonIntegrator(damping=damping, gravity=tuple(gravity))
+	engine = None
+	if route == 'engine':
+		engine = _w.TbbmBondEngine(contacts=bool(contacts))
+		engines = [_w.ForceResetter()]
+		if contacts:
+			engines.append(_w.InsertionSortCollider([_w.Bo1_Sphere_Aabb()]))
+		engines += [engine, _w.InteractionLoop([_w.Ig2_Sphere_Sphere_TbbmGeom()], [ip2], [law]), newton]
+		O.engines = engines + list(extraEngines)
+		nbonds = engine.bondInRange()
+	else:
+		eta = float(mat.contactRadiusMultiplier)
+		bo1 = _w.Bo1_Sphere_Aabb(aabbEnlargeFactor=eta)
+		ig2 = _w.Ig2_Sphere_Sphere_ScGeom6D(interactionDetectionFactor=eta)
+		O.engines = [_w.ForceResetter(), _w.InsertionSortCollider([bo1]), _w.InteractionLoop([ig2], [ip2], [law]), newton] + list(extraEngines)
+		O.dt = 1e-12  # the bonding step moves nothing measurable; the real step follows from the bonds
+		O.step()
+		bo1.aabbEnlargeFactor = ig2.interactionDetectionFactor = -1  # touching spheres only from now on
+		nbonds = ip2.nBondsCreated
 	steps = criticalTimeStep(contacts=True)
 	# non-viscous damping can scale a force by (1 + damping): the step shrinks as for a stiffer spring
 	O.dt = safety * steps['dtCrit'] / math.sqrt(1.0 + damping)
-	return {'ids': ids, 'ip2': ip2, 'law': law, 'timeSteps': steps, 'bonds': ip2.nBondsCreated}
+	return {'ids': ids, 'engine': engine, 'ip2': ip2, 'law': law, 'timeSteps': steps, 'bonds': nbonds, 'route': route}
+
+
+def nBroken(made):
+	"""Broken bonds of a bondedAssembly, whichever the route."""
+	return made['engine'].nBroken if made['engine'] is not None else int(made['law'].nBroken)
+
+
+def bondEnergy(made):
+	"""Elastic energy of the intact bonds of a bondedAssembly [J], whichever the route."""
+	return made['engine'].bondEnergy() if made['engine'] is not None else made['law'].bondEnergy
+
+
+def exportBondsVtk(engine, path, which='all'):
+	"""Write the bonds of a TbbmBondEngine as a legacy VTK polydata file (ParaView reads it): one
+	line per bond between the current centres of its two bodies, with cell data intact (0/1),
+	failureMode (0 none, 1 tensile, 2 compressive, 3 shear), sigmaT, sigmaC, tau [Pa], axialForce
+	[N, tension > 0] and energy [J]. which: 'all', 'intact' or 'broken'. Returns the number of lines."""
+	import numpy as np
+	if which not in ('all', 'intact', 'broken'):
+		raise ValueError("exportBondsVtk: which = %r must be 'all', 'intact' or 'broken'" % (which,))
+	a = engine.arrays()
+	keep = np.ones(len(a['id1']), dtype=bool) if which == 'all' else (a['intact'] if which == 'intact' else ~a['intact'])
+	i1, i2 = a['id1'][keep], a['id2'][keep]
+	used = np.unique(np.concatenate([i1, i2]))
+	index = {int(b): k for k, b in enumerate(used)}
+	pos = np.array([tuple(O.bodies[int(b)].state.pos) for b in used], dtype=float).reshape(-1, 3)
+	lines = ['# vtk DataFile Version 3.0', 'TBBM bonds (TbbmBondEngine, %s) at iteration %d' % (which, O.iter), 'ASCII',
+	         'DATASET POLYDATA', 'POINTS %d double' % len(used)]
+	lines += ['%.17g %.17g %.17g' % tuple(p) for p in pos]
+	lines.append('LINES %d %d' % (len(i1), 3 * len(i1)))
+	lines += ['2 %d %d' % (index[int(p)], index[int(q)]) for p, q in zip(i1, i2)]
+	lines.append('CELL_DATA %d' % len(i1))
+	cells = [('intact', a['intact'][keep].astype(int)), ('failureMode', a['failureMode'][keep]),
+	         ('sigmaT', a['stresses'][keep, 0]), ('sigmaC', a['stresses'][keep, 1]), ('tau', a['stresses'][keep, 2]),
+	         ('axialForce', a['localForces'][keep, 6]), ('energy', a['energy'][keep])]
+	for name, values in cells:
+		kind = 'int' if values.dtype.kind in 'iub' else 'double'
+		lines += ['SCALARS %s %s 1' % (name, kind), 'LOOKUP_TABLE default']
+		lines += [('%d' % v) if kind == 'int' else ('%.17g' % v) for v in values]
+	with open(path, 'w') as f:
+		f.write('\n'.join(lines) + '\n')
+	return int(len(i1))

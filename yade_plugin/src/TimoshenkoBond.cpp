@@ -1,5 +1,6 @@
 // Timoshenko Beam Bond Model in YADE: translation of YADE state to the core and back.
 #include "TimoshenkoBond.hpp"
+#include "TbbmBondEngine.hpp"
 
 #include <core/Body.hpp>
 #include <core/Interaction.hpp>
@@ -362,6 +363,12 @@ boost::python::dict TimoshenkoBondPhys::getBondStateDict() const
 	return d;
 }
 
+void TimoshenkoBondPhys::resetContactState(Real overlap0)
+{
+	initialiseContactState(contactState);
+	contactState[size_t(tbbm::HertzMindlinContact::kOverlap0)] = overlap0;
+}
+
 // ================================================================ Ip2
 
 void Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys::go(
@@ -383,6 +390,21 @@ void Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys::go(
 			if (bondingIter < 0) bondingIter = scene->iter;
 			if (scene->iter > bondingIter) setBonds = false;
 			bondNow = setBonds;
+		}
+	}
+	if (!bondNow) {
+		// a pair bonded in the scene's TbbmBondEngine: intact, the engine computes it; broken, a contact after failure
+		if (TbbmBondEngine* engine = TbbmBondEngine::inScene(scene)) {
+			const long k = engine->indexOf(I->getId1(), I->getId2());
+			if (k >= 0) {
+				if (engine->holds(k)) phys->heldByEngine = true;
+				else {
+					auto broken = engine->brokenBondPhys(k);
+					broken->contactModel = phys->contactModel;
+					I->phys = broken;
+					return;
+				}
+			}
 		}
 	}
 	if (bondNow) {
@@ -458,6 +480,7 @@ bool Ig2_Sphere_Sphere_TbbmGeom::go(
 bool Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam::go(shared_ptr<IGeom>& ig, shared_ptr<IPhys>& ip, Interaction* I)
 {
 	TimoshenkoBondPhys* phys = static_cast<TimoshenkoBondPhys*>(ip.get());
+	if (phys->heldByEngine) return true; // the TbbmBondEngine computes this bond
 	const ScGeom*       geom = static_cast<const ScGeom*>(ig.get());
 	const Body&         b1   = *Body::byId(I->getId1(), scene);
 	const Body&         b2   = *Body::byId(I->getId2(), scene);
@@ -582,6 +605,7 @@ boost::python::dict Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam::criticalTimeS
 		s.j = particle(I->getId2());
 		bonds.push_back(s);
 	}
+	if (const TbbmBondEngine* engine = TbbmBondEngine::inScene(scene.get())) engine->appendStiffness(bonds, particle);
 	const tbbm::BondedTimeStep bt = tbbm::bondedTimeStep(bonds, mass, inertia, blockedT, blockedR);
 	// Rayleigh: smallest over TimoshenkoBondMat spheres
 	double dtR = std::numeric_limits<double>::infinity();

@@ -120,6 +120,8 @@ public:
 	boost::python::tuple getStiffness() const;
 	boost::python::tuple getFrame() const;
 	boost::python::dict  getBondStateDict() const;
+	// Hertz-Mindlin state from zero, its overlap measured from overlap0 [m] (a broken bond's initial overlap).
+	void                 resetContactState(Real overlap0);
 	virtual ~TimoshenkoBondPhys() {};
 
 	// clang-format off
@@ -139,6 +141,7 @@ public:
 		((Real, axialEnergy, 0, , "Axial part of :yref:`bondEnergy<TimoshenkoBondPhys.bondEnergy>` [J]."))
 		((Real, twistEnergy, 0, , "Twisting part of :yref:`bondEnergy<TimoshenkoBondPhys.bondEnergy>` [J]."))
 		((Real, bendingEnergy, 0, , "Bending and shear part of :yref:`bondEnergy<TimoshenkoBondPhys.bondEnergy>` [J], both planes."))
+		((bool, heldByEngine, false, , "The pair's bond is intact and computed by a :yref:`TbbmBondEngine`: this interaction applies nothing (it is erased by the engine) [-]."))
 		((bool, inContact, false, , "A Hertz-Mindlin contact was active in the last step [-]."))
 		((Real, contactOverlap, 0, , "Hertz-Mindlin overlap $\\delta=r_1+r_2-d-\\delta_0$ of the last step [m]."))
 		((vector<Real>, bondState, , , "Per-bond properties as the core lays them out (TimoshenkoBeamBond::contactProperties) [mixed units]; empty if not bonded. Saved with the simulation."))

@@ -1,0 +1,601 @@
+// The bond-engine route: YADE state in (gathered once per step), the core's batch kernel, summed
+// loads out. Formulas live in core/; this file only translates and books.
+#include "TbbmBondEngine.hpp"
+
+#include <core/Body.hpp>
+#include <core/Interaction.hpp>
+#include <core/InteractionLoop.hpp>
+#include <core/Omega.hpp>
+#include <core/State.hpp>
+#include <pkg/common/Collider.hpp>
+#include <pkg/common/Sphere.hpp>
+
+#include <boost/python.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <unordered_map>
+#include <utility>
+
+#ifdef YADE_OPENMP
+#include <omp.h>
+#endif
+
+namespace yade {
+
+YADE_PLUGIN((TbbmBondEngine));
+
+namespace {
+	constexpr std::size_t P = std::size_t(tbbm::TimoshenkoBeamBond::kPropertySize);
+
+	int threadNum()
+	{
+#ifdef YADE_OPENMP
+		return omp_get_thread_num();
+#else
+		return 0;
+#endif
+	}
+	int threadCount()
+	{
+#ifdef YADE_OPENMP
+		return omp_get_num_threads();
+#else
+		return 1;
+#endif
+	}
+	int maxThreads()
+	{
+#ifdef YADE_OPENMP
+		return omp_get_max_threads();
+#else
+		return 1;
+#endif
+	}
+
+	[[noreturn]] void refuse(const std::string& what) { throw std::invalid_argument("TbbmBondEngine." + what); }
+
+	tbbm::ElementData element(const Body& b, Real radius)
+	{
+		tbbm::ElementData e;
+		e.id     = long(b.id);
+		e.radius = double(radius);
+		e.mass   = double(b.state->mass);
+		for (int c = 0; c < 3; ++c) {
+			e.position[c]         = double(b.state->pos[c]);
+			e.velocity[c]         = double(b.state->vel[c]);
+			e.angular_velocity[c] = double(b.state->angVel[c]);
+		}
+		return e;
+	}
+
+	const char* modeName(int m)
+	{
+		switch (m) {
+			case tbbm::TensileFailure: return "tensile";
+			case tbbm::CompressiveFailure: return "compressive";
+			case tbbm::ShearFailure: return "shear";
+			default: return "none";
+		}
+	}
+
+	// A contiguous array as a numpy array of the given shape (a copy owned by numpy).
+	template <class T> boost::python::object numpyArray(const T* data, std::size_t n, std::size_t cols, const char* dtype)
+	{
+		namespace py = boost::python;
+		const std::size_t bytes = n * cols * sizeof(T);
+		PyObject*         raw   = PyBytes_FromStringAndSize(reinterpret_cast<const char*>(data), Py_ssize_t(bytes));
+		py::object        buf { py::handle<>(raw) };
+		py::object        np  = py::import("numpy");
+		py::object        a   = np.attr("frombuffer")(buf, dtype).attr("copy")();
+		return cols == 1 ? a : a.attr("reshape")(n, cols);
+	}
+} // namespace
+
+// ================================================================ look-ups
+
+TbbmBondEngine* TbbmBondEngine::inScene(const Scene* scene)
+{
+	if (!scene) return nullptr;
+	for (const auto& e : scene->engines)
+		if (auto* t = dynamic_cast<TbbmBondEngine*>(e.get())) return t;
+	return nullptr;
+}
+
+bool TbbmBondEngine::intactAt(long k) const { return k >= 0 && std::size_t(k) < size() && state[std::size_t(k) * P + tbbm::TimoshenkoBeamBond::kFailure] == tbbm::NotFailed; }
+
+long TbbmBondEngine::indexOf(Body::id_t a, Body::id_t b) const
+{
+	if (size() == 0) return -1;
+	const_cast<TbbmBondEngine*>(this)->ensureRuntime();
+	return rt.incidence.find(std::int32_t(a), std::int32_t(b), rt.endA.data(), rt.endB.data());
+}
+
+const TimoshenkoBondMat* TbbmBondEngine::sphereMaterial(Body::id_t id, const char* caller) const
+{
+	const auto& bodies = *scene->bodies;
+	if (id < 0 || std::size_t(id) >= bodies.size() || !bodies[id])
+		refuse(std::string(caller) + ": body " + std::to_string(id) + " does not exist");
+	const Body& b = *bodies[id];
+	if (!dynamic_cast<const Sphere*>(b.shape.get()))
+		refuse(std::string(caller) + ": body " + std::to_string(id) + " is a " + (b.shape ? b.shape->getClassName() : std::string("body without shape"))
+		       + ", not a Sphere (bonds join spheres)");
+	const auto* m = dynamic_cast<const TimoshenkoBondMat*>(b.material.get());
+	if (!m)
+		refuse(std::string(caller) + ": body " + std::to_string(id) + " has material " + (b.material ? b.material->getClassName() : std::string("none"))
+		       + ", not TimoshenkoBondMat");
+	return m;
+}
+
+// ================================================================ creation
+
+void TbbmBondEngine::appendBond(const Body& b1, const Body& b2)
+{
+	const Body&                                     lo    = b1.id < b2.id ? b1 : b2;
+	const Body&                                     hi    = b1.id < b2.id ? b2 : b1;
+	const auto*                                     mat   = static_cast<const TimoshenkoBondMat*>(lo.material.get()); // the smaller id's, as the Ip2
+	std::shared_ptr<const tbbm::TimoshenkoBeamBond> model = mat->bondModel();
+	const std::size_t                               k     = size();
+	state.resize((k + 1) * P, Real(0));
+	model->initialiseBond(
+	        element(lo, static_cast<const Sphere*>(lo.shape.get())->radius),
+	        element(hi, static_cast<const Sphere*>(hi.shape.get())->radius),
+	        state.data() + k * P);
+	id1.push_back(int(lo.id));
+	id2.push_back(int(hi.id));
+	failureTime.push_back(std::numeric_limits<Real>::quiet_NaN());
+	failureIter.push_back(-1);
+	failurePosition.push_back(Vector3r::Constant(std::numeric_limits<Real>::quiet_NaN()));
+}
+
+long TbbmBondEngine::pyCreateBonds(const boost::python::object& pairs)
+{
+	namespace py = boost::python;
+	if (scene->isPeriodic) refuse("createBonds: periodic scenes are not supported (use the Law2 route)");
+	std::vector<std::pair<Body::id_t, Body::id_t>> todo;
+	const long                                     n = py::len(pairs);
+	for (long k = 0; k < n; ++k) {
+		py::object p = pairs[k];
+		if (py::len(p) != 2) refuse("createBonds: pairs[" + std::to_string(k) + "] must be (id1, id2)");
+		const Body::id_t a = py::extract<Body::id_t>(p[0]), b = py::extract<Body::id_t>(p[1]);
+		todo.emplace_back(std::min(a, b), std::max(a, b));
+	}
+	// everything is checked before anything is created
+	std::vector<std::pair<Body::id_t, Body::id_t>> sorted = todo;
+	std::sort(sorted.begin(), sorted.end());
+	for (std::size_t k = 0; k < sorted.size(); ++k) {
+		const auto& pr = sorted[k];
+		const std::string name = "createBonds: pair (" + std::to_string(pr.first) + ", " + std::to_string(pr.second) + ")";
+		if (pr.first == pr.second) refuse(name + ": a body cannot be bonded to itself");
+		if (k > 0 && sorted[k - 1] == pr) refuse(name + " is given twice");
+		sphereMaterial(pr.first, "createBonds");
+		const TimoshenkoBondMat* m = sphereMaterial(pr.second, "createBonds");
+		(void)m;
+		sphereMaterial(pr.first, "createBonds")->bondModel(); // throws naming the material attribute
+		if (indexOf(pr.first, pr.second) >= 0) refuse(name + " is already bonded");
+		const Vector3r d = (*scene->bodies)[pr.second]->state->pos - (*scene->bodies)[pr.first]->state->pos;
+		if (!(d.norm() > 0)) refuse(name + ": the centres coincide (L0 = 0)");
+	}
+	for (const auto& pr : todo)
+		appendBond(*(*scene->bodies)[pr.first], *(*scene->bodies)[pr.second]);
+	if (!todo.empty()) {
+		bondingIter = scene->iter;
+		rt.ready    = false;
+		eraseIntactBondInteractions(true);
+	}
+	return long(todo.size());
+}
+
+long TbbmBondEngine::pyBondInRange()
+{
+	if (scene->isPeriodic) refuse("bondInRange: periodic scenes are not supported (use the Law2 route)");
+	const auto&                      bodies = *scene->bodies;
+	std::vector<Body::id_t>          ids;
+	Real                             rmax = 0, etamax = 0;
+	std::vector<const TimoshenkoBondMat*> seen;
+	for (std::size_t i = 0; i < bodies.size(); ++i) {
+		const auto& b = bodies[i];
+		if (!b || !dynamic_cast<const Sphere*>(b->shape.get())) continue;
+		const auto* m = dynamic_cast<const TimoshenkoBondMat*>(b->material.get());
+		if (!m) continue;
+		if (std::find(seen.begin(), seen.end(), m) == seen.end()) {
+			if (!(m->contactRadiusMultiplier >= 1))
+				throw std::invalid_argument(
+				        "TimoshenkoBondMat.contactRadiusMultiplier = " + tbbm::formatNumber(double(m->contactRadiusMultiplier))
+				        + ": must be >= 1 for TbbmBondEngine.bondInRange (the bonding range of eqs 1-2 starts at touching spheres)");
+			m->bondModel(); // throws naming the attribute
+			seen.push_back(m);
+		}
+		ids.push_back(Body::id_t(i));
+		rmax   = std::max(rmax, static_cast<const Sphere*>(b->shape.get())->radius);
+		etamax = std::max(etamax, m->contactRadiusMultiplier);
+	}
+	if (ids.size() < 2) return 0;
+	// cell list: a bonded pair is at most 2 eta_max r_max apart, so neighbours are in adjacent cells
+	const Real h = 2 * etamax * rmax;
+	Vector3r   lo = bodies[ids[0]]->state->pos;
+	for (Body::id_t i : ids)
+		lo = lo.cwiseMin(bodies[i]->state->pos);
+	auto cellOf = [&](const Vector3r& x) {
+		return Eigen::Matrix<long, 3, 1>(long(std::floor((x[0] - lo[0]) / h)), long(std::floor((x[1] - lo[1]) / h)), long(std::floor((x[2] - lo[2]) / h)));
+	};
+	auto key = [](long x, long y, long z) { return (std::uint64_t(x) & 0x1fffff) | ((std::uint64_t(y) & 0x1fffff) << 21) | ((std::uint64_t(z) & 0x1fffff) << 42); };
+	std::unordered_map<std::uint64_t, std::vector<Body::id_t>> grid;
+	for (Body::id_t i : ids) {
+		const auto c = cellOf(bodies[i]->state->pos);
+		grid[key(c[0], c[1], c[2])].push_back(i);
+	}
+	std::vector<std::pair<Body::id_t, Body::id_t>> found;
+	for (Body::id_t i : ids) {
+		const Body&              bi = *bodies[i];
+		const auto               c  = cellOf(bi.state->pos);
+		const tbbm::ElementData  ei = element(bi, static_cast<const Sphere*>(bi.shape.get())->radius);
+		for (long dx = -1; dx <= 1; ++dx)
+			for (long dy = -1; dy <= 1; ++dy)
+				for (long dz = -1; dz <= 1; ++dz) {
+					auto it = grid.find(key(c[0] + dx, c[1] + dy, c[2] + dz));
+					if (it == grid.end()) continue;
+					for (Body::id_t j : it->second) {
+						if (j <= i) continue;
+						const Body& bj = *bodies[j];
+						// the material of the smaller id decides (as the Ip2): i < j
+						const auto* m = static_cast<const TimoshenkoBondMat*>(bi.material.get());
+						if (m->bondModel()->withinBondingRange(ei, element(bj, static_cast<const Sphere*>(bj.shape.get())->radius)))
+							found.emplace_back(i, j);
+					}
+				}
+	}
+	std::sort(found.begin(), found.end());
+	long made = 0;
+	for (const auto& pr : found) {
+		if (indexOf(pr.first, pr.second) >= 0) continue; // bonded before: kept as it is
+		appendBond(*bodies[pr.first], *bodies[pr.second]);
+		++made;
+	}
+	if (made) {
+		bondingIter = scene->iter;
+		rt.ready    = false;
+		eraseIntactBondInteractions(true);
+	}
+	return made;
+}
+
+// ================================================================ run time
+
+void TbbmBondEngine::postLoad(TbbmBondEngine&)
+{
+	const std::size_t n = id1.size();
+	if (id2.size() != n || state.size() != n * P || failureTime.size() != n || failureIter.size() != n || failurePosition.size() != n)
+		refuse("state: inconsistent saved arrays (" + std::to_string(n) + " bonds, " + std::to_string(state.size()) + " properties)");
+	rt.ready     = false;
+	lastScanIter = -1;
+}
+
+void TbbmBondEngine::buildModel()
+{
+	// The kernel reads only the frame rule and whether any strength is finite; stiffness and
+	// strengths are per bond. All materials of the bonds must share the frame rule.
+	std::vector<const TimoshenkoBondMat*> mats;
+	for (std::size_t k = 0; k < size(); ++k) {
+		const auto& b = (*scene->bodies)[id1[k]];
+		if (!b) continue;
+		const auto* m = dynamic_cast<const TimoshenkoBondMat*>(b->material.get());
+		if (m && (mats.empty() || mats.back() != m) && std::find(mats.begin(), mats.end(), m) == mats.end()) mats.push_back(m);
+	}
+	rt.model.reset();
+	for (const auto* m : mats) {
+		auto model = m->bondModel();
+		if (rt.model && model->parameters().frame_rule != rt.model->parameters().frame_rule)
+			refuse("bonds: their materials differ in TimoshenkoBondMat.frameRule (one rule per engine)");
+		if (!rt.model || (model->checksBreakage() && !rt.model->checksBreakage())) rt.model = model;
+	}
+	if (!rt.model) refuse("bonds: no TimoshenkoBondMat found on the bonded bodies");
+}
+
+void TbbmBondEngine::ensureRuntime()
+{
+	const std::size_t nBodies = scene->bodies->size();
+	if (rt.ready && rt.nBodies == nBodies && rt.endA.size() == size()) return;
+	const std::size_t n = size();
+	rt.endA.assign(id1.begin(), id1.end());
+	rt.endB.assign(id2.begin(), id2.end());
+	rt.incidence.build(nBodies, rt.endA.data(), rt.endB.data(), n);
+	rt.loads.assign(n, tbbm::BondLoads {});
+	rt.bodies.assign(nBodies, tbbm::BodyState {});
+	rt.force.assign(3 * nBodies, 0.0);
+	rt.torque.assign(3 * nBodies, 0.0);
+	rt.nBodies = nBodies;
+	if (n) buildModel();
+	rt.ready = true;
+}
+
+void TbbmBondEngine::eraseIntactBondInteractions(bool all)
+{
+	InteractionContainer& ic = *scene->interactions;
+	// a collider appends the interactions it creates: those born since the last scan are at the end
+	for (long pos = long(ic.size()) - 1; pos >= 0; --pos) {
+		const shared_ptr<Interaction>& I = ic[std::size_t(pos)];
+		if (!all && I->iterBorn <= lastScanIter) break;
+		const Body::id_t a = I->getId1(), b = I->getId2();
+		if (holds(indexOf(a, b))) ic.erase(a, b, int(pos));
+	}
+	lastScanIter = scene->iter;
+}
+
+void TbbmBondEngine::checkEngineOrder() const
+{
+	bool seenSelf = false, warned = false;
+	for (const auto& e : scene->engines) {
+		if (e.get() == this) seenSelf = true;
+		else if (!warned && seenSelf && dynamic_cast<const Collider*>(e.get())) {
+			std::cerr << "TbbmBondEngine: a collider runs after this engine: the interactions it creates for bonded pairs reach the "
+			             "InteractionLoop (no force: held by the engine, but not free). Put TbbmBondEngine after the collider."
+			          << std::endl;
+			warned = true;
+		} else if (!warned && !seenSelf && dynamic_cast<const InteractionLoop*>(e.get())) {
+			std::cerr << "TbbmBondEngine: the InteractionLoop runs before this engine; put TbbmBondEngine between the collider and the "
+			             "InteractionLoop."
+			          << std::endl;
+			warned = true;
+		}
+	}
+}
+
+shared_ptr<TimoshenkoBondPhys> TbbmBondEngine::brokenBondPhys(long k) const
+{
+	if (k < 0 || std::size_t(k) >= size() || intactAt(k)) return nullptr;
+	auto              phys = shared_ptr<TimoshenkoBondPhys>(new TimoshenkoBondPhys());
+	const std::size_t o    = std::size_t(k) * P;
+	phys->bondState.assign(state.begin() + long(o), state.begin() + long(o + P));
+	phys->isBonded        = true;
+	phys->intact          = false;
+	phys->failureTime     = failureTime[std::size_t(k)];
+	phys->failureIter     = failureIter[std::size_t(k)];
+	phys->failurePosition = failurePosition[std::size_t(k)];
+	phys->kn = phys->ks = 0;
+	phys->resetContactState(state[o + tbbm::TimoshenkoBeamBond::kOverlap0]); // measured from the overlap at bonding
+	return phys;
+}
+
+void TbbmBondEngine::recordFailures(const std::vector<std::size_t>& failed)
+{
+	for (std::size_t k : failed) {
+		const tbbm::BodyState& a = rt.bodies[std::size_t(id1[k])];
+		const tbbm::BodyState& b = rt.bodies[std::size_t(id2[k])];
+		failureTime[k]           = scene->time;
+		failureIter[k]           = int(scene->iter);
+		failurePosition[k]       = Vector3r(
+                        (a.position[0] + b.position[0]) / 2, (a.position[1] + b.position[1]) / 2, (a.position[2] + b.position[2]) / 2);
+		if (contacts) pendingContacts.push_back(int(k));
+	}
+}
+
+void TbbmBondEngine::startContacts()
+{
+	// A bond that failed in step n applies nothing in n and its contact starts in n+1, as on the
+	// Law2 route (where the failing interaction turns into the contact for the next step).
+	InteractionContainer& ic = *scene->interactions;
+	for (int kk : pendingContacts) {
+		const std::size_t k = std::size_t(kk);
+		const shared_ptr<Interaction>& I = ic.find(id1[k], id2[k]);
+		if (I) I->phys = brokenBondPhys(long(k)); // a placeholder made for the intact bond
+		else {
+			shared_ptr<Interaction> J(new Interaction(id1[k], id2[k]));
+			J->phys = brokenBondPhys(long(k)); // the InteractionLoop gives it a geometry while the spheres touch
+			ic.insert(J);
+		}
+	}
+	pendingContacts.clear();
+}
+
+void TbbmBondEngine::action()
+{
+	if (size() == 0) return;
+	if (scene->isPeriodic) {
+		std::cerr << "TbbmBondEngine: periodic scenes are not supported -- stopping the simulation" << std::endl;
+		scene->stopAtIter = scene->iter + 1;
+		return;
+	}
+	const bool fresh = !rt.ready;
+	try {
+		ensureRuntime();
+		if (!fresh) buildModel(); // a material attribute may have changed (cheap: one look-up per material)
+	} catch (const std::exception& e) {
+		std::cerr << "TbbmBondEngine: " << e.what() << " -- stopping the simulation" << std::endl;
+		scene->stopAtIter = scene->iter + 1;
+		return;
+	}
+	if (fresh) checkEngineOrder();
+	eraseIntactBondInteractions(fresh || lastScanIter < 0);
+	if (!pendingContacts.empty()) startContacts();
+
+	const long          nb = long(rt.nBodies);
+	const auto&         bodies = *scene->bodies;
+	const double        dt     = double(scene->dt);
+	tbbm::BondList      list;
+	list.end_a = rt.endA.data();
+	list.end_b = rt.endB.data();
+	list.props = state.data();
+	list.loads = rt.loads.data();
+	const std::size_t n = size();
+	if (int(rt.failedPerThread.size()) < maxThreads()) rt.failedPerThread.resize(std::size_t(maxThreads()));
+	bool vanished = false;
+#ifdef YADE_OPENMP
+#pragma omp parallel
+#endif
+	{
+		const int   t = threadNum(), T = threadCount();
+		const long  b0 = nb * t / T, b1 = nb * (t + 1) / T;
+		for (long i = b0; i < b1; ++i) { // gather: one 72-byte record per bonded body
+			if (rt.incidence.degree(std::size_t(i)) == 0) continue;
+			const shared_ptr<Body>& b = bodies[Body::id_t(i)];
+			if (!b) {
+				vanished = true;
+				continue;
+			}
+			const State&      s = *b->state;
+			tbbm::BodyState& o = rt.bodies[std::size_t(i)];
+			for (int c = 0; c < 3; ++c) {
+				o.position[c]         = double(s.pos[c]);
+				o.velocity[c]         = double(s.vel[c]);
+				o.angular_velocity[c] = double(s.angVel[c]);
+			}
+		}
+#ifdef YADE_OPENMP
+#pragma omp barrier
+#endif
+		auto& failed = rt.failedPerThread[std::size_t(t)];
+		failed.clear();
+		rt.model->calculateForces(rt.bodies.data(), list, n * std::size_t(t) / std::size_t(T), n * std::size_t(t + 1) / std::size_t(T), dt, &failed);
+#ifdef YADE_OPENMP
+#pragma omp barrier
+#endif
+		// each body's loads summed in increasing bond index: independent of T
+		rt.incidence.sumLoads(rt.loads.data(), std::size_t(b0), std::size_t(b1), rt.force.data(), rt.torque.data());
+		if (applyForces)
+			for (long i = b0; i < b1; ++i) {
+				if (rt.incidence.degree(std::size_t(i)) == 0) continue;
+				const double* f = &rt.force[3 * std::size_t(i)];
+				const double* m = &rt.torque[3 * std::size_t(i)];
+				scene->forces.addForce(Body::id_t(i), Vector3r(f[0], f[1], f[2]));
+				scene->forces.addTorque(Body::id_t(i), Vector3r(m[0], m[1], m[2]));
+			}
+	}
+	if (vanished) {
+		std::cerr << "TbbmBondEngine: a bonded body was erased -- stopping the simulation" << std::endl;
+		scene->stopAtIter = scene->iter + 1;
+	}
+	for (int t = 0; t < int(rt.failedPerThread.size()); ++t) // thread t holds bonds below those of t+1: increasing order
+		if (!rt.failedPerThread[std::size_t(t)].empty()) recordFailures(rt.failedPerThread[std::size_t(t)]);
+}
+
+// ================================================================ Python
+
+long TbbmBondEngine::pyNIntact() const
+{
+	long n = 0;
+	for (std::size_t k = 0; k < size(); ++k)
+		n += intactAt(long(k)) ? 1 : 0;
+	return n;
+}
+
+Real TbbmBondEngine::pyBondEnergy() const
+{
+	Real sum = 0;
+	for (std::size_t k = 0; k < size(); ++k)
+		if (intactAt(long(k))) {
+			const double* p = state.data() + k * P;
+			sum += tbbm::bondEnergy(p + tbbm::TimoshenkoBeamBond::kForceLocal, p + tbbm::TimoshenkoBeamBond::kStiffness).total;
+		}
+	return sum;
+}
+
+boost::python::dict TbbmBondEngine::pyBond(long k) const
+{
+	namespace py = boost::python;
+	if (k < 0) k += long(size());
+	if (k < 0 || std::size_t(k) >= size()) {
+		PyErr_SetString(PyExc_IndexError, ("TbbmBondEngine.bond: index " + std::to_string(k) + " out of range (" + std::to_string(size()) + " bonds)").c_str());
+		py::throw_error_already_set();
+	}
+	const std::size_t   o = std::size_t(k) * P;
+	const double*       p = state.data() + o;
+	py::dict            d;
+	auto                tuple = [&](int off, int len) {
+                py::list l;
+                for (int i = 0; i < len; ++i)
+                        l.append(p[off + i]);
+                return py::tuple(l);
+	};
+	const bool               intact = intactAt(k);
+	const tbbm::BondStresses st     = tbbm::bondStresses(p);
+	d["id1"]                        = id1[std::size_t(k)];
+	d["id2"]                        = id2[std::size_t(k)];
+	d["intact"]                     = intact;
+	d["failureMode"]                = std::string(modeName(int(p[tbbm::TimoshenkoBeamBond::kFailure])));
+	d["failureTime"]                = failureTime[std::size_t(k)];
+	d["failureIter"]                = failureIter[std::size_t(k)];
+	d["failurePosition"]            = failurePosition[std::size_t(k)];
+	d["localForces"]                = tuple(tbbm::TimoshenkoBeamBond::kForceLocal, 12);
+	d["stresses"]                   = py::make_tuple(st.tensile, st.compressive, st.shear);
+	d["strengths"]                  = tuple(tbbm::TimoshenkoBeamBond::kStrength, 3);
+	d["energy"] = intact ? tbbm::bondEnergy(p + tbbm::TimoshenkoBeamBond::kForceLocal, p + tbbm::TimoshenkoBeamBond::kStiffness).total : 0.0;
+	d["length0"] = p[tbbm::TimoshenkoBeamBond::kLength0];
+	d["radius"]  = p[tbbm::TimoshenkoBeamBond::kSection];
+	int off      = 0;
+	py::dict props;
+	for (const auto& decl : tbbm::TimoshenkoBeamBond::contactProperties()) {
+		if (decl.elements == 1) props[decl.name] = p[off];
+		else
+			props[decl.name] = tuple(off, decl.elements);
+		off += decl.elements;
+	}
+	d["properties"] = props;
+	return d;
+}
+
+boost::python::dict TbbmBondEngine::pyArrays() const
+{
+	namespace py = boost::python;
+	const std::size_t n = size();
+	std::vector<double> col;
+	auto                column = [&](int off, int len) {
+                col.assign(n * std::size_t(len), 0.0);
+                for (std::size_t k = 0; k < n; ++k)
+                        for (int i = 0; i < len; ++i)
+                                col[k * std::size_t(len) + std::size_t(i)] = state[k * P + std::size_t(off + i)];
+                return numpyArray(col.data(), n, std::size_t(len), "float64");
+	};
+	py::dict d;
+	d["id1"]         = numpyArray(id1.data(), n, 1, "int32");
+	d["id2"]         = numpyArray(id2.data(), n, 1, "int32");
+	d["failureIter"] = numpyArray(failureIter.data(), n, 1, "int32");
+	d["failureTime"] = numpyArray(failureTime.data(), n, 1, "float64");
+	std::vector<double> pos(3 * n), stress(3 * n), energy(n);
+	std::vector<unsigned char> intact(n);
+	std::vector<std::int32_t>  mode(n);
+	for (std::size_t k = 0; k < n; ++k) {
+		for (int c = 0; c < 3; ++c)
+			pos[3 * k + std::size_t(c)] = double(failurePosition[k][c]);
+		const double*            p  = state.data() + k * P;
+		const tbbm::BondStresses st = tbbm::bondStresses(p);
+		stress[3 * k + 0]           = st.tensile;
+		stress[3 * k + 1]           = st.compressive;
+		stress[3 * k + 2]           = st.shear;
+		intact[k]                   = intactAt(long(k)) ? 1 : 0;
+		mode[k]                     = std::int32_t(p[tbbm::TimoshenkoBeamBond::kFailure]);
+		energy[k] = intact[k] ? tbbm::bondEnergy(p + tbbm::TimoshenkoBeamBond::kForceLocal, p + tbbm::TimoshenkoBeamBond::kStiffness).total : 0.0;
+	}
+	d["failurePosition"] = numpyArray(pos.data(), n, 3, "float64");
+	d["stresses"]        = numpyArray(stress.data(), n, 3, "float64");
+	d["energy"]          = numpyArray(energy.data(), n, 1, "float64");
+	d["intact"]          = numpyArray(intact.data(), n, 1, "bool");
+	d["failureMode"]     = numpyArray(mode.data(), n, 1, "int32");
+	d["localForces"]     = column(tbbm::TimoshenkoBeamBond::kForceLocal, 12);
+	d["strengths"]       = column(tbbm::TimoshenkoBeamBond::kStrength, 3);
+	d["length0"]         = column(tbbm::TimoshenkoBeamBond::kLength0, 1);
+	d["radius"]          = column(tbbm::TimoshenkoBeamBond::kSection, 1);
+	d["overlap0"]        = column(tbbm::TimoshenkoBeamBond::kOverlap0, 1);
+	d["stiffness"]       = column(tbbm::TimoshenkoBeamBond::kStiffness, 6);
+	d["frame"]           = column(tbbm::TimoshenkoBeamBond::kFrame, 9);
+	return d;
+}
+
+boost::python::dict TbbmBondEngine::pyMemory() const
+{
+	boost::python::dict d;
+	const double        n = double(std::max<std::size_t>(size(), 1));
+	d["state"]            = double(P * sizeof(Real) + 2 * sizeof(int)) ; // per bond: properties and ids
+	d["failureRecord"]    = double(sizeof(Real) + sizeof(int) + sizeof(Vector3r));
+	d["loads"]            = double(sizeof(tbbm::BondLoads));
+	d["incidence"]        = double(rt.incidence.bytes()) / n + double(2 * sizeof(std::int32_t));
+	d["bodiesPerBond"]    = double(rt.bodies.size() * sizeof(tbbm::BodyState) + (rt.force.size() + rt.torque.size()) * sizeof(double)) / n;
+	d["nBonds"]           = long(size());
+	return d;
+}
+
+} // namespace yade

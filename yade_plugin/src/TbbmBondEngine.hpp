@@ -1,0 +1,144 @@
+// Timoshenko Beam Bond Model in YADE as one GlobalEngine over a flat bond array (the bond-engine
+// route): the intact bonds live outside YADE's interaction container, and each step gathers the
+// bodies' states, runs the core's batch kernel (TimoshenkoBeamBond::calculateForces) over all
+// bonds in one OpenMP loop and sums each body's bond loads in a fixed order (BondIncidence), so
+// the result does not depend on the thread count. An adapter only: no bond formula is written here.
+#pragma once
+
+#include "TimoshenkoBond.hpp"
+
+#include <core/GlobalEngine.hpp>
+#include <tbbm/time_step.hpp>
+
+#include <boost/python/dict.hpp>
+#include <boost/python/object.hpp>
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+namespace yade {
+
+class TbbmBondEngine : public GlobalEngine {
+	// Not saved: rebuilt from the saved arrays on the first step after creation or O.load.
+	struct Runtime {
+		std::shared_ptr<const tbbm::TimoshenkoBeamBond> model; // frame rule and breakage check of every bond
+		std::vector<std::int32_t>                       endA, endB;
+		std::vector<tbbm::BondLoads>                    loads;
+		std::vector<tbbm::BodyState>                    bodies;
+		std::vector<double>                             force, torque; // summed bond loads, 3 per body
+		tbbm::BondIncidence                             incidence;
+		std::vector<std::vector<std::size_t>>           failedPerThread;
+		std::size_t                                     nBodies = 0;
+		bool                                            ready   = false;
+	};
+	Runtime rt;
+	long    lastScanIter = -1; // interactions born after this iteration have been checked against the bonds
+
+	void                     ensureRuntime();
+	void                     buildModel();
+	void                     appendBond(const Body& b1, const Body& b2);
+	void                     recordFailures(const std::vector<std::size_t>& failed);
+	void                     startContacts();
+	void                     eraseIntactBondInteractions(bool all);
+	const TimoshenkoBondMat* sphereMaterial(Body::id_t id, const char* caller) const;
+	void                     checkEngineOrder() const;
+
+public:
+	std::size_t size() const { return id1.size(); }
+	// Index of the bond joining bodies a and b (either order), -1 if none.
+	long indexOf(Body::id_t a, Body::id_t b) const;
+	bool intactAt(long k) const;
+	// Bond k is intact, or broken with contacts off: the pair gets no interaction force from YADE.
+	bool holds(long k) const { return k >= 0 && (!contacts || intactAt(k)); }
+	// The engine bond of a pair as a TimoshenkoBondPhys for a broken bond (contact after
+	// failure); null when the pair has no bond or it is intact.
+	shared_ptr<TimoshenkoBondPhys> brokenBondPhys(long k) const;
+	static TbbmBondEngine*         inScene(const Scene* scene); // the scene's TbbmBondEngine, or null
+	// Intact bonds' stiffness for the critical time step, with the particle numbering of `particle`.
+	template <class ParticleIndex> void appendStiffness(std::vector<tbbm::BondStiffness>& out, ParticleIndex particle) const;
+
+	void action() override;
+	void postLoad(TbbmBondEngine&);
+
+	long                 pyCreateBonds(const boost::python::object& pairs);
+	long                 pyBondInRange();
+	long                 pyIndex(Body::id_t a, Body::id_t b) const { return indexOf(a, b); }
+	boost::python::dict  pyBond(long k) const;
+	boost::python::dict  pyArrays() const;
+	Real                 pyBondEnergy() const;
+	long                 pyNIntact() const;
+	long                 pyNBonds() const { return long(size()); }
+	long                 pyNBroken() const { return long(size()) - pyNIntact(); }
+	boost::python::dict  pyMemory() const;
+	virtual ~TbbmBondEngine() {};
+
+	// clang-format off
+	YADE_CLASS_BASE_DOC_ATTRS_CTOR_PY(TbbmBondEngine, GlobalEngine,
+		"The Timoshenko Beam Bond Model ([Brown2014]_, see :yref:`TimoshenkoBondMat`) for a whole packing in one engine: every bond "
+		"lives in one flat array owned by this engine instead of in an interaction, and each step the engine gathers the bodies' "
+		":yref:`pos<State.pos>`, :yref:`vel<State.vel>` and :yref:`angVel<State.angVel>`, runs the core's batch kernel over all bonds "
+		"(OpenMP, static split) and adds each body's summed bond force and torque to the force container, summed in increasing bond "
+		"index whatever the thread count (1 and 2 threads give the same bits). Same bond law, creation rule and seeded strengths as "
+		":yref:`Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam` (one core, two routes). Bonds are made once, before the run, by "
+		"``bondInRange()`` (every pair of :yref:`TimoshenkoBondMat` spheres with $|x_2-x_1|\\le\\eta(r_1+r_2)$, $\\eta$ = the "
+		":yref:`contactRadiusMultiplier<TimoshenkoBondMat.contactRadiusMultiplier>` of the body with the smaller id) or "
+		"``createBonds(pairs)``. A bond that fails records its time, iteration, midpoint and mode, and, with "
+		":yref:`contacts<TbbmBondEngine.contacts>`, its pair becomes an interaction handled by the InteractionLoop as a Hertz-Mindlin "
+		"contact measured from the bond's initial overlap (:yref:`TimoshenkoBondPhys` with ``isBonded``, not ``intact``). "
+		"Intact bonded pairs cost the InteractionLoop nothing: interactions that a collider creates for them are erased when they are "
+		"born (place this engine after the collider and before the InteractionLoop). Saved with the simulation (``O.save``/``O.load`` "
+		"continue bit for bit). Read the bonds with ``arrays()`` (numpy) or ``bond(k)``. Not for periodic scenes.",
+		((bool, contacts, true, , "Broken bonds become Hertz-Mindlin contacts (an interaction is created for the pair when its bond fails) [-]. False: a broken bond applies nothing, ever."))
+		((bool, applyForces, true, , "Add the bond loads to the bodies [-] (false: compute and record only)."))
+		((long, bondingIter, -1, Attr::readonly, "Iteration at which bonds were created [-]; -1: none yet."))
+		((vector<int>, id1, , Attr::hidden, "Smaller body id of each bond (read with arrays())."))
+		((vector<int>, id2, , Attr::hidden, "Larger body id of each bond."))
+		((vector<Real>, state, , Attr::hidden, "Per-bond properties as the core lays them out (TimoshenkoBeamBond::contactProperties), bond after bond."))
+		((vector<Real>, failureTime, , Attr::hidden, "Time of the step in which each bond failed [s]; NaN if intact."))
+		((vector<int>, failureIter, , Attr::hidden, "Iteration in which each bond failed [-]; -1 if intact."))
+		((vector<Vector3r>, failurePosition, , Attr::hidden, "Bond midpoint at failure [m]; NaN if intact."))
+		((vector<int>, pendingContacts, , Attr::hidden, "Bonds that failed in the last step: their Hertz-Mindlin contact starts in the next one, as on the Law2 route.")),
+		/*ctor*/,
+		/*py*/
+		.def("createBonds", &TbbmBondEngine::pyCreateBonds, (boost::python::arg("pairs")),
+		     "Bond the given pairs of body ids [(i, j), ...] (spheres of :yref:`TimoshenkoBondMat`, any distance), stress-free, in the current "
+		     "configuration. Returns the number of bonds created. Raises ValueError (naming the pair or body) for a body that is missing, not a "
+		     "Sphere or not of TimoshenkoBondMat, a repeated pair, a pair already bonded or equal ids; nothing is created then.")
+		.def("bondInRange", &TbbmBondEngine::pyBondInRange,
+		     "Bond every pair of TimoshenkoBondMat spheres within $\\eta(r_1+r_2)$ (eqs 1-2; $\\eta$ of the body with the smaller id), "
+		     "found by a cell list. Returns the number of bonds created. Raises ValueError if $\\eta<1$ (the bonding range starts at touching "
+		     "spheres) or a material attribute is out of range.")
+		.def("index", &TbbmBondEngine::pyIndex, (boost::python::arg("id1"), boost::python::arg("id2")),
+		     "Index of the bond joining bodies id1 and id2 (either order) in the arrays, or -1.")
+		.def("bond", &TbbmBondEngine::pyBond, (boost::python::arg("k")),
+		     "Bond k as a dict: ids, intact, failureMode (name), failureTime, failureIter, failurePosition, localForces (12), "
+		     "stresses (sigmaT, sigmaC, tau from the current end forces), strengths (3), energy, length0, radius, and the core's properties by name.")
+		.def("arrays", &TbbmBondEngine::pyArrays,
+		     "Every bond as numpy arrays (copies): id1, id2 (int), intact (bool), failureMode (0 none, 1 tensile, 2 compressive, 3 shear), "
+		     "failureTime [s], failureIter, failurePosition (n,3) [m], localForces (n,12) [N, N m], stresses (n,3) [Pa], strengths (n,3) [Pa], "
+		     "energy [J] (0 once broken), length0 [m], radius [m], overlap0 [m], stiffness (n,6), frame (n,9).")
+		.def("bondEnergy", &TbbmBondEngine::pyBondEnergy, "Elastic energy of the intact bonds [J] (from their end forces, summed in bond order).")
+		.def("memory", &TbbmBondEngine::pyMemory, "Bytes per bond: saved state (properties and ids), step buffers (loads, incidence), body buffers per bond.")
+		.add_property("nBonds", &TbbmBondEngine::pyNBonds, "Number of bonds created (intact or broken) [-].")
+		.add_property("nIntact", &TbbmBondEngine::pyNIntact, "Number of intact bonds [-].")
+		.add_property("nBroken", &TbbmBondEngine::pyNBroken, "Number of broken bonds [-].")
+	);
+	// clang-format on
+};
+REGISTER_SERIALIZABLE(TbbmBondEngine);
+
+template <class ParticleIndex> void TbbmBondEngine::appendStiffness(std::vector<tbbm::BondStiffness>& out, ParticleIndex particle) const
+{
+	const std::size_t P = std::size_t(tbbm::TimoshenkoBeamBond::kPropertySize);
+	for (std::size_t k = 0; k < size(); ++k) {
+		if (!intactAt(long(k))) continue;
+		const Real*         K = state.data() + k * P + tbbm::TimoshenkoBeamBond::kStiffness;
+		tbbm::BondStiffness s { 0, 0, K[0], K[1], K[2], K[3], K[4], K[5] };
+		s.i = particle(id1[k]);
+		s.j = particle(id2[k]);
+		out.push_back(s);
+	}
+}
+
+} // namespace yade
