@@ -38,11 +38,10 @@ with open(out, 'a') as f:
         for i, r in zip(made['ids'], rad):
             O.bodies[i].state.vel = Vector3(*[0.01 * rng.uniform(-1, 1) for _ in range(3)])
             O.bodies[i].state.angVel = Vector3(*[0.01 / r * rng.uniform(-1, 1) for _ in range(3)])
-        law = made['law']
         O.run(100, True)
-        e0 = utils.kineticEnergy() + law.bondEnergy
+        e0 = utils.kineticEnergy() + tbbm_yade.bondEnergy(made)
         O.run(2900, True)
-        e1 = utils.kineticEnergy() + law.bondEnergy
+        e1 = utils.kineticEnergy() + tbbm_yade.bondEnergy(made)
         ok = bool(math.isfinite(e1) and e1 < 10 * e0)
         rec = {'kind': 'stability', 'xi': xi, 'damping': damping, 'dtCrit': dtc, 'dt': O.dt, 'dtBond': made['timeSteps']['dtBond'],
                'dtNetwork': made['timeSteps']['dtNetwork'], 'dtRayleigh': made['timeSteps']['dtRayleigh'],

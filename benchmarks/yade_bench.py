@@ -45,7 +45,7 @@ E_B, NU_B = 40e9, 0.2                 # bond (case 48): Pa, -
 
 
 def parse(argv):
-    opts = {'reps': 3, 'seconds': 10.0, 'timing_steps': 0, 'laws': 'tbbm,tbbm_scgeom,tbbm_lean,cohfrict'}
+    opts = {'reps': 3, 'seconds': 10.0, 'timing_steps': 0, 'laws': 'tbbm,tbbm_scgeom,tbbm_lean,tbbm_engine,cohfrict'}
     pos = []
     it = iter(argv)
     for a in it:
@@ -91,7 +91,7 @@ def tbbm_material():
 
 def build_tbbm(pos, rad):
     """tbbm_yade.bondedAssembly (Ig2_Sphere_Sphere_ScGeom6D, as for CohFrict), collider removed."""
-    made = tbbm_yade.bondedAssembly(pos, rad, tbbm_material(), damping=0.0, safety=XI)
+    made = tbbm_yade.bondedAssembly(pos, rad, tbbm_material(), damping=0.0, safety=XI, route='law2')
     drop_collider()
     return made
 
@@ -109,6 +109,14 @@ def build_tbbm_scgeom(pos, rad, dt, lean=False):
     law = Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam()
     bond_in_one_step(bo1, ig2, ip2, law, dt)
     return {'ids': ids, 'law': law, 'bonds': ip2.nBondsCreated}
+
+
+def build_tbbm_engine(pos, rad, dt):
+    """The bond-engine route: TbbmBondEngine over the flat bond array (bondInRange, the same pairs),
+    no collider and no InteractionLoop (nothing breaks, no contacts): ForceResetter, engine, Newton."""
+    made = tbbm_yade.bondedAssembly(pos, rad, tbbm_material(), damping=0.0, safety=XI, route='engine', contacts=False)
+    O.dt = dt
+    return {'ids': made['ids'], 'engine': made['engine'], 'bonds': made['bonds']}
 
 
 def build_cohfrict(pos, rad, dt):
@@ -151,11 +159,14 @@ def main():
         if law in ('tbbm_scgeom', 'tbbm_lean'):
             made = build_tbbm_scgeom(pos, rad, dt, lean=(law == 'tbbm_lean'))
             nb = made['bonds']
+        elif law == 'tbbm_engine':
+            made = build_tbbm_engine(pos, rad, dt)
+            nb = made['bonds']
         elif law == 'cohfrict':
             made = build_cohfrict(pos, rad, dt)
             nb = sum(1 for I in O.interactions if I.isReal and I.phys.cohesionBroken is False)
         else:
-            raise ValueError('law %r: tbbm, tbbm_scgeom, tbbm_lean or cohfrict' % law)
+            raise ValueError('law %r: tbbm, tbbm_scgeom, tbbm_lean, tbbm_engine or cohfrict' % law)
         set_velocities(made['ids'], rad)
         scenes[law] = {'scene': sid, 'bodies': len(O.bodies), 'interactions': n_real(), 'bonds': nb}
         O.switchToScene(home)
@@ -188,8 +199,14 @@ def main():
                        'rep': rep, 'steps': nsteps, 'seconds': wall, 'bodies': s['bodies'], 'interactions': s['interactions'],
                        'bonds': s['bonds'], 'dt': dt, 'loadavg_before': load0, 'loadavg_after': os.getloadavg()[0],
                        'steps_per_s': nsteps / wall, 'interaction_steps_per_s': nsteps * s['interactions'] / wall,
+                       'bond_steps_per_s': nsteps * s['bonds'] / wall,
                        'iter': O.iter, 'setup_s': setup_s}
-                if law.startswith('tbbm'):
+                if law == 'tbbm_engine':
+                    rec['timeSteps'] = scenes['tbbm']['timeSteps']
+                    eng = [e for e in O.engines if isinstance(e, TbbmBondEngine)][0]
+                    rec['intact'] = eng.nIntact
+                    rec['memory'] = dict(eng.memory())
+                elif law.startswith('tbbm'):
                     rec['timeSteps'] = scenes['tbbm']['timeSteps']
                     rec['intact'] = sum(1 for I in O.interactions if I.isReal and I.phys.intact)
                 else:

@@ -106,6 +106,9 @@ DEFAULTS = {
         # "lean": Ig2_Sphere_Sphere_TbbmGeom (skips ScGeom's shear/rotation update, which nothing here reads);
         # "scgeom6d": YADE's Ig2_Sphere_Sphere_ScGeom6D (slower, for comparison)
         "sphere_geometry": "lean",
+        # "engine": every bond in one TbbmBondEngine (flat array; the InteractionLoop sees contacts
+        # only); "law2": one interaction per bond (Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam)
+        "bond_route": "engine",
         # a Python file run (exec) right after the bonding step, with this script's globals (O, P, np,
         # TimoshenkoBondPhys, ...): for experiments on the bonded state, e.g. validation/experiments/
         "post_bonding_hook": None,
@@ -207,24 +210,44 @@ if P["mu_r_pg"] != 0:
 SPHERE_IG2 = {"lean": Ig2_Sphere_Sphere_TbbmGeom, "scgeom6d": Ig2_Sphere_Sphere_ScGeom6D}.get(P["sphere_geometry"])
 if SPHERE_IG2 is None:
 	raise ValueError("sphere_geometry = %r: 'lean' or 'scgeom6d'" % P["sphere_geometry"])
+if P["bond_route"] not in ("engine", "law2"):
+	raise ValueError("bond_route = %r: 'engine' or 'law2'" % P["bond_route"])
+ENGINE_ROUTE = P["bond_route"] == "engine"
 law = Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam(label="law")
-ip2 = Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys(label="ip2")
+ip2 = Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys(label="ip2", setBonds=not ENGINE_ROUTE)
 ip2m = Ip2_FrictMat_FrictMat_MindlinPhys(frictAngle=MatchMaker(algo="val", val=math.atan(P["mu_pg"])),
                                          betan=MatchMaker(algo="val", val=beta_pg),
                                          betas=MatchMaker(algo="val", val=beta_pg))
 newton = NewtonIntegrator(damping=P["damping"], gravity=(0, 0, 0), label="newton")
-O.engines = [
-        ForceResetter(),
-        InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=P["eta"], label="bo1"), Bo1_Wall_Aabb()], label="collider"),
-        InteractionLoop([SPHERE_IG2(interactionDetectionFactor=P["eta"], label="ig2"),
-                         Ig2_Wall_Sphere_ScGeom(hertzian=True)], [ip2, ip2m],
-                        [law, Law2_ScGeom_MindlinPhys_Mindlin(includeMoment=False)]),
-        newton,
-]
-O.dt = 1e-12
-O.step()  # bonding step (no motion yet: all velocities are zero)
-bo1.aabbEnlargeFactor = ig2.interactionDetectionFactor = -1
-nBonds = int(ip2.nBondsCreated)
+if ENGINE_ROUTE:
+	# bonds made by the engine's cell list before the first step; the collider runs at touching range
+	# and its interactions for intact bonded pairs are erased by the engine as they are born
+	bond_engine = TbbmBondEngine(label="bonds")
+	O.engines = [
+	        ForceResetter(),
+	        InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()], label="collider"),
+	        bond_engine,
+	        InteractionLoop([SPHERE_IG2(), Ig2_Wall_Sphere_ScGeom(hertzian=True)], [ip2, ip2m],
+	                        [law, Law2_ScGeom_MindlinPhys_Mindlin(includeMoment=False)]),
+	        newton,
+	]
+	nBonds = int(bond_engine.bondInRange())
+	O.dt = 1e-12
+	O.step()  # the bonding step of the Law2 route (nothing moves; zero-strength bonds fail here), same dtCrit
+else:
+	bond_engine = None
+	O.engines = [
+	        ForceResetter(),
+	        InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=P["eta"], label="bo1"), Bo1_Wall_Aabb()], label="collider"),
+	        InteractionLoop([SPHERE_IG2(interactionDetectionFactor=P["eta"], label="ig2"),
+	                         Ig2_Wall_Sphere_ScGeom(hertzian=True)], [ip2, ip2m],
+	                        [law, Law2_ScGeom_MindlinPhys_Mindlin(includeMoment=False)]),
+	        newton,
+	]
+	O.dt = 1e-12
+	O.step()  # bonding step (no motion yet: all velocities are zero)
+	bo1.aabbEnlargeFactor = ig2.interactionDetectionFactor = -1
+	nBonds = int(ip2.nBondsCreated)
 if P["post_bonding_hook"]:
 	print("uniaxial_compression: running post_bonding_hook %s" % P["post_bonding_hook"])
 	with open(P["post_bonding_hook"]) as _hook:
@@ -298,8 +321,26 @@ def strain_at_time(t):
 	return P["strain_rate"] * (t - t0)
 
 
+def n_broken():
+	return int(bond_engine.nBroken) if ENGINE_ROUTE else int(law.nBroken)
+
+
 def collect_broken():
-	"""New broken bonds since the last call (loop over interactions only when the law broke some)."""
+	"""New broken bonds since the last call."""
+	if ENGINE_ROUTE:
+		a = bond_engine.arrays()
+		for k in np.flatnonzero(~a["intact"]):
+			key = (int(a["id1"][k]), int(a["id2"][k]))
+			if key in broken_seen:
+				continue
+			broken_seen.add(key)
+			m = int(a["failureMode"][k])
+			counts[m] = counts.get(m, 0) + 1
+			fp = a["failurePosition"][k]
+			tf = float(a["failureTime"][k])
+			broken_rows.append((int(a["failureIter"][k]), tf, strain_at_time(tf), fp[0], fp[1], fp[2], m, MODES.get(m, "none"),
+			                    key[0], key[1]))
+		return
 	for I in O.interactions:
 		ph = I.phys
 		if not isinstance(ph, TimoshenkoBondPhys) or not ph.isBonded or ph.intact:
@@ -314,6 +355,15 @@ def collect_broken():
 		tf = float(ph.failureTime)
 		broken_rows.append((int(ph.failureIter), tf, strain_at_time(tf), fp[0], fp[1], fp[2], m, MODES.get(m, "none"),
 		                    I.id1, I.id2))
+
+
+def bond_list():
+	"""(id1, id2, intact, mode) of every bond, either route."""
+	if ENGINE_ROUTE:
+		a = bond_engine.arrays()
+		return list(zip(a["id1"].tolist(), a["id2"].tolist(), a["intact"].tolist(), a["failureMode"].tolist()))
+	return [(I.id1, I.id2, bool(I.phys.intact), int(I.phys.failureMode)) for I in O.interactions
+	        if isinstance(I.phys, TimoshenkoBondPhys) and I.phys.isBonded]
 
 
 def platen_forces():
@@ -343,16 +393,13 @@ def write_vtk(tag):
 	r = np.array([b.shape.radius for b in bs])
 	nb = np.zeros(n, dtype=int)
 	lines, intact, mode = [], [], []
-	for I in O.interactions:
-		ph = I.phys
-		if not isinstance(ph, TimoshenkoBondPhys) or not ph.isBonded:
-			continue
-		lines.append((I.id1, I.id2))
-		intact.append(1 if ph.intact else 0)
-		mode.append(int(ph.failureMode))
-		if not ph.intact:
-			nb[I.id1] += 1
-			nb[I.id2] += 1
+	for i1, i2, ok, m in bond_list():
+		lines.append((i1, i2))
+		intact.append(1 if ok else 0)
+		mode.append(int(m))
+		if not ok:
+			nb[i1] += 1
+			nb[i2] += 1
 	with open(os.path.join(VTK_DIR, "particles_%s.vtk" % tag), "w") as f:
 		f.write("# vtk DataFile Version 3.0\nTBBM uniaxial particles %s\nASCII\nDATASET POLYDATA\n" % tag)
 		f.write("POINTS %d double\n" % n)
@@ -393,7 +440,7 @@ def sample():
 	sb, st = abs(fb) / AREA, abs(ft) / AREA
 	gap = O.bodies[top].state.pos[2] - O.bodies[bottom].state.pos[2]
 	strain = (H0 - gap) / H0
-	if int(law.nBroken) != len(broken_seen):
+	if n_broken() != len(broken_seen):
 		collect_broken()
 	lat, latfit = lateral()
 	if len(g_lo) and len(g_hi):
@@ -412,6 +459,31 @@ def sample():
 	return dict(zip(CURVE_COLS, row))
 
 
+RECORD_SECONDS = [0.0]
+
+
+def time_split():
+	"""Seconds per step by part: bonds (TbbmBondEngine), contacts (InteractionLoop: particle and platen
+	contacts; on the Law2 route the bonds too), collider, integration (NewtonIntegrator, ForceResetter),
+	recording (this script's sampling in Python), from O.timingEnabled."""
+	per = {"bonds": 0.0, "contacts": 0.0, "collider": 0.0, "integration": 0.0}
+	count = max(steps, 1)
+	for e in O.engines:
+		sec = e.execTime * 1e-9
+		if isinstance(e, TbbmBondEngine):
+			per["bonds"] += sec
+		elif isinstance(e, InteractionLoop):
+			per["contacts"] += sec
+		elif isinstance(e, Collider):
+			per["collider"] += sec
+		else:
+			per["integration"] += sec
+	per["recording"] = RECORD_SECONDS[0]
+	out = {k: v / count for k, v in per.items()}
+	out["total_wall"] = (time.time() - T_LOOP) / count
+	return out
+
+
 vtk_todo = sorted(float(s) for s in (P["vtk_strains"] or []))
 vtk_written = []
 if vtk_todo and vtk_todo[0] <= 0:
@@ -422,6 +494,11 @@ stop_reason = "max_steps"
 last_progress = -1.0
 rec = sample()
 steps = 0
+O.timingEnabled = True  # engine times for the time split (a clock read per engine and step)
+for _e in O.engines:
+	_e.execTime = 0
+	_e.execCount = 0
+T_LOOP = time.time()
 try:
 	while steps < max_steps:
 		k = min(record_every, max_steps - steps)
@@ -430,7 +507,9 @@ try:
 		if not all(math.isfinite(O.bodies[i].state.pos[2]) for i in (ids[0], ids[-1])):
 			stop_reason = "non-finite positions"
 			break
+		_t = time.time()
 		rec = sample()
+		RECORD_SECONDS[0] += time.time() - _t
 		s, e = rec["stress"], rec["strain"]
 		if s > peak["stress"]:
 			peak = {"stress": s, "strain": e, "iter": rec["iter"]}
@@ -466,12 +545,10 @@ with open(os.path.join(OUT, "broken_bonds.csv"), "w") as f:
 		f.write("%d,%.10g,%.10g,%.9g,%.9g,%.9g,%d,%s,%d,%d\n" % r)
 with open(os.path.join(OUT, "bonds_final.csv"), "w") as f:
 	f.write("id1,id2,x,y,z,intact,mode\n")
-	for I in O.interactions:
-		ph = I.phys
-		if isinstance(ph, TimoshenkoBondPhys) and ph.isBonded:
-			a, b = O.bodies[I.id1].state.pos, O.bodies[I.id2].state.pos
-			f.write("%d,%d,%.9g,%.9g,%.9g,%d,%d\n" % (I.id1, I.id2, (a[0] + b[0]) / 2, (a[1] + b[1]) / 2, (a[2] + b[2]) / 2,
-			                                          1 if ph.intact else 0, int(ph.failureMode)))
+	for i1, i2, ok, m in bond_list():
+		a, b = O.bodies[i1].state.pos, O.bodies[i2].state.pos
+		f.write("%d,%d,%.9g,%.9g,%.9g,%d,%d\n" % (i1, i2, (a[0] + b[0]) / 2, (a[1] + b[1]) / 2, (a[2] + b[2]) / 2,
+		                                          1 if ok else 0, int(m)))
 def _engine_names(engines):
 	"""Class names of the engines and, inside an InteractionLoop or collider, of their functors."""
 	names = []
@@ -493,7 +570,9 @@ run_info.update({
         "peak_strain": peak["strain"],
         "broken": len(broken_seen),
         "broken_by_mode": {MODES[k]: counts[k] for k in (1, 2, 3)},
-        "law_nBroken": int(law.nBroken),
+        "law_nBroken": n_broken(),
+        "bond_route": P["bond_route"],
+        "time_split": time_split(),
         "vtk": vtk_written,
         "wall_seconds": wall,
         "seconds_per_step": wall / max(steps, 1),

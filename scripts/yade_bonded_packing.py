@@ -25,7 +25,7 @@ concrete = TimoshenkoBondMat(young=70e9, poisson=0.25, density=2700, frictionAng
                              tensileStrength=105e6, compressiveStrength=525e6, shearStrength=105e6,
                              covTensile=0.8, covShear=0.8, seed=1, restitution=0.5)
 made = tbbm_yade.bondedAssembly(positions, radii, concrete, damping=0.5, safety=0.5)
-law = made['law']
+engine = made['engine']  # TbbmBondEngine: every bond in one flat array
 print('%d spheres, %d bonds (%.2f per particle), dt = %.3e s' %
       (len(radii), made['bonds'], 2.0 * made['bonds'] / len(radii), O.dt))
 
@@ -42,9 +42,8 @@ print('elongation_mm  force_N  broken_bonds')
 for k in range(rows):
 	O.run(steps // rows, True)
 	force = sum(O.forces.f(i)[2] for i in top)
-	print('%12.4f %9.2f %12d' % ((O.iter - 1) * O.dt * pull * 1e3, -force, law.nBroken))
-modes = {}
-for i in O.interactions:
-	if isinstance(i.phys, TimoshenkoBondPhys) and i.phys.isBonded and not i.phys.intact:
-		modes[i.phys.failureModeName] = modes.get(i.phys.failureModeName, 0) + 1
-print('broken bonds by mode:', modes, '; bond energy now %.4e J' % law.bondEnergy)
+	print('%12.4f %9.2f %12d' % ((O.iter - 1) * O.dt * pull * 1e3, -force, engine.nBroken))
+bonds = engine.arrays()
+names = {1: 'tensile', 2: 'compressive', 3: 'shear'}
+modes = {names[m]: int((bonds['failureMode'] == m).sum()) for m in names if (bonds['failureMode'] == m).any()}
+print('broken bonds by mode:', modes, '; bond energy now %.4e J' % engine.bondEnergy())

@@ -139,6 +139,36 @@ def test_tiny_specimen_end_to_end(tmp_path):
 @pytest.mark.yade
 @pytest.mark.skipif(not u.plugin_built(), reason="TBBM YADE plugin not built (make -C yade_plugin)")
 @pytest.mark.skipif(not HAVE_PACKING, reason="tbbm.packing (cached_cylinder_packing) not available")
+def test_engine_and_law2_routes_give_the_same_curve(tmp_path):
+    # The bond engine (flat bond array) and the Law2 route (one interaction per bond) on the tiny
+    # cylinder, 1 thread. The routes add a body's bond and contact loads in another order, so they
+    # differ by round-off, which the contact dynamics amplify (measured: below the CSV's 10 digits
+    # up to ~0.45 fc', then x10 per ~50 steps). Up to 0.4 fc' the stress agrees to 1e-8 relative
+    # (100x the CSV's precision) with the same broken bonds at every record; the peak to 2 %.
+    curves = {}
+    for r in ("engine", "law2"):
+        out = tmp_path / r
+        u.run_uniaxial(48, size="tiny", threads=1, out=out, packing=PACKING_FILE, quiet=True, plots=False, xi=0.8,
+                       strain_rate=4.0, max_strain=0.0015, bond_route=r, timeout=300)
+        curves[r] = np.genfromtxt(out / "curves.csv", delimiter=",", names=True)
+        run = json.loads((out / "run.json").read_text())
+        assert run["bond_route"] == r and ("TbbmBondEngine" in run["yade_engines"]) == (r == "engine")
+        assert set(run["time_split"]) >= {"bonds", "contacts", "collider", "integration", "recording"}
+    a, b = curves["engine"], curves["law2"]
+    assert len(a) == len(b) > 50
+    peak = float(np.max(b["stress"]))
+    pre = b["stress"] <= 0.4 * peak
+    pre[np.argmax(b["stress"]):] = False  # the ascending branch only
+    assert pre.sum() > 20
+    rel = np.abs(a["stress"][pre] - b["stress"][pre]) / np.maximum(np.abs(b["stress"][pre]), 1.0)
+    assert rel.max() <= 1e-8
+    assert np.array_equal(a["broken"][pre], b["broken"][pre])
+    assert float(np.max(a["stress"])) == pytest.approx(peak, rel=0.02)
+
+
+@pytest.mark.yade
+@pytest.mark.skipif(not u.plugin_built(), reason="TBBM YADE plugin not built (make -C yade_plugin)")
+@pytest.mark.skipif(not HAVE_PACKING, reason="tbbm.packing (cached_cylinder_packing) not available")
 def test_lean_geometry_gives_the_same_curve_as_scgeom6d(tmp_path):
     # the lean functor only skips ScGeom's shear/rotation update, which neither the TBBM law nor the
     # platens' (Wall) geometry reads: the curves must agree bit for bit (1 thread, same order)

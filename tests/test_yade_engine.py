@@ -68,15 +68,20 @@ def _same_bond_records(a, b):
 
 # ------------------------------------------------------------------------------------------ tests
 
-def test_single_bonds_match_reference_and_closed_forms():
-    """All 28 directions x 5 load cases + 12 stiffness probes in one step: every bond's 12 local end
+ROUTES = ["engine", "law2"]  # TbbmBondEngine (flat bond array, default) and one interaction per bond
+
+
+@pytest.mark.parametrize("route", ROUTES)
+def test_single_bonds_match_reference_and_closed_forms(route):
+    """On both routes: all 28 directions x 5 load cases + 12 stiffness probes in one step: every bond's 12 local end
     forces and every particle's force and moment equal the reference's within 1e-9 of the largest
     component of that bond (both evaluate the same linear element once: measured ~1e-15), and
     verify_single_bond's closed forms, balance and K symmetry hold to its 1e-9."""
     scene, cases = verify.single_bond_scene()
     ref = reference.run(scene)
-    yade = yade_engine.run(scene)
+    yade = yade_engine.run(scene, route=route)
     assert yade["engine"] == "yade" and yade["status"] == "completed" and yade["steps"] == 1
+    assert yade["yade_route"] == route
     assert len(yade["bonds"]) == len(ref["bonds"]) == len(cases)
     for k, (rb, yb) in enumerate(zip(ref["bonds"], yade["bonds"])):
         assert (yb["i"], yb["j"]) == (rb["i"], rb["j"])
@@ -147,7 +152,7 @@ def test_dynamic_chain_matches_reference():
     assert yade["energy"]["dissipated"] == 0.0 and yade["energy"]["external_work"] == 0.0
     assert yade["active_effects"] == ref["active_effects"]
     assert "InsertionSortCollider" not in yade["yade_engines"]
-    assert set(ref) <= set(yade) and set(yade) - set(ref) <= {"yade_engines", "yade_threads", "process_seconds"}
+    assert set(ref) <= set(yade) and set(yade) - set(ref) <= {"yade_engines", "yade_threads", "yade_route", "process_seconds"}
 
 
 def test_loads_gravity_damping_match_reference():
@@ -186,13 +191,14 @@ def test_one_and_two_threads_agree():
     print("1 vs 2 threads bit-identical:", _array(one, "particles", "pos").tolist() == _array(two, "particles", "pos").tolist())
 
 
-def test_save_load_continues_the_same_run():
-    """O.save at iteration 300, O.load, continue to 2000: bit-identical to the uninterrupted run
+@pytest.mark.parametrize("route", ROUTES)
+def test_save_load_continues_the_same_run(route):
+    """On both routes: O.save at iteration 300, O.load, continue to 2000: bit-identical to the uninterrupted run
     (single thread, deterministic; the save keeps every double exactly), with bonds broken both
     before and after the save (strengths, failure records and broken state survive the file)."""
     scene = scene_from_dict(breaking_cluster_data())
-    plain = yade_engine.run(scene)
-    resumed = yade_engine.run(scene, save_at=300)
+    plain = yade_engine.run(scene, route=route)
+    resumed = yade_engine.run(scene, save_at=300, route=route)
     dt = plain["dt"]
     times = [b["failure_time"] for b in plain["bonds"] if not b["intact"]]
     assert any(t < 300 * dt for t in times) and any(t >= 300 * dt for t in times)
@@ -205,12 +211,13 @@ def test_save_load_continues_the_same_run():
                           np.array(resumed["_timeseries"].rows, dtype=float), equal_nan=True)  # row 0: nan
 
 
-def test_breaking_cluster_matches_reference():
-    """Breakage and Hertz-Mindlin contacts: the same bonds fail in the same step, in the same mode,
+@pytest.mark.parametrize("route", ROUTES)
+def test_breaking_cluster_matches_reference(route):
+    """On both routes: breakage and Hertz-Mindlin contacts: the same bonds fail in the same step, in the same mode,
     with the same strengths (to 1e-14: last-bit differences of log/cos); trajectories to 1e-10 relative (measured 2e-13); contact energy
     to 1e-8 relative; the dissipated energy (energy balance with contacts) to 5 % (measured 2.6 %)."""
     scene = scene_from_dict(breaking_cluster_data())
-    ref, yade = reference.run(scene), yade_engine.run(scene)
+    ref, yade = reference.run(scene), yade_engine.run(scene, route=route)
     # strengths: the same generator; numpy's and libm's log/cos may differ in the last bit
     np.testing.assert_allclose(_array(yade, "bonds", "strength"), _array(ref, "bonds", "strength"), rtol=1e-14)
     assert [(b["intact"], b["failure"], b["failure_time"]) for b in ref["bonds"]] == \
@@ -221,6 +228,42 @@ def test_breaking_cluster_matches_reference():
     assert yade["energy"]["contact"] == pytest.approx(ref["energy"]["contact"], rel=1e-8)
     assert yade["energy"]["dissipated"] == pytest.approx(ref["energy"]["dissipated"], rel=5e-2)
     assert yade["yade_engines"][:3] == ["ForceResetter", "InsertionSortCollider", "Bo1_Sphere_Aabb"]
+
+
+def test_engine_and_law2_routes_agree_on_the_breaking_cluster():
+    """The bond engine and the Law2 route on the breaking cluster (bonds, failures, Hertz-Mindlin
+    after breakage), 1 thread: the same bonds fail in the same steps and modes, and particles end at
+    the same places to 1e-12 relative (the routes sum a body's loads in another order: round-off,
+    measured ~1e-16; a failure one step apart would move them by ~1e-6)."""
+    scene = scene_from_dict(breaking_cluster_data())
+    eng, law2 = yade_engine.run(scene, route="engine"), yade_engine.run(scene, route="law2")
+    assert (eng["yade_route"], law2["yade_route"]) == ("engine", "law2")
+    assert "TbbmBondEngine" in eng["yade_engines"] and "TbbmBondEngine" not in law2["yade_engines"]
+    keys = ("i", "j", "intact", "failure", "failure_time", "strength", "length0")
+    assert [{k: x[k] for k in keys} for x in eng["bonds"]] == [{k: x[k] for k in keys} for x in law2["bonds"]]
+    for x, y in zip(eng["bonds"], law2["bonds"]):  # midpoints of positions that differ by round-off
+        if not x["intact"]:
+            assert np.allclose(x["failure_pos"], y["failure_pos"], rtol=0, atol=1e-15)
+    assert sum(not b["intact"] for b in eng["bonds"]) > 10
+    for key in ("pos", "velocity", "angular_velocity"):
+        a, b = _array(eng, "particles", key), _array(law2, "particles", key)
+        assert np.abs(a - b).max() <= 1e-12 * np.abs(a).max(), key
+
+
+def test_engine_route_is_bit_identical_on_one_and_two_threads():
+    """Bonds alone (contacts off, so YADE's InteractionLoop adds nothing): the engine sums each
+    body's bond loads in bond order whatever the thread split, so 1 and 2 threads give the same
+    bits, breakage included."""
+    data = breaking_cluster_data()
+    data["simulation"]["contacts"] = "off"
+    scene = scene_from_dict(data)
+    one, two = yade_engine.run(scene, threads=1), yade_engine.run(scene, threads=2)
+    assert (one["yade_threads"], two["yade_threads"]) == (1, 2)
+    assert sum(not b["intact"] for b in one["bonds"]) > 10
+    for key in ("pos", "velocity", "angular_velocity", "force", "moment"):
+        assert _array(one, "particles", key).tolist() == _array(two, "particles", key).tolist(), key
+    assert _array(one, "bonds", "force_local").tolist() == _array(two, "bonds", "force_local").tolist()
+    assert _same_bond_records(one, two)
 
 
 def test_truncated_strengths_match_reference():
@@ -294,7 +337,7 @@ def test_output_files_have_the_reference_layout(tmp_path):
     yade_engine.run(scene, out=tmp_path / "yade")
     ref = json.loads((tmp_path / "ref" / "summary.json").read_text())
     yade = json.loads((tmp_path / "yade" / "summary.json").read_text())
-    assert set(yade) - set(ref) == {"yade_engines", "yade_threads"} and set(ref) <= set(yade)
+    assert set(yade) - set(ref) == {"yade_engines", "yade_threads", "yade_route"} and set(ref) <= set(yade)
     assert set(yade["particles"][0]) == set(ref["particles"][0])
     assert set(yade["bonds"][0]) == set(ref["bonds"][0])
     assert set(yade["energy"]) == set(ref["energy"])

@@ -113,10 +113,10 @@ const std::vector<PropertyDeclaration>& TimoshenkoBeamBond::contactProperties() 
         {"force_local", 12, "N,N*m", 0.0},
         {"length0", 1, "m", 0.0},
         {"stiffness", 6, "N/m,N/m,N,N*m,N*m,N*m", 0.0},
+        {"failure", 1, "-", 0.0},
         {"section", 4, "m,m^2,m^4,m^4", 0.0},
         {"strength", 3, "Pa", 0.0},
         {"overlap0", 1, "m", 0.0},
-        {"failure", 1, "-", 0.0},
         {"stress", 3, "Pa", 0.0},
     };
     return props;
@@ -180,19 +180,17 @@ void TimoshenkoBeamBond::initialiseBond(const ElementData& a_in, const ElementDa
 namespace {
 
 // Step 2, rule carried: smallest rotation e1 -> n (Rodrigues), twist by the mean spin, re-orthonormalise.
+// Arithmetic regrouped for the hot loop, mathematically identical to docs/bond-algorithm.md step 2:
+// the twist is applied before the transport (Rodrigues is linear: R(ct e2 + st e3) = ct R e2 + st R e3),
+// and e2, a unit vector to round-off, is normalised by one Newton step of 1/sqrt (error O(eps^2)).
 inline void carryFrame(double Q[9], const Vec3& n, const double* wa, const double* wb, double dt) noexcept {
-    const Vec3 e1{Q[0], Q[1], Q[2]}, e2{Q[3], Q[4], Q[5]}, e3{Q[6], Q[7], Q[8]};
+    const Vec3 e1{Q[0], Q[1], Q[2]};
     const double c = dot(e1, n);
     if (!(1.0 + c > 1e-12)) {  // cannot happen (a bond never turns by pi in one step): rebuild
         initialFrame(n, Q);
         return;
     }
-    const Vec3 s = cross(e1, n);
-    const double inv1c = 1.0 / (1.0 + c);
-    auto rotate = [&](const Vec3& v) { return add(add(scale(v, c), cross(s, v)), scale(s, dot(s, v) * inv1c)); };
-    const Vec3 e2p = rotate(e2), e3p = rotate(e3);
-    const Vec3 wsum{wa[0] + wb[0], wa[1] + wb[1], wa[2] + wb[2]};
-    const double tau = dt * dot(wsum, n) / 2.0;
+    const double tau = dt * (n[0] * (wa[0] + wb[0]) + n[1] * (wa[1] + wb[1]) + n[2] * (wa[2] + wb[2])) / 2.0;
     double ct, st;
     if (std::abs(tau) < 1e-4) {  // Taylor: the dropped terms tau^4/24, tau^5/120 are below round-off here
         const double t2 = tau * tau;
@@ -202,14 +200,20 @@ inline void carryFrame(double Q[9], const Vec3& n, const double* wa, const doubl
         ct = std::cos(tau);
         st = std::sin(tau);
     }
-    const Vec3 e2pp = add(scale(e2p, ct), scale(e3p, st));
-    Vec3 e2n = sub(e2pp, scale(n, dot(e2pp, n)));
-    e2n = scale(e2n, 1.0 / norm(e2n));
-    const Vec3 e3n = cross(n, e2n);
+    const Vec3 v{ct * Q[3] + st * Q[6], ct * Q[4] + st * Q[7], ct * Q[5] + st * Q[8]};  // twisted e2, old frame
+    const Vec3 s = cross(e1, n);
+    const double sv = dot(s, v) / (1.0 + c);
+    const Vec3 sxv = cross(s, v);
+    Vec3 e2{c * v[0] + sxv[0] + s[0] * sv, c * v[1] + sxv[1] + s[1] * sv, c * v[2] + sxv[2] + s[2] * sv};
+    const double en = dot(e2, n);
+    for (int i = 0; i < 3; ++i) e2[i] -= en * n[i];
+    const double g = 1.5 - 0.5 * dot(e2, e2);  // 1/|e2| to O(eps^2): |e2| = 1 + O(1e-16)
+    for (int i = 0; i < 3; ++i) e2[i] *= g;
+    const Vec3 e3 = cross(n, e2);
     for (int i = 0; i < 3; ++i) {
         Q[i] = n[i];
-        Q[3 + i] = e2n[i];
-        Q[6 + i] = e3n[i];
+        Q[3 + i] = e2[i];
+        Q[6 + i] = e3[i];
     }
 }
 
@@ -225,16 +229,17 @@ inline void minusToGlobal(const double Q[9], const double* f, double* out) noexc
     out[2] = -(Q[2] * f[0] + Q[5] * f[1] + Q[8] * f[2]);
 }
 
-// dF = K du with the sparse 12x12 of eq 3 (tbbm-equations.md), added to the totals (eq 24).
-inline void addStiffnessIncrement(const double K[6], const double du[12], double F[12]) noexcept {
+// dF = K du with the sparse 12x12 of eq 3 (tbbm-equations.md), added to the totals (eq 24). The
+// translations enter only as u_a - u_b, so the host passes that difference: du = [u_a - u_b, t_a, t_b].
+inline void addStiffnessIncrement(const double K[6], const double du[9], double F[12]) noexcept {
     const double K1 = K[0], K2 = K[1], K3 = K[2], K4 = K[3], K5 = K[4], K6 = K[5];
-    const double *ua = du, *ta = du + 3, *ub = du + 6, *tb = du + 9;
-    const double fx = K1 * (ua[0] - ub[0]);
-    const double fy = K2 * (ua[1] - ub[1]) + K3 * (ta[2] + tb[2]);
-    const double fz = K2 * (ua[2] - ub[2]) - K3 * (ta[1] + tb[1]);
+    const double *u = du, *ta = du + 3, *tb = du + 6;
+    const double fx = K1 * u[0];
+    const double fy = K2 * u[1] + K3 * (ta[2] + tb[2]);
+    const double fz = K2 * u[2] - K3 * (ta[1] + tb[1]);
     const double mx = K4 * (ta[0] - tb[0]);
-    const double cy = K3 * (ub[2] - ua[2]);  // shear-bending coupling, plane x-z
-    const double cz = K3 * (ua[1] - ub[1]);  // shear-bending coupling, plane x-y
+    const double cy = -K3 * u[2];  // shear-bending coupling, plane x-z
+    const double cz = K3 * u[1];   // shear-bending coupling, plane x-y
     F[0] += fx;  F[1] += fy;  F[2] += fz;
     F[3] += mx;
     F[4] += cy + K5 * ta[1] + K6 * tb[1];
@@ -262,22 +267,15 @@ inline int failureMode(const BondStresses& st, const double* S) noexcept {
     return mode;
 }
 
-// Steps 1-6 of one bond in canonical order (a = smaller id): the one place the step is written,
-// for calculateForce and calculateForces alike. Returns -1 for a bond that is broken or was never
-// initialised (loads zero), 0 for an intact bond (loads written), the failure mode if it fails now
-// (loads zero, stresses of the step stored).
-inline int stepBond(const double* xa, const double* va, const double* wa, const double* xb, const double* vb,
-                    const double* wb, double dt, FrameRule rule, bool breakable, double* props,
-                    BondLoads& out) noexcept {
-    if (props[TimoshenkoBeamBond::kFailure] != NotFailed || !(props[TimoshenkoBeamBond::kLength0] > 0)) {
-        out = BondLoads{};
-        return -1;
-    }
-    double* Q = props + TimoshenkoBeamBond::kFrame;
-    double* F = props + TimoshenkoBeamBond::kForceLocal;
-    const double* K = props + TimoshenkoBeamBond::kStiffness;
+// A bond that is broken or was never initialised takes no part in a step.
+inline bool active(const double* props) noexcept {
+    return props[TimoshenkoBeamBond::kFailure] == NotFailed && props[TimoshenkoBeamBond::kLength0] > 0;
+}
 
-    // Steps 1-2: new axis and frame.
+// Steps 1-2: new axis and frame.
+inline void updateAxisAndFrame(const double* xa, const double* wa, const double* xb, const double* wb, double dt,
+                               FrameRule rule, double* props) noexcept {
+    double* Q = props + TimoshenkoBeamBond::kFrame;
     const Vec3 d{xb[0] - xa[0], xb[1] - xa[1], xb[2] - xa[2]};
     const double len = norm(d);
     const Vec3 n = len > 0 ? scale(d, 1.0 / len) : Vec3{Q[0], Q[1], Q[2]};
@@ -285,13 +283,22 @@ inline int stepBond(const double* xa, const double* va, const double* wa, const 
         carryFrame(Q, n, wa, wb, dt);
     else
         initialFrame(n, Q);  // eqs 21-23 every step
+}
 
-    // Step 3: local increments in the new frame (eqs 15-16).
-    double du[12];
-    toLocal(Q, va, dt, du);
+// Steps 3-6 in the frame of steps 1-2. Returns 0 for an intact bond (loads written), the failure
+// mode if it fails now (loads zero, stresses of the step stored).
+inline int loadBond(const double* va, const double* wa, const double* vb, const double* wb, double dt,
+                    bool breakable, double* props, BondLoads& out) noexcept {
+    const double* Q = props + TimoshenkoBeamBond::kFrame;
+    double* F = props + TimoshenkoBeamBond::kForceLocal;
+    const double* K = props + TimoshenkoBeamBond::kStiffness;
+
+    // Step 3: local increments in the new frame (eqs 15-16); the translations as Q (v_a - v_b) dt.
+    double du[9];
+    const double dv[3] = {va[0] - vb[0], va[1] - vb[1], va[2] - vb[2]};
+    toLocal(Q, dv, dt, du);
     toLocal(Q, wa, dt, du + 3);
-    toLocal(Q, vb, dt, du + 6);
-    toLocal(Q, wb, dt, du + 9);
+    toLocal(Q, wb, dt, du + 6);
 
     // Step 4: dF = K du, F <- F + dF (eqs 3, 24).
     addStiffnessIncrement(K, du, F);
@@ -315,6 +322,19 @@ inline int stepBond(const double* xa, const double* va, const double* wa, const 
     minusToGlobal(Q, F + 3, out.torque_a);
     minusToGlobal(Q, F + 9, out.torque_b);
     return 0;
+}
+
+// Steps 1-6 of one bond in canonical order (a = smaller id). Returns -1 for a bond that takes no
+// part (loads zero), else as loadBond.
+inline int stepBond(const double* xa, const double* va, const double* wa, const double* xb, const double* vb,
+                    const double* wb, double dt, FrameRule rule, bool breakable, double* props,
+                    BondLoads& out) noexcept {
+    if (!active(props)) {
+        out = BondLoads{};
+        return -1;
+    }
+    updateAxisAndFrame(xa, wa, xb, wb, dt, rule, props);
+    return loadBond(va, wa, vb, wb, dt, breakable, props, out);
 }
 
 }  // namespace
@@ -372,17 +392,37 @@ ContactResult TimoshenkoBeamBond::calculateForce(const ElementData& a_in, const 
 
 std::size_t TimoshenkoBeamBond::calculateForces(const BodyState* bodies, const BondList& list, std::size_t begin,
                                                 std::size_t end, double dt, std::vector<std::size_t>* failed) const {
+    // Blocks of bonds, each step run over the whole block before the next: one bond's steps form a
+    // long dependency chain (square root, divisions), and the bonds of a block are independent,
+    // so the processor overlaps them. Per bond, the arithmetic is stepBond's.
+    constexpr std::size_t kBlock = 8;
     std::size_t n_failed = 0;
     const FrameRule rule = p_.frame_rule;
     const bool breakable = breakable_;
-    for (std::size_t k = begin; k < end; ++k) {
-        const BodyState& a = bodies[list.end_a[k]];
-        const BodyState& b = bodies[list.end_b[k]];
-        const int res = stepBond(a.position, a.velocity, a.angular_velocity, b.position, b.velocity,
-                                 b.angular_velocity, dt, rule, breakable, list.props + k * kPropertySize, list.loads[k]);
-        if (res > 0) {
-            ++n_failed;
-            if (failed) failed->push_back(k);
+    for (std::size_t k0 = begin; k0 < end; k0 += kBlock) {
+        const std::size_t k1 = std::min(end, k0 + kBlock);
+        bool live[kBlock];
+        for (std::size_t k = k0; k < k1; ++k) {
+            double* props = list.props + k * kPropertySize;
+            live[k - k0] = active(props);
+            if (!live[k - k0]) {
+                list.loads[k] = BondLoads{};
+                continue;
+            }
+            const BodyState& a = bodies[list.end_a[k]];
+            const BodyState& b = bodies[list.end_b[k]];
+            updateAxisAndFrame(a.position, a.angular_velocity, b.position, b.angular_velocity, dt, rule, props);
+        }
+        for (std::size_t k = k0; k < k1; ++k) {
+            if (!live[k - k0]) continue;
+            const BodyState& a = bodies[list.end_a[k]];
+            const BodyState& b = bodies[list.end_b[k]];
+            const int res = loadBond(a.velocity, a.angular_velocity, b.velocity, b.angular_velocity, dt, breakable,
+                                     list.props + k * kPropertySize, list.loads[k]);
+            if (res > 0) {
+                ++n_failed;
+                if (failed) failed->push_back(k);
+            }
         }
     }
     return n_failed;

@@ -16,12 +16,12 @@ with status "diverged", exit status 4.
 Scene -> YADE (body id = particle index):
   particle        utils.sphere(pos, radius) with state.mass, state.inertia = (I, I, I),
                   blockedDOFs, vel, angVel; one TimoshenkoBondMat for all
-  bonds           utils.createInteraction(i, j) for exactly the harness's pairs before the first
-                  step (the Ip2 bonds them), then ip2.setBonds = False; the material's
-                  contactRadiusMultiplier is raised to cover every given pair (it only decides
-                  whether the Ip2 bonds a pair)
-  contacts        InsertionSortCollider([Bo1_Sphere_Aabb]) only when contacts are active;
-                  otherwise no collider and law.contacts = False (broken bonds apply nothing)
+  bonds           route 'engine' (default; JOB.json "route"): TbbmBondEngine.createBonds(pairs) for
+                  exactly the harness's pairs; route 'law2': utils.createInteraction(i, j) before the
+                  first step (the Ip2 bonds them), then ip2.setBonds = False, the material's
+                  contactRadiusMultiplier raised to cover every given pair
+  contacts        InsertionSortCollider([Bo1_Sphere_Aabb]) and (engine route) the InteractionLoop only
+                  when contacts are active; otherwise no collider and no force after breakage
   external loads  O.forces.setPermF / setPermT until load_until (reapplied after O.load)
   damping         NewtonIntegrator(damping=alpha), set to 0 before the first step with
                   t = k dt >= damping_until; gravity = g with dampGravity=False (not damped)
@@ -143,6 +143,12 @@ for k in range(n):
 	b.state.angVel = Vector3(*angvel0[k])
 
 # ------------------------------------------------------------------ engines
+# route 'engine' (default): every bond in one TbbmBondEngine (flat array, one OpenMP pass); the
+# collider and the InteractionLoop exist only when contacts are active, and see only pairs without an
+# intact bond. route 'law2': every bond an interaction of Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam.
+route = str(job.get('route', 'engine'))
+if route not in ('engine', 'law2'):
+	fail("job route = %r: must be 'engine' or 'law2'" % route, status=2)
 ip2 = Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys(label='ip2')
 law = Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam(label='law', contacts=bool(effects['contacts']))
 alpha = float(sim['damping']) if effects['damping'] else 0.0
@@ -152,13 +158,27 @@ newton = NewtonIntegrator(damping=alpha if damping_off_iter != 0 else 0.0, gravi
 engines = [ForceResetter()]
 if effects['contacts']:
 	engines.append(InsertionSortCollider([Bo1_Sphere_Aabb()]))
-engines += [InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [ip2], [law]), newton]
+bond_engine = None
+if route == 'engine':
+	bond_engine = TbbmBondEngine(contacts=bool(effects['contacts']), label='bonds')
+	engines.append(bond_engine)
+	if effects['contacts']:
+		engines.append(InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [ip2], [law]))
+else:
+	engines.append(InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [ip2], [law]))
+engines.append(newton)
 O.engines = engines
 O.dt = dt
-for (i, j) in pairs:
-	utils.createInteraction(i, j)
-ip2.setBonds = False  # the collider's first pairs are contacts, never bonds
-made = sum(1 for I in O.interactions if I.isReal and I.phys.isBonded)
+if route == 'engine':
+	try:
+		made = bond_engine.createBonds(pairs)
+	except ValueError as err:
+		fail('parameter rejected by the plugin: %s' % err)
+else:
+	for (i, j) in pairs:
+		utils.createInteraction(i, j)
+	ip2.setBonds = False  # the collider's first pairs are contacts, never bonds
+	made = sum(1 for I in O.interactions if I.isReal and I.phys.isBonded)
 if made != len(pairs):
 	fail('%d of %d bonds were created' % (made, len(pairs)))
 
@@ -216,26 +236,51 @@ def bodies_state():
 	return p, v, w, q
 
 
+_MODE_NAMES = {0: 'none', 1: 'tensile', 2: 'compressive', 3: 'shear'}
+
+
+def bond_table():
+	"""Every bond of the harness, in the order of bond_ids, as arrays (either route)."""
+	if bond_engine is not None:
+		a = bond_engine.arrays()
+		order = [bond_engine.index(i, j) for (i, j) in bond_ids]
+		t = {k: v[order] for k, v in a.items()}
+		t['mode'] = [_MODE_NAMES[int(m)] for m in t['failureMode']]
+		return t
+	ph = [O.interactions[i, j].phys for (i, j) in bond_ids]
+	return {'intact': np.array([bool(p.intact) for p in ph], dtype=bool),
+	        'energy': np.array([float(p.bondEnergy) if p.intact else 0.0 for p in ph]),
+	        'localForces': np.array([tuple(p.localForces) for p in ph], dtype=float).reshape(-1, 12),
+	        'stiffness': np.array([tuple(p.stiffness) for p in ph], dtype=float).reshape(-1, 6),
+	        'mode': [p.failureModeName for p in ph], 'failureIter': np.array([p.failureIter for p in ph]),
+	        'failurePosition': np.array([tuple(p.failurePosition) for p in ph], dtype=float).reshape(-1, 3),
+	        'stresses': np.array([(p.sigmaT, p.sigmaC, p.tau) for p in ph], dtype=float).reshape(-1, 3),
+	        'strengths': np.array([(p.tensileStrength, p.compressiveStrength, p.shearStrength) for p in ph], dtype=float).reshape(-1, 3),
+	        'length0': np.array([p.length0 for p in ph], dtype=float)}
+
+
 def interactions_scan():
 	"""Bond energy, contact energy, force scale (sum, count) and newly broken bonds' energy."""
-	u_bond = u_contact = scale_sum = 0.0
-	scale_count = broken = 0
+	u_contact = scale_sum = 0.0
+	scale_count = 0
+	bonds = bond_table()
+	intact = bonds['intact']
+	u_bond = float(np.sum(bonds['energy'][intact]))
+	F = bonds['localForces']
+	scale_sum += float(np.sum(np.sqrt(np.sum(F[intact, 0:3]**2, axis=1))))
+	scale_count += int(np.sum(intact))
+	broken = int(np.sum(~intact))
+	for k in np.flatnonzero(~intact):
+		key = bond_ids[k]
+		if key not in state['broken_seen']:
+			state['broken_seen'].add(key)
+			state['break_energy'] += bond_energy_of(F[k], bonds['stiffness'][k])
 	for I in O.interactions:
 		if not I.isReal:
 			continue
 		ph = I.phys
-		if ph.isBonded and ph.intact:
-			u_bond += ph.bondEnergy
-			F = ph.localForces
-			scale_sum += math.sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2])
-			scale_count += 1
+		if ph.heldByEngine or (ph.isBonded and ph.intact):
 			continue
-		if ph.isBonded:
-			broken += 1
-			key = (I.id1, I.id2)
-			if key not in state['broken_seen']:
-				state['broken_seen'].add(key)
-				state['break_energy'] += bond_energy_of(ph.localForces, ph.stiffness)
 		if ph.inContact:
 			i, j = I.id1, I.id2
 			r_star = radius[i] * radius[j] / (radius[i] + radius[j])
@@ -358,6 +403,8 @@ try:
 			O.save(saved)
 			O.load(saved)
 			newton = [e for e in O.engines if isinstance(e, NewtonIntegrator)][0]
+			if bond_engine is not None:
+				bond_engine = [e for e in O.engines if isinstance(e, TbbmBondEngine)][0]
 			apply_loads(it)  # the force container (permanent forces) is not saved
 except FloatingPointError as err:
 	series.close()
@@ -376,16 +423,15 @@ for k in range(n):
 	particles.append({'pos': p[k].tolist(), 'rotation': rot[k].tolist(), 'velocity': v[k].tolist(), 'angular_velocity': w[k].tolist(),
 	                  'force': list(O.forces.f(k)), 'moment': list(O.forces.t(k))})
 bonds = []
-for (a, b) in bond_ids:
-	ph = O.interactions[a, b].phys
-	mode = ph.failureModeName
-	intact = bool(ph.intact)
-	bonds.append({'i': a, 'j': b, 'intact': intact, 'failure': None if intact else mode,
-	              'failure_time': None if intact else ph.failureIter * dt,
-	              'failure_pos': None if intact else list(ph.failurePosition),
-	              'force_local': list(ph.localForces), 'stress': [ph.sigmaT, ph.sigmaC, ph.tau],
-	              'strength': [ph.tensileStrength, ph.compressiveStrength, ph.shearStrength],
-	              'energy': float(ph.bondEnergy) if intact else 0.0, 'length0': float(ph.length0)})
+table = bond_table()
+for k, (a, b) in enumerate(bond_ids):
+	intact = bool(table['intact'][k])
+	bonds.append({'i': a, 'j': b, 'intact': intact, 'failure': None if intact else table['mode'][k],
+	              'failure_time': None if intact else int(table['failureIter'][k]) * dt,
+	              'failure_pos': None if intact else [float(x) for x in table['failurePosition'][k]],
+	              'force_local': [float(x) for x in table['localForces'][k]], 'stress': [float(x) for x in table['stresses'][k]],
+	              'strength': [float(x) for x in table['strengths'][k]],
+	              'energy': float(table['energy'][k]) if intact else 0.0, 'length0': float(table['length0'][k])})
 
 
 def class_names(engs):
@@ -416,6 +462,7 @@ summary = {
         'energy': {'kinetic': series.rows[-1][2], 'bond': series.rows[-1][3], 'contact': series.rows[-1][4],
                    'dissipated': series.rows[-1][5], 'external_work': series.rows[-1][6]},
         'yade_engines': class_names(O.engines),
+        'yade_route': route,
         'yade_threads': int(O.numThreads),
 }
 write_summary(Path(outdir) / 'summary.json', summary)

@@ -271,10 +271,12 @@ def bondedAssembly(positions, radii, material, damping=0.0, gravity=(0, 0, 0), s
 	engine = None
 	if route == 'engine':
 		engine = _w.TbbmBondEngine(contacts=bool(contacts))
-		engines = [_w.ForceResetter()]
+		# only what the run calls for: without contacts no collider and no InteractionLoop at all
 		if contacts:
-			engines.append(_w.InsertionSortCollider([_w.Bo1_Sphere_Aabb()]))
-		engines += [engine, _w.InteractionLoop([_w.Ig2_Sphere_Sphere_TbbmGeom()], [ip2], [law]), newton]
+			engines = [_w.ForceResetter(), _w.InsertionSortCollider([_w.Bo1_Sphere_Aabb()]), engine,
+			           _w.InteractionLoop([_w.Ig2_Sphere_Sphere_TbbmGeom()], [ip2], [law]), newton]
+		else:
+			engines = [_w.ForceResetter(), engine, newton]
 		O.engines = engines + list(extraEngines)
 		nbonds = engine.bondInRange()
 	else:

@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <ctime>
 #include <iostream>
 #include <limits>
 #include <stdexcept>
@@ -46,6 +47,14 @@ namespace {
 		return omp_get_num_threads();
 #else
 		return 1;
+#endif
+	}
+	double wallClock()
+	{
+#ifdef YADE_OPENMP
+		return omp_get_wtime();
+#else
+		return double(std::clock()) / CLOCKS_PER_SEC;
 #endif
 	}
 	int maxThreads()
@@ -234,6 +243,7 @@ long TbbmBondEngine::pyBondInRange()
 		const Body&              bi = *bodies[i];
 		const auto               c  = cellOf(bi.state->pos);
 		const tbbm::ElementData  ei = element(bi, static_cast<const Sphere*>(bi.shape.get())->radius);
+		const auto               model = static_cast<const TimoshenkoBondMat*>(bi.material.get())->bondModel();
 		for (long dx = -1; dx <= 1; ++dx)
 			for (long dy = -1; dy <= 1; ++dy)
 				for (long dz = -1; dz <= 1; ++dz) {
@@ -243,16 +253,18 @@ long TbbmBondEngine::pyBondInRange()
 						if (j <= i) continue;
 						const Body& bj = *bodies[j];
 						// the material of the smaller id decides (as the Ip2): i < j
-						const auto* m = static_cast<const TimoshenkoBondMat*>(bi.material.get());
-						if (m->bondModel()->withinBondingRange(ei, element(bj, static_cast<const Sphere*>(bj.shape.get())->radius)))
+						if (model->withinBondingRange(ei, element(bj, static_cast<const Sphere*>(bj.shape.get())->radius)))
 							found.emplace_back(i, j);
 					}
 				}
 	}
 	std::sort(found.begin(), found.end());
+	// pairs bonded before are kept as they are (looked up in the incidence of the bonds before this call)
+	const std::size_t before = size();
+	if (before) ensureRuntime();
 	long made = 0;
 	for (const auto& pr : found) {
-		if (indexOf(pr.first, pr.second) >= 0) continue; // bonded before: kept as it is
+		if (before && rt.incidence.find(std::int32_t(pr.first), std::int32_t(pr.second), rt.endA.data(), rt.endB.data()) >= 0) continue;
 		appendBond(*bodies[pr.first], *bodies[pr.second]);
 		++made;
 	}
@@ -278,16 +290,10 @@ void TbbmBondEngine::postLoad(TbbmBondEngine&)
 void TbbmBondEngine::buildModel()
 {
 	// The kernel reads only the frame rule and whether any strength is finite; stiffness and
-	// strengths are per bond. All materials of the bonds must share the frame rule.
-	std::vector<const TimoshenkoBondMat*> mats;
-	for (std::size_t k = 0; k < size(); ++k) {
-		const auto& b = (*scene->bodies)[id1[k]];
-		if (!b) continue;
-		const auto* m = dynamic_cast<const TimoshenkoBondMat*>(b->material.get());
-		if (m && (mats.empty() || mats.back() != m) && std::find(mats.begin(), mats.end(), m) == mats.end()) mats.push_back(m);
-	}
+	// strengths are per bond. All materials of the bonds must share the frame rule. Called every
+	// step (a material attribute may change): one model look-up per material.
 	rt.model.reset();
-	for (const auto* m : mats) {
+	for (const auto* m : rt.materials) {
 		auto model = m->bondModel();
 		if (rt.model && model->parameters().frame_rule != rt.model->parameters().frame_rule)
 			refuse("bonds: their materials differ in TimoshenkoBondMat.frameRule (one rule per engine)");
@@ -309,6 +315,13 @@ void TbbmBondEngine::ensureRuntime()
 	rt.force.assign(3 * nBodies, 0.0);
 	rt.torque.assign(3 * nBodies, 0.0);
 	rt.nBodies = nBodies;
+	rt.materials.clear();
+	for (std::size_t k = 0; k < n; ++k) {
+		const auto& b = (*scene->bodies)[id1[k]];
+		const auto* m = b ? dynamic_cast<const TimoshenkoBondMat*>(b->material.get()) : nullptr;
+		if (m && (rt.materials.empty() || rt.materials.back() != m) && std::find(rt.materials.begin(), rt.materials.end(), m) == rt.materials.end())
+			rt.materials.push_back(m);
+	}
 	if (n) buildModel();
 	rt.ready = true;
 }
@@ -410,6 +423,8 @@ void TbbmBondEngine::action()
 		return;
 	}
 	if (fresh) checkEngineOrder();
+	const double t0 = wallClock();
+	double       t1 = t0, t2 = t0;
 	eraseIntactBondInteractions(fresh || lastScanIter < 0);
 	if (!pendingContacts.empty()) startContacts();
 
@@ -448,29 +463,58 @@ void TbbmBondEngine::action()
 #ifdef YADE_OPENMP
 #pragma omp barrier
 #endif
+		if (t == 0) t1 = wallClock();
 		auto& failed = rt.failedPerThread[std::size_t(t)];
 		failed.clear();
 		rt.model->calculateForces(rt.bodies.data(), list, n * std::size_t(t) / std::size_t(T), n * std::size_t(t + 1) / std::size_t(T), dt, &failed);
 #ifdef YADE_OPENMP
 #pragma omp barrier
 #endif
+		if (t == 0) t2 = wallClock();
 		// each body's loads summed in increasing bond index: independent of T
 		rt.incidence.sumLoads(rt.loads.data(), std::size_t(b0), std::size_t(b1), rt.force.data(), rt.torque.data());
-		if (applyForces)
-			for (long i = b0; i < b1; ++i) {
-				if (rt.incidence.degree(std::size_t(i)) == 0) continue;
-				const double* f = &rt.force[3 * std::size_t(i)];
-				const double* m = &rt.torque[3 * std::size_t(i)];
-				scene->forces.addForce(Body::id_t(i), Vector3r(f[0], f[1], f[2]));
-				scene->forces.addTorque(Body::id_t(i), Vector3r(m[0], m[1], m[2]));
-			}
 	}
+	// added by one thread: ForceContainer::addForce writes a shared flag on every call, so calls from
+	// several threads fight over its cache line (measured: slower on 2 threads than on 1)
+	if (applyForces)
+		for (long i = 0; i < nb; ++i) {
+			if (rt.incidence.degree(std::size_t(i)) == 0) continue;
+			const double* f = &rt.force[3 * std::size_t(i)];
+			const double* m = &rt.torque[3 * std::size_t(i)];
+			scene->forces.addForce(Body::id_t(i), Vector3r(f[0], f[1], f[2]));
+			scene->forces.addTorque(Body::id_t(i), Vector3r(m[0], m[1], m[2]));
+		}
+	const double t3 = wallClock();
 	if (vanished) {
 		std::cerr << "TbbmBondEngine: a bonded body was erased -- stopping the simulation" << std::endl;
 		scene->stopAtIter = scene->iter + 1;
 	}
 	for (int t = 0; t < int(rt.failedPerThread.size()); ++t) // thread t holds bonds below those of t+1: increasing order
 		if (!rt.failedPerThread[std::size_t(t)].empty()) recordFailures(rt.failedPerThread[std::size_t(t)]);
+	const double t4 = wallClock();
+	phaseSeconds[0] += t1 - t0; // gather (with the scan of new interactions)
+	phaseSeconds[1] += t2 - t1;
+	phaseSeconds[2] += t3 - t2;
+	phaseSeconds[3] += t4 - t3;
+	++timedSteps;
+}
+
+boost::python::dict TbbmBondEngine::pyTiming() const
+{
+	boost::python::dict d;
+	d["gather"]      = phaseSeconds[0];
+	d["bonds"]       = phaseSeconds[1];
+	d["sum"]         = phaseSeconds[2];
+	d["bookkeeping"] = phaseSeconds[3];
+	d["steps"]       = timedSteps;
+	return d;
+}
+
+void TbbmBondEngine::pyResetTiming()
+{
+	for (double& x : phaseSeconds)
+		x = 0;
+	timedSteps = 0;
 }
 
 // ================================================================ Python

@@ -23,6 +23,7 @@ class TbbmBondEngine : public GlobalEngine {
 	// Not saved: rebuilt from the saved arrays on the first step after creation or O.load.
 	struct Runtime {
 		std::shared_ptr<const tbbm::TimoshenkoBeamBond> model; // frame rule and breakage check of every bond
+		std::vector<const TimoshenkoBondMat*>           materials; // of the bonds' smaller-id bodies
 		std::vector<std::int32_t>                       endA, endB;
 		std::vector<tbbm::BondLoads>                    loads;
 		std::vector<tbbm::BodyState>                    bodies;
@@ -33,6 +34,11 @@ class TbbmBondEngine : public GlobalEngine {
 		bool                                            ready   = false;
 	};
 	Runtime rt;
+	// Wall seconds spent in the phases of action() since the last resetTiming(): gather, bonds
+	// (kernel), sum (loads summed and added to the force container), bookkeeping (failures,
+	// interactions); and the number of steps.
+	double phaseSeconds[4] = { 0, 0, 0, 0 };
+	long   timedSteps      = 0;
 	long    lastScanIter = -1; // interactions born after this iteration have been checked against the bonds
 
 	void                     ensureRuntime();
@@ -71,6 +77,8 @@ public:
 	long                 pyNBonds() const { return long(size()); }
 	long                 pyNBroken() const { return long(size()) - pyNIntact(); }
 	boost::python::dict  pyMemory() const;
+	boost::python::dict  pyTiming() const;
+	void                 pyResetTiming();
 	virtual ~TbbmBondEngine() {};
 
 	// clang-format off
@@ -119,6 +127,8 @@ public:
 		     "failureTime [s], failureIter, failurePosition (n,3) [m], localForces (n,12) [N, N m], stresses (n,3) [Pa], strengths (n,3) [Pa], "
 		     "energy [J] (0 once broken), length0 [m], radius [m], overlap0 [m], stiffness (n,6), frame (n,9).")
 		.def("bondEnergy", &TbbmBondEngine::pyBondEnergy, "Elastic energy of the intact bonds [J] (from their end forces, summed in bond order).")
+		.def("timing", &TbbmBondEngine::pyTiming, "Wall seconds spent by this engine since resetTiming(), by phase: gather (body states), bonds (the core's kernel), sum (each body's loads summed and added to the force container), bookkeeping (failures, interactions), and steps.")
+		.def("resetTiming", &TbbmBondEngine::pyResetTiming, "Zero the counters of timing().")
 		.def("memory", &TbbmBondEngine::pyMemory, "Bytes per bond: saved state (properties and ids), step buffers (loads, incidence), body buffers per bond.")
 		.add_property("nBonds", &TbbmBondEngine::pyNBonds, "Number of bonds created (intact or broken) [-].")
 		.add_property("nIntact", &TbbmBondEngine::pyNIntact, "Number of intact bonds [-].")

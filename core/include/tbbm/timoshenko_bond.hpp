@@ -128,15 +128,17 @@ private:
 
 class TimoshenkoBeamBond {
 public:
-    // Fixed property layout (offsets into the host's per-bond array).
+    // Fixed property layout (offsets into the host's per-bond array). What a step of an
+    // unbreakable bond reads and writes (frame, forces, L0, K, failure) comes first: 29 doubles,
+    // four cache lines of the 40.
     static constexpr int kFrame = 0;        // 9: rows e1, e2, e3 of Q
     static constexpr int kForceLocal = 9;   // 12: F_a M_a F_b M_b, local, on the bond ends
     static constexpr int kLength0 = 21;     // 1
     static constexpr int kStiffness = 22;   // 6: K1..K6
-    static constexpr int kSection = 28;     // 4: r, A, I, J
-    static constexpr int kStrength = 32;    // 3: tensile, compressive, shear
-    static constexpr int kOverlap0 = 35;    // 1
-    static constexpr int kFailure = 36;     // 1: FailureMode
+    static constexpr int kFailure = 28;     // 1: FailureMode
+    static constexpr int kSection = 29;     // 4: r, A, I, J
+    static constexpr int kStrength = 33;    // 3: tensile, compressive, shear
+    static constexpr int kOverlap0 = 36;    // 1
     static constexpr int kStress = 37;      // 3: sigma_T, sigma_C, tau of the last step
     static constexpr int kPropertySize = 40;
 
