@@ -225,7 +225,7 @@ if ENGINE_ROUTE:
 	bond_engine = TbbmBondEngine(label="bonds")
 	O.engines = [
 	        ForceResetter(),
-	        InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()], label="collider"),
+	        InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()], verletDist=-0.1, label="collider"),
 	        bond_engine,
 	        InteractionLoop([SPHERE_IG2(), Ig2_Wall_Sphere_ScGeom(hertzian=True)], [ip2, ip2m],
 	                        [law, Law2_ScGeom_MindlinPhys_Mindlin(includeMoment=False)]),
@@ -238,7 +238,8 @@ else:
 	bond_engine = None
 	O.engines = [
 	        ForceResetter(),
-	        InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=P["eta"], label="bo1"), Bo1_Wall_Aabb()], label="collider"),
+	        InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=P["eta"], label="bo1"), Bo1_Wall_Aabb()], verletDist=-0.1,
+	                              label="collider"),
 	        InteractionLoop([SPHERE_IG2(interactionDetectionFactor=P["eta"], label="ig2"),
 	                         Ig2_Wall_Sphere_ScGeom(hertzian=True)], [ip2, ip2m],
 	                        [law, Law2_ScGeom_MindlinPhys_Mindlin(includeMoment=False)]),
@@ -327,12 +328,10 @@ def n_broken():
 
 def collect_broken():
 	"""New broken bonds since the last call."""
-	if ENGINE_ROUTE:
-		a = bond_engine.arrays()
-		for k in np.flatnonzero(~a["intact"]):
+	if ENGINE_ROUTE:  # the engine's failure log from the first bond not seen yet
+		a = bond_engine.failureLog(len(broken_seen))
+		for k in range(len(a["index"])):
 			key = (int(a["id1"][k]), int(a["id2"][k]))
-			if key in broken_seen:
-				continue
 			broken_seen.add(key)
 			m = int(a["failureMode"][k])
 			counts[m] = counts.get(m, 0) + 1
@@ -372,8 +371,15 @@ def platen_forces():
 	return fb, ft
 
 
+def positions(idx):
+	"""Current positions (n,3) of the bodies idx: one C++ call where the plugin has it."""
+	if len(idx) == 0:
+		return np.zeros((0, 3))
+	return np.asarray(TbbmBondEngine.bodyPositions([int(i) for i in idx]))
+
+
 def lateral():
-	p = np.array([O.bodies[int(i)].state.pos for i in slab_ids]) if len(slab_ids) else np.zeros((0, 3))
+	p = positions(slab_ids)
 	if len(p) == 0:
 		return float("nan"), float("nan")
 	rho = np.hypot(p[:, 0] - cx, p[:, 1] - cy)
@@ -444,8 +450,8 @@ def sample():
 		collect_broken()
 	lat, latfit = lateral()
 	if len(g_lo) and len(g_hi):
-		zl = np.mean([O.bodies[int(i)].state.pos[2] for i in g_lo])
-		zh = np.mean([O.bodies[int(i)].state.pos[2] for i in g_hi])
+		zl = float(np.mean(positions(g_lo)[:, 2]))
+		zh = float(np.mean(positions(g_hi)[:, 2]))
 		eg = (gauge0 - (zh - zl)) / gauge0
 	else:
 		eg = float("nan")

@@ -307,10 +307,10 @@ inline int loadBond(const double* va, const double* wa, const double* vb, const 
     // scene skips the two square roots and the checks (hosts get stresses from bondStresses).
     if (breakable) {
         const BondStresses st = bondStresses(props);
-        double* stress = props + TimoshenkoBeamBond::kStress;
-        stress[0] = st.tensile; stress[1] = st.compressive; stress[2] = st.shear;
         const int mode = failureMode(st, props + TimoshenkoBeamBond::kStrength);
         if (mode != NotFailed) {  // no force in the step it fails, nor ever again
+            double* stress = props + TimoshenkoBeamBond::kStress;  // kept: the stresses that broke it
+            stress[0] = st.tensile; stress[1] = st.compressive; stress[2] = st.shear;
             props[TimoshenkoBeamBond::kFailure] = mode;
             out = BondLoads{};
             return mode;
@@ -366,10 +366,11 @@ ContactResult TimoshenkoBeamBond::calculateForce(const ElementData& a_in, const 
                              b.velocity.data(), b.angular_velocity.data(), dt, p_.frame_rule, breakable_, props, loads);
     out.failure = static_cast<int>(props[kFailure]);
     if (res < 0) return out;  // broken for good, or never initialised
-    if (breakable_) {
-        out.sigma_tensile = props[kStress + 0];
-        out.sigma_compressive = props[kStress + 1];
-        out.tau_shear = props[kStress + 2];
+    if (breakable_) {  // from the end forces of this step (those that broke it if it failed)
+        const BondStresses st = bondStresses(props);
+        out.sigma_tensile = st.tensile;
+        out.sigma_compressive = st.compressive;
+        out.tau_shear = st.shear;
     }
     if (res > 0) {
         out.failed_now = true;

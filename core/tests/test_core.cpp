@@ -823,7 +823,8 @@ static void testUnbreakableSkipsStresses() {
     // and bondStresses gives on demand what the breakable step evaluated.
     const BondStresses su = bondStresses(pu.data());
     CHECK(su.tensile == rb.sigma_tensile && su.compressive == rb.sigma_compressive && su.shear == rb.tau_shear);
-    CHECK(pb[TimoshenkoBeamBond::kStress] == rb.sigma_tensile && rb.sigma_tensile > 0);
+    // The stress slots hold only the stresses that broke a bond: an intact breakable bond leaves them 0.
+    CHECK(pb[TimoshenkoBeamBond::kStress] == 0.0 && rb.sigma_tensile > 0);
 }
 
 static void testTimeSteps() {

@@ -281,7 +281,8 @@ long TbbmBondEngine::pyBondInRange()
 void TbbmBondEngine::postLoad(TbbmBondEngine&)
 {
 	const std::size_t n = id1.size();
-	if (id2.size() != n || state.size() != n * P || failureTime.size() != n || failureIter.size() != n || failurePosition.size() != n)
+	if (id2.size() != n || state.size() != n * P || failureTime.size() != n || failureIter.size() != n || failurePosition.size() != n
+	    || failureOrder.size() > n)
 		refuse("state: inconsistent saved arrays (" + std::to_string(n) + " bonds, " + std::to_string(state.size()) + " properties)");
 	rt.ready     = false;
 	lastScanIter = -1;
@@ -383,6 +384,7 @@ void TbbmBondEngine::recordFailures(const std::vector<std::size_t>& failed)
 		failureIter[k]           = int(scene->iter);
 		failurePosition[k]       = Vector3r(
                         (a.position[0] + b.position[0]) / 2, (a.position[1] + b.position[1]) / 2, (a.position[2] + b.position[2]) / 2);
+		failureOrder.push_back(int(k));
 		if (contacts) pendingContacts.push_back(int(k));
 	}
 }
@@ -627,6 +629,51 @@ boost::python::dict TbbmBondEngine::pyArrays() const
 	d["stiffness"]       = column(tbbm::TimoshenkoBeamBond::kStiffness, 6);
 	d["frame"]           = column(tbbm::TimoshenkoBeamBond::kFrame, 9);
 	return d;
+}
+
+boost::python::dict TbbmBondEngine::pyFailureLog(long start) const
+{
+	const std::size_t first = std::size_t(std::max<long>(0, std::min<long>(start, long(failureOrder.size()))));
+	const std::size_t m     = failureOrder.size() - first;
+	std::vector<std::int32_t> index(m), a(m), b(m), mode(m), iter(m);
+	std::vector<double>       t(m), pos(3 * m);
+	for (std::size_t r = 0; r < m; ++r) {
+		const std::size_t k = std::size_t(failureOrder[first + r]);
+		index[r]            = std::int32_t(k);
+		a[r]                = id1[k];
+		b[r]                = id2[k];
+		mode[r]             = std::int32_t(state[k * P + tbbm::TimoshenkoBeamBond::kFailure]);
+		iter[r]             = failureIter[k];
+		t[r]                = double(failureTime[k]);
+		for (int c = 0; c < 3; ++c)
+			pos[3 * r + std::size_t(c)] = double(failurePosition[k][c]);
+	}
+	boost::python::dict d;
+	d["index"]           = numpyArray(index.data(), m, 1, "int32");
+	d["id1"]             = numpyArray(a.data(), m, 1, "int32");
+	d["id2"]             = numpyArray(b.data(), m, 1, "int32");
+	d["failureMode"]     = numpyArray(mode.data(), m, 1, "int32");
+	d["failureIter"]     = numpyArray(iter.data(), m, 1, "int32");
+	d["failureTime"]     = numpyArray(t.data(), m, 1, "float64");
+	d["failurePosition"] = numpyArray(pos.data(), m, 3, "float64");
+	return d;
+}
+
+boost::python::object TbbmBondEngine::pyBodyPositions(const boost::python::object& ids)
+{
+	namespace py = boost::python;
+	const shared_ptr<Scene>& scene = Omega::instance().getScene();
+	const auto&              bodies = *scene->bodies;
+	const long               n      = py::len(ids);
+	std::vector<double>      out(3 * std::size_t(n));
+	for (long r = 0; r < n; ++r) {
+		const long id = py::extract<long>(ids[r]);
+		if (id < 0 || std::size_t(id) >= bodies.size() || !bodies[Body::id_t(id)]) refuse("bodyPositions: body " + std::to_string(id) + " does not exist");
+		const Vector3r& x = bodies[Body::id_t(id)]->state->pos;
+		for (int c = 0; c < 3; ++c)
+			out[3 * std::size_t(r) + std::size_t(c)] = double(x[c]);
+	}
+	return numpyArray(out.data(), std::size_t(n), 3, "float64");
 }
 
 boost::python::dict TbbmBondEngine::pyMemory() const

@@ -78,6 +78,8 @@ public:
 	long                 pyNBroken() const { return long(size()) - pyNIntact(); }
 	boost::python::dict  pyMemory() const;
 	boost::python::dict  pyTiming() const;
+	boost::python::dict  pyFailureLog(long start) const;
+	static boost::python::object pyBodyPositions(const boost::python::object& ids);
 	void                 pyResetTiming();
 	virtual ~TbbmBondEngine() {};
 
@@ -106,7 +108,8 @@ public:
 		((vector<Real>, failureTime, , Attr::hidden, "Time of the step in which each bond failed [s]; NaN if intact."))
 		((vector<int>, failureIter, , Attr::hidden, "Iteration in which each bond failed [-]; -1 if intact."))
 		((vector<Vector3r>, failurePosition, , Attr::hidden, "Bond midpoint at failure [m]; NaN if intact."))
-		((vector<int>, pendingContacts, , Attr::hidden, "Bonds that failed in the last step: their Hertz-Mindlin contact starts in the next one, as on the Law2 route.")),
+		((vector<int>, pendingContacts, , Attr::hidden, "Bonds that failed in the last step: their Hertz-Mindlin contact starts in the next one, as on the Law2 route."))
+		((vector<int>, failureOrder, , Attr::hidden, "Indices of the broken bonds in the order they failed (read with failureLog()).")),
 		/*ctor*/,
 		/*py*/
 		.def("createBonds", &TbbmBondEngine::pyCreateBonds, (boost::python::arg("pairs")),
@@ -127,6 +130,11 @@ public:
 		     "failureTime [s], failureIter, failurePosition (n,3) [m], localForces (n,12) [N, N m], stresses (n,3) [Pa], strengths (n,3) [Pa], "
 		     "energy [J] (0 once broken), length0 [m], radius [m], overlap0 [m], stiffness (n,6), frame (n,9).")
 		.def("bondEnergy", &TbbmBondEngine::pyBondEnergy, "Elastic energy of the intact bonds [J] (from their end forces, summed in bond order).")
+		.def("failureLog", &TbbmBondEngine::pyFailureLog, (boost::python::arg("start") = 0),
+		     "The bonds that failed, in the order they failed, from the start-th on, as numpy arrays: index (into arrays()), id1, id2, "
+		     "failureMode, failureIter, failureTime [s], failurePosition (m,3) [m]. Cheap: for recording during a run (arrays() copies every bond).")
+		.def("bodyPositions", &TbbmBondEngine::pyBodyPositions, (boost::python::arg("ids")),
+		     "Current positions of the bodies with the given ids as a numpy (n,3) array [m] (one call instead of n Python look-ups).").staticmethod("bodyPositions")
 		.def("timing", &TbbmBondEngine::pyTiming, "Wall seconds spent by this engine since resetTiming(), by phase: gather (body states), bonds (the core's kernel), sum (each body's loads summed and added to the force container), bookkeeping (failures, interactions), and steps.")
 		.def("resetTiming", &TbbmBondEngine::pyResetTiming, "Zero the counters of timing().")
 		.def("memory", &TbbmBondEngine::pyMemory, "Bytes per bond: saved state (properties and ids), step buffers (loads, incidence), body buffers per bond.")

@@ -139,7 +139,7 @@ public:
     static constexpr int kSection = 29;     // 4: r, A, I, J
     static constexpr int kStrength = 33;    // 3: tensile, compressive, shear
     static constexpr int kOverlap0 = 36;    // 1
-    static constexpr int kStress = 37;      // 3: sigma_T, sigma_C, tau of the last step
+    static constexpr int kStress = 37;      // 3: sigma_T, sigma_C, tau that broke the bond (0 while intact)
     static constexpr int kPropertySize = 40;
 
     // Validates and stores the parameters (throws ParameterError); not allowed while running.
