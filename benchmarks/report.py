@@ -28,6 +28,8 @@ LAW_NAMES = {
     "tbbm": "TBBM Law2 (Ig2 ScGeom6D, as CohFrict)",
     "tbbm_scgeom": "TBBM Law2 (Ig2 ScGeom, all it needs)",
     "tbbm_lean": "TBBM Law2 (plugin's lean Ig2_Sphere_Sphere_TbbmGeom)",
+    "tbbm_engine": "TBBM bond engine (TbbmBondEngine, flat bond array)",
+    "lammps bpm/rotational": "LAMMPS BPM bond_style bpm/rotational + fix nve/bpm/sphere (threads = MPI ranks)",
     "cohfrict": "YADE Law2_ScGeom6D_CohFrictPhys_CohesionMoment",
     "reference (NumPy)": "reference engine (NumPy, bond_step)",
     "liggghts (MPI ranks)": "LIGGGHTS fix bond/timoshenko (threads = MPI ranks)",
@@ -69,24 +71,33 @@ def load(raw):
 
 
 def table(rows):
-    seg = [r for r in rows if r.get("kind") in ("yade", "reference", "liggghts") and "steps_per_s" in r]
+    seg = [r for r in rows if r.get("kind") in ("yade", "reference", "liggghts", "lammps_bpm") and "steps_per_s" in r]
     groups = {}
     for r in seg:
         groups.setdefault((r["packing"], int(r["threads"]), r["law"]), []).append(r)
     out = []
     for (p, t, law), rs in groups.items():
         sps = [r["steps_per_s"] for r in rs]
-        out.append({"packing": p, "threads": t, "law": law, "bodies": rs[0]["bodies"], "interactions": rs[0]["interactions"],
+        # every law bonds the same pairs: the work of a step is one bond-step per bond (the engine route
+        # has no interactions for them, LAMMPS counts bonds)
+        bonds = rs[0].get("bonds") or rs[0].get("interactions")
+        out.append({"packing": p, "threads": t, "law": law, "bodies": rs[0]["bodies"],
+                    "interactions": rs[0].get("interactions", bonds), "bonds": bonds, "memory": rs[0].get("memory"),
                     "steps_per_s": statistics.median(sps), "min": min(sps), "max": max(sps), "n": len(rs),
                     "steps": rs[0]["steps"], "load": statistics.mean([r.get("loadavg_before", math.nan) for r in rs]),
                     "dt": rs[0].get("dt"), "timeSteps": rs[0].get("timeSteps")})
     for o in out:
         o["interaction_steps_per_s"] = o["steps_per_s"] * o["interactions"]
+        o["bond_steps_per_s"] = o["steps_per_s"] * o["bonds"]
     for o in out:
-        ref = [c for c in out if c["packing"] == o["packing"] and c["threads"] == o["threads"] and c["law"] == "cohfrict"]
-        o["ratio_to_cohfrict"] = o["interaction_steps_per_s"] / ref[0]["interaction_steps_per_s"] if ref else math.nan
+        def peer(law):
+            c = [c for c in out if c["packing"] == o["packing"] and c["threads"] == o["threads"] and c["law"] == law]
+            return o["bond_steps_per_s"] / c[0]["bond_steps_per_s"] if c else math.nan
+        o["ratio_to_cohfrict"] = peer("cohfrict")
+        o["ratio_to_lammps_bpm"] = peer("lammps bpm/rotational")
     order = {"hcp": 0, "random": 1}
-    lorder = ["tbbm", "tbbm_scgeom", "tbbm_lean", "cohfrict", "reference (NumPy)", "liggghts (MPI ranks)"]
+    lorder = ["tbbm_engine", "tbbm", "tbbm_scgeom", "tbbm_lean", "cohfrict", "lammps bpm/rotational", "reference (NumPy)",
+              "liggghts (MPI ranks)"]
     out.sort(key=lambda o: (order.get(o["packing"], 9), o["threads"], lorder.index(o["law"]) if o["law"] in lorder else 9))
     return out
 
@@ -100,6 +111,17 @@ def write(rows, tab, m, outdir):
         for o in tab:
             w.writerow([o["packing"], o["threads"], o["law"], o["bodies"], o["interactions"], "%.4g" % o["steps_per_s"],
                         "%.4g" % o["interaction_steps_per_s"], "%.3f" % o["ratio_to_cohfrict"]])
+    # the table: bond-steps per second of every law beside YADE's cohesive law and LAMMPS BPM;
+    # bytes_per_bond: the bond state that a run keeps (properties and ids) where the code says it
+    cols = ["packing", "threads", "law", "bond_steps_per_s", "ratio_to_cohfrict", "ratio_to_lammps_bpm", "bytes_per_bond", "load"]
+    with open(outdir / "bond_engine.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(cols)
+        for o in tab:
+            mem = o.get("memory") or {}
+            w.writerow([o["packing"], o["threads"], "engine: " + o["law"] if o["law"] == "tbbm_engine" else o["law"],
+                        "%.4g" % o["bond_steps_per_s"], "%.3f" % o["ratio_to_cohfrict"], "%.3f" % o["ratio_to_lammps_bpm"],
+                        "%.0f" % mem["state"] if "state" in mem else "", "%.2f" % o["load"]])
     seg = [r for r in rows if "steps_per_s" in r]
     keys = ["kind", "packing", "threads", "law", "rep", "steps", "seconds", "steps_per_s", "interaction_steps_per_s",
             "bodies", "interactions", "dt", "loadavg_before", "loadavg_after"]
@@ -117,12 +139,19 @@ def write(rows, tab, m, outdir):
           "The machine was shared with other jobs: the `load` column is the 1-min load average at the start of each",
           "segment (2 cores). The YADE laws of one (packing, threads) ran in one process, interleaved, so their",
           "ratio is fair; absolute numbers move with the load.", ""]
-    L += ["| packing | threads | law | bodies | interactions | steps/s (median; min-max) | interaction-steps/s | ratio to CohFrict | load |",
-          "|---|---|---|---|---|---|---|---|---|"]
+    L += ["| packing | threads | law | bodies | bonds | steps/s (median; min-max) | bond-steps/s | ratio to CohFrict | ratio to LAMMPS BPM | load |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
     for o in tab:
-        L.append("| %s | %d | %s | %d | %d | %.3g (%.3g-%.3g, n=%d x %d steps) | %.3g | %.2f | %.1f |" % (
-            o["packing"], o["threads"], LAW_NAMES.get(o["law"], o["law"]), o["bodies"], o["interactions"], o["steps_per_s"],
-            o["min"], o["max"], o["n"], o["steps"], o["interaction_steps_per_s"], o["ratio_to_cohfrict"], o["load"]))
+        L.append("| %s | %d | %s | %d | %d | %.3g (%.3g-%.3g, n=%d x %d steps) | %.3g | %.2f | %.2f | %.1f |" % (
+            o["packing"], o["threads"], LAW_NAMES.get(o["law"], o["law"]), o["bodies"], o["bonds"], o["steps_per_s"],
+            o["min"], o["max"], o["n"], o["steps"], o["bond_steps_per_s"], o["ratio_to_cohfrict"], o["ratio_to_lammps_bpm"],
+            o["load"]))
+    mems = [o for o in tab if o.get("memory")]
+    if mems:
+        mem = mems[0]["memory"]
+        L += ["", "Bond engine memory per bond: state %.0f bytes (40 properties and 2 ids, saved), failure record %.0f, step "
+              "buffers %.0f (loads) + %.1f (incidence), body buffers %.1f per bond." % (
+                  mem["state"], mem["failureRecord"], mem["loads"], mem["incidence"], mem["bodiesPerBond"])]
     L.append("")
     timing = [r for r in rows if r.get("kind") == "yade_timing"]
     if timing:

@@ -5,7 +5,8 @@
 #   benchmarks/run.sh [--quick]        (--quick: 3 s segments, 1 repetition: a smoke test)
 #
 # Environment: SECONDS_PER_SEGMENT (10), REPS (2), THREADS ("1 2"), PACKINGS ("hcp random"),
-# ENGINES ("reference,liggghts"; empty: skip), TIMING_STEPS (20; O.timingEnabled profile steps).
+# ENGINES ("reference,liggghts"; empty: skip), TIMING_STEPS (20; O.timingEnabled profile steps),
+# LAMMPS (1: run the LAMMPS BPM peer, benchmarks/lammps_bpm_bench.py; 0: skip).
 set -eu
 HERE=$(cd "$(dirname "$0")" && pwd)
 ROOT=$(cd "$HERE/.." && pwd)
@@ -50,6 +51,18 @@ for l in open('$RAW'):
     echo "== reference / LIGGGHTS, packing $p (dt $dt)"
     "$PY" "$HERE/engines_bench.py" "$p" "$RAW" --engines "$ENGINES" --seconds "$SEG" --ranks "$(echo $THREADS | tr ' ' ,)" \
         ${dt:+--dt "$dt"} | grep -v '^{' || echo "engines benchmark failed for $p (see above)"
+  done
+fi
+if [ "${LAMMPS:-1}" = 1 ]; then
+  for p in $PACKINGS; do
+    dt=$("$PY" -c "
+import json
+for l in open('$RAW'):
+    r = json.loads(l)
+    if r.get('kind') == 'yade' and r['packing'] == '$p': print(r['dt']); break")
+    echo "== LAMMPS BPM (the peer; installed by the script into its own virtual environment), packing $p"
+    /usr/bin/python3 "$HERE/lammps_bpm_bench.py" "$p" "$RAW" --ranks "$(echo $THREADS | tr ' ' ,)" --seconds "$SEG" \
+        --reps "$REPS" ${dt:+--dt "$dt"} | grep -v '^{' || echo "LAMMPS BPM benchmark failed for $p (see above)"
   done
 fi
 "$PY" "$HERE/report.py" --machine "$RES/machine.json" --when end --raw "$RAW" --out "$RES"
