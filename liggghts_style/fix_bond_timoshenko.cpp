@@ -1,13 +1,24 @@
 /* fix bond/timoshenko: see fix_bond_timoshenko.h and doc/fix_bond_timoshenko.md.
 
    Where the bond state lives: every bond is stored twice, once in the per-atom table of each of
-   its two atoms (record: partner tag, the core's 40 properties, failure time, failure position).
-   The rank that owns an atom evaluates all of that atom's bonds with the partner as a local or
-   ghost atom and applies only its own atom's force and torque. The core evaluates a bond in
-   canonical order (smaller tag first) whatever order it is passed, so both copies see identical
-   inputs (ghost x, v, omega are exact copies with `communicate single vel yes`) and stay
-   bit-identical: no reverse communication is needed and the result does not depend on newton
-   or on the processor split. Output counts each bond once, from its smaller-tag atom. */
+   its two atoms (record: partner tag, the core's 40 properties, failure time, failure position);
+   the tables travel with the atoms (exchange, restart). The rank that owns an atom computes all
+   of that atom's bonds, with the partner as a local or ghost atom, and applies only its own
+   atoms' forces and torques: a bond between two local atoms once (both ends applied), a bond to
+   a ghost once on each of the two ranks (each applies its own end). The core computes a bond in
+   canonical order (smaller tag first) from identical inputs on both ranks (ghost x, v, omega
+   are exact copies with `communicate single vel yes`), so the copies stay bit-identical: no
+   reverse communication, no dependence on newton or on the processor split. Output counts each
+   bond once, from its smaller-tag atom.
+
+   Per step, the bonds a rank computes form one flat list for the core's batch kernel
+   (TimoshenkoBeamBond::calculateForces): body states gathered by dense index, end a = the
+   smaller tag, the list's own contiguous property blocks. The list is built from the tables
+   when atom indices change (setup, re-neighbouring: pre_exchange / pre_neighbor, any exchange
+   or copy callback) and is the authoritative state of its bonds in between: sync_tables()
+   writes it back to the tables before atoms move (and for restart files), output reads the
+   list's copy (props_of). A bond that breaks is written back at once, with its failure time and
+   position. Each atom's loads are summed in the order of its table records, as before. */
 
 #include "fix_bond_timoshenko.h"
 
@@ -55,9 +66,10 @@ inline tbbm::Vec3 v3(const double *p) { return tbbm::Vec3{p[0], p[1], p[2]}; }
 
 FixBondTimoshenko::FixBondTimoshenko(LAMMPS *lmp, int narg, char **arg)
     : Fix(lmp, narg, arg), maxb_(16), width_(0), tab_(NULL), created_(0), longest_(0.0),
-      released_(0.0), every_(0), nvec_(10), nlocal_rows_(0), maxlocal_(0), id_offset_(0),
-      scale_sum_(0.0), scale_count_(0) {
+      released_(0.0), every_(0), local_every_(1), nvec_(10), list_valid_(0), dirty_(0), list_nlocal_(-1),
+      list_nghost_(-1), version_(0), tally_version_(-1), nlocal_rows_(0), maxlocal_(0), id_offset_(0) {
   for (int k = 0; k < 12; k++) vec_[k] = 0.0;
+  for (int k = 0; k < 10; k++) tally_loc_[k] = 0.0;
   params_.young = NAN;
   params_.poisson = NAN;
   parse(narg, arg);
@@ -75,10 +87,10 @@ FixBondTimoshenko::FixBondTimoshenko(LAMMPS *lmp, int narg, char **arg)
   size_vector = nvec_;
   extvector = 1;
   global_freq = 1;
-  local_flag = 1;
+  local_flag = local_every_ > 0 ? 1 : 0;
   size_local_rows = 0;
   size_local_cols = NLOCALCOLS;
-  local_freq = 1;
+  local_freq = local_every_ > 0 ? local_every_ : 1;
   array_local = NULL;
   nevery = 1;
 
@@ -100,6 +112,8 @@ FixBondTimoshenko::~FixBondTimoshenko() {
 
 int FixBondTimoshenko::setmask() {
   int mask = 0;
+  mask |= PRE_EXCHANGE;
+  mask |= PRE_NEIGHBOR;
   mask |= POST_FORCE;
   mask |= END_OF_STEP;
   return mask;
@@ -226,6 +240,13 @@ void FixBondTimoshenko::parse(int narg, char **arg) {
         illegal(std::string("every ") + arg[iarg + 1] + " must be a whole number >= 0");
       every_ = static_cast<int>(n);
       iarg += 2;
+    } else if (k == "local_every") {
+      need(1);
+      long long n;
+      if (!parse_int(arg[iarg + 1], n) || n < 0 || n > 2000000000)
+        illegal(std::string("local_every ") + arg[iarg + 1] + " must be a whole number >= 0");
+      local_every_ = static_cast<int>(n);
+      iarg += 2;
     } else {
       illegal(std::string("unknown keyword ") + key);
     }
@@ -247,10 +268,13 @@ void FixBondTimoshenko::init() {
     create_bonds();
     created_ = 1;
   }
+  invalidate_list();
   if (!bond_.isRunning()) bond_.starting();
 }
 
 void FixBondTimoshenko::post_run() {
+  // between runs the tables are the state (commands may move, delete or write atoms)
+  invalidate_list();
   bond_.stopping();
 }
 
@@ -427,6 +451,7 @@ void FixBondTimoshenko::create_bonds() {
     error->all(FLERR, "Fix bond/timoshenko: bond creation failed");
   }
   MPI_Allreduce(&longest, &longest_, 1, MPI_DOUBLE, MPI_MAX, world);
+  version_++;
   double counts_out[10];
   tally(counts_out);
   int crossing_all = 0;
@@ -471,29 +496,73 @@ void FixBondTimoshenko::apply_stored(int i) {
 }
 
 void FixBondTimoshenko::setup(int) {
+  invalidate_list();  // the tables hold the state here (post_run, restart or creation)
   for (int i = 0; i < atom->nlocal; i++) apply_stored(i);
-  refresh_local();
+  version_++;
+  build_list();
+  if (local_every_ > 0 && update->ntimestep % local_every_ == 0) refresh_local();
 }
 
 /* ----------------------------------------------------------------------
-   one step of every bond of every local atom (section 2)
+   the flat bond list: tables -> list when atom indices change, list -> tables before they do
 ------------------------------------------------------------------------- */
 
-void FixBondTimoshenko::post_force(int) {
-  released_ = 0.0;
-  scale_sum_ = 0.0;
-  scale_count_ = 0;
-  const double dt = update->dt;
-  const double t = (update->ntimestep - 1) * dt;  // constant dt (checked by tbbm/leapfrog)
-  double **x = atom->x, **v = atom->v, **omega = atom->omega, **f = atom->f, **torque = atom->torque;
-  const int nlocal = atom->nlocal;
+void FixBondTimoshenko::sync_tables() {
+  if (!dirty_) return;
+  const int P = TimoshenkoBeamBond::kPropertySize;
+  const size_t nb = end_a_.size();
+  for (size_t k = 0; k < nb; k++) {
+    const Ends &e = ends_[k];
+    const double *p = &props_[k * P];
+    if (e.atom_a >= 0) memcpy(record(e.atom_a, e.slot_a) + 1, p, sizeof(double) * P);
+    if (e.atom_b >= 0) memcpy(record(e.atom_b, e.slot_b) + 1, p, sizeof(double) * P);
+  }
+  dirty_ = 0;
+}
+
+void FixBondTimoshenko::invalidate_list() {
+  sync_tables();  // while the list's atom indices still hold
+  list_valid_ = 0;
+  version_++;
+}
+
+void FixBondTimoshenko::setup_pre_exchange() { invalidate_list(); }
+void FixBondTimoshenko::pre_exchange() { invalidate_list(); }
+void FixBondTimoshenko::pre_neighbor() { invalidate_list(); }
+
+// The bonds this rank computes, in the order of the local atoms and their records: a bond
+// between two local atoms once (at the first of its two records), a bond to a ghost once for
+// its local end. Only intact bonds; `closest_image` picks the partner image. A bond between two
+// local atoms that see each other through other images (periodic boxes) is computed once per
+// end, each with its own image, as before the batch kernel.
+void FixBondTimoshenko::build_list() {
+  sync_tables();
+  const int P = TimoshenkoBeamBond::kPropertySize;
+  const int nlocal = atom->nlocal, nghost = atom->nghost;
+  end_a_.clear();
+  end_b_.clear();
+  props_.clear();
+  ends_.clear();
+  ghost_src_.clear();
+  slot_bond_.assign(static_cast<size_t>(nlocal) * maxb_, -1);
+  std::vector<int> ghost_dense(nghost, -1);
+  auto dense = [&](int j) -> int {
+    if (j < nlocal) return j;
+    int &d = ghost_dense[j - nlocal];
+    if (d < 0) {
+      d = nlocal + static_cast<int>(ghost_src_.size());
+      ghost_src_.push_back(j);
+    }
+    return d;
+  };
   for (int i = 0; i < nlocal; i++) {
     const int n = static_cast<int>(tab_[i][0]);
     const int own = atom->tag[i];
-    for (int k = 0; k < n; k++) {
-      double *rec = &tab_[i][1 + k * REC];
-      double *props = rec + 1;
-      if (props[TimoshenkoBeamBond::kFailure] != 0.0) continue;
+    for (int s = 0; s < n; s++) {
+      const double *rec = record(i, s);
+      const double *p = rec + 1;
+      if (p[TimoshenkoBeamBond::kFailure] != 0.0 || p[TimoshenkoBeamBond::kLength0] == 0.0) continue;
+      if (slot_bond_[static_cast<size_t>(i) * maxb_ + s] >= 0) continue;  // listed from the partner's record
       const int other = static_cast<int>(rec[0]);
       int j = atom->map(other);
       if (j < 0) {
@@ -504,49 +573,162 @@ void FixBondTimoshenko::post_force(int) {
         error->one(FLERR, msg);
       }
       j = domain->closest_image(i, j);
-      tbbm::ElementData ea, eb;
-      ea.id = own + id_offset_;
-      ea.position = v3(x[i]);
-      ea.velocity = v3(v[i]);
-      ea.angular_velocity = v3(omega[i]);
-      ea.radius = atom->radius[i];
-      ea.mass = atom->rmass[i];
-      eb.id = other + id_offset_;
-      eb.position = v3(x[j]);
-      eb.velocity = v3(v[j]);
-      eb.angular_velocity = v3(omega[j]);
-      eb.radius = atom->radius[j];
-      eb.mass = atom->rmass[j];
-      const tbbm::ContactResult r = bond_.calculateForce(ea, eb, dt, props);
-      if (r.failed_now) {
-        rec[1 + TimoshenkoBeamBond::kPropertySize] = t;
-        const double *xa = own < other ? x[i] : x[j];
-        const double *xb = own < other ? x[j] : x[i];
-        for (int c = 0; c < 3; c++) rec[2 + TimoshenkoBeamBond::kPropertySize + c] = 0.5 * (xa[c] + xb[c]);
-        if (own < other)
-          released_ += tbbm::bondEnergy(props + TimoshenkoBeamBond::kForceLocal, props + TimoshenkoBeamBond::kStiffness).total;
-      } else if (r.intact) {
-        for (int c = 0; c < 3; c++) {
-          f[i][c] += r.element1.force[c];
-          torque[i][c] += r.element1.torque[c];
-        }
-        if (own < other) {
-          const tbbm::Vec3 &fa = r.element1.force;
-          scale_sum_ += std::sqrt(fa[0] * fa[0] + fa[1] * fa[1] + fa[2] * fa[2]);
-          scale_count_++;
+      int jslot = -1;  // the partner's record of this bond, when one evaluation serves both ends
+      if (j < nlocal && domain->closest_image(j, i) == i) {
+        const int m = static_cast<int>(tab_[j][0]);
+        for (int t = 0; t < m; t++) {
+          const double *q = record(j, t);
+          if (static_cast<int>(q[0]) == own && q[1 + TimoshenkoBeamBond::kFailure] == 0.0 &&
+              slot_bond_[static_cast<size_t>(j) * maxb_ + t] < 0) {
+            jslot = t;
+            break;
+          }
         }
       }
+      const int k = static_cast<int>(end_a_.size());
+      const bool own_is_a = own < other;
+      Ends e;
+      if (own_is_a) {
+        end_a_.push_back(i);
+        end_b_.push_back(dense(j));
+        e = Ends{i, s, jslot >= 0 ? j : -1, jslot};
+      } else {
+        end_a_.push_back(dense(j));
+        end_b_.push_back(i);
+        e = Ends{jslot >= 0 ? j : -1, jslot, i, s};
+      }
+      ends_.push_back(e);
+      props_.insert(props_.end(), p, p + P);
+      slot_bond_[static_cast<size_t>(i) * maxb_ + s] = k;
+      if (jslot >= 0) slot_bond_[static_cast<size_t>(j) * maxb_ + jslot] = k;
     }
+  }
+  // each local atom's bonds in the order of its records (the order the loads are summed in)
+  inc_start_.assign(nlocal + 1, 0);
+  inc_.clear();
+  for (int i = 0; i < nlocal; i++) {
+    const int n = static_cast<int>(tab_[i][0]);
+    for (int s = 0; s < n; s++) {
+      const int k = slot_bond_[static_cast<size_t>(i) * maxb_ + s];
+      if (k < 0) continue;
+      const Ends &e = ends_[k];
+      inc_.push_back(2 * k + ((e.atom_a == i && e.slot_a == s) ? 0 : 1));
+    }
+    inc_start_[i + 1] = static_cast<int>(inc_.size());
+  }
+  loads_.assign(end_a_.size(), tbbm::BondLoads{});
+  bodies_.resize(static_cast<size_t>(nlocal) + ghost_src_.size());
+  list_nlocal_ = nlocal;
+  list_nghost_ = nghost;
+  list_valid_ = 1;
+  dirty_ = 0;
+}
+
+/* ----------------------------------------------------------------------
+   one step of every bond of every local atom (section 2)
+------------------------------------------------------------------------- */
+
+void FixBondTimoshenko::post_force(int) {
+  released_ = 0.0;
+  version_++;
+  if (!list_valid_ || list_nlocal_ != atom->nlocal || list_nghost_ != atom->nghost) build_list();
+  const double dt = update->dt;
+  const double t = (update->ntimestep - 1) * dt;  // constant dt (checked by tbbm/leapfrog)
+  double **x = atom->x, **v = atom->v, **omega = atom->omega, **f = atom->f, **torque = atom->torque;
+  const int nlocal = atom->nlocal;
+
+  // body states at step n (x) and n-1/2 (v, omega): locals by index, then the ghosts the list uses
+  tbbm::BodyState *body = bodies_.data();
+  for (int i = 0; i < nlocal; i++) {
+    tbbm::BodyState &b = body[i];
+    for (int c = 0; c < 3; c++) {
+      b.position[c] = x[i][c];
+      b.velocity[c] = v[i][c];
+      b.angular_velocity[c] = omega[i][c];
+    }
+  }
+  const int ng = static_cast<int>(ghost_src_.size());
+  for (int g = 0; g < ng; g++) {
+    const int j = ghost_src_[g];
+    tbbm::BodyState &b = body[nlocal + g];
+    for (int c = 0; c < 3; c++) {
+      b.position[c] = x[j][c];
+      b.velocity[c] = v[j][c];
+      b.angular_velocity[c] = omega[j][c];
+    }
+  }
+
+  const size_t nb = end_a_.size();
+  tbbm::BondList list;
+  list.end_a = end_a_.data();
+  list.end_b = end_b_.data();
+  list.props = props_.data();
+  list.loads = loads_.data();
+  failed_.clear();
+  if (nb) bond_.calculateForces(body, list, 0, nb, dt, &failed_);
+  dirty_ = 1;
+
+  // bonds that broke in this step: failure record on this rank's copies, released energy once
+  const int P = TimoshenkoBeamBond::kPropertySize;
+  for (size_t k : failed_) {
+    const Ends &e = ends_[k];
+    const double *p = &props_[k * P];
+    const double *xa = body[end_a_[k]].position, *xb = body[end_b_[k]].position;
+    for (int side = 0; side < 2; side++) {
+      const int a = side ? e.atom_b : e.atom_a, sl = side ? e.slot_b : e.slot_a;
+      if (a < 0) continue;
+      double *rec = record(a, sl);
+      memcpy(rec + 1, p, sizeof(double) * P);
+      rec[1 + P] = t;
+      for (int c = 0; c < 3; c++) rec[2 + P + c] = 0.5 * (xa[c] + xb[c]);
+    }
+    if (e.atom_a >= 0)  // the smaller-tag end is local here: count the bond once
+      released_ += tbbm::bondEnergy(p + TimoshenkoBeamBond::kForceLocal, p + TimoshenkoBeamBond::kStiffness).total;
+  }
+
+  // loads on the local atoms, each atom's bonds in record order (bonds broken since the list
+  // was built carry zero loads)
+  const tbbm::BondLoads *L = loads_.data();
+  const int *inc = inc_.data();
+  for (int i = 0; i < nlocal; i++) {
+    // six scalars, so that the sums stay in registers (x - y is x + (-y): the old f += -f_a)
+    double f0 = f[i][0], f1 = f[i][1], f2 = f[i][2], t0 = torque[i][0], t1 = torque[i][1], t2 = torque[i][2];
+    for (int m = inc_start_[i]; m < inc_start_[i + 1]; m++) {
+      const tbbm::BondLoads &l = L[inc[m] >> 1];
+      const double *tq = (inc[m] & 1) ? l.torque_b : l.torque_a;
+      if (inc[m] & 1) {
+        f0 -= l.force_a[0]; f1 -= l.force_a[1]; f2 -= l.force_a[2];
+      } else {
+        f0 += l.force_a[0]; f1 += l.force_a[1]; f2 += l.force_a[2];
+      }
+      t0 += tq[0]; t1 += tq[1]; t2 += tq[2];
+    }
+    f[i][0] = f0; f[i][1] = f1; f[i][2] = f2;
+    torque[i][0] = t0; torque[i][1] = t1; torque[i][2] = t2;
   }
 }
 
+// this step's loads: bonds acting in the step, each once, from the rank of its smaller-tag atom,
+// summed in atom and record order
 void FixBondTimoshenko::step_scale(double &sum, int &count) const {
-  sum = scale_sum_;
-  count = scale_count_;
+  sum = 0.0;
+  count = 0;
+  if (!list_valid_) return;
+  const int P = TimoshenkoBeamBond::kPropertySize;
+  const int nlocal = std::min(atom->nlocal, list_nlocal_);
+  for (int i = 0; i < nlocal; i++)
+    for (int m = inc_start_[i]; m < inc_start_[i + 1]; m++) {
+      if (inc_[m] & 1) continue;  // atom i is end b: counted by end a
+      const int k = inc_[m] >> 1;
+      if (props_[static_cast<size_t>(k) * P + TimoshenkoBeamBond::kFailure] != 0.0) continue;
+      const double *fa = loads_[k].force_a;
+      sum += std::sqrt(fa[0] * fa[0] + fa[1] * fa[1] + fa[2] * fa[2]);
+      count++;
+    }
 }
 
 void FixBondTimoshenko::end_of_step() {
-  refresh_local();
+  if (local_every_ > 0 && update->ntimestep % local_every_ == 0) refresh_local();
   if (every_ > 0 && !bond_file_.empty() && update->ntimestep % every_ == 0) write_bond_file(bond_file_.c_str());
 }
 
@@ -555,14 +737,21 @@ void FixBondTimoshenko::end_of_step() {
 ------------------------------------------------------------------------- */
 
 void FixBondTimoshenko::tally(double *out) {
-  double loc[10] = {0};
+  // this rank's part is kept until its bond state or atom order changes; the sum is collective
+  // every time, so all ranks call MPI_Allreduce alike
+  double *loc = tally_loc_;
+  if (tally_version_ == version_) {
+    MPI_Allreduce(loc, out, 10, MPI_DOUBLE, MPI_SUM, world);
+    return;
+  }
+  for (int k = 0; k < 10; k++) loc[k] = 0.0;
   for (int i = 0; i < atom->nlocal; i++) {
     const int n = static_cast<int>(tab_[i][0]);
     const int own = atom->tag[i];
     for (int k = 0; k < n; k++) {
       const double *rec = &tab_[i][1 + k * REC];
       if (own > static_cast<int>(rec[0])) continue;  // each bond once
-      const double *p = rec + 1;
+      const double *p = props_of(i, k);
       const int mode = static_cast<int>(p[TimoshenkoBeamBond::kFailure]);
       loc[0] += 1;
       if (mode == 0) {
@@ -578,6 +767,7 @@ void FixBondTimoshenko::tally(double *out) {
       }
     }
   }
+  tally_version_ = version_;
   MPI_Allreduce(loc, out, 10, MPI_DOUBLE, MPI_SUM, world);
 }
 
@@ -622,7 +812,7 @@ void FixBondTimoshenko::refresh_local() {
     for (int k = 0; k < n; k++) {
       const double *rec = &tab_[i][1 + k * REC];
       if (atom->tag[i] > static_cast<int>(rec[0])) continue;
-      const double *p = rec + 1;
+      const double *p = props_of(i, k);
       double *row = array_local[r++];
       const int mode = static_cast<int>(p[TimoshenkoBeamBond::kFailure]);
       row[0] = atom->tag[i];
@@ -706,27 +896,32 @@ void FixBondTimoshenko::grow_arrays(int nmax) {
 }
 
 void FixBondTimoshenko::copy_arrays(int i, int j, int) {
+  invalidate_list();
   const int n = static_cast<int>(tab_[i][0]);
   memcpy(tab_[j], tab_[i], sizeof(double) * (1 + n * REC));
 }
 
 void FixBondTimoshenko::set_arrays(int i) {
+  invalidate_list();
   tab_[i][0] = 0.0;
 }
 
 int FixBondTimoshenko::pack_exchange(int i, double *buf) {
+  invalidate_list();
   const int n = static_cast<int>(tab_[i][0]);
   memcpy(buf, tab_[i], sizeof(double) * (1 + n * REC));
   return 1 + n * REC;
 }
 
 int FixBondTimoshenko::unpack_exchange(int nlocal, double *buf) {
+  invalidate_list();
   const int n = static_cast<int>(buf[0]);
   memcpy(tab_[nlocal], buf, sizeof(double) * (1 + n * REC));
   return 1 + n * REC;
 }
 
 int FixBondTimoshenko::pack_restart(int i, double *buf) {
+  sync_tables();
   const int n = static_cast<int>(tab_[i][0]);
   buf[0] = 2 + n * REC;
   memcpy(buf + 1, tab_[i], sizeof(double) * (1 + n * REC));
@@ -740,6 +935,7 @@ void FixBondTimoshenko::unpack_restart(int nlocal, int nth) {
   m++;
   const int n = static_cast<int>(extra[nlocal][m]);
   if (n > maxb_) error->one(FLERR, "Fix bond/timoshenko: restart holds more bonds per atom than max_bonds");
+  invalidate_list();
   memcpy(tab_[nlocal], &extra[nlocal][m], sizeof(double) * (1 + n * REC));
 }
 
@@ -775,5 +971,12 @@ void FixBondTimoshenko::restart(char *buf) {
 
 double FixBondTimoshenko::memory_usage() {
   return static_cast<double>(atom->nmax) * width_ * sizeof(double) +
-         static_cast<double>(maxlocal_) * NLOCALCOLS * sizeof(double);
+         static_cast<double>(maxlocal_) * NLOCALCOLS * sizeof(double) +
+         static_cast<double>(props_.capacity()) * sizeof(double) +
+         static_cast<double>(loads_.capacity()) * sizeof(tbbm::BondLoads) +
+         static_cast<double>(ends_.capacity()) * sizeof(Ends) +
+         static_cast<double>(end_a_.capacity() + end_b_.capacity()) * sizeof(std::int32_t) +
+         static_cast<double>(bodies_.capacity()) * sizeof(tbbm::BodyState) +
+         static_cast<double>(inc_.capacity() + inc_start_.capacity() + slot_bond_.capacity() + ghost_src_.capacity()) *
+             sizeof(int);
 }

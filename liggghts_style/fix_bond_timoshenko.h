@@ -9,6 +9,7 @@
 #ifndef TBBM_FIX_BOND_TIMOSHENKO_H
 #define TBBM_FIX_BOND_TIMOSHENKO_H
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,9 @@ class FixBondTimoshenko : public Fix {
   int setmask();
   void init();
   void setup(int);
+  void setup_pre_exchange();
+  void pre_exchange();
+  void pre_neighbor();
   void post_force(int);
   void end_of_step();
   void post_run();
@@ -49,7 +53,7 @@ class FixBondTimoshenko : public Fix {
   // for fix tbbm/leapfrog (same-step bookkeeping, all collective)
   double energy_total();               // J, intact bonds, each bond once
   int broken_total();                  // broken bonds so far, each bond once
-  void step_scale(double &sum, int &count) const;  // sum |end force| and count of acting bonds (this rank, smaller-tag side)
+  void step_scale(double &sum, int &count) const;  // sum |end force| and count of acting bonds (this rank, smaller-tag side), this step
   double released_energy() const { return released_; }  // J, this rank: strain energy of bonds broken this step
   bool created() const { return created_ != 0; }
   void write_bond_file(const char *path);
@@ -68,8 +72,29 @@ class FixBondTimoshenko : public Fix {
   double longest_;           // longest bond created (m), for the ghost cutoff
   double released_;          // this rank, this step
   int every_;                // bond_file every N steps (0: only at fix_modify write)
+  int local_every_;          // local array every N steps (0: none; only for fix_modify write / bond_file)
   int nvec_;
   double vec_[12];
+
+  // The rank's flat bond list (the core's batch interface), rebuilt when atoms migrate or are
+  // re-neighboured, authoritative for the bonds in it between rebuilds: the per-atom tables are
+  // brought up to date from it (sync_tables) before atoms move and before any output reads them.
+  struct Ends { int atom_a, slot_a, atom_b, slot_b; };  // local records of the bond's ends (-1: not on this rank)
+  std::vector<std::int32_t> end_a_, end_b_;   // dense body indices (locals: their index; ghosts: nlocal + k)
+  std::vector<double> props_;                 // kPropertySize per bond
+  std::vector<tbbm::BondLoads> loads_;        // this step's loads
+  std::vector<Ends> ends_;
+  std::vector<int> ghost_src_;                // atom index of dense body nlocal + k
+  std::vector<tbbm::BodyState> bodies_;
+  std::vector<int> inc_start_, inc_;          // per local atom, in record order: 2 bond + side (0: end a)
+  std::vector<int> slot_bond_;                // scratch of build_list: bond of (atom, slot), -1 none
+  std::vector<std::size_t> failed_;
+  int list_valid_;           // the list matches the current atom indices
+  int dirty_;                // the list holds steps the per-atom tables do not have yet
+  int list_nlocal_, list_nghost_;
+  long version_;             // bumped whenever this rank's bond state or atom order may change
+  long tally_version_;       // version_ of tally_loc_
+  double tally_loc_[10];
 
   void parse(int, char **);
   void create_bonds();
@@ -77,11 +102,22 @@ class FixBondTimoshenko : public Fix {
   void apply_stored(int i);
   void tally(double *out);   // counts and energies of the bonds on this rank (smaller-tag side)
   void refresh_local();
+  void build_list();
+  void sync_tables();        // flat list -> per-atom tables (when dirty)
+  void invalidate_list();    // atom indices are about to change or have changed
+  double *record(int atom, int slot) const { return &tab_[atom][1 + slot * REC]; }
+  // current properties of record (atom, slot) of a local atom: the list's copy while it is the
+  // state, else the table's
+  const double *props_of(int atom, int slot) const {
+    if (list_valid_ && dirty_) {
+      const int k = slot_bond_[static_cast<size_t>(atom) * maxb_ + slot];
+      if (k >= 0) return &props_[static_cast<size_t>(k) * tbbm::TimoshenkoBeamBond::kPropertySize];
+    }
+    return record(atom, slot) + 1;
+  }
   int nlocal_rows_;
   int maxlocal_;
   long id_offset_;           // added to tags for the core's ids (strength draws); -1: 0-based indices
-  double scale_sum_;
-  int scale_count_;
   [[noreturn]] void illegal(const std::string &what);
 };
 

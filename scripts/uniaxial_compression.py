@@ -225,7 +225,7 @@ if ENGINE_ROUTE:
 	bond_engine = TbbmBondEngine(label="bonds")
 	O.engines = [
 	        ForceResetter(),
-	        InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()], verletDist=-0.1, label="collider"),
+	        InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()], verletDist=-0.02, label="collider"),
 	        bond_engine,
 	        InteractionLoop([SPHERE_IG2(), Ig2_Wall_Sphere_ScGeom(hertzian=True)], [ip2, ip2m],
 	                        [law, Law2_ScGeom_MindlinPhys_Mindlin(includeMoment=False)]),
@@ -238,7 +238,7 @@ else:
 	bond_engine = None
 	O.engines = [
 	        ForceResetter(),
-	        InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=P["eta"], label="bo1"), Bo1_Wall_Aabb()], verletDist=-0.1,
+	        InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=P["eta"], label="bo1"), Bo1_Wall_Aabb()], verletDist=-0.02,
 	                              label="collider"),
 	        InteractionLoop([SPHERE_IG2(interactionDetectionFactor=P["eta"], label="ig2"),
 	                         Ig2_Wall_Sphere_ScGeom(hertzian=True)], [ip2, ip2m],
@@ -508,7 +508,11 @@ T_LOOP = time.time()
 try:
 	while steps < max_steps:
 		k = min(record_every, max_steps - steps)
-		O.run(k, True)
+		if k < 200:  # O.run(k, True) waits for its worker thread (milliseconds per call): step directly
+			for _ in range(k):
+				O.step()
+		else:
+			O.run(k, True)
 		steps += k
 		if not all(math.isfinite(O.bodies[i].state.pos[2]) for i in (ids[0], ids[-1])):
 			stop_reason = "non-finite positions"
@@ -579,6 +583,8 @@ run_info.update({
         "law_nBroken": n_broken(),
         "bond_route": P["bond_route"],
         "time_split": time_split(),
+        "bond_engine_timing": dict(bond_engine.timing()) if ENGINE_ROUTE else None,
+        "interactions_end": {"all": len(O.interactions), "real": O.interactions.countReal()},
         "vtk": vtk_written,
         "wall_seconds": wall,
         "seconds_per_step": wall / max(steps, 1),

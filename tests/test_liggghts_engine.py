@@ -221,6 +221,8 @@ def _deck(tmp_path, fix_args):
     ("young 1e9 poisson 0.3 frame twisted", "Illegal fix bond/timoshenko command: frame twisted must be carried or paper"),
     ("young 1e9 poisson 0.3 strength_limit floor",
      "Illegal fix bond/timoshenko command: strength_limit floor must be clip or truncate"),
+    ("young 1e9 poisson 0.3 local_every -5",
+     "Illegal fix bond/timoshenko command: local_every -5 must be a whole number >= 0"),
 ])
 def test_bad_keyword_stops_with_an_error_naming_it(tmp_path, args, message):
     """A bad keyword or value stops LIGGGHTS with "Illegal fix bond/timoshenko command: ..." naming

@@ -191,12 +191,15 @@ def test_one_and_two_threads_agree():
     print("1 vs 2 threads bit-identical:", _array(one, "particles", "pos").tolist() == _array(two, "particles", "pos").tolist())
 
 
-@pytest.mark.parametrize("route", ROUTES)
-def test_save_load_continues_the_same_run(route):
-    """On both routes: O.save at iteration 300, O.load, continue to 2000: bit-identical to the uninterrupted run
-    (single thread, deterministic; the save keeps every double exactly), with bonds broken both
-    before and after the save (strengths, failure records and broken state survive the file)."""
-    scene = scene_from_dict(breaking_cluster_data())
+@pytest.mark.parametrize("route,contacts", [("law2", "auto"), ("engine", "auto"), ("engine", "off")])
+def test_save_load_continues_the_same_run(route, contacts):
+    """O.save at iteration 300, O.load, continue to 2000 (single thread, deterministic; the save keeps
+    every double exactly): bit-identical to the uninterrupted run on both routes, with contacts (on
+    the engine route the engine computes the contacts of broken bonds) and without, with bonds broken
+    both before and after the save (strengths, failure records and broken state survive the file)."""
+    data = breaking_cluster_data()
+    data["simulation"]["contacts"] = contacts
+    scene = scene_from_dict(data)
     plain = yade_engine.run(scene, route=route)
     resumed = yade_engine.run(scene, save_at=300, route=route)
     dt = plain["dt"]

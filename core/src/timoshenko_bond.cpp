@@ -272,6 +272,25 @@ inline bool active(const double* props) noexcept {
     return props[TimoshenkoBeamBond::kFailure] == NotFailed && props[TimoshenkoBeamBond::kLength0] > 0;
 }
 
+// Step 5 screen, without square roots: false only when no stress of eqs 26-30 can reach its
+// strength. Multiplied by A, the criteria read F_n + (4/r) M >= S_T A, -F_n + (4/r) M >= S_C A and
+// (2/r) |M_x| + (4/3) |F_s| >= S_S A (solid circle: r A / I = 4 / r, r A / J = 2 / r); each side is
+// compared squared, with a margin of 1e-9 that covers the round-off of those identities, so a bond
+// near its strength always gets the exact check of failureMode.
+inline bool mayFail(const double* props) noexcept {
+    const double* F = props + TimoshenkoBeamBond::kForceLocal;
+    const double* sec = props + TimoshenkoBeamBond::kSection;
+    const double* S = props + TimoshenkoBeamBond::kStrength;
+    const double A = sec[1], inv_r = 1.0 / sec[0];
+    const double M2 = std::max(F[4] * F[4] + F[5] * F[5], F[10] * F[10] + F[11] * F[11]);
+    const double bend2 = 16.0 * inv_r * inv_r * M2 * (1.0 + 1e-9);  // ((4/r) M)^2, enlarged by the margin
+    const double Fn = F[6];
+    const double tT = S[0] * A * (1.0 - 1e-9) - Fn, tC = S[1] * A * (1.0 - 1e-9) + Fn;
+    if (tT <= 0 || bend2 >= tT * tT || tC <= 0 || bend2 >= tC * tC) return true;
+    const double tS = S[2] * A * (1.0 - 1e-9) - 2.0 * inv_r * std::abs(F[9]) * (1.0 + 1e-9);
+    return tS <= 0 || (16.0 / 9.0) * (F[7] * F[7] + F[8] * F[8]) * (1.0 + 1e-9) >= tS * tS;
+}
+
 // Steps 1-2: new axis and frame.
 inline void updateAxisAndFrame(const double* xa, const double* wa, const double* xb, const double* wb, double dt,
                                FrameRule rule, double* props) noexcept {
@@ -305,7 +324,7 @@ inline int loadBond(const double* va, const double* wa, const double* vb, const 
 
     // Step 5: stresses and failure (eqs 26-30), only where a strength is finite: an unbreakable
     // scene skips the two square roots and the checks (hosts get stresses from bondStresses).
-    if (breakable) {
+    if (breakable && mayFail(props)) {
         const BondStresses st = bondStresses(props);
         const int mode = failureMode(st, props + TimoshenkoBeamBond::kStrength);
         if (mode != NotFailed) {  // no force in the step it fails, nor ever again

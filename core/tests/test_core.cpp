@@ -6,6 +6,7 @@
 // Iterative or accumulated quantities state their own bounds where they are used.
 #include <algorithm>
 #include <cmath>
+#include <random>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -827,6 +828,47 @@ static void testUnbreakableSkipsStresses() {
     CHECK(pb[TimoshenkoBeamBond::kStress] == 0.0 && rb.sigma_tensile > 0);
 }
 
+static void testFailureScreenMissesNoFailure() {
+    // Given bonds whose end forces are set directly (a step with zero velocities leaves them as they
+    // are) across the failure surface, scaled so that about half sit within 1e-6 of it,
+    BondParameters p = concreteLike();
+    p.tensile_strength = 3e6;
+    p.compressive_strength = 20e6;
+    p.shear_strength = 4e6;
+    const TimoshenkoBeamBond m = model(p);
+    const ElementData a = element(1, {0, 0, 0}, 1e-3), b = element(2, {1.3e-3, 0.9e-3, -0.8e-3}, 0.8e-3);
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> u(-1, 1);
+    int failed = 0, checked = 0;
+    for (int trial = 0; trial < 20000; ++trial) {
+        Props pr(TimoshenkoBeamBond::propertySize());
+        m.initialiseBond(a, b, pr.data());
+        const double A = pr[TimoshenkoBeamBond::kSection + 1];
+        double F[12];
+        for (double& f : F) f = u(rng);
+        for (int c = 0; c < 3; ++c) F[6 + c] = -F[c];  // equal and opposite end forces
+        F[9] = -F[3];
+        for (int i = 0; i < 12; ++i) pr[kF + i] = F[i];
+        // scale the forces so that the worst stress ratio is 1 +- a random amount down to 1e-9
+        const BondStresses st0 = bondStresses(pr.data());
+        const double ratio = std::max({st0.tensile / p.tensile_strength, st0.compressive / p.compressive_strength,
+                                       st0.shear / p.shear_strength});
+        const double target = 1.0 + (trial % 2 ? 1.0 : -1.0) * std::pow(10.0, -9.0 + 8.0 * (u(rng) + 1.0) / 2.0);
+        for (int i = 0; i < 12; ++i) pr[kF + i] *= target / ratio;
+        (void)A;
+        const BondStresses st = bondStresses(pr.data());
+        const double* S = pr.data() + TimoshenkoBeamBond::kStrength;
+        const bool exact = st.tensile >= S[0] || st.compressive >= S[1] || st.shear >= S[2];
+        const ContactResult r = m.calculateForce(a, b, 1e-7, pr.data());
+        // then the kernel (with its square-root-free screen) fails exactly the bonds the criterion fails
+        CHECK(r.failed_now == exact);
+        failed += exact ? 1 : 0;
+        ++checked;
+    }
+    CHECK(failed > checked / 3 && failed < 2 * checked / 3);
+    std::printf("    %d of %d bonds within 1e-9..0.1 of the failure surface failed, screen and criterion agree\n", failed, checked);
+}
+
 static void testTimeSteps() {
     // Rayleigh by hand: r = 1 mm, rho = 2500, E = 1 GPa, nu = 0.25 -> 8.561364364599519e-6 s.
     CHECK_CLOSE(rayleighTimeStep(1e-3, 2500, 1e9, 0.25), 8.561364364599519e-06, 1e-14, 0);
@@ -1189,6 +1231,7 @@ int main() {
         {"reproducible strengths (eqs 32-34, splitmix64)", testStrengths},
         {"truncated strengths (eq 34 read as a truncated normal)", testTruncatedStrengths},
         {"unbreakable bonds skip the stresses; bondStresses on demand", testUnbreakableSkipsStresses},
+        {"the failure screen misses no failure near the failure surface", testFailureScreenMissesNoFailure},
         {"critical time steps (eqs 38-40, Gershgorin)", testTimeSteps},
         {"parameter errors name their key", testParameterErrors},
         {"energy U(F) = 1/2 u^T K u", testEnergy},

@@ -10,7 +10,8 @@
 #    strength in a different step would move particles by ~1e-6 r and fail the check).
 # 2. Engine route: 600 steps, O.save, 600 more steps; O.load of the file, 600 steps: bit for bit the
 #    same positions, angular velocities and bond state; bonds broken before the save stay broken.
-# 3. Intact bonds cost the InteractionLoop nothing: no interaction holds an intact bond after a step.
+# 3. Bonded pairs cost the InteractionLoop nothing: no interaction holds an engine bond, intact or broken
+#    (the engine computes a broken bond's contact itself).
 # 4. Bad input raises ValueError naming the attribute or body before any step.
 # Run:  yade_plugin/tbbm-yade [-j2] yade_plugin/checks/checkTbbmBondEngine.py
 from __future__ import print_function
@@ -110,8 +111,8 @@ check(dev < 1e-9 * R, 'positions differ by %.3g m (%.3g r) between the routes' %
 wdev = float(np.max(np.abs(x_eng[:, 3:] - x_law2[:, 3:])) / max(np.max(np.abs(x_law2[:, 3:])), 1e-300))
 check(wdev < 1e-6, 'angular velocities differ by %.3g (relative) between the routes' % wdev)
 # 3. no interaction holds an intact bond; the broken ones are contacts
-held = [I for I in O.interactions if engine.index(I.id1, I.id2) >= 0 and engine.bond(engine.index(I.id1, I.id2))['intact']]
-check(not held, '%d interactions hold intact engine bonds' % len(held))
+held = [I for I in O.interactions if engine.index(I.id1, I.id2) >= 0]
+check(not held, '%d interactions hold engine bonds (intact or broken: the engine computes both)' % len(held))
 print('checkTbbmBondEngine: %d bonds, %d broken in %d steps, routes agree (positions %.2g r, failures identical), %d interactions'
       % (nb_law2, len(br_eng), STEPS, dev / R, len(O.interactions)))
 

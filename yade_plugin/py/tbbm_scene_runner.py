@@ -149,7 +149,7 @@ for k in range(n):
 route = str(job.get('route', 'engine'))
 if route not in ('engine', 'law2'):
 	fail("job route = %r: must be 'engine' or 'law2'" % route, status=2)
-ip2 = Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys(label='ip2')
+ip2 = Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys(label='ip2', setBonds=(route == 'law2'))
 law = Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam(label='law', contacts=bool(effects['contacts']))
 alpha = float(sim['damping']) if effects['damping'] else 0.0
 damping_off_iter = first_iter_at(float(sim['damping_until'])) if alpha > 0 else None
@@ -275,6 +275,17 @@ def interactions_scan():
 		if key not in state['broken_seen']:
 			state['broken_seen'].add(key)
 			state['break_energy'] += bond_energy_of(F[k], bonds['stiffness'][k])
+	def contact_energy(i, j, delta, s):
+		r_star = radius[i] * radius[j] / (radius[i] + radius[j])
+		s_t = 8.0 * g_star * math.sqrt(r_star * delta)
+		return (8.0 / 15.0) * e_star * math.sqrt(r_star) * delta**2.5 + 0.5 * s_t * (s[0]**2 + s[1]**2 + s[2]**2)
+
+	if bond_engine is not None and effects['contacts']:  # the engine computes the contacts of broken bonds
+		log = bond_engine.failureLog(0)
+		for k in np.flatnonzero(log['overlap'] > 0):
+			u_contact += contact_energy(int(log['id1'][k]), int(log['id2'][k]), float(log['overlap'][k]), log['shear'][k])
+			scale_sum += float(np.linalg.norm(log['force'][k]))
+			scale_count += 1
 	for I in O.interactions:
 		if not I.isReal:
 			continue
@@ -282,12 +293,7 @@ def interactions_scan():
 		if ph.heldByEngine or (ph.isBonded and ph.intact):
 			continue
 		if ph.inContact:
-			i, j = I.id1, I.id2
-			r_star = radius[i] * radius[j] / (radius[i] + radius[j])
-			delta = ph.contactOverlap
-			s = ph.contactState
-			s_t = 8.0 * g_star * math.sqrt(r_star * delta)
-			u_contact += (8.0 / 15.0) * e_star * math.sqrt(r_star) * delta**2.5 + 0.5 * s_t * (s[0]**2 + s[1]**2 + s[2]**2)
+			u_contact += contact_energy(I.id1, I.id2, ph.contactOverlap, ph.contactState)
 			fc = ph.normalForce + ph.shearForce
 			scale_sum += fc.norm()
 			scale_count += 1

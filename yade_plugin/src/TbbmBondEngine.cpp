@@ -282,7 +282,7 @@ void TbbmBondEngine::postLoad(TbbmBondEngine&)
 {
 	const std::size_t n = id1.size();
 	if (id2.size() != n || state.size() != n * P || failureTime.size() != n || failureIter.size() != n || failurePosition.size() != n
-	    || failureOrder.size() > n)
+	    || failureOrder.size() > n || contactState.size() != failureOrder.size() * std::size_t(tbbm::HertzMindlinContact::kPropertySize))
 		refuse("state: inconsistent saved arrays (" + std::to_string(n) + " bonds, " + std::to_string(state.size()) + " properties)");
 	rt.ready     = false;
 	lastScanIter = -1;
@@ -301,6 +301,19 @@ void TbbmBondEngine::buildModel()
 		if (!rt.model || (model->checksBreakage() && !rt.model->checksBreakage())) rt.model = model;
 	}
 	if (!rt.model) refuse("bonds: no TimoshenkoBondMat found on the bonded bodies");
+	// the contacts of broken bonds: one contact material per engine
+	rt.contactModel.reset();
+	for (const auto* m : rt.materials) {
+		auto cm = m->contactModel();
+		if (rt.contactModel && cm.get() != rt.contactModel.get() && m != rt.materials.front()) {
+			const tbbm::ContactMaterial x = m->contactMaterial(), y = rt.materials.front()->contactMaterial();
+			if (x.young != y.young || x.poisson != y.poisson || x.friction != y.friction || x.rolling_friction != y.rolling_friction
+			    || x.restitution != y.restitution || x.density != y.density)
+				refuse("bonds: their materials differ in the contact parameters (young, poisson, frictionAngle, rollingFriction, "
+				       "restitution, density): one contact material per engine");
+		}
+		if (!rt.contactModel) rt.contactModel = cm;
+	}
 }
 
 void TbbmBondEngine::ensureRuntime()
@@ -316,6 +329,16 @@ void TbbmBondEngine::ensureRuntime()
 	rt.force.assign(3 * nBodies, 0.0);
 	rt.torque.assign(3 * nBodies, 0.0);
 	rt.nBodies = nBodies;
+	rt.radius.assign(nBodies, 0.0);
+	rt.mass.assign(nBodies, 0.0);
+	for (std::size_t i = 0; i < nBodies; ++i) {
+		const auto& b = (*scene->bodies)[Body::id_t(i)];
+		if (!b || rt.incidence.degree(i) == 0) continue;
+		const auto* sph = dynamic_cast<const Sphere*>(b->shape.get());
+		rt.radius[i]    = sph ? double(sph->radius) : 0.0;
+		rt.mass[i]      = double(b->state->mass);
+	}
+	rt.contactOverlap.assign(failureOrder.size(), std::numeric_limits<double>::quiet_NaN());
 	rt.materials.clear();
 	for (std::size_t k = 0; k < n; ++k) {
 		const auto& b = (*scene->bodies)[id1[k]];
@@ -359,22 +382,6 @@ void TbbmBondEngine::checkEngineOrder() const
 	}
 }
 
-shared_ptr<TimoshenkoBondPhys> TbbmBondEngine::brokenBondPhys(long k) const
-{
-	if (k < 0 || std::size_t(k) >= size() || intactAt(k)) return nullptr;
-	auto              phys = shared_ptr<TimoshenkoBondPhys>(new TimoshenkoBondPhys());
-	const std::size_t o    = std::size_t(k) * P;
-	phys->bondState.assign(state.begin() + long(o), state.begin() + long(o + P));
-	phys->isBonded        = true;
-	phys->intact          = false;
-	phys->failureTime     = failureTime[std::size_t(k)];
-	phys->failureIter     = failureIter[std::size_t(k)];
-	phys->failurePosition = failurePosition[std::size_t(k)];
-	phys->kn = phys->ks = 0;
-	phys->resetContactState(state[o + tbbm::TimoshenkoBeamBond::kOverlap0]); // measured from the overlap at bonding
-	return phys;
-}
-
 void TbbmBondEngine::recordFailures(const std::vector<std::size_t>& failed)
 {
 	for (std::size_t k : failed) {
@@ -385,26 +392,49 @@ void TbbmBondEngine::recordFailures(const std::vector<std::size_t>& failed)
 		failurePosition[k]       = Vector3r(
                         (a.position[0] + b.position[0]) / 2, (a.position[1] + b.position[1]) / 2, (a.position[2] + b.position[2]) / 2);
 		failureOrder.push_back(int(k));
-		if (contacts) pendingContacts.push_back(int(k));
+		// Hertz-Mindlin state of its contact: no shear spring yet, overlap from the stress-free state of the bond
+		contactState.insert(contactState.end(), { 0.0, 0.0, 0.0, state[k * P + tbbm::TimoshenkoBeamBond::kOverlap0] });
+		rt.contactOverlap.push_back(std::numeric_limits<double>::quiet_NaN());
 	}
 }
 
-void TbbmBondEngine::startContacts()
+void TbbmBondEngine::brokenBondContacts(std::size_t first, std::size_t last, double dt)
 {
-	// A bond that failed in step n applies nothing in n and its contact starts in n+1, as on the
-	// Law2 route (where the failing interaction turns into the contact for the next step).
-	InteractionContainer& ic = *scene->interactions;
-	for (int kk : pendingContacts) {
-		const std::size_t k = std::size_t(kk);
-		const shared_ptr<Interaction>& I = ic.find(id1[k], id2[k]);
-		if (I) I->phys = brokenBondPhys(long(k)); // a placeholder made for the intact bond
-		else {
-			shared_ptr<Interaction> J(new Interaction(id1[k], id2[k]));
-			J->phys = brokenBondPhys(long(k)); // the InteractionLoop gives it a geometry while the spheres touch
-			ic.insert(J);
+	// The contact of a broken bond starts in the step after its failure (on the Law2 route the failing
+	// interaction turns into the contact for the next step); its loads go to the bond's slot, which
+	// the kernel zeroed, so they are summed in bond order with the rest.
+	const double                                       H = double(tbbm::HertzMindlinContact::kPropertySize);
+	for (std::size_t r = first; r < last; ++r) {
+		const std::size_t k = std::size_t(failureOrder[r]);
+		if (failureIter[k] >= scene->iter) continue;
+		const std::size_t     ia = std::size_t(id1[k]), ib = std::size_t(id2[k]);
+		const tbbm::BodyState& A = rt.bodies[ia];
+		const tbbm::BodyState& B = rt.bodies[ib];
+		tbbm::ElementData      ea, eb;
+		ea.id     = long(ia);
+		eb.id     = long(ib);
+		ea.radius = rt.radius[ia];
+		eb.radius = rt.radius[ib];
+		ea.mass   = rt.mass[ia];
+		eb.mass   = rt.mass[ib];
+		for (int c = 0; c < 3; ++c) {
+			ea.position[c]         = A.position[c];
+			ea.velocity[c]         = A.velocity[c];
+			ea.angular_velocity[c] = A.angular_velocity[c];
+			eb.position[c]         = B.position[c];
+			eb.velocity[c]         = B.velocity[c];
+			eb.angular_velocity[c] = B.angular_velocity[c];
+		}
+		const tbbm::HertzMindlinResult hm = rt.contactModel->calculateForce(ea, eb, dt, contactState.data() + r * std::size_t(H));
+		rt.contactOverlap[r]              = hm.overlap;
+		tbbm::BondLoads& L                = rt.loads[k];
+		if (!hm.in_contact) continue; // the kernel left zeros
+		for (int c = 0; c < 3; ++c) {
+			L.force_a[c]  = hm.element1.force[c] + hm.element1.dissipative_force[c];
+			L.torque_a[c] = hm.element1.torque[c] + hm.element1.dissipative_torque[c];
+			L.torque_b[c] = hm.element2.torque[c] + hm.element2.dissipative_torque[c];
 		}
 	}
-	pendingContacts.clear();
 }
 
 void TbbmBondEngine::action()
@@ -428,7 +458,6 @@ void TbbmBondEngine::action()
 	const double t0 = wallClock();
 	double       t1 = t0, t2 = t0;
 	eraseIntactBondInteractions(fresh || lastScanIter < 0);
-	if (!pendingContacts.empty()) startContacts();
 
 	const long          nb = long(rt.nBodies);
 	const auto&         bodies = *scene->bodies;
@@ -438,7 +467,8 @@ void TbbmBondEngine::action()
 	list.end_b = rt.endB.data();
 	list.props = state.data();
 	list.loads = rt.loads.data();
-	const std::size_t n = size();
+	const std::size_t n         = size();
+	const std::size_t nContacts = failureOrder.size(); // the broken bonds before this step
 	if (int(rt.failedPerThread.size()) < maxThreads()) rt.failedPerThread.resize(std::size_t(maxThreads()));
 	bool vanished = false;
 #ifdef YADE_OPENMP
@@ -469,6 +499,12 @@ void TbbmBondEngine::action()
 		auto& failed = rt.failedPerThread[std::size_t(t)];
 		failed.clear();
 		rt.model->calculateForces(rt.bodies.data(), list, n * std::size_t(t) / std::size_t(T), n * std::size_t(t + 1) / std::size_t(T), dt, &failed);
+		if (contacts && nContacts) {
+#ifdef YADE_OPENMP
+#pragma omp barrier
+#endif
+			brokenBondContacts(nContacts * std::size_t(t) / std::size_t(T), nContacts * std::size_t(t + 1) / std::size_t(T), dt);
+		}
 #ifdef YADE_OPENMP
 #pragma omp barrier
 #endif
@@ -648,7 +684,20 @@ boost::python::dict TbbmBondEngine::pyFailureLog(long start) const
 		for (int c = 0; c < 3; ++c)
 			pos[3 * r + std::size_t(c)] = double(failurePosition[k][c]);
 	}
+	std::vector<double> overlap(m), shear(3 * m), force(3 * m);
+	for (std::size_t r = 0; r < m; ++r) {
+		const std::size_t e = first + r, k = std::size_t(failureOrder[e]);
+		overlap[r]          = e < rt.contactOverlap.size() ? rt.contactOverlap[e] : std::numeric_limits<double>::quiet_NaN();
+		const bool touching = overlap[r] > 0 && k < rt.loads.size();
+		for (int c = 0; c < 3; ++c) {
+			shear[3 * r + std::size_t(c)] = double(contactState[e * std::size_t(tbbm::HertzMindlinContact::kPropertySize) + std::size_t(c)]);
+			force[3 * r + std::size_t(c)] = touching ? rt.loads[k].force_a[c] : 0.0;
+		}
+	}
 	boost::python::dict d;
+	d["overlap"]         = numpyArray(overlap.data(), m, 1, "float64");
+	d["shear"]           = numpyArray(shear.data(), m, 3, "float64");
+	d["force"]           = numpyArray(force.data(), m, 3, "float64");
 	d["index"]           = numpyArray(index.data(), m, 1, "int32");
 	d["id1"]             = numpyArray(a.data(), m, 1, "int32");
 	d["id2"]             = numpyArray(b.data(), m, 1, "int32");

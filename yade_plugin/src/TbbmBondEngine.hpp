@@ -23,6 +23,9 @@ class TbbmBondEngine : public GlobalEngine {
 	// Not saved: rebuilt from the saved arrays on the first step after creation or O.load.
 	struct Runtime {
 		std::shared_ptr<const tbbm::TimoshenkoBeamBond> model; // frame rule and breakage check of every bond
+		std::shared_ptr<const tbbm::HertzMindlinContact> contactModel; // contacts of broken bonds
+		std::vector<double>                             radius, mass;  // per body, for the contacts
+		std::vector<double>                             contactOverlap; // per failureOrder entry, last step [m]
 		std::vector<const TimoshenkoBondMat*>           materials; // of the bonds' smaller-id bodies
 		std::vector<std::int32_t>                       endA, endB;
 		std::vector<tbbm::BondLoads>                    loads;
@@ -45,7 +48,7 @@ class TbbmBondEngine : public GlobalEngine {
 	void                     buildModel();
 	void                     appendBond(const Body& b1, const Body& b2);
 	void                     recordFailures(const std::vector<std::size_t>& failed);
-	void                     startContacts();
+	void                     brokenBondContacts(std::size_t first, std::size_t last, double dt);
 	void                     eraseIntactBondInteractions(bool all);
 	const TimoshenkoBondMat* sphereMaterial(Body::id_t id, const char* caller) const;
 	void                     checkEngineOrder() const;
@@ -55,11 +58,9 @@ public:
 	// Index of the bond joining bodies a and b (either order), -1 if none.
 	long indexOf(Body::id_t a, Body::id_t b) const;
 	bool intactAt(long k) const;
-	// Bond k is intact, or broken with contacts off: the pair gets no interaction force from YADE.
-	bool holds(long k) const { return k >= 0 && (!contacts || intactAt(k)); }
-	// The engine bond of a pair as a TimoshenkoBondPhys for a broken bond (contact after
-	// failure); null when the pair has no bond or it is intact.
-	shared_ptr<TimoshenkoBondPhys> brokenBondPhys(long k) const;
+	// Every pair with an engine bond, intact or broken, is the engine's: YADE's interactions apply
+	// nothing to it (the engine computes a broken bond's contact itself).
+	bool holds(long k) const { return k >= 0; }
 	static TbbmBondEngine*         inScene(const Scene* scene); // the scene's TbbmBondEngine, or null
 	// Intact bonds' stiffness for the critical time step, with the particle numbering of `particle`.
 	template <class ParticleIndex> void appendStiffness(std::vector<tbbm::BondStiffness>& out, ParticleIndex particle) const;
@@ -94,12 +95,12 @@ public:
 		"``bondInRange()`` (every pair of :yref:`TimoshenkoBondMat` spheres with $|x_2-x_1|\\le\\eta(r_1+r_2)$, $\\eta$ = the "
 		":yref:`contactRadiusMultiplier<TimoshenkoBondMat.contactRadiusMultiplier>` of the body with the smaller id) or "
 		"``createBonds(pairs)``. A bond that fails records its time, iteration, midpoint and mode, and, with "
-		":yref:`contacts<TbbmBondEngine.contacts>`, its pair becomes an interaction handled by the InteractionLoop as a Hertz-Mindlin "
-		"contact measured from the bond's initial overlap (:yref:`TimoshenkoBondPhys` with ``isBonded``, not ``intact``). "
-		"Intact bonded pairs cost the InteractionLoop nothing: interactions that a collider creates for them are erased when they are "
-		"born (place this engine after the collider and before the InteractionLoop). Saved with the simulation (``O.save``/``O.load`` "
+		":yref:`contacts<TbbmBondEngine.contacts>`, this engine computes its pair's Hertz-Mindlin contact (measured from the bond's "
+		"initial overlap) from the next step on, in the same pass. Bonded pairs, intact or broken, cost the InteractionLoop nothing: "
+		"interactions that a collider creates for them are erased when they are born (place this engine after the collider and "
+		"before the InteractionLoop), which then handles only pairs that were never bonded and other bodies. Saved with the simulation (``O.save``/``O.load`` "
 		"continue bit for bit). Read the bonds with ``arrays()`` (numpy) or ``bond(k)``. Not for periodic scenes.",
-		((bool, contacts, true, , "Broken bonds become Hertz-Mindlin contacts (an interaction is created for the pair when its bond fails) [-]. False: a broken bond applies nothing, ever."))
+		((bool, contacts, true, , "Broken bonds become Hertz-Mindlin contacts, computed by this engine from the step after the failure on (the core's HertzMindlinContact with the material of the smaller id, overlap measured from the overlap at bonding) [-]. False: a broken bond applies nothing, ever."))
 		((bool, applyForces, true, , "Add the bond loads to the bodies [-] (false: compute and record only)."))
 		((long, bondingIter, -1, Attr::readonly, "Iteration at which bonds were created [-]; -1: none yet."))
 		((vector<int>, id1, , Attr::hidden, "Smaller body id of each bond (read with arrays())."))
@@ -108,8 +109,8 @@ public:
 		((vector<Real>, failureTime, , Attr::hidden, "Time of the step in which each bond failed [s]; NaN if intact."))
 		((vector<int>, failureIter, , Attr::hidden, "Iteration in which each bond failed [-]; -1 if intact."))
 		((vector<Vector3r>, failurePosition, , Attr::hidden, "Bond midpoint at failure [m]; NaN if intact."))
-		((vector<int>, pendingContacts, , Attr::hidden, "Bonds that failed in the last step: their Hertz-Mindlin contact starts in the next one, as on the Law2 route."))
-		((vector<int>, failureOrder, , Attr::hidden, "Indices of the broken bonds in the order they failed (read with failureLog()).")),
+		((vector<int>, failureOrder, , Attr::hidden, "Indices of the broken bonds in the order they failed (read with failureLog())."))
+		((vector<Real>, contactState, , Attr::hidden, "Hertz-Mindlin state of each broken bond, in failureOrder: shear displacement [m] x3, overlap at bonding [m].")),
 		/*ctor*/,
 		/*py*/
 		.def("createBonds", &TbbmBondEngine::pyCreateBonds, (boost::python::arg("pairs")),
@@ -132,7 +133,8 @@ public:
 		.def("bondEnergy", &TbbmBondEngine::pyBondEnergy, "Elastic energy of the intact bonds [J] (from their end forces, summed in bond order).")
 		.def("failureLog", &TbbmBondEngine::pyFailureLog, (boost::python::arg("start") = 0),
 		     "The bonds that failed, in the order they failed, from the start-th on, as numpy arrays: index (into arrays()), id1, id2, "
-		     "failureMode, failureIter, failureTime [s], failurePosition (m,3) [m]. Cheap: for recording during a run (arrays() copies every bond).")
+		     "failureMode, failureIter, failureTime [s], failurePosition (m,3) [m], and their contact: overlap (last step, m; <= 0 apart), "
+		     "shear (m,3) [m], force (m,3) on body id1 [N]. Cheap: for recording during a run (arrays() copies every bond).")
 		.def("bodyPositions", &TbbmBondEngine::pyBodyPositions, (boost::python::arg("ids")),
 		     "Current positions of the bodies with the given ids as a numpy (n,3) array [m] (one call instead of n Python look-ups).").staticmethod("bodyPositions")
 		.def("timing", &TbbmBondEngine::pyTiming, "Wall seconds spent by this engine since resetTiming(), by phase: gather (body states), bonds (the core's kernel), sum (each body's loads summed and added to the force container), bookkeeping (failures, interactions), and steps.")

@@ -363,12 +363,6 @@ boost::python::dict TimoshenkoBondPhys::getBondStateDict() const
 	return d;
 }
 
-void TimoshenkoBondPhys::resetContactState(Real overlap0)
-{
-	initialiseContactState(contactState);
-	contactState[size_t(tbbm::HertzMindlinContact::kOverlap0)] = overlap0;
-}
-
 // ================================================================ Ip2
 
 void Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys::go(
@@ -382,8 +376,9 @@ void Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys::go(
 	initialiseContactState(phys->contactState);
 	phys->contactModel = modelOrStop<tbbm::HertzMindlinContact>(scene, [&] { return mat->contactModel(); });
 
-	bool bondNow = false;
-	if (setBonds) {
+	bool                  bondNow = false;
+	TbbmBondEngine* const engine  = TbbmBondEngine::inScene(scene);
+	if (setBonds && !engine) { // a scene with a TbbmBondEngine gets its bonds from the engine only
 		// bonds form in one iteration only: the first one in which this functor is asked
 #pragma omp critical(tbbm_ip2_bonding)
 		{
@@ -393,19 +388,8 @@ void Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys::go(
 		}
 	}
 	if (!bondNow) {
-		// a pair bonded in the scene's TbbmBondEngine: intact, the engine computes it; broken, a contact after failure
-		if (TbbmBondEngine* engine = TbbmBondEngine::inScene(scene)) {
-			const long k = engine->indexOf(I->getId1(), I->getId2());
-			if (k >= 0) {
-				if (engine->holds(k)) phys->heldByEngine = true;
-				else {
-					auto broken = engine->brokenBondPhys(k);
-					broken->contactModel = phys->contactModel;
-					I->phys = broken;
-					return;
-				}
-			}
-		}
+		// a pair bonded in the scene's TbbmBondEngine: the engine computes it, bond or contact after failure
+		if (engine && engine->holds(engine->indexOf(I->getId1(), I->getId2()))) phys->heldByEngine = true;
 	}
 	if (bondNow) {
 		const Pair pr    = pairOf(scene, *I, *b1, *b2, dynamic_cast<const ScGeom*>(I->geom.get()));

@@ -120,8 +120,6 @@ public:
 	boost::python::tuple getStiffness() const;
 	boost::python::tuple getFrame() const;
 	boost::python::dict  getBondStateDict() const;
-	// Hertz-Mindlin state from zero, its overlap measured from overlap0 [m] (a broken bond's initial overlap).
-	void                 resetContactState(Real overlap0);
 	virtual ~TimoshenkoBondPhys() {};
 
 	// clang-format off
@@ -141,7 +139,7 @@ public:
 		((Real, axialEnergy, 0, , "Axial part of :yref:`bondEnergy<TimoshenkoBondPhys.bondEnergy>` [J]."))
 		((Real, twistEnergy, 0, , "Twisting part of :yref:`bondEnergy<TimoshenkoBondPhys.bondEnergy>` [J]."))
 		((Real, bendingEnergy, 0, , "Bending and shear part of :yref:`bondEnergy<TimoshenkoBondPhys.bondEnergy>` [J], both planes."))
-		((bool, heldByEngine, false, , "The pair's bond is intact and computed by a :yref:`TbbmBondEngine`: this interaction applies nothing (it is erased by the engine) [-]."))
+		((bool, heldByEngine, false, , "The pair is bonded in a :yref:`TbbmBondEngine`, which computes its bond or, once broken, its contact: this interaction applies nothing (the engine erases it) [-]."))
 		((bool, inContact, false, , "A Hertz-Mindlin contact was active in the last step [-]."))
 		((Real, contactOverlap, 0, , "Hertz-Mindlin overlap $\\delta=r_1+r_2-d-\\delta_0$ of the last step [m]."))
 		((vector<Real>, bondState, , , "Per-bond properties as the core lays them out (TimoshenkoBeamBond::contactProperties) [mixed units]; empty if not bonded. Saved with the simulation."))
@@ -182,7 +180,7 @@ public:
 		"``setBonds`` switches itself off at the first iteration after the one in which bonds were created, so bonds form "
 		"at the initialisation step only (as with ``utils.createInteraction`` before the first step, or the first step of "
 		"a collider with enlarged detection factors).",
-		((bool, setBonds, true, , "Bond new interactions within the bonding range [-]; reset to false automatically after the bonding iteration."))
+		((bool, setBonds, true, , "Bond new interactions within the bonding range [-]; reset to false automatically after the bonding iteration. Ignored in a scene with a :yref:`TbbmBondEngine`, which owns the bonds."))
 		((long, bondingIter, -1, , "Iteration in which bonds were created [-]; -1: none yet. Set both ``setBonds=True`` and ``bondingIter=-1`` to bond again."))
 		((long, nBondsCreated, 0, Attr::readonly, "Number of bonds this functor created [-]."))
 	);
