@@ -195,19 +195,9 @@ def write(rows, tab, m, outdir):
         for r in sorted(rs, key=lambda r: (r.get("damping", 0.0), r["xi"])):
             L.append("| %g | %g | %s |" % (r.get("damping", 0.0), r["xi"], "yes" if r["stable"] else "no (diverged)"))
         L.append("")
-    probe = outdir / "uniaxial_probe.json"
-    if probe.exists():
-        r = json.loads(probe.read_text())
-        L += ["## The real compression run, measured (uniaxial_probe.py)", "",
-              "scripts/uniaxial_compression.py, case 48, paper-size packing (%s particles, %s bonds), %d threads, xi %g (dt %.3g s), "
-              "damping 0.5, platens, collider and recording included: **%.2f steps/s** over %d steps (load average %s). Strain 0.003 "
-              "needs %.0f steps: **%.0f min** at this rate (setup %.0f s more)." % (
-                  r["particles"], r["bonds"], r["threads"], r["xi"], r["dt"], r["steps_per_s"], r["steps_measured"],
-                  " ".join("%.1f" % x for x in r["loadavg"]), r["steps_to_strain_0.003"], r["minutes_to_strain_0.003"],
-                  r["setup_seconds_before_first_progress"]), ""]
-    if (outdir / "full_scale.md").exists():  # the whole runs, measured later (validation/results)
-        L += ["The whole full-scale runs (ScGeom6D replaced by the lean geometry in the script) are measured in "
-              "full_scale.md: strain 0.003 in 14.8-16.7 min on 2 threads.", ""]
+    if (outdir / "full_scale.md").exists():  # the whole compression runs are measured there
+        L += ["The whole paper-size compression run (scripts/uniaxial_compression.py, case 48, 2 threads) is measured in "
+              "full_scale.md, with the time per step split into bonds, contacts, collider, integration and recording.", ""]
     (outdir / "results.md").write_text("\n".join(L) + "\n")
     print("\n".join(L))
 

@@ -6,7 +6,8 @@
 #
 # Environment: SECONDS_PER_SEGMENT (10), REPS (2), THREADS ("1 2"), PACKINGS ("hcp random"),
 # ENGINES ("reference,liggghts"; empty: skip), TIMING_STEPS (20; O.timingEnabled profile steps),
-# LAMMPS (1: run the LAMMPS BPM peer, benchmarks/lammps_bpm_bench.py; 0: skip).
+# LAMMPS (1: run the LAMMPS BPM peer, benchmarks/lammps_bpm_bench.py; 0: skip),
+# LAWS (the YADE laws, comma-separated: tbbm_engine,tbbm,tbbm_scgeom,tbbm_lean,cohfrict).
 set -eu
 HERE=$(cd "$(dirname "$0")" && pwd)
 ROOT=$(cd "$HERE/.." && pwd)
@@ -17,6 +18,7 @@ THREADS=${THREADS:-"1 2"}
 PACKINGS=${PACKINGS:-"hcp random"}
 ENGINES=${ENGINES-"reference,liggghts"}
 TIMING_STEPS=${TIMING_STEPS:-20}
+LAWS=${LAWS:-"tbbm_engine,tbbm,tbbm_scgeom,tbbm_lean,cohfrict"}
 if [ "${1:-}" = "--quick" ]; then SEG=3; REPS=1; fi
 PY=$ROOT/.venv/bin/python
 [ -x "$PY" ] || PY=/usr/bin/python3
@@ -35,19 +37,23 @@ for p in $PACKINGS; do
     echo "random packing file missing: run  tbbm packing --size paper  (python/tbbm/packing.py) first"; exit 2
   fi
   for j in $THREADS; do
-    echo "== yade -j$j, packing $p (laws tbbm, tbbm_scgeom, tbbm_lean, cohfrict interleaved, $REPS x ${SEG}s segments)"
+    echo "== yade -j$j, packing $p (laws $LAWS interleaved, $REPS x ${SEG}s segments)"
     ts=0; [ "$j" = 1 ] && ts=$TIMING_STEPS
     "$ROOT/yade_plugin/tbbm-yade" -j"$j" "$HERE/yade_bench.py" "$p" "$RAW" --reps "$REPS" --seconds "$SEG" \
-        --timing-steps "$ts" 2>&1 | grep -v '^{' | grep -v -e '^Welcome' -e '^Using python' -e '^TCP python' -e '^XMLRPC' -e '^Running script'
+        --timing-steps "$ts" --laws "$LAWS" 2>&1 | grep -v '^{' | grep -v -e '^Welcome' -e '^Using python' -e '^TCP python' -e '^XMLRPC' -e '^Running script'
   done
 done
-if [ -n "$ENGINES" ]; then
-  for p in $PACKINGS; do
-    dt=$("$PY" -c "
+# dt of the YADE run of packing $1 (every engine runs with the same step)
+yade_dt() {
+  "$PY" -c "
 import json
 for l in open('$RAW'):
     r = json.loads(l)
-    if r.get('kind') == 'yade' and r['packing'] == '$p': print(r['dt']); break")
+    if r.get('kind') == 'yade' and r['packing'] == '$1': print(r['dt']); break"
+}
+if [ -n "$ENGINES" ]; then
+  for p in $PACKINGS; do
+    dt=$(yade_dt "$p")
     echo "== reference / LIGGGHTS, packing $p (dt $dt)"
     "$PY" "$HERE/engines_bench.py" "$p" "$RAW" --engines "$ENGINES" --seconds "$SEG" --ranks "$(echo $THREADS | tr ' ' ,)" \
         ${dt:+--dt "$dt"} | grep -v '^{' || echo "engines benchmark failed for $p (see above)"
@@ -55,11 +61,7 @@ for l in open('$RAW'):
 fi
 if [ "${LAMMPS:-1}" = 1 ]; then
   for p in $PACKINGS; do
-    dt=$("$PY" -c "
-import json
-for l in open('$RAW'):
-    r = json.loads(l)
-    if r.get('kind') == 'yade' and r['packing'] == '$p': print(r['dt']); break")
+    dt=$(yade_dt "$p")
     echo "== LAMMPS BPM (the peer; installed by the script into its own virtual environment), packing $p"
     /usr/bin/python3 "$HERE/lammps_bpm_bench.py" "$p" "$RAW" --ranks "$(echo $THREADS | tr ' ' ,)" --seconds "$SEG" \
         --reps "$REPS" ${dt:+--dt "$dt"} | grep -v '^{' || echo "LAMMPS BPM benchmark failed for $p (see above)"
