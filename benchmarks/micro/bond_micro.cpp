@@ -30,7 +30,7 @@ int main(int argc, char** argv) {
     std::uniform_real_distribution<double> u(-1, 1);
     const double r = 2.2e-3, dt = 3.2e-8;
     const int P = tbbm::TimoshenkoBeamBond::propertySize();
-    // bodies on a jittered line so that every bond is about 2r long
+    // the bodies' velocities and a small jitter of their positions, shared by both runs
     std::vector<tbbm::ElementData> body(nb);
     for (int i = 0; i < nb; ++i) {
         body[i].id = i;
@@ -54,11 +54,13 @@ int main(int argc, char** argv) {
         for (int c = 0; c < 3; ++c) B[k].position[c] = A[k].position[c] + 2 * r * d[c] / n;  // single: own geometry
         model.initialiseBond(A[k], B[k], props_single.data() + size_t(k) * P);
     }
-    // batch: bodies placed so that each bond's geometry is that of the single run's first end
+    // batch: the bodies on a jittered diagonal line, 2r apart per index along each axis, so a bond
+    // between bodies 1 to 5 indices apart is 2 sqrt(3) r to 10 sqrt(3) r long (the cost of a step
+    // does not depend on the length); each bond created stress-free in that geometry
     std::vector<tbbm::BodyState> bs(nb);
     for (int i = 0; i < nb; ++i)
         for (int c = 0; c < 3; ++c) {
-            bs[i].position[c] = body[i].position[c] + 2.0 * r * i;  // spread: bonds ~ i-j apart... re-initialised below
+            bs[i].position[c] = body[i].position[c] + 2.0 * r * i;
             bs[i].velocity[c] = body[i].velocity[c];
             bs[i].angular_velocity[c] = body[i].angular_velocity[c];
         }

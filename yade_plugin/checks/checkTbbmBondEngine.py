@@ -110,7 +110,7 @@ dev = float(np.max(np.abs(x_eng[:, :3] - x_law2[:, :3])))
 check(dev < 1e-9 * R, 'positions differ by %.3g m (%.3g r) between the routes' % (dev, dev / R))
 wdev = float(np.max(np.abs(x_eng[:, 3:] - x_law2[:, 3:])) / max(np.max(np.abs(x_law2[:, 3:])), 1e-300))
 check(wdev < 1e-6, 'angular velocities differ by %.3g (relative) between the routes' % wdev)
-# 3. no interaction holds an intact bond; the broken ones are contacts
+# 3. no interaction holds an engine bond, intact or broken (the engine computes the contacts of broken ones)
 held = [I for I in O.interactions if engine.index(I.id1, I.id2) >= 0]
 check(not held, '%d interactions hold engine bonds (intact or broken: the engine computes both)' % len(held))
 print('checkTbbmBondEngine: %d bonds, %d broken in %d steps, routes agree (positions %.2g r, failures identical), %d interactions'

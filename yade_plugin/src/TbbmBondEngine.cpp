@@ -181,10 +181,8 @@ long TbbmBondEngine::pyCreateBonds(const boost::python::object& pairs)
 		const std::string name = "createBonds: pair (" + std::to_string(pr.first) + ", " + std::to_string(pr.second) + ")";
 		if (pr.first == pr.second) refuse(name + ": a body cannot be bonded to itself");
 		if (k > 0 && sorted[k - 1] == pr) refuse(name + " is given twice");
-		sphereMaterial(pr.first, "createBonds");
-		const TimoshenkoBondMat* m = sphereMaterial(pr.second, "createBonds");
-		(void)m;
-		sphereMaterial(pr.first, "createBonds")->bondModel(); // throws naming the material attribute
+		sphereMaterial(pr.second, "createBonds");
+		sphereMaterial(pr.first, "createBonds")->bondModel(); // the pair's material; throws naming the attribute
 		if (indexOf(pr.first, pr.second) >= 0) refuse(name + " is already bonded");
 		const Vector3r d = (*scene->bodies)[pr.second]->state->pos - (*scene->bodies)[pr.first]->state->pos;
 		if (!(d.norm() > 0)) refuse(name + ": the centres coincide (L0 = 0)");
@@ -194,7 +192,7 @@ long TbbmBondEngine::pyCreateBonds(const boost::python::object& pairs)
 	if (!todo.empty()) {
 		bondingIter = scene->iter;
 		rt.ready    = false;
-		eraseIntactBondInteractions(true);
+		eraseBondedInteractions(true);
 	}
 	return long(todo.size());
 }
@@ -271,7 +269,7 @@ long TbbmBondEngine::pyBondInRange()
 	if (made) {
 		bondingIter = scene->iter;
 		rt.ready    = false;
-		eraseIntactBondInteractions(true);
+		eraseBondedInteractions(true);
 	}
 	return made;
 }
@@ -302,18 +300,11 @@ void TbbmBondEngine::buildModel()
 	}
 	if (!rt.model) refuse("bonds: no TimoshenkoBondMat found on the bonded bodies");
 	// the contacts of broken bonds: one contact material per engine
-	rt.contactModel.reset();
-	for (const auto* m : rt.materials) {
-		auto cm = m->contactModel();
-		if (rt.contactModel && cm.get() != rt.contactModel.get() && m != rt.materials.front()) {
-			const tbbm::ContactMaterial x = m->contactMaterial(), y = rt.materials.front()->contactMaterial();
-			if (x.young != y.young || x.poisson != y.poisson || x.friction != y.friction || x.rolling_friction != y.rolling_friction
-			    || x.restitution != y.restitution || x.density != y.density)
-				refuse("bonds: their materials differ in the contact parameters (young, poisson, frictionAngle, rollingFriction, "
-				       "restitution, density): one contact material per engine");
-		}
-		if (!rt.contactModel) rt.contactModel = cm;
-	}
+	rt.contactModel = rt.materials.front()->contactModel();
+	for (const auto* m : rt.materials)
+		if (!sameContactMaterial(m->contactMaterial(), rt.materials.front()->contactMaterial()))
+			refuse("bonds: their materials differ in the contact parameters (young, poisson, frictionAngle, rollingFriction, "
+			       "restitution, density): one contact material per engine");
 }
 
 void TbbmBondEngine::ensureRuntime()
@@ -350,7 +341,7 @@ void TbbmBondEngine::ensureRuntime()
 	rt.ready = true;
 }
 
-void TbbmBondEngine::eraseIntactBondInteractions(bool all)
+void TbbmBondEngine::eraseBondedInteractions(bool all)
 {
 	InteractionContainer& ic = *scene->interactions;
 	// a collider appends the interactions it creates: those born since the last scan are at the end
@@ -358,7 +349,7 @@ void TbbmBondEngine::eraseIntactBondInteractions(bool all)
 		const shared_ptr<Interaction>& I = ic[std::size_t(pos)];
 		if (!all && I->iterBorn <= lastScanIter) break;
 		const Body::id_t a = I->getId1(), b = I->getId2();
-		if (holds(indexOf(a, b))) ic.erase(a, b, int(pos));
+		if (indexOf(a, b) >= 0) ic.erase(a, b, int(pos));
 	}
 	lastScanIter = scene->iter;
 }
@@ -457,7 +448,7 @@ void TbbmBondEngine::action()
 	if (fresh) checkEngineOrder();
 	const double t0 = wallClock();
 	double       t1 = t0, t2 = t0;
-	eraseIntactBondInteractions(fresh || lastScanIter < 0);
+	eraseBondedInteractions(fresh || lastScanIter < 0);
 
 	const long          nb = long(rt.nBodies);
 	const auto&         bodies = *scene->bodies;

@@ -49,18 +49,17 @@ class TbbmBondEngine : public GlobalEngine {
 	void                     appendBond(const Body& b1, const Body& b2);
 	void                     recordFailures(const std::vector<std::size_t>& failed);
 	void                     brokenBondContacts(std::size_t first, std::size_t last, double dt);
-	void                     eraseIntactBondInteractions(bool all);
+	void                     eraseBondedInteractions(bool all);
 	const TimoshenkoBondMat* sphereMaterial(Body::id_t id, const char* caller) const;
 	void                     checkEngineOrder() const;
 
 public:
 	std::size_t size() const { return id1.size(); }
-	// Index of the bond joining bodies a and b (either order), -1 if none.
+	// Index of the bond joining bodies a and b (either order), -1 if none. A bonded pair, intact or
+	// broken, is the engine's alone: YADE's interactions apply nothing to it (the engine computes a
+	// broken bond's contact itself).
 	long indexOf(Body::id_t a, Body::id_t b) const;
 	bool intactAt(long k) const;
-	// Every pair with an engine bond, intact or broken, is the engine's: YADE's interactions apply
-	// nothing to it (the engine computes a broken bond's contact itself).
-	bool holds(long k) const { return k >= 0; }
 	static TbbmBondEngine*         inScene(const Scene* scene); // the scene's TbbmBondEngine, or null
 	// Intact bonds' stiffness for the critical time step, with the particle numbering of `particle`.
 	template <class ParticleIndex> void appendStiffness(std::vector<tbbm::BondStiffness>& out, ParticleIndex particle) const;

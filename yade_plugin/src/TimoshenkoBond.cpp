@@ -75,12 +75,6 @@ namespace {
 		        && a.seed == b.seed && a.frame_rule == b.frame_rule && a.strength_limit == b.strength_limit;
 	}
 
-	bool sameMaterial(const tbbm::ContactMaterial& a, const tbbm::ContactMaterial& b)
-	{
-		return a.density == b.density && a.young == b.young && a.poisson == b.poisson && a.friction == b.friction
-		        && a.rolling_friction == b.rolling_friction && a.restitution == b.restitution;
-	}
-
 	// Set-up models per material object, rebuilt when its attributes change.
 	std::mutex modelMutex;
 	struct BondEntry {
@@ -178,6 +172,12 @@ namespace {
 
 } // namespace
 
+bool sameContactMaterial(const tbbm::ContactMaterial& a, const tbbm::ContactMaterial& b)
+{
+	return a.density == b.density && a.young == b.young && a.poisson == b.poisson && a.friction == b.friction
+	        && a.rolling_friction == b.rolling_friction && a.restitution == b.restitution;
+}
+
 // ================================================================ TimoshenkoBondMat
 
 tbbm::BondParameters TimoshenkoBondMat::bondParameters() const
@@ -231,7 +231,7 @@ std::shared_ptr<const tbbm::HertzMindlinContact> TimoshenkoBondMat::contactModel
 	const tbbm::ContactMaterial c = contactMaterial();
 	std::lock_guard<std::mutex> lock(modelMutex);
 	auto                        it = contactModels.find(this);
-	if (it != contactModels.end() && sameMaterial(it->second.material, c)) return it->second.model;
+	if (it != contactModels.end() && sameContactMaterial(it->second.material, c)) return it->second.model;
 	auto m              = makeContactModel(c);
 	contactModels[this] = ContactEntry { c, m };
 	return m;
@@ -389,7 +389,7 @@ void Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys::go(
 	}
 	if (!bondNow) {
 		// a pair bonded in the scene's TbbmBondEngine: the engine computes it, bond or contact after failure
-		if (engine && engine->holds(engine->indexOf(I->getId1(), I->getId2()))) phys->heldByEngine = true;
+		if (engine && engine->indexOf(I->getId1(), I->getId2()) >= 0) phys->heldByEngine = true;
 	}
 	if (bondNow) {
 		const Pair pr    = pairOf(scene, *I, *b1, *b2, dynamic_cast<const ScGeom*>(I->geom.get()));

@@ -23,6 +23,9 @@
 
 namespace yade {
 
+// The same contact parameters (Hertz-Mindlin of TimoshenkoBondMat) in both.
+bool sameContactMaterial(const tbbm::ContactMaterial& a, const tbbm::ContactMaterial& b);
+
 /*! Material of bonded particles: bond parameters (read when a bond is created) and the particle
     parameters of the Hertz-Mindlin contact used between particles without an intact bond. */
 class TimoshenkoBondMat : public FrictMat {
