@@ -226,9 +226,9 @@ if ENGINE_ROUTE:
 	O.engines = [
 	        ForceResetter(),
 	        InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()], verletDist=-0.02, label="collider"),
-	        bond_engine,
 	        InteractionLoop([SPHERE_IG2(), Ig2_Wall_Sphere_ScGeom(hertzian=True)], [ip2, ip2m],
 	                        [law, Law2_ScGeom_MindlinPhys_Mindlin(includeMoment=False)]),
+	        bond_engine,  # right before the integrator: its loads go straight into the summed forces
 	        newton,
 	]
 	nBonds = int(bond_engine.bondInRange())

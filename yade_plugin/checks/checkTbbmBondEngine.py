@@ -111,7 +111,7 @@ check(dev < 1e-9 * R, 'positions differ by %.3g m (%.3g r) between the routes' %
 wdev = float(np.max(np.abs(x_eng[:, 3:] - x_law2[:, 3:])) / max(np.max(np.abs(x_law2[:, 3:])), 1e-300))
 check(wdev < 1e-6, 'angular velocities differ by %.3g (relative) between the routes' % wdev)
 # 3. no interaction holds an engine bond, intact or broken (the engine computes the contacts of broken ones)
-held = [I for I in O.interactions if engine.index(I.id1, I.id2) >= 0]
+held = [I for I in O.interactions.all(False) if engine.index(I.id1, I.id2) >= 0]  # real and potential ones
 check(not held, '%d interactions hold engine bonds (intact or broken: the engine computes both)' % len(held))
 print('checkTbbmBondEngine: %d bonds, %d broken in %d steps, routes agree (positions %.2g r, failures identical), %d interactions'
       % (nb_law2, len(br_eng), STEPS, dev / R, len(O.interactions)))
@@ -136,7 +136,7 @@ def save_load(contacts):
 	build('engine', dt)
 	engine = [e for e in O.engines if isinstance(e, TbbmBondEngine)][0]
 	engine.contacts = contacts
-	O.engines[3].lawDispatcher.functors[0].contacts = contacts
+	[e for e in O.engines if isinstance(e, InteractionLoop)][0].lawDispatcher.functors[0].contacts = contacts
 	O.run(600, True)
 	broken_before = set(broken_engine(engine).keys())
 	check(broken_before, 'no bond broke before the save')

@@ -161,9 +161,9 @@ if effects['contacts']:
 bond_engine = None
 if route == 'engine':
 	bond_engine = TbbmBondEngine(contacts=bool(effects['contacts']), label='bonds')
-	engines.append(bond_engine)
 	if effects['contacts']:
 		engines.append(InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [ip2], [law]))
+	engines.append(bond_engine)  # right before the integrator: loads straight into the summed forces
 else:
 	engines.append(InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [ip2], [law]))
 engines.append(newton)

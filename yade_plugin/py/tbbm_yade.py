@@ -273,8 +273,9 @@ def bondedAssembly(positions, radii, material, damping=0.0, gravity=(0, 0, 0), s
 		engine = _w.TbbmBondEngine(contacts=bool(contacts))
 		# only what the run calls for: without contacts no collider and no InteractionLoop at all
 		if contacts:
-			engines = [_w.ForceResetter(), _w.InsertionSortCollider([_w.Bo1_Sphere_Aabb()]), engine,
-			           _w.InteractionLoop([_w.Ig2_Sphere_Sphere_TbbmGeom()], [ip2], [law]), newton]
+			# the engine right before the integrator: its loads go straight into the summed forces
+			engines = [_w.ForceResetter(), _w.InsertionSortCollider([_w.Bo1_Sphere_Aabb()]),
+			           _w.InteractionLoop([_w.Ig2_Sphere_Sphere_TbbmGeom()], [ip2], [law]), engine, newton]
 		else:
 			engines = [_w.ForceResetter(), engine, newton]
 		O.engines = engines + list(extraEngines)

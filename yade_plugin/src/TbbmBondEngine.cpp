@@ -8,6 +8,8 @@
 #include <core/Omega.hpp>
 #include <core/State.hpp>
 #include <pkg/common/Collider.hpp>
+#include <pkg/common/InsertionSortCollider.hpp>
+#include <pkg/dem/NewtonIntegrator.hpp>
 #include <pkg/common/Sphere.hpp>
 
 #include <boost/python.hpp>
@@ -17,6 +19,7 @@
 #include <ctime>
 #include <iostream>
 #include <limits>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 #include <unordered_map>
@@ -67,6 +70,8 @@ namespace {
 	}
 
 	[[noreturn]] void refuse(const std::string& what) { throw std::invalid_argument("TbbmBondEngine." + what); }
+
+	std::uint64_t pairKey(int a, int b) { return (std::uint64_t(std::uint32_t(std::min(a, b))) << 32) | std::uint32_t(std::max(a, b)); }
 
 	tbbm::ElementData element(const Body& b, Real radius)
 	{
@@ -124,6 +129,15 @@ long TbbmBondEngine::indexOf(Body::id_t a, Body::id_t b) const
 	return rt.incidence.find(std::int32_t(a), std::int32_t(b), rt.endA.data(), rt.endB.data());
 }
 
+long TbbmBondEngine::indexFromFunctor(Scene* sc, Body::id_t a, Body::id_t b)
+{
+	// called once per new contact (an Ip2 call), so a lock costs nothing measurable
+	static std::mutex           lock;
+	std::lock_guard<std::mutex> hold(lock);
+	scene = sc; // the scene sets it only when this engine runs, which may be after the InteractionLoop
+	return indexOf(a, b);
+}
+
 const TimoshenkoBondMat* TbbmBondEngine::sphereMaterial(Body::id_t id, const char* caller) const
 {
 	const auto& bodies = *scene->bodies;
@@ -161,10 +175,17 @@ void TbbmBondEngine::appendBond(const Body& b1, const Body& b2)
 	failurePosition.push_back(Vector3r::Constant(std::numeric_limits<Real>::quiet_NaN()));
 }
 
+void TbbmBondEngine::checkAttributes() const
+{
+	if (!(farPairGap > 0) || !std::isfinite(double(farPairGap)))
+		throw std::invalid_argument("TbbmBondEngine.farPairGap = " + tbbm::formatNumber(double(farPairGap)) + ": must be > 0");
+}
+
 long TbbmBondEngine::pyCreateBonds(const boost::python::object& pairs)
 {
 	namespace py = boost::python;
 	if (scene->isPeriodic) refuse("createBonds: periodic scenes are not supported (use the Law2 route)");
+	checkAttributes();
 	std::vector<std::pair<Body::id_t, Body::id_t>> todo;
 	const long                                     n = py::len(pairs);
 	for (long k = 0; k < n; ++k) {
@@ -192,7 +213,7 @@ long TbbmBondEngine::pyCreateBonds(const boost::python::object& pairs)
 	if (!todo.empty()) {
 		bondingIter = scene->iter;
 		rt.ready    = false;
-		eraseBondedInteractions(true);
+		scanInteractions(true);
 	}
 	return long(todo.size());
 }
@@ -200,6 +221,7 @@ long TbbmBondEngine::pyCreateBonds(const boost::python::object& pairs)
 long TbbmBondEngine::pyBondInRange()
 {
 	if (scene->isPeriodic) refuse("bondInRange: periodic scenes are not supported (use the Law2 route)");
+	checkAttributes();
 	const auto&                      bodies = *scene->bodies;
 	std::vector<Body::id_t>          ids;
 	Real                             rmax = 0, etamax = 0;
@@ -269,7 +291,7 @@ long TbbmBondEngine::pyBondInRange()
 	if (made) {
 		bondingIter = scene->iter;
 		rt.ready    = false;
-		eraseBondedInteractions(true);
+		scanInteractions(true);
 	}
 	return made;
 }
@@ -282,6 +304,7 @@ void TbbmBondEngine::postLoad(TbbmBondEngine&)
 	if (id2.size() != n || state.size() != n * P || failureTime.size() != n || failureIter.size() != n || failurePosition.size() != n
 	    || failureOrder.size() > n || contactState.size() != failureOrder.size() * std::size_t(tbbm::HertzMindlinContact::kPropertySize))
 		refuse("state: inconsistent saved arrays (" + std::to_string(n) + " bonds, " + std::to_string(state.size()) + " properties)");
+	if (parkedPairs.size() % 2) refuse("parkedPairs: odd number of ids (" + std::to_string(parkedPairs.size()) + ")");
 	rt.ready     = false;
 	lastScanIter = -1;
 }
@@ -322,13 +345,20 @@ void TbbmBondEngine::ensureRuntime()
 	rt.nBodies = nBodies;
 	rt.radius.assign(nBodies, 0.0);
 	rt.mass.assign(nBodies, 0.0);
+	rt.rmin = std::numeric_limits<double>::infinity();
+	rt.rmax = 0;
 	for (std::size_t i = 0; i < nBodies; ++i) {
 		const auto& b = (*scene->bodies)[Body::id_t(i)];
 		if (!b || rt.incidence.degree(i) == 0) continue;
 		const auto* sph = dynamic_cast<const Sphere*>(b->shape.get());
 		rt.radius[i]    = sph ? double(sph->radius) : 0.0;
 		rt.mass[i]      = double(b->state->mass);
+		rt.rmin         = std::min(rt.rmin, rt.radius[i]);
+		rt.rmax         = std::max(rt.rmax, rt.radius[i]);
 	}
+	rt.parkedSet.clear();
+	for (std::size_t k = 0; k + 1 < parkedPairs.size(); k += 2)
+		rt.parkedSet.insert(pairKey(parkedPairs[k], parkedPairs[k + 1]));
 	rt.contactOverlap.assign(failureOrder.size(), std::numeric_limits<double>::quiet_NaN());
 	rt.materials.clear();
 	for (std::size_t k = 0; k < n; ++k) {
@@ -341,15 +371,44 @@ void TbbmBondEngine::ensureRuntime()
 	rt.ready = true;
 }
 
-void TbbmBondEngine::eraseBondedInteractions(bool all)
+const InsertionSortCollider* TbbmBondEngine::holdingCollider() const
 {
-	InteractionContainer& ic = *scene->interactions;
-	// a collider appends the interactions it creates: those born since the last scan are at the end
+	if (!holdFarPairs) return nullptr;
+	for (const auto& e : scene->engines)
+		if (const auto* isc = dynamic_cast<const InsertionSortCollider*>(e.get())) return isc;
+	return nullptr;
+}
+
+void TbbmBondEngine::scanInteractions(bool all)
+{
+	// One pass over the container, from the end (erase() moves the last interaction into the freed
+	// place): (1) an interaction of a bonded pair, intact or broken, is erased (the engine computes
+	// the pair), and so is one of a held pair; only those born since the last scan need the look-up,
+	// wherever they sit. (2) With
+	// holdFarPairs, a potential interaction between two spheres of this engine farther apart than
+	// (1 + g)(r1 + r2) is erased too and held in parkedPairs until the pair comes near again.
+	InteractionContainer& ic   = *scene->interactions;
+	const bool            hold = holdAllowed && holdingCollider() != nullptr && rt.nBodies > 0;
+	const double          g    = double(farPairGap);
+	const auto&           bodies = *scene->bodies;
 	for (long pos = long(ic.size()) - 1; pos >= 0; --pos) {
 		const shared_ptr<Interaction>& I = ic[std::size_t(pos)];
-		if (!all && I->iterBorn <= lastScanIter) break;
-		const Body::id_t a = I->getId1(), b = I->getId2();
-		if (indexOf(a, b) >= 0) ic.erase(a, b, int(pos));
+		const Body::id_t a = std::min(I->getId1(), I->getId2()), b = std::max(I->getId1(), I->getId2());
+		if ((all || I->iterBorn >= lastScanIter) && (indexOf(a, b) >= 0 || (!rt.parkedSet.empty() && rt.parkedSet.count(pairKey(a, b))))) {
+			ic.erase(a, b, int(pos)); // bonded, or held here (a collider made it anew, e.g. after O.load)
+			continue;
+		}
+		if (!hold || I->isReal() || a < 0 || std::size_t(b) >= rt.nBodies || rt.incidence.degree(std::size_t(a)) == 0
+		    || rt.incidence.degree(std::size_t(b)) == 0 || !bodies[a] || !bodies[b])
+			continue;
+		const double   lim = (1 + g) * (rt.radius[std::size_t(a)] + rt.radius[std::size_t(b)]);
+		const Vector3r d   = bodies[b]->state->pos - bodies[a]->state->pos;
+		if (double(d.squaredNorm()) <= lim * lim) continue;
+		ic.erase(a, b, int(pos));
+		if (rt.parkedSet.insert(pairKey(a, b)).second) {
+			parkedPairs.push_back(a);
+			parkedPairs.push_back(b);
+		}
 	}
 	lastScanIter = scene->iter;
 }
@@ -364,13 +423,89 @@ void TbbmBondEngine::checkEngineOrder() const
 			             "InteractionLoop (no force: held by the engine, but not free). Put TbbmBondEngine after the collider."
 			          << std::endl;
 			warned = true;
-		} else if (!warned && !seenSelf && dynamic_cast<const InteractionLoop*>(e.get())) {
-			std::cerr << "TbbmBondEngine: the InteractionLoop runs before this engine; put TbbmBondEngine between the collider and the "
-			             "InteractionLoop."
-			          << std::endl;
-			warned = true;
 		}
 	}
+}
+
+bool TbbmBondEngine::newtonRunsNext() const
+{
+	// nothing may add forces between this engine and the integrator: loads written into the summed
+	// forces would be overwritten by the next ForceContainer::sync()
+	bool seenSelf = false;
+	for (const auto& e : scene->engines) {
+		if (e.get() == this) {
+			seenSelf = true;
+			continue;
+		}
+		if (seenSelf && !e->dead) return dynamic_cast<const NewtonIntegrator*>(e.get()) != nullptr;
+	}
+	return false;
+}
+
+void TbbmBondEngine::releaseAllHeld()
+{
+	InteractionContainer& ic     = *scene->interactions;
+	const auto&           bodies = *scene->bodies;
+	for (std::size_t k = 0; k + 1 < parkedPairs.size(); k += 2) {
+		const Body::id_t a = parkedPairs[k], b = parkedPairs[k + 1];
+		if (std::size_t(b) >= bodies.size() || !bodies[a] || !bodies[b]) continue;
+		shared_ptr<Interaction> I(new Interaction(a, b));
+		I->iterBorn = scene->iter;
+		if (ic.insert(I)) ++releasedPairs; // false: the collider made it meanwhile
+	}
+	parkedPairs.clear();
+	rt.parkedSet.clear();
+}
+
+void TbbmBondEngine::releaseHeldPairs(double vmax, double dt)
+{
+	// A held pair goes back (a fresh potential interaction, as a collider makes it) within
+	// (1 + g/2)(r1 + r2), so it must not close g r_min (the smallest half margin) in one step: allow
+	// twice the fastest body's speed in each, head on. Else every held pair goes back and nothing is
+	// held in the next step.
+	const InsertionSortCollider* isc = holdingCollider();
+	const double                 g   = double(farPairGap);
+	holdAllowed                   = isc && 4 * vmax * dt < 0.5 * g * rt.rmin;
+	if (!holdAllowed) {
+		if (!parkedPairs.empty()) releaseAllHeld();
+		return;
+	}
+	// A held pair may be forgotten once the collider's boxes (grown by at most verletDist, centred
+	// within verletDist of the body) cannot overlap: the collider then makes the pair anew if they do.
+	const double      v = isc->verletDist < 0 ? -double(isc->verletDist) * rt.rmax : double(isc->verletDist);
+	const std::size_t m = parkedPairs.size() / 2;
+	rt.parkedAction.assign(m, 0);
+#ifdef YADE_OPENMP
+#pragma omp parallel for schedule(static) if (m > 4096)
+#endif
+	for (long k = 0; k < long(m); ++k) {
+		const int     a = parkedPairs[2 * std::size_t(k)], b = parkedPairs[2 * std::size_t(k) + 1];
+		const double* x = rt.bodies[std::size_t(a)].position;
+		const double* y = rt.bodies[std::size_t(b)].position;
+		const double  d0 = y[0] - x[0], d1 = y[1] - x[1], d2 = y[2] - x[2];
+		const double  dd = d0 * d0 + d1 * d1 + d2 * d2;
+		const double  s  = rt.radius[std::size_t(a)] + rt.radius[std::size_t(b)];
+		const double  back = (1 + 0.5 * g) * s, forget = 2 * (s + 4 * v);
+		rt.parkedAction[std::size_t(k)] = dd < back * back ? 1 : (dd > forget * forget ? 2 : 0);
+	}
+	InteractionContainer& ic = *scene->interactions;
+	std::size_t           w  = 0;
+	for (std::size_t k = 0; k < m; ++k) {
+		const int a = parkedPairs[2 * k], b = parkedPairs[2 * k + 1];
+		if (rt.parkedAction[k] == 0) {
+			parkedPairs[2 * w]     = a;
+			parkedPairs[2 * w + 1] = b;
+			++w;
+			continue;
+		}
+		rt.parkedSet.erase(pairKey(a, b));
+		if (rt.parkedAction[k] == 1) {
+			shared_ptr<Interaction> I(new Interaction(a, b));
+			I->iterBorn = scene->iter;
+			if (ic.insert(I)) ++releasedPairs;
+		}
+	}
+	parkedPairs.resize(2 * w);
 }
 
 void TbbmBondEngine::recordFailures(const std::vector<std::size_t>& failed)
@@ -446,9 +581,15 @@ void TbbmBondEngine::action()
 		return;
 	}
 	if (fresh) checkEngineOrder();
+	if (!(farPairGap > 0) || !std::isfinite(double(farPairGap))) {
+		std::cerr << "TbbmBondEngine: farPairGap = " << farPairGap << ": must be > 0 -- stopping the simulation" << std::endl;
+		scene->stopAtIter = scene->iter + 1;
+		return;
+	}
 	const double t0 = wallClock();
 	double       t1 = t0, t2 = t0;
-	eraseBondedInteractions(fresh || lastScanIter < 0);
+	scanInteractions(fresh || lastScanIter < 0);
+	const double tScan = wallClock();
 
 	const long          nb = long(rt.nBodies);
 	const auto&         bodies = *scene->bodies;
@@ -461,13 +602,22 @@ void TbbmBondEngine::action()
 	const std::size_t n         = size();
 	const std::size_t nContacts = failureOrder.size(); // the broken bonds before this step
 	if (int(rt.failedPerThread.size()) < maxThreads()) rt.failedPerThread.resize(std::size_t(maxThreads()));
+	rt.speedPerThread.assign(std::size_t(maxThreads()), 0.0);
 	bool vanished = false;
+	// Right before the integrator, the loads go from every thread into the summed forces (after the
+	// sync of what the other engines added); else through addForce from one thread.
+	const bool direct = applyForces && nb > 0 && newtonRunsNext();
+	if (direct) {
+		scene->forces.addForce(Body::id_t(nb - 1), Vector3r::Zero()); // the summed arrays cover every body
+		scene->forces.sync();
+	}
 #ifdef YADE_OPENMP
 #pragma omp parallel
 #endif
 	{
 		const int   t = threadNum(), T = threadCount();
 		const long  b0 = nb * t / T, b1 = nb * (t + 1) / T;
+		double      vmax2 = 0;
 		for (long i = b0; i < b1; ++i) { // gather: one 72-byte record per bonded body
 			if (rt.incidence.degree(std::size_t(i)) == 0) continue;
 			const shared_ptr<Body>& b = bodies[Body::id_t(i)];
@@ -482,7 +632,9 @@ void TbbmBondEngine::action()
 				o.velocity[c]         = double(s.vel[c]);
 				o.angular_velocity[c] = double(s.angVel[c]);
 			}
+			vmax2 = std::max(vmax2, o.velocity[0] * o.velocity[0] + o.velocity[1] * o.velocity[1] + o.velocity[2] * o.velocity[2]);
 		}
+		rt.speedPerThread[std::size_t(t)] = std::sqrt(vmax2);
 #ifdef YADE_OPENMP
 #pragma omp barrier
 #endif
@@ -502,10 +654,18 @@ void TbbmBondEngine::action()
 		if (t == 0) t2 = wallClock();
 		// each body's loads summed in increasing bond index: independent of T
 		rt.incidence.sumLoads(rt.loads.data(), std::size_t(b0), std::size_t(b1), rt.force.data(), rt.torque.data());
+		if (direct)
+			for (long i = b0; i < b1; ++i) {
+				if (rt.incidence.degree(std::size_t(i)) == 0) continue;
+				const double* f = &rt.force[3 * std::size_t(i)];
+				const double* m = &rt.torque[3 * std::size_t(i)];
+				scene->forces.addForceUnsynced(Body::id_t(i), Vector3r(f[0], f[1], f[2]));
+				scene->forces.addTorqueUnsynced(Body::id_t(i), Vector3r(m[0], m[1], m[2]));
+			}
 	}
 	// added by one thread: ForceContainer::addForce writes a shared flag on every call, so calls from
 	// several threads fight over its cache line (measured: slower on 2 threads than on 1)
-	if (applyForces)
+	if (applyForces && !direct)
 		for (long i = 0; i < nb; ++i) {
 			if (rt.incidence.degree(std::size_t(i)) == 0) continue;
 			const double* f = &rt.force[3 * std::size_t(i)];
@@ -521,10 +681,17 @@ void TbbmBondEngine::action()
 	for (int t = 0; t < int(rt.failedPerThread.size()); ++t) // thread t holds bonds below those of t+1: increasing order
 		if (!rt.failedPerThread[std::size_t(t)].empty()) recordFailures(rt.failedPerThread[std::size_t(t)]);
 	const double t4 = wallClock();
-	phaseSeconds[0] += t1 - t0; // gather (with the scan of new interactions)
+	double vmax = 0;
+	for (double v : rt.speedPerThread)
+		vmax = std::max(vmax, v);
+	releaseHeldPairs(vmax, dt);
+	const double t5 = wallClock();
+	phaseSeconds[0] += t1 - tScan; // gather
 	phaseSeconds[1] += t2 - t1;
 	phaseSeconds[2] += t3 - t2;
 	phaseSeconds[3] += t4 - t3;
+	phaseSeconds[4] += (t5 - t4) + (tScan - t0); // holding and releasing pairs, with the scan of the container
+	directSteps += direct ? 1 : 0;
 	++timedSteps;
 }
 
@@ -535,7 +702,11 @@ boost::python::dict TbbmBondEngine::pyTiming() const
 	d["bonds"]       = phaseSeconds[1];
 	d["sum"]         = phaseSeconds[2];
 	d["bookkeeping"] = phaseSeconds[3];
+	d["pairs"]       = phaseSeconds[4];
 	d["steps"]       = timedSteps;
+	d["directForces"] = directSteps;
+	d["heldPairs"]   = long(parkedPairs.size() / 2);
+	d["released"]    = releasedPairs;
 	return d;
 }
 
@@ -543,7 +714,7 @@ void TbbmBondEngine::pyResetTiming()
 {
 	for (double& x : phaseSeconds)
 		x = 0;
-	timedSteps = 0;
+	timedSteps = releasedPairs = directSteps = 0;
 }
 
 // ================================================================ Python

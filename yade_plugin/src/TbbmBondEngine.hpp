@@ -15,9 +15,12 @@
 
 #include <cstdint>
 #include <memory>
+#include <unordered_set>
 #include <vector>
 
 namespace yade {
+
+class InsertionSortCollider;
 
 class TbbmBondEngine : public GlobalEngine {
 	// Not saved: rebuilt from the saved arrays on the first step after creation or O.load.
@@ -33,6 +36,10 @@ class TbbmBondEngine : public GlobalEngine {
 		std::vector<double>                             force, torque; // summed bond loads, 3 per body
 		tbbm::BondIncidence                             incidence;
 		std::vector<std::vector<std::size_t>>           failedPerThread;
+		std::vector<double>                             speedPerThread; // largest body speed seen by each thread this step [m/s]
+		std::unordered_set<std::uint64_t>               parkedSet;      // the pairs of parkedPairs, for look-up
+		std::vector<unsigned char>                      parkedAction;   // per parked pair this step: 0 keep, 1 back, 2 forget
+		double                                          rmin = 0, rmax = 0; // extreme radii of the bonded spheres [m]
 		std::size_t                                     nBodies = 0;
 		bool                                            ready   = false;
 	};
@@ -40,16 +47,22 @@ class TbbmBondEngine : public GlobalEngine {
 	// Wall seconds spent in the phases of action() since the last resetTiming(): gather, bonds
 	// (kernel), sum (loads summed and added to the force container), bookkeeping (failures,
 	// interactions); and the number of steps.
-	double phaseSeconds[4] = { 0, 0, 0, 0 };
+	double phaseSeconds[5] = { 0, 0, 0, 0, 0 };
+	long   releasedPairs = 0, directSteps = 0; // since resetTiming(): held pairs put back, steps with loads written straight
 	long   timedSteps      = 0;
-	long    lastScanIter = -1; // interactions born after this iteration have been checked against the bonds
+	long    lastScanIter = -1; // iteration of the last scan: interactions born in it or later are checked against the bonds
 
 	void                     ensureRuntime();
 	void                     buildModel();
 	void                     appendBond(const Body& b1, const Body& b2);
 	void                     recordFailures(const std::vector<std::size_t>& failed);
 	void                     brokenBondContacts(std::size_t first, std::size_t last, double dt);
-	void                     eraseBondedInteractions(bool all);
+	void                     scanInteractions(bool all);
+	void                     releaseHeldPairs(double vmax, double dt);
+	void                     releaseAllHeld();
+	const InsertionSortCollider* holdingCollider() const; // the collider, if far pairs may be held
+	bool                     newtonRunsNext() const;
+	void                     checkAttributes() const;
 	const TimoshenkoBondMat* sphereMaterial(Body::id_t id, const char* caller) const;
 	void                     checkEngineOrder() const;
 
@@ -59,6 +72,9 @@ public:
 	// broken, is the engine's alone: YADE's interactions apply nothing to it (the engine computes a
 	// broken bond's contact itself).
 	long indexOf(Body::id_t a, Body::id_t b) const;
+	// The same, for a functor of `sc` (the Ip2, inside the InteractionLoop's threads, possibly before
+	// this engine ever ran in `sc`, e.g. after O.load): serialised, and the runtime built for `sc`.
+	long indexFromFunctor(Scene* sc, Body::id_t a, Body::id_t b);
 	bool intactAt(long k) const;
 	static TbbmBondEngine*         inScene(const Scene* scene); // the scene's TbbmBondEngine, or null
 	// Intact bonds' stiffness for the critical time step, with the particle numbering of `particle`.
@@ -76,6 +92,7 @@ public:
 	long                 pyNIntact() const;
 	long                 pyNBonds() const { return long(size()); }
 	long                 pyNBroken() const { return long(size()) - pyNIntact(); }
+	long                 pyNHeld() const { return long(parkedPairs.size() / 2); }
 	boost::python::dict  pyMemory() const;
 	boost::python::dict  pyTiming() const;
 	boost::python::dict  pyFailureLog(long start) const;
@@ -96,11 +113,16 @@ public:
 		"``createBonds(pairs)``. A bond that fails records its time, iteration, midpoint and mode, and, with "
 		":yref:`contacts<TbbmBondEngine.contacts>`, this engine computes its pair's Hertz-Mindlin contact (measured from the bond's "
 		"initial overlap) from the next step on, in the same pass. Bonded pairs, intact or broken, cost the InteractionLoop nothing: "
-		"interactions that a collider creates for them are erased when they are born (place this engine after the collider and "
-		"before the InteractionLoop), which then handles only pairs that were never bonded and other bodies. Saved with the simulation (``O.save``/``O.load`` "
+		"interactions that a collider creates for them are erased in the step they are born, so the InteractionLoop handles only "
+		"pairs that were never bonded and other bodies; far potential pairs are held out of it too (:yref:`holdFarPairs<TbbmBondEngine.holdFarPairs>`). "
+		"Place this engine after the collider; best after the InteractionLoop and right before :yref:`NewtonIntegrator`: the loads "
+		"then go from every thread straight into the force container's summed forces (otherwise through ``addForce`` from one "
+		"thread). Saved with the simulation (``O.save``/``O.load`` "
 		"continue bit for bit). Read the bonds with ``arrays()`` (numpy) or ``bond(k)``. Not for periodic scenes.",
 		((bool, contacts, true, , "Broken bonds become Hertz-Mindlin contacts, computed by this engine from the step after the failure on (the core's HertzMindlinContact with the material of the smaller id, overlap measured from the overlap at bonding) [-]. False: a broken bond applies nothing, ever."))
 		((bool, applyForces, true, , "Add the bond loads to the bodies [-] (false: compute and record only)."))
+		((bool, holdFarPairs, true, , "Keep far potential interactions out of the InteractionLoop [-]: a collider makes an interaction for every pair whose bounding boxes overlap, and in a dense packing most of them are diagonal neighbours that never touch, yet the InteractionLoop tests each of them every step. With this on, a non-real interaction between two spheres of this engine that are farther apart than $(1+g)(r_1+r_2)$ ($g$ = :yref:`farPairGap<TbbmBondEngine.farPairGap>`) is taken out of the container and held here; it is put back (a fresh potential interaction, as the collider would make it) as soon as the pair comes within $(1+g/2)(r_1+r_2)$, before it can touch: if a body could move by $g\\,r_{min}/4$ in a step, all held pairs go back. Needs an :yref:`InsertionSortCollider` (its verletDist bounds which held pairs may be forgotten); without one nothing is held. False: the collider's pairs stay."))
+		((Real, farPairGap, 0.05, , "Relative gap $g$ beyond which a potential interaction is held (see :yref:`holdFarPairs<TbbmBondEngine.holdFarPairs>`) [-]; > 0."))
 		((long, bondingIter, -1, Attr::readonly, "Iteration at which bonds were created [-]; -1: none yet."))
 		((vector<int>, id1, , Attr::hidden, "Smaller body id of each bond (read with arrays())."))
 		((vector<int>, id2, , Attr::hidden, "Larger body id of each bond."))
@@ -109,7 +131,9 @@ public:
 		((vector<int>, failureIter, , Attr::hidden, "Iteration in which each bond failed [-]; -1 if intact."))
 		((vector<Vector3r>, failurePosition, , Attr::hidden, "Bond midpoint at failure [m]; NaN if intact."))
 		((vector<int>, failureOrder, , Attr::hidden, "Indices of the broken bonds in the order they failed (read with failureLog())."))
-		((vector<Real>, contactState, , Attr::hidden, "Hertz-Mindlin state of each broken bond, in failureOrder: shear displacement [m] x3, overlap at bonding [m].")),
+		((vector<Real>, contactState, , Attr::hidden, "Hertz-Mindlin state of each broken bond, in failureOrder: shear displacement [m] x3, overlap at bonding [m]."))
+		((bool, holdAllowed, false, Attr::hidden, "Whether the last step's bodies were slow enough to hold far pairs in the next step (see holdFarPairs)."))
+		((vector<int>, parkedPairs, , Attr::hidden, "The far pairs held out of the interaction container (see holdFarPairs), id1 and id2 after each other, in the order they are checked.")),
 		/*ctor*/,
 		/*py*/
 		.def("createBonds", &TbbmBondEngine::pyCreateBonds, (boost::python::arg("pairs")),
@@ -136,12 +160,13 @@ public:
 		     "shear (m,3) [m], force (m,3) on body id1 [N]. Cheap: for recording during a run (arrays() copies every bond).")
 		.def("bodyPositions", &TbbmBondEngine::pyBodyPositions, (boost::python::arg("ids")),
 		     "Current positions of the bodies with the given ids as a numpy (n,3) array [m] (one call instead of n Python look-ups).").staticmethod("bodyPositions")
-		.def("timing", &TbbmBondEngine::pyTiming, "Wall seconds spent by this engine since resetTiming(), by phase: gather (body states), bonds (the core's kernel), sum (each body's loads summed and added to the force container), bookkeeping (failures, interactions), and steps.")
+		.def("timing", &TbbmBondEngine::pyTiming, "Wall seconds spent by this engine since resetTiming(), by phase: gather (body states, with the erasure of new interactions of bonded pairs), bonds (the core's kernel and the contacts of broken bonds), sum (each body's loads summed and added to the force container), bookkeeping (failures), pairs (holding and releasing far potential interactions); steps, directForces (steps whose loads went straight to the summed forces), heldPairs (pairs held now), released (pairs put back since resetTiming()).")
 		.def("resetTiming", &TbbmBondEngine::pyResetTiming, "Zero the counters of timing().")
 		.def("memory", &TbbmBondEngine::pyMemory, "Bytes per bond: saved state (properties and ids), step buffers (loads, incidence), body buffers per bond.")
 		.add_property("nBonds", &TbbmBondEngine::pyNBonds, "Number of bonds created (intact or broken) [-].")
 		.add_property("nIntact", &TbbmBondEngine::pyNIntact, "Number of intact bonds [-].")
 		.add_property("nBroken", &TbbmBondEngine::pyNBroken, "Number of broken bonds [-].")
+		.add_property("nHeldPairs", &TbbmBondEngine::pyNHeld, "Number of far potential interactions held out of the interaction container now (see holdFarPairs) [-].")
 	);
 	// clang-format on
 };

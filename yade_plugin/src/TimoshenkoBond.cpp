@@ -389,7 +389,7 @@ void Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys::go(
 	}
 	if (!bondNow) {
 		// a pair bonded in the scene's TbbmBondEngine: the engine computes it, bond or contact after failure
-		if (engine && engine->indexOf(I->getId1(), I->getId2()) >= 0) phys->heldByEngine = true;
+		if (engine && engine->indexFromFunctor(scene, I->getId1(), I->getId2()) >= 0) phys->heldByEngine = true;
 	}
 	if (bondNow) {
 		const Pair pr    = pairOf(scene, *I, *b1, *b2, dynamic_cast<const ScGeom*>(I->geom.get()));
