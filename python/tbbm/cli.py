@@ -6,12 +6,11 @@ Exit status: 0 success, 1 a verification missed its tolerance, 2 bad input (noth
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 from .engines import EngineUnavailable, get_engine
-from .output import NumericalError
+from .output import NumericalError, json_text
 from .scene import SceneError, load_scene, scene_format_markdown
 
 
@@ -68,7 +67,7 @@ def cmd_verify(args) -> int:
         if not args.json:
             print(verify.format_result(r))
     if args.json:
-        print(json.dumps(results[0] if len(results) == 1 else results))
+        print(json_text(results[0] if len(results) == 1 else results))
     return 0 if ok else 1
 
 

@@ -71,17 +71,25 @@ def rotation_vector(quat: np.ndarray) -> np.ndarray:
 
 
 def _clean(value):
-    """JSON has no inf/nan: write them as strings a reader can turn back."""
+    """JSON has no inf/nan: write them as strings a reader can turn back; numpy scalars and
+    arrays (np.bool_ included, which json refuses) become Python values and lists."""
     if isinstance(value, float) and not math.isfinite(value):
         return str(value)
     if isinstance(value, dict):
         return {k: _clean(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [_clean(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _clean(value.tolist())
     if isinstance(value, np.generic):
         return _clean(value.item())
     return value
 
 
+def json_text(value, **kwargs) -> str:
+    """`value` as JSON text (what every ``--json`` output and summary file goes through)."""
+    return json.dumps(_clean(value), **kwargs)
+
+
 def write_summary(path: Path, summary: dict) -> None:
-    path.write_text(json.dumps(_clean(summary), indent=1) + "\n")
+    path.write_text(json_text(summary, indent=1) + "\n")

@@ -9,8 +9,9 @@ porosity, broken_by_mode, wall_seconds, ...). Exit status: 0 done, 2 bad input, 
 """
 from __future__ import annotations
 
-import json
 import sys
+
+from .output import json_text
 
 SIZES = ("tiny", "small", "medium", "paper")
 
@@ -64,7 +65,7 @@ def cmd_uniaxial(args) -> int:
     print(uniaxial.format_summary(s))
     print(f"results, plots and VTK in {s['out']}")
     if args.json:
-        print(json.dumps(s, default=float))
+        print(json_text(s))
     return 0
 
 
@@ -84,7 +85,7 @@ def cmd_calibrate(args) -> int:
           f"paste into a scene ({r['out']}/calibration.toml):")
     print(r["toml"])
     if args.json:
-        print(json.dumps({k: v for k, v in r.items() if k != "toml"}, default=float))
+        print(json_text({k: v for k, v in r.items() if k != "toml"}))
     return 0
 
 
