@@ -463,13 +463,22 @@ void TbbmBondEngine::releaseHeldPairs(double vmax, double dt)
 	// (1 + g/2)(r1 + r2), so it must not close g r_min (the smallest half margin) in one step: allow
 	// twice the fastest body's speed in each, head on. Else every held pair goes back and nothing is
 	// held in the next step.
-	const InsertionSortCollider* isc = holdingCollider();
-	const double                 g   = double(farPairGap);
-	holdAllowed                   = isc && 4 * vmax * dt < 0.5 * g * rt.rmin;
+	const InsertionSortCollider* isc  = holdingCollider();
+	const double                 g    = double(farPairGap);
+	const double                 step = 4 * vmax * dt; // bound on how much any pair closes in the coming step
+	holdAllowed                       = isc && step < 0.5 * g * rt.rmin;
 	if (!holdAllowed) {
 		if (!parkedPairs.empty()) releaseAllHeld();
+		heldDrift = 0;
 		return;
 	}
+	// At the last check every held pair was at least g r_min from the return distance; until the
+	// bound on what they closed since then reaches half of that, none needs looking at.
+	if (heldDrift + step < 0.5 * g * rt.rmin) {
+		heldDrift += step;
+		return;
+	}
+	heldDrift = 0;
 	// A held pair may be forgotten once the collider's boxes (grown by at most verletDist, centred
 	// within verletDist of the body) cannot overlap: the collider then makes the pair anew if they do.
 	const double      v = isc->verletDist < 0 ? -double(isc->verletDist) * rt.rmax : double(isc->verletDist);
@@ -611,6 +620,7 @@ void TbbmBondEngine::action()
 		scene->forces.addForce(Body::id_t(nb - 1), Vector3r::Zero()); // the summed arrays cover every body
 		scene->forces.sync();
 	}
+	const double tSync = wallClock();
 #ifdef YADE_OPENMP
 #pragma omp parallel
 #endif
@@ -686,9 +696,9 @@ void TbbmBondEngine::action()
 		vmax = std::max(vmax, v);
 	releaseHeldPairs(vmax, dt);
 	const double t5 = wallClock();
-	phaseSeconds[0] += t1 - tScan; // gather
+	phaseSeconds[0] += t1 - tSync; // gather
 	phaseSeconds[1] += t2 - t1;
-	phaseSeconds[2] += t3 - t2;
+	phaseSeconds[2] += (t3 - t2) + (tSync - tScan); // with the sync of the other engines' forces
 	phaseSeconds[3] += t4 - t3;
 	phaseSeconds[4] += (t5 - t4) + (tScan - t0); // holding and releasing pairs, with the scan of the container
 	directSteps += direct ? 1 : 0;
