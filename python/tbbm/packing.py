@@ -152,98 +152,240 @@ def project_inside(pos, radius, diameter, height) -> np.ndarray:
 class _Overlaps:
     """Harmonic overlap energy of spheres (scale s) in a cylinder, on a Verlet list.
 
-    Internally in units of the mean radius (lengths O(1))."""
+    Internally in units of the mean radius (lengths O(1)).
+
+    Speed without changing a bit of the result (packing files are compared byte for byte with
+    earlier ones):
+
+    * The Verlet list is the same (same cKDTree query, filter and pair order k) and is rebuilt
+      at the same iterations (same displacement test against x_ref).
+    * Forces are summed over an inner list: the pairs of the Verlet list that were closer than
+      s (r_i + r_j) + INNER_SKIN when it was made, in increasing k, remade when a sphere has
+      moved INNER_SKIN/2 since.  The other pairs do not overlap (their force and energy terms
+      are exactly +0.0), and leaving them out of the sparse product does not change a bit:
+      F_i is the sum over the pairs of i in increasing k starting from +0.0, such a running sum
+      is never -0.0, and adding +/-0.0 to it is exact.  The energy, which FIRE looks at only
+      every plateau_window iterations, is computed on demand from the full-length overlap
+      vector (zeros outside the inner list), i.e. the same vector as before and the same
+      BLAS dot product.
+    * Every array gets the same IEEE operations in the same order as the plain expressions in
+      the comments (x[J] - x[I] by np.take, einsum and the incidence product on the same
+      C-contiguous layouts); results go to per-list buffers instead of fresh arrays.
+    * The side wall is evaluated on the spheres that can reach it before the next rebuild,
+      in increasing index order as the boolean mask had them."""
+
+    INNER_SKIN = 0.1           # mean radii; any value > 0 gives the same result, only speed
 
     def __init__(self, radius, R, H, skin=0.3):
         self.r, self.R, self.H, self.skin = radius, R, H, skin
         self.n = len(radius)
         self.x_ref = None
+        self._moved = np.empty((self.n, 3))
+        self._moved2 = np.empty(self.n)
+        self._sr_s, self._sr = None, None
+
+    @staticmethod
+    def _incidence(I, J, n):
+        """Sparse (n, m) matrix with +1 at (J[k], k) and -1 at (I[k], k).  The entries are given
+        in the order (J[0], 0), (I[0], 0), (J[1], 1), ... so COO -> CSR (stable within a row)
+        gives every row's columns increasing: the canonical CSR (no index sort needed), whose
+        product sums each row over its pairs in increasing k."""
+        m = len(I)
+        rows = np.empty(2 * m, dtype=I.dtype)
+        rows[0::2] = J
+        rows[1::2] = I
+        vals = np.empty(2 * m)
+        vals[0::2] = 1.0
+        vals[1::2] = -1.0
+        return sparse.csr_matrix((vals, (rows, np.repeat(np.arange(m), 2))), shape=(n, m))
 
     def rebuild(self, x, s):
         tree = cKDTree(x)
         cand = tree.query_pairs(2.0 * s * self.r.max() + self.skin, output_type="ndarray")
-        d = x[cand[:, 1]] - x[cand[:, 0]]
+        ci, cj = cand[:, 0], cand[:, 1]
+        d = np.take(x, cj, axis=0)                       # x[cand[:, 1]] - x[cand[:, 0]]
+        d -= np.take(x, ci, axis=0)
         dist = np.sqrt(np.einsum("ij,ij->i", d, d))
-        keep = dist < s * (self.r[cand[:, 0]] + self.r[cand[:, 1]]) + self.skin
+        keep = dist < s * (self.r[ci] + self.r[cj]) + self.skin
         self.I, self.J = cand[keep, 0].copy(), cand[keep, 1].copy()
         self.sum_r = self.r[self.I] + self.r[self.J]
         m = len(self.I)
-        cols = np.concatenate([np.arange(m), np.arange(m)])
-        self.incidence = sparse.csr_matrix(
-            (np.concatenate([np.ones(m), -np.ones(m)]), (np.concatenate([self.J, self.I]), cols)),
-            shape=(self.n, m))
         self.x_ref = x.copy()
         self.s_ref = s
         self.rebuilds = getattr(self, "rebuilds", 0) + 1
+        # work arrays of the inner lists (their leading parts)
+        self._d = np.empty((m, 3))
+        self._dI = np.empty((m, 3))
+        self._dist = np.empty(m)
+        self._ov = np.empty(m)
+        self._q = np.empty(m)
+        self._ssr_s, self._ssr = None, None
+        self._x_in = None            # no inner list yet
+        self._moved_in = None        # max |x - x_in| of the current call (ensure_list)
+        self._dist_x = None          # positions the inner distances belong to (set by forces)
+        # Spheres that can reach the side wall before the next rebuild: until then every sphere
+        # stays within skin/2 of x_ref (ensure_list) and s <= s_ref + 1e-12, so a sphere with
+        # hypot(x, y) + s r > R had hypot(x_ref, y_ref) + s_ref r > R - skin/2 (the 1e-9 mean
+        # radii cover rounding, ~1e-14 here).
+        rho_ref = np.hypot(x[:, 0], x[:, 1])
+        self._wall = np.flatnonzero(rho_ref + s * self.r > self.R - 0.5 * self.skin - 1e-9)
+        self._wall_s, self._wall_sr = None, None
 
     def ensure_list(self, x, s):
+        """Rebuild the Verlet list if s grew or a sphere has moved more than skin/2 since the
+        last rebuild (2 max|x - x_ref| > skin).  That test is skipped only when it is certainly
+        false: |x - x_ref| <= |x - x_in| + |x_in - x_ref| (inner list, see _ensure_inner)."""
         if self.x_ref is None or s > self.s_ref + 1e-12:
             self.rebuild(x, s)
             return
-        moved = x - self.x_ref
-        if 2.0 * math.sqrt(np.einsum("ij,ij->i", moved, moved).max()) > self.skin:
+        self._moved_in = None
+        if self._x_in is not None and self._s_in == s:
+            moved = np.subtract(x, self._x_in, out=self._moved)
+            moved2 = np.einsum("ij,ij->i", moved, moved, out=self._moved2)
+            self._moved_in = math.sqrt(moved2.max())
+            if 2.0 * (self._moved_in + self._in_from_ref) < self.skin - 1e-9:
+                return
+        moved = np.subtract(x, self.x_ref, out=self._moved)
+        moved2 = np.einsum("ij,ij->i", moved, moved, out=self._moved2)
+        if 2.0 * math.sqrt(moved2.max()) > self.skin:
             self.rebuild(x, s)
 
-    def forces(self, x, s):
-        """Forces (n,3), energy and largest overlap at scale s."""
+    def _scaled_sum_r(self, s):
+        """s * (r_i + r_j) over the Verlet list, computed once per (list, s)."""
+        if self._ssr_s != s:
+            self._ssr, self._ssr_s = s * self.sum_r, s
+        return self._ssr
+
+    def _scaled_r(self, s):
+        if self._sr_s != s:
+            self._sr, self._sr_s = s * self.r, s
+        return self._sr
+
+    def _ensure_inner(self, x, s):
+        """(Re)make the inner list if there is none for this list and s, or if a sphere has moved
+        more than (INNER_SKIN - 1e-9)/2 since it was made.  Pairs left out were at least
+        s (r_i + r_j) + INNER_SKIN apart and came at most INNER_SKIN - 1e-9 closer, so their
+        overlap is negative (by far more than rounding)."""
+        if self._x_in is not None and self._s_in == s and self._moved_in is not None:
+            # self._moved_in = max |x - x_in|, from ensure_list just before
+            if 2.0 * self._moved_in <= self.INNER_SKIN - 1e-9:
+                return
+        dist = self._full_distances(x)
+        self._k_in = np.flatnonzero(dist < self._scaled_sum_r(s) + self.INNER_SKIN)
+        k = self._k_in
+        self._I_in, self._J_in = self.I[k], self.J[k]
+        self._sum_r_in = self.sum_r[k]
+        self._ssr_in = self._scaled_sum_r(s)[k]
+        self._incidence_in = self._incidence(self._I_in, self._J_in, self.n)
+        self._x_in, self._s_in = x.copy(), s
+        moved = np.subtract(x, self.x_ref, out=self._moved)
+        self._in_from_ref = math.sqrt(np.einsum("ij,ij->i", moved, moved, out=self._moved2).max())
+        self._dist_x = None
+
+    def forces(self, x, s, energy=True):
+        """Forces (n,3), energy and largest overlap at scale s.  With energy=False the energy
+        is None; energy() gives it (the same number) until the next call of forces."""
         self.ensure_list(x, s)
-        d = x[self.J]
-        d -= x[self.I]
-        dist = np.sqrt(np.einsum("ij,ij->i", d, d))
-        ov = s * self.sum_r - dist
+        self._ensure_inner(x, s)
+        m = len(self._k_in)
+        d = np.take(x, self._J_in, axis=0, out=self._d[:m], mode="clip")    # d = x[J] - x[I]
+        np.subtract(d, np.take(x, self._I_in, axis=0, out=self._dI[:m], mode="clip"), out=d)
+        dist = np.einsum("ij,ij->i", d, d, out=self._dist[:m])
+        np.sqrt(dist, out=dist)                                             # |d|
+        ov = np.subtract(self._ssr_in, dist, out=self._ov[:m])              # s (r_i + r_j) - |d|
         np.maximum(ov, 0.0, out=ov)
-        F = np.asarray(self.incidence @ (d * (ov / np.maximum(dist, 1e-12))[:, None]))
-        energy = 0.5 * float(np.dot(ov, ov))
+        q = np.maximum(dist, 1e-12, out=self._q[:m])
+        np.divide(ov, q, out=q)
+        np.multiply(d, q[:, None], out=d)                                   # d * ov / |d|
+        F = np.asarray(self._incidence_in @ d)
+        self._dist_x = x
         worst = float(ov.max(initial=0.0))
-        sr = s * self.r
-        rho = np.hypot(x[:, 0], x[:, 1])
-        w = rho + sr - self.R
+        sr = self._scaled_r(s)
+        # side wall, on the candidates only (the others have w <= 0):
+        #   rho = hypot(x, y); w = rho + s r - R; hit = w > 0
+        #   F[hit, :2] -= (w[hit] / rho[hit])[:, None] * x[hit, :2]
+        cand = self._wall
+        if self._wall_s != s:
+            self._wall_sr, self._wall_s = sr[cand], s
+        xc = x[cand]
+        rho = np.hypot(xc[:, 0], xc[:, 1])
+        w = rho + self._wall_sr - self.R
         hit = w > 0
+        w_hit = None
         if hit.any():
-            F[hit, :2] -= (w[hit] / rho[hit])[:, None] * x[hit, :2]
-            energy += 0.5 * float(np.dot(w[hit], w[hit]))
-            worst = max(worst, float(w[hit].max()))
+            w_hit = w[hit]
+            F[cand[hit], :2] -= (w_hit / rho[hit])[:, None] * xc[hit, :2]
+            worst = max(worst, float(w_hit.max()))
         lo = np.maximum(sr - x[:, 2], 0.0)
         hi = np.maximum(x[:, 2] + sr - self.H, 0.0)
         F[:, 2] += lo - hi
-        energy += 0.5 * float(np.dot(lo, lo) + np.dot(hi, hi))
         worst = max(worst, float(lo.max(initial=0.0)), float(hi.max(initial=0.0)))
-        return F, energy, worst
+        self._energy, self._energy_terms = None, (ov, w_hit, lo, hi)
+        return F, (self.energy() if energy else None), worst
+
+    def energy(self):
+        """Energy of the last forces() call: the same expression as ever on the same vectors
+        (the pair overlaps over the whole Verlet list, zeros outside the inner list), evaluated
+        only on demand (long dot products go to multi-threaded BLAS, whose thread wake-ups
+        cost more than the rest of an iteration's bookkeeping)."""
+        if self._energy is None:
+            ov_in, w_hit, lo, hi = self._energy_terms
+            ov = np.zeros(len(self.I))
+            ov[self._k_in] = ov_in
+            energy = 0.5 * float(np.dot(ov, ov))
+            if w_hit is not None:
+                energy += 0.5 * float(np.dot(w_hit, w_hit))
+            energy += 0.5 * float(np.dot(lo, lo) + np.dot(hi, hi))
+            self._energy = energy
+        return self._energy
+
+    def _full_distances(self, x):
+        """|x_J - x_I| over the whole Verlet list."""
+        d = np.take(x, self.J, axis=0, out=self._d, mode="clip")
+        np.subtract(d, np.take(x, self.I, axis=0, out=self._dI, mode="clip"), out=d)
+        dist = np.einsum("ij,ij->i", d, d, out=self._dist)
+        self._dist_x = None          # the buffers now hold the whole list
+        return np.sqrt(dist, out=dist)
 
     def mean_overlap(self, x, s):
         """Mean overlap (mean-radius units) of the overlapping pairs at scale s."""
-        d = x[self.J] - x[self.I]
-        ov = s * self.sum_r - np.sqrt(np.einsum("ij,ij->i", d, d))
+        ov = s * self.sum_r - self._full_distances(x)
         ov = ov[ov > 0]
         return float(ov.mean()) if len(ov) else 0.0
 
     def full_size_overlap(self, x):
         """Largest overlap at s = 1 (mean-radius units) over the Verlet list and walls."""
-        d = x[self.J] - x[self.I]
-        ov = self.sum_r - np.sqrt(np.einsum("ij,ij->i", d, d))
         rho = np.hypot(x[:, 0], x[:, 1])
         walls = np.maximum.reduce([rho + self.r - self.R, self.r - x[:, 2], x[:, 2] + self.r - self.H])
-        return max(float(ov.max(initial=-1.0)), float(walls.max(initial=-1.0)))
+        worst = -1.0
+        if self._dist_x is x and self._s_in >= 1.0:
+            # pairs outside the inner list are farther apart than s_in (r_i + r_j) >= r_i + r_j
+            # (full-size overlap < 0), so if an inner pair overlaps (>= 0) it is the maximum
+            worst = float((self._sum_r_in - self._dist[:len(self._k_in)]).max(initial=-1.0))
+        if worst < 0.0:
+            worst = float((self.sum_r - self._full_distances(x)).max(initial=-1.0))
+        return max(worst, float(walls.max(initial=-1.0)))
 
 
-def _fire_relax(model: _Overlaps, x, s, max_iter, done: Callable[[float, float], bool],
+def _fire_relax(model: _Overlaps, x, s, max_iter, done: Callable[[float, np.ndarray, int], bool],
                 dt_start=0.1, dt_max=0.5, plateau_window=400):
     """FIRE minimisation (Bitzek et al. 2006, unit masses) of the overlap energy at scale s.
 
-    Stops when done(energy, worst overlap, x, iteration) is true (returns 'done'), when the energy stops
+    Stops when done(worst overlap, x, iteration) is true (returns 'done'), when the energy stops
     decreasing by 1 % over plateau_window iterations while still > 0 ('jammed'), or after
-    max_iter iterations ('max_iter').  Returns (x, status, iterations, energy)."""
+    max_iter iterations ('max_iter').  Returns (x, status, iterations, energy).
+    (x is never modified in place: every iteration makes a new array.)"""
     v = np.zeros_like(x)
+    tmp = np.empty_like(x)
     dt, alpha, n_positive = dt_start, 0.1, 0
-    F, energy, worst = model.forces(x, s)
-    window_energy = energy
+    F, window_energy, worst = model.forces(x, s)
     for it in range(1, max_iter + 1):
         power = float(np.einsum("ij,ij->", F, v))
         if power > 0.0:
             v_norm = math.sqrt(float(np.einsum("ij,ij->", v, v)))
             f_norm = math.sqrt(float(np.einsum("ij,ij->", F, F)))
             v *= 1.0 - alpha
-            v += (alpha * v_norm / max(f_norm, 1e-300)) * F
+            v += np.multiply(alpha * v_norm / max(f_norm, 1e-300), F, out=tmp)
             n_positive += 1
             if n_positive > 5:
                 dt = min(1.1 * dt, dt_max)
@@ -251,16 +393,17 @@ def _fire_relax(model: _Overlaps, x, s, max_iter, done: Callable[[float, float],
         else:
             n_positive, dt, alpha = 0, 0.5 * dt, 0.1
             v[:] = 0.0
-        v += dt * F
-        x = x + dt * v
-        F, energy, worst = model.forces(x, s)
-        if done(energy, worst, x, it):
-            return x, "done", it, energy
+        v += np.multiply(dt, F, out=tmp)
+        x = x + np.multiply(dt, v, out=tmp)
+        F, _, worst = model.forces(x, s, energy=False)
+        if done(worst, x, it):
+            return x, "done", it, model.energy()
         if it % plateau_window == 0:
+            energy = model.energy()
             if energy > 0.99 * window_energy and energy > 0.0:
                 return x, "jammed", it, energy
             window_energy = energy
-    return x, "max_iter", max_iter, energy
+    return x, "max_iter", max_iter, model.energy()
 
 
 def cylinder_packing(diameter: float, height: float, r_min: float, r_max: float,
@@ -295,7 +438,7 @@ def cylinder_packing(diameter: float, height: float, r_min: float, r_max: float,
     iterations = 0
     loose = 0.02                     # overlap (mean radii) tolerated between growth steps
     while s < s_final:
-        x, status, it, energy = _fire_relax(model, x, s, 3000, lambda e, w, x_now, it: w < loose)
+        x, status, it, energy = _fire_relax(model, x, s, 3000, lambda w, x_now, it: w < loose)
         iterations += it
         say(f"s={s:.4f} solid={solid * s ** 3:.4f} {status} after {it} it, E={energy:.3g}")
         if status == "jammed":
@@ -342,7 +485,7 @@ def _final_relax(model: _Overlaps, x, s_final, tol, max_iter=30000):
     (mean-radius units), or the system jams."""
     slack = (s_final - 1.0) * float(model.r.min())   # walls see one radius, pairs two
 
-    def done(energy, worst, x_now, it):
+    def done(worst, x_now, it):
         # the full-size overlap is at most worst - slack; check it exactly every 10 iterations
         return worst - slack <= tol or (it % 10 == 0 and model.full_size_overlap(x_now) < tol)
 
