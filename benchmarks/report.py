@@ -155,13 +155,18 @@ def write(rows, tab, m, outdir):
     L.append("")
     timing = [r for r in rows if r.get("kind") == "yade_timing"]
     if timing:
-        L += ["## Where a YADE step goes (O.timingEnabled, 1 thread)", "",
-              "| packing | law | ns per interaction-step: InteractionLoop | NewtonIntegrator | ForceResetter | total |",
-              "|---|---|---|---|---|---|"]
+        # the bonded set is the same for every law of a packing; the engine route has no interactions
+        bonds = {}
         for r in timing:
-            per = {e["engine"]: e["ns"] / (r["steps"] * r["interactions"]) for e in r["engines"]}
-            L.append("| %s | %s | %.0f | %.0f | %.0f | %.0f |" % (r["packing"], r["law"], per.get("InteractionLoop", 0),
-                     per.get("NewtonIntegrator", 0), per.get("ForceResetter", 0), sum(per.values())))
+            bonds[r["packing"]] = max(bonds.get(r["packing"], 0), r["interactions"])
+        L += ["## Where a YADE step goes (O.timingEnabled, 1 thread)", "",
+              "| packing | law | ns per bond-step: TbbmBondEngine | InteractionLoop | NewtonIntegrator | ForceResetter | total |",
+              "|---|---|---|---|---|---|---|"]
+        for r in timing:
+            nb = bonds[r["packing"]] or 1
+            per = {e["engine"]: e["ns"] / (r["steps"] * nb) for e in r["engines"]}
+            L.append("| %s | %s | %.0f | %.0f | %.0f | %.0f | %.0f |" % (r["packing"], r["law"], per.get("TbbmBondEngine", 0),
+                     per.get("InteractionLoop", 0), per.get("NewtonIntegrator", 0), per.get("ForceResetter", 0), sum(per.values())))
         L.append("")
     # the compression run estimate (random packing, 2 threads, fastest TBBM variant)
     cand = [o for o in tab if o["packing"] == "random" and o["law"].startswith("tbbm") and o["timeSteps"]]
