@@ -189,3 +189,20 @@ def test_incidence_is_the_sorted_csr(state):
     A = P._Overlaps._incidence(plain.I, plain.J, len(r))
     B = plain.incidence
     assert same_bits(A.indptr, B.indptr) and same_bits(A.indices, B.indices) and same_bits(A.data, B.data)
+
+
+def test_uniaxial_generates_a_missing_packing_with_progress(tmp_path, monkeypatch, capsys):
+    # tbbm uniaxial on a fresh machine: the packing is generated into the cache, saying so, and it
+    # is the same packing as a cached one made by `python -m tbbm.packing` (positions bit for bit)
+    from tbbm import packing as pk
+    from tbbm import uniaxial as u
+
+    monkeypatch.setattr(pk, "default_cache_dir", lambda: tmp_path)
+    path = u.get_packing("tiny", quiet=False)
+    out = capsys.readouterr().out
+    assert path.parent == tmp_path and path.exists()
+    assert "generating the tiny packing" in out and "packing: " in out
+    again = tmp_path / "again"
+    pos2, rad2, _meta, _path = pk.cached_cylinder_packing(*pk.SPECIMEN_SIZES["tiny"], *pk.PAPER_RADII, cache_dir=again)
+    pos1, rad1, _meta1 = pk.load_packing(path)
+    assert np.array_equal(pos1, pos2) and np.array_equal(rad1, rad2)

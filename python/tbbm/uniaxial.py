@@ -72,12 +72,20 @@ def specimen_size(size) -> tuple[float, float]:
         raise ValueError(f"size {size!r}: one of {sorted(packing.SPECIMEN_SIZES)} or (D, H)") from None
 
 
-def get_packing(size="tiny", seed: int = 1, porosity: float = 0.37):
-    """Path of the cached packing CSV of a specimen size (``tbbm.packing.cached_cylinder_packing``)."""
+def get_packing(size="tiny", seed: int = 1, porosity: float = 0.37, quiet: bool = True):
+    """Path of the cached packing CSV of a specimen size (``tbbm.packing.cached_cylinder_packing``);
+    unless quiet, says so when it has to be generated (the paper size takes about 1.5 min) and shows
+    the generator's progress."""
     from . import packing
 
     D, H = specimen_size(size)
-    _pos, _rad, _meta, path = packing.cached_cylinder_packing(D, H, R_MIN, R_MAX, porosity=porosity, seed=seed)
+    folder = packing.default_cache_dir()
+    if not quiet and not (folder / packing.packing_file_name(D, H, R_MIN, R_MAX, porosity, seed)).exists():
+        print(f"tbbm uniaxial: generating the {size} packing (seed {seed}, porosity {porosity}; cached in {folder})",
+              flush=True)
+    progress = None if quiet else (lambda m: print("  packing: " + m, flush=True))
+    _pos, _rad, _meta, path = packing.cached_cylinder_packing(D, H, R_MIN, R_MAX, porosity=porosity, seed=seed,
+                                                              progress=progress)
     return Path(path)
 
 
@@ -405,7 +413,7 @@ def run_uniaxial(case=48, size="tiny", engine: str = "yade", threads: int = 1, o
         raise ValueError(f"engine {engine!r}: the uniaxial test runs on 'yade' or 'liggghts'")
     out = Path(out) if out else default_out(case, size)
     t0 = time.time()
-    pack_path = Path(packing) if packing else get_packing(size, seed=seed)
+    pack_path = Path(packing) if packing else get_packing(size, seed=seed, quiet=quiet)
     params = make_params(case, pack_path, out, **overrides)
     if not quiet:
         print(f"tbbm uniaxial: case {case}, size {size}, packing {pack_path}, E_b = {params['E_b']/1e9:g} GPa, "
