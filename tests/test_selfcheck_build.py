@@ -62,6 +62,10 @@ def wrong_build():
     for old in CACHE.glob("selfcheck-wrong-*"):  # builds of older sources
         if old != build:
             shutil.rmtree(old, ignore_errors=True)
+    # the compiler's dependency files name the sources by the absolute path of the checkout that
+    # built them: from another checkout (a fresh clone elsewhere) make would stop on a missing file
+    for dep in build.glob("**/*.d"):
+        dep.unlink()
     cmd = ["make", "--no-print-directory", "-C", str(PLUGIN_DIR), f"BUILD={build}", f"TBBM_CACHE={CACHE}",
            f"EXTRA_CXXFLAGS={WRONG_DEFINE}", "TBBM_NO_CORE=1", "SRCS=TbbmSelfCheck.cpp"]
     proc = subprocess.run(cmd, env=_env(), capture_output=True, text=True, timeout=900)
