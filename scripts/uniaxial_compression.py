@@ -102,7 +102,7 @@ DEFAULTS = {
         "dt": None,  # absolute dt overrides xi
         "seed": 1,
         "frame_rule": "carried",
-        "strength_limit": "clip",  # eq 34's [0, 2 S_mean]: "clip" or "truncate" (TimoshenkoBondMat.strengthLimit)
+        "strength_limit": "truncate",  # eq 34's [0, 2 S_mean]: "truncate" (default) or "clip" (TimoshenkoBondMat.strengthLimit)
         # "lean": Ig2_Sphere_Sphere_TbbmGeom (skips ScGeom's shear/rotation update, which nothing here reads);
         # "scgeom6d": YADE's Ig2_Sphere_Sphere_ScGeom6D (slower, for comparison)
         "sphere_geometry": "lean",

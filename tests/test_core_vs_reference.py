@@ -72,7 +72,7 @@ def compare(axis, params, ids=(0, 1), seed_strength=7, steps=400):
                        _fmt(p["radius"]), _fmt(p["radius_multiplier"]), _fmt(p["contact_radius_multiplier"]),
                        _fmt(p["tensile_strength"]), _fmt(p["compressive_strength"]), _fmt(p["shear_strength"]),
                        _fmt(cov_c), _fmt(cov_t), _fmt(cov_s), str(seed_strength), p["frame_rule"],
-                       p.get("strength_limit", "clip")]),
+                       p.get("strength_limit", "truncate")]),  # the default of both
              " ".join(["bond", str(ids[0]), str(ids[1])] + [_fmt(v) for v in (*pos0[0], *pos0[1])]
                       + [_fmt(radius[0]), _fmt(radius[1])])]
     for xa, xb, va, vb, wa, wb in states:

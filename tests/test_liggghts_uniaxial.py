@@ -38,8 +38,11 @@ def both(tmp_path_factory):
     if not L.launcher_built():
         pytest.skip("LIGGGHTS launcher not built (make -C liggghts_style)")
     base = tmp_path_factory.mktemp("uniaxial")
-    y = U.run_uniaxial(48, size="tiny", threads=1, xi=0.3, out=base / "yade", quiet=True, plots=False, timeout=240)
-    g = L.run_uniaxial_liggghts(48, "tiny", np=1, xi=0.3, out=base / "liggghts", quiet=True, plots=False, timeout=240)
+    # clipped strengths (not the default): the zero-strength bonds give a first-step failure count to compare
+    y = U.run_uniaxial(48, size="tiny", threads=1, xi=0.3, out=base / "yade", quiet=True, plots=False, timeout=240,
+                       strength_limit="clip")
+    g = L.run_uniaxial_liggghts(48, "tiny", np=1, xi=0.3, out=base / "liggghts", quiet=True, plots=False, timeout=240,
+                                strength_limit="clip")
     return y, g, U.load_results(base / "yade")["curves"], U.load_results(base / "liggghts")["curves"]
 
 

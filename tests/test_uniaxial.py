@@ -110,8 +110,9 @@ def test_tiny_specimen_end_to_end(tmp_path):
     # 1 thread: deterministic. On 2 threads YADE's force sums change order from run to run, and the
     # Ec / E_initial comparison below (measured 1.24 against its bound 1.25, the platens' Hertz toe)
     # then fell on either side of the bound
+    # clipped strengths (not the default), on which the Ec / E_initial bound below was measured
     s = u.run_uniaxial(48, size="tiny", threads=1, out=out, packing=PACKING_FILE, quiet=True, xi=0.3, strain_rate=4.0,
-                       timeout=600)
+                       timeout=600, strength_limit="clip")
     assert s["wall_seconds"] < 240
     # a peak exists: the run stopped after it, on the post-peak criteria
     assert s["stop_reason"].startswith(("stress <", "strain >")), s["stop_reason"]
@@ -185,3 +186,24 @@ def test_lean_geometry_gives_the_same_curve_as_scgeom6d(tmp_path):
     assert len(a) == len(b) > 10 and np.max(a["broken"]) > 0
     for col in ("stress", "eps_lat", "broken"):
         assert np.array_equal(a[col], b[col]), col
+
+
+@pytest.mark.yade
+@pytest.mark.skipif(not u.plugin_built(), reason="TBBM YADE plugin not built (make -C yade_plugin)")
+@pytest.mark.skipif(not HAVE_PACKING, reason="tbbm.packing (cached_cylinder_packing) not available")
+def test_share_of_bonds_broken_at_start_by_strength_reading(tmp_path):
+    # Table 3's cov 0.8 (tensile, shear): the default truncated normal has no zero strength, so no
+    # bond is broken before any load; the clipped reading gives P(N < -1.25) = 10.56 % zero
+    # strengths, which fail in the bonding step. Tolerance: 5 binomial standard deviations.
+    broken = {}
+    for limit in ("truncate", "clip"):
+        out = tmp_path / limit
+        kw = {} if limit == "truncate" else {"strength_limit": "clip"}  # the default must be truncate
+        s = u.run_uniaxial(48, size="tiny", threads=1, out=out, packing=PACKING_FILE, quiet=True, plots=False, xi=0.8,
+                           max_strain=2e-5, timeout=300, **kw)
+        curves = np.genfromtxt(out / "curves.csv", delimiter=",", names=True)
+        broken[limit] = (int(curves["broken"][0]), s["bonds"])
+    assert broken["truncate"][0] == 0
+    k, n = broken["clip"]
+    p = 0.10565
+    assert abs(k / n - p) <= 5 * math.sqrt(p * (1 - p) / n), (k, n)

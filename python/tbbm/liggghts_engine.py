@@ -165,7 +165,7 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
                   f"compressive_strength {_g(bond['compressive_strength'])} "
                   f"shear_strength {_g(bond['shear_strength'])} cov {_g(cov[0])} {_g(cov[1])} {_g(cov[2])} "
                   f"seed {int(sim['seed'])} frame {bond['frame_rule']} "
-                  f"strength_limit {bond.get('strength_limit', 'clip')} id_offset -1 local_every 0")
+                  f"strength_limit {bond.get('strength_limit', 'truncate')} id_offset -1 local_every 0")
             # local_every 0: no per-step local array (the deck reads the bonds through fix_modify write)
             # bond slots per atom: the scene's largest coordination (the fix's default of 16 is
             # exceeded by dense packings: 18 in the paper's specimen)

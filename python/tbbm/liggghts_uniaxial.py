@@ -51,7 +51,7 @@ E_MIN_LIGGGHTS = 0.051
 
 #: keys of the YADE script's DEFAULTS that the deck uses (the rest are host-side)
 DECK_DEFAULTS = {
-    "platen_young": 70e9, "platen_poisson": 0.25, "seed": 1, "frame_rule": "carried", "strength_limit": "clip", "dt": None,
+    "platen_young": 70e9, "platen_poisson": 0.25, "seed": 1, "frame_rule": "carried", "strength_limit": "truncate", "dt": None,
     "record_every": None, "record_strain": 1e-5, "stop_drop": 0.7, "stop_strain_factor": 1.5,
     "min_peak_strain": 3e-4, "max_strain": 0.02, "platen_seating": "trim", "trim_min": 0.5,
     "check_every": 10, "shear_form_factor": 10.0 / 9.0,
@@ -92,7 +92,7 @@ def critical_steps(pos, rad, pairs, p) -> dict:
           "radius": 0.0, "radius_multiplier": p["lambda"], "tensile_strength": p["S_T"],
           "compressive_strength": p["S_C_factor"] * p["S_T"], "shear_strength": p["S_S_factor"] * p["S_T"],
           "strength_cov": [p["cov_C"], p["cov_T"], p["cov_S"]], "frame_rule": p.get("frame_rule", "carried"),
-          "strength_limit": p.get("strength_limit", "clip")}
+          "strength_limit": p.get("strength_limit", "truncate")}
     bs = create_bonds(pairs, pos, rad, bp, int(p.get("seed", 1)))
     # YADE evaluates criticalTimeStep after the bonding step, on the intact bonds: the zero-strength
     # bonds (clipped draws) have broken by then

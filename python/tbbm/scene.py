@@ -106,9 +106,9 @@ SCHEMA: dict[str, list[Key]] = {
         Key("strength_cov", "floats3", [0.0, 0.0, 0.0], "-",
             "coefficients of variation of the compressive, tensile and shear strengths",
             lambda v: None if min(v) >= 0 else "must all be >= 0"),
-        Key("strength_limit", "str", "clip", "-",
-            'eq 34\'s limits [0, 2 S_mean]: "clip" the drawn strength (default; at cov 0.8 a tenth of the '
-            'bonds get S = 0) or "truncate" the normal (N redrawn until in range)', _one_of("clip", "truncate")),
+        Key("strength_limit", "str", "truncate", "-",
+            'eq 34\'s limits [0, 2 S_mean]: "truncate" the normal (default: N redrawn until in range, no zero '
+            'strength) or "clip" the drawn strength (at cov 0.8 a tenth of the bonds get S = 0)', _one_of("clip", "truncate")),
         Key("frame_rule", "str", "carried", "-",
             '"carried": bond frame turned with the bond (default); "paper": eqs 21-22, jumps at +-Z',
             _one_of("carried", "paper")),

@@ -42,8 +42,8 @@ TABLE2 = {
     "rho": 2700.0, "E_p": 70e9, "nu_p": 0.25, "mu_pp": 0.5, "mu_pg": 1.0, "mu_r_pp": 0.5, "mu_r_pg": 0.0,
     "e_pp": 0.5, "e_pg": 1e-4, "nu_b": 0.2, "S_C_factor": 5.0, "S_S_factor": 1.0, "cov_C": 0.0, "cov_T": 0.8,
     "cov_S": 0.8, "eta": 1.1, "lambda": 1.0,
-    # eq 34's limits: "clip" (our contract's default) or "truncate" (docs/uniaxial.md, strength tail)
-    "strength_limit": "clip",
+    # eq 34's limits: "truncate" (default, docs/bond-algorithm.md section 5) or "clip"
+    "strength_limit": "truncate",
 }
 #: Table 3: target f_c' (MPa) -> E_b, S_T (Pa).
 TABLE3 = {t: {"E_b": c["E_b"], "S_T": c["S_T"]} for t, c in ec.PAPER_CASES.items()}

@@ -40,7 +40,7 @@ def _common(p):
     p.add_argument("--max-strain", dest="max_strain", type=float, help="stop at this axial strain (default 0.02)")
     p.add_argument("--damping", type=float, help="non-viscous damping (default 0.5)")
     p.add_argument("--strength-limit", dest="strength_limit", choices=["clip", "truncate"],
-                   help="eq 34's [0, 2 S_mean]: clip the strengths (default) or truncate the normal")
+                   help="eq 34's [0, 2 S_mean]: truncate the normal (default) or clip the strengths")
 
 
 def cmd_uniaxial(args) -> int:
@@ -144,5 +144,5 @@ def add_subcommands(subparsers) -> None:
     t.add_argument("--size", default="paper", choices=SIZES, help="specimen size for --run")
     t.add_argument("--threads", type=int, default=2, help="OpenMP threads of yade for --run")
     t.add_argument("--strength-limit", dest="strength_limit", choices=["clip", "truncate"],
-                   help="for --run: eq 34 read as clip (default) or truncate")
+                   help="for --run: eq 34 read as truncate (default) or clip")
     t.set_defaults(func=cmd_table4)

@@ -126,7 +126,7 @@ try:
 	                             contactRadiusMultiplier=float(eta), tensileStrength=bondp['tensile_strength'],
 	                             compressiveStrength=bondp['compressive_strength'], shearStrength=bondp['shear_strength'],
 	                             covTensile=cov_t, covCompressive=cov_c, covShear=cov_s, seed=seed,
-	                             frameRule=str(bondp['frame_rule']), strengthLimit=str(bondp.get('strength_limit', 'clip')), rollingFriction=mat['rolling_friction'],
+	                             frameRule=str(bondp['frame_rule']), strengthLimit=str(bondp.get('strength_limit', 'truncate')), rollingFriction=mat['rolling_friction'],
 	                             restitution=mat['restitution'], label='tbbm')
 except (ValueError, RuntimeError, OverflowError, TypeError) as err:
 	fail('parameter rejected by the plugin: %s' % err)

@@ -35,7 +35,7 @@ struct BondParameters {
     double cov_compressive = 0, cov_tensile = 0, cov_shear = 0;  // -, coefficients of variation
     std::uint64_t seed = 1;
     FrameRule frame_rule = FrameRule::Carried;
-    StrengthLimit strength_limit = StrengthLimit::Clip;  // reading of eq 34 (strengths.hpp)
+    StrengthLimit strength_limit = StrengthLimit::Truncate;  // reading of eq 34 (strengths.hpp)
 };
 
 // Section and stiffness terms of one bond (eqs 3-14): the only place these formulas are written.

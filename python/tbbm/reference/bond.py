@@ -183,7 +183,7 @@ def create_bonds(pairs: np.ndarray, pos: np.ndarray, radius: np.ndarray, params:
     cov_c, cov_t, cov_s = params["strength_cov"]
     mean = [params["tensile_strength"], params["compressive_strength"], params["shear_strength"]]
     cov = [cov_t, cov_c, cov_s]
-    bound = truncation_bound(mean, cov) if params.get("strength_limit", "clip") == "truncate" else np.inf
+    bound = truncation_bound(mean, cov) if params.get("strength_limit", "truncate") == "truncate" else np.inf
     strength = bond_strengths(mean, cov, bond_standard_normal(seed, a, b, bound))
     nb = len(a)
     return BondState(
