@@ -442,24 +442,27 @@ bool TbbmBondEngine::newtonRunsNext() const
 	return false;
 }
 
+void TbbmBondEngine::putBack(Body::id_t a, Body::id_t b)
+{
+	// a fresh potential interaction, as a collider makes it
+	const auto& bodies = *scene->bodies;
+	if (std::size_t(b) >= bodies.size() || !bodies[a] || !bodies[b]) return;
+	shared_ptr<Interaction> I(new Interaction(a, b));
+	I->iterBorn = scene->iter;
+	if (scene->interactions->insert(I)) ++releasedPairs; // false: the collider made it meanwhile
+}
+
 void TbbmBondEngine::releaseAllHeld()
 {
-	InteractionContainer& ic     = *scene->interactions;
-	const auto&           bodies = *scene->bodies;
-	for (std::size_t k = 0; k + 1 < parkedPairs.size(); k += 2) {
-		const Body::id_t a = parkedPairs[k], b = parkedPairs[k + 1];
-		if (std::size_t(b) >= bodies.size() || !bodies[a] || !bodies[b]) continue;
-		shared_ptr<Interaction> I(new Interaction(a, b));
-		I->iterBorn = scene->iter;
-		if (ic.insert(I)) ++releasedPairs; // false: the collider made it meanwhile
-	}
+	for (std::size_t k = 0; k + 1 < parkedPairs.size(); k += 2)
+		putBack(parkedPairs[k], parkedPairs[k + 1]);
 	parkedPairs.clear();
 	rt.parkedSet.clear();
 }
 
 void TbbmBondEngine::releaseHeldPairs(double vmax, double dt)
 {
-	// A held pair goes back (a fresh potential interaction, as a collider makes it) within
+	// A held pair goes back (putBack) within
 	// (1 + g/2)(r1 + r2), so it must not close g r_min (the smallest half margin) in one step: allow
 	// twice the fastest body's speed in each, head on. Else every held pair goes back and nothing is
 	// held in the next step.
@@ -497,8 +500,7 @@ void TbbmBondEngine::releaseHeldPairs(double vmax, double dt)
 		const double  back = (1 + 0.5 * g) * s, forget = 2 * (s + 4 * v);
 		rt.parkedAction[std::size_t(k)] = dd < back * back ? 1 : (dd > forget * forget ? 2 : 0);
 	}
-	InteractionContainer& ic = *scene->interactions;
-	std::size_t           w  = 0;
+	std::size_t w = 0;
 	for (std::size_t k = 0; k < m; ++k) {
 		const int a = parkedPairs[2 * k], b = parkedPairs[2 * k + 1];
 		if (rt.parkedAction[k] == 0) {
@@ -508,11 +510,7 @@ void TbbmBondEngine::releaseHeldPairs(double vmax, double dt)
 			continue;
 		}
 		rt.parkedSet.erase(pairKey(a, b));
-		if (rt.parkedAction[k] == 1) {
-			shared_ptr<Interaction> I(new Interaction(a, b));
-			I->iterBorn = scene->iter;
-			if (ic.insert(I)) ++releasedPairs;
-		}
+		if (rt.parkedAction[k] == 1) putBack(a, b);
 	}
 	parkedPairs.resize(2 * w);
 }

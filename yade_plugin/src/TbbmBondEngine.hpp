@@ -60,6 +60,7 @@ class TbbmBondEngine : public GlobalEngine {
 	void                     scanInteractions(bool all);
 	void                     releaseHeldPairs(double vmax, double dt);
 	void                     releaseAllHeld();
+	void                     putBack(Body::id_t a, Body::id_t b); // a held pair back into the container
 	const InsertionSortCollider* holdingCollider() const; // the collider, if far pairs may be held
 	bool                     newtonRunsNext() const;
 	void                     checkAttributes() const;
