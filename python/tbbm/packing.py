@@ -651,12 +651,17 @@ def default_cache_dir() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "tbbm" / "packings"
 
 
+def cached_packing_path(diameter, height, r_min, r_max, porosity=0.37, seed=1, cache_dir=None) -> Path:
+    """Where cached_cylinder_packing keeps (or finds) this packing: cache_dir or ~/.cache/tbbm/packings/."""
+    folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    return folder / packing_file_name(diameter, height, r_min, r_max, porosity, seed)
+
+
 def cached_cylinder_packing(diameter, height, r_min, r_max, porosity=0.37, seed=1, cache_dir=None,
                             progress=None):
     """cylinder_packing through a file cache (cache_dir or ~/.cache/tbbm/packings/).
     Returns (pos m, radius m, meta, path); meta['cache_hit'] tells whether it was read."""
-    folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    path = folder / packing_file_name(diameter, height, r_min, r_max, porosity, seed)
+    path = cached_packing_path(diameter, height, r_min, r_max, porosity, seed, cache_dir)
     if path.exists():
         pos, radius, meta = load_packing(path)
         meta["cache_hit"] = True

@@ -79,9 +79,9 @@ def get_packing(size="tiny", seed: int = 1, porosity: float = 0.37, quiet: bool 
     from . import packing
 
     D, H = specimen_size(size)
-    folder = packing.default_cache_dir()
-    if not quiet and not (folder / packing.packing_file_name(D, H, R_MIN, R_MAX, porosity, seed)).exists():
-        print(f"tbbm uniaxial: generating the {size} packing (seed {seed}, porosity {porosity}; cached in {folder})",
+    target = packing.cached_packing_path(D, H, R_MIN, R_MAX, porosity, seed)
+    if not quiet and not target.exists():
+        print(f"tbbm uniaxial: generating the {size} packing (seed {seed}, porosity {porosity}; cached in {target.parent})",
               flush=True)
     progress = None if quiet else (lambda m: print("  packing: " + m, flush=True))
     _pos, _rad, _meta, path = packing.cached_cylinder_packing(D, H, R_MIN, R_MAX, porosity=porosity, seed=seed,
