@@ -152,7 +152,8 @@ def test_dynamic_chain_matches_reference():
     assert yade["energy"]["dissipated"] == 0.0 and yade["energy"]["external_work"] == 0.0
     assert yade["active_effects"] == ref["active_effects"]
     assert "InsertionSortCollider" not in yade["yade_engines"]
-    assert set(ref) <= set(yade) and set(yade) - set(ref) <= {"yade_engines", "yade_threads", "yade_route", "process_seconds"}
+    assert set(ref) <= set(yade) and set(yade) - set(ref) <= {"yade_engines", "yade_threads", "yade_route", "process_seconds",
+                                                           "yade_critical_time_step"}
 
 
 def test_loads_gravity_damping_match_reference():
@@ -173,6 +174,22 @@ def test_loads_gravity_damping_match_reference():
     assert yade["energy"]["external_work"] == pytest.approx(ref["energy"]["external_work"], rel=1e-6)
     assert abs(yade["energy"]["dissipated"] - ref["energy"]["dissipated"]) <= 2e-3 * ref["energy"]["kinetic"]
     assert yade["energy"]["kinetic"] == pytest.approx(ref["energy"]["kinetic"], rel=1e-10)
+
+
+@pytest.mark.parametrize("damping", [0.0, 0.5])
+def test_one_critical_time_step(damping):
+    """The plugin's criticalTimeStep (core) and the harness's (NumPy) on the same scene: bonds,
+    network, Rayleigh (contacts on) and the damping factor 1/sqrt(1 + alpha). Written twice from one
+    definition (docs/bond-algorithm.md section 3), so they agree to round-off (1e-12 relative)."""
+    data = breaking_cluster_data(steps=5)
+    data["simulation"]["damping"] = damping
+    scene = scene_from_dict(data)
+    yade = yade_engine.run(scene)
+    crit = yade["critical_time_steps"]["critical"]
+    assert yade["active_effects"]["contacts"] and yade["active_effects"]["damping"] == (damping > 0)
+    assert yade["yade_critical_time_step"] == pytest.approx(crit, rel=1e-12)
+    plain = min(yade["critical_time_steps"][k] for k in ("rayleigh", "paper_bond", "network_bond"))
+    assert crit == pytest.approx(plain / math.sqrt(1.0 + damping), rel=1e-14)
 
 
 def test_one_and_two_threads_agree():

@@ -64,9 +64,14 @@ BondedTimeStep bondedTimeStep(const std::vector<BondStiffness>& bonds, const std
                           blocked_rotation.empty() ? nullptr : blocked_rotation.data());
 }
 
-double criticalTimeStep(const BondedTimeStep& bonded, double dt_rayleigh, bool contacts) noexcept {
+double dampingTimeStepFactor(double alpha) {
+    if (!(alpha >= 0 && alpha < 1)) throw ParameterError("simulation.damping", alpha, "must be in [0, 1)");
+    return 1.0 / std::sqrt(1.0 + alpha);
+}
+
+double criticalTimeStep(const BondedTimeStep& bonded, double dt_rayleigh, bool contacts, double damping) {
     const double dt = std::min(bonded.dt_bond, bonded.dt_network);
-    return contacts ? std::min(dt, dt_rayleigh) : dt;
+    return (contacts ? std::min(dt, dt_rayleigh) : dt) * dampingTimeStepFactor(damping);
 }
 
 }  // namespace tbbm

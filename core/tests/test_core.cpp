@@ -893,6 +893,11 @@ static void testTimeSteps() {
     CHECK(bondedTimeStep(chain, {1, 1, 1}, {0.1, 0.1, 0.1}, {1, 1, 1}, {1, 1, 1}).dt_network == INFINITY);
     CHECK(criticalTimeStep({0.2, 0.1}, 0.05, true) == 0.05);
     CHECK(criticalTimeStep({0.2, 0.1}, 0.05, false) == 0.1);
+    // Cundall damping alpha = 0.5 divides by sqrt(1.5) (tests/test_time_step_damping.py measures the limit)
+    CHECK_CLOSE(criticalTimeStep({0.2, 0.1}, 0.05, true, 0.5), 0.05 / std::sqrt(1.5), 1e-15, 0);
+    CHECK_CLOSE(dampingTimeStepFactor(0.0), 1.0, 0, 0);
+    CHECK_THROWS(ParameterError, dampingTimeStepFactor(1.0));
+    CHECK_THROWS(ParameterError, criticalTimeStep({0.2, 0.1}, 0.05, true, -0.1));
     CHECK_THROWS(std::invalid_argument, bondedTimeStep(std::vector<BondStiffness>{{0, 5, 1, 1, 1, 1, 1, 1}}, {1.0, 1.0}, {1.0, 1.0}));
     // The bound holds for a real bond: omega_max^2 of M^-1/2 K M^-1/2 (Jacobi) <= the largest row.
     const TimoshenkoBeamBond m = model(concreteLike());

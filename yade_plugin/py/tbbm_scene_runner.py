@@ -181,6 +181,9 @@ else:
 	made = sum(1 for I in O.interactions if I.isReal and I.phys.isBonded)
 if made != len(pairs):
 	fail('%d of %d bonds were created' % (made, len(pairs)))
+# the plugin's own critical step of this scene (core's criticalTimeStep): the summary shows it beside
+# the harness's, which decided dt; one definition, so they agree to round-off
+host_critical = float(Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam.criticalTimeStep(bool(effects['contacts']), alpha)['dtCrit'])
 
 # ------------------------------------------------------------------ external loads
 
@@ -463,6 +466,7 @@ summary = {
         'wall_seconds': wall,
         'active_effects': effects,
         'critical_time_steps': job.get('critical_time_steps', {}),
+        'yade_critical_time_step': host_critical,
         'particles': particles,
         'bonds': bonds,
         'energy': {'kinetic': series.rows[-1][2], 'bond': series.rows[-1][3], 'contact': series.rows[-1][4],

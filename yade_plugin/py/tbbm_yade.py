@@ -207,11 +207,12 @@ def selfcheckPassed():
 	return _state['passed']
 
 
-def criticalTimeStep(contacts=True, safety=None):
+def criticalTimeStep(contacts=True, safety=None, damping=None):
 	"""Critical time step of the current scene (dict, see
-	Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam.criticalTimeStep). With safety=xi, sets O.dt = xi*dtCrit."""
+	Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam.criticalTimeStep), divided by sqrt(1 + damping);
+	damping None: the NewtonIntegrator's. With safety=xi, sets O.dt = xi*dtCrit."""
 	selfcheck(verbose=False)
-	ts = _w.Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam.criticalTimeStep(contacts)
+	ts = _w.Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam.criticalTimeStep(contacts, -1.0 if damping is None else float(damping))
 	if safety is not None:
 		if not (0 < safety <= 1):
 			raise ValueError('criticalTimeStep: safety = %r must be in (0, 1]' % safety)
@@ -225,7 +226,7 @@ def bondedAssembly(positions, radii, material, damping=0.0, gravity=(0, 0, 0), s
                    contacts=True):
 	"""Add spheres at `positions` (m) with `radii` (m) made of `material` (a TimoshenkoBondMat or
 	its id), set O.engines for a bonded run, make the bonds and set
-	O.dt = safety x critical step / sqrt(1 + damping) (docs/bond-algorithm.md section 3). Returns a dict with the body ids,
+	O.dt = safety x critical step (which divides by sqrt(1 + damping), docs/bond-algorithm.md section 3). Returns a dict with the body ids,
 	the engine (route 'engine': ``TbbmBondEngine``, read ``nBroken``, ``bondEnergy()``, ``arrays()``), the Ip2, the Law2,
 	``bonds`` (number made) and the critical time steps.
 
@@ -289,9 +290,8 @@ def bondedAssembly(positions, radii, material, damping=0.0, gravity=(0, 0, 0), s
 		O.step()
 		bo1.aabbEnlargeFactor = ig2.interactionDetectionFactor = -1  # touching spheres only from now on
 		nbonds = ip2.nBondsCreated
-	steps = criticalTimeStep(contacts=True)
-	# non-viscous damping can scale a force by (1 + damping): the step shrinks as for a stiffer spring
-	O.dt = safety * steps['dtCrit'] / math.sqrt(1.0 + damping)
+	steps = criticalTimeStep(contacts=True, damping=damping)
+	O.dt = safety * steps['dtCrit']
 	return {'ids': ids, 'engine': engine, 'ip2': ip2, 'law': law, 'timeSteps': steps, 'bonds': nbonds, 'route': route}
 
 

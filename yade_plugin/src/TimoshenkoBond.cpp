@@ -8,6 +8,7 @@
 #include <core/State.hpp>
 #include <lib/factory/ClassFactory.hpp>
 #include <pkg/common/Sphere.hpp>
+#include <pkg/dem/NewtonIntegrator.hpp>
 
 #include <tbbm/time_step.hpp>
 
@@ -560,9 +561,14 @@ Real Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam::totalBondEnergy()
 	return sum;
 }
 
-boost::python::dict Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam::criticalTimeStep(bool contacts)
+boost::python::dict Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam::criticalTimeStep(bool contacts, double damping)
 {
 	const shared_ptr<Scene>& scene = Omega::instance().getScene();
+	if (damping < 0) { // not given: the damping of the scene's NewtonIntegrator (0 without one)
+		damping = 0;
+		for (const auto& e : scene->engines)
+			if (const auto newton = dynamic_cast<const NewtonIntegrator*>(e.get())) damping = double(newton->damping);
+	}
 	std::map<Body::id_t, size_t>     index; // body id -> particle index of the core
 	std::vector<double>              mass, inertia;
 	std::vector<unsigned char>       blockedT, blockedR;
@@ -604,7 +610,8 @@ boost::python::dict Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam::criticalTimeS
 	d["dtBond"]     = bt.dt_bond;
 	d["dtNetwork"]  = bt.dt_network;
 	d["dtRayleigh"] = dtR;
-	d["dtCrit"]     = tbbm::criticalTimeStep(bt, dtR, contacts);
+	d["dtCrit"]     = tbbm::criticalTimeStep(bt, dtR, contacts, damping);
+	d["damping"]    = damping;
 	d["contacts"]   = contacts;
 	d["nBonds"]     = bonds.size();
 	d["nParticles"] = mass.size();

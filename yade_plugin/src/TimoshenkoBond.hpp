@@ -204,7 +204,7 @@ public:
 	Real                       getBondEnergy() const { return energyAcc.get(); }
 	Real                       getNBroken() const { return brokenAcc.get(); }
 	static Real                totalBondEnergy();
-	static boost::python::dict criticalTimeStep(bool contacts);
+	static boost::python::dict criticalTimeStep(bool contacts, double damping);
 	// clang-format off
 	YADE_CLASS_BASE_DOC_ATTRS_CTOR_PY(Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam, LawFunctor,
 		"Constitutive law of the Timoshenko Beam Bond Model (see :yref:`TimoshenkoBondMat`). For an intact bond it passes the "
@@ -224,11 +224,13 @@ public:
 		.add_property("bondEnergy", &Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam::getBondEnergy, "Total elastic energy of the intact bonds in the last step the law ran [J], summed thread-safely during the step.")
 		.add_property("nBroken", &Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam::getNBroken, "Number of bonds this law has broken [-].")
 		.def("totalBondEnergy", &Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam::totalBondEnergy, "Sum of :yref:`TimoshenkoBondPhys.bondEnergy` over the interactions of the current scene [J] (serial; a cross-check of bondEnergy).").staticmethod("totalBondEnergy")
-		.def("criticalTimeStep", &Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam::criticalTimeStep, (boost::python::arg("contacts") = true),
+		.def("criticalTimeStep", &Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam::criticalTimeStep, (boost::python::arg("contacts") = true, boost::python::arg("damping") = -1.0),
 		     "Critical time step of the current scene from the core (bond-algorithm.md section 3) as a dict: ``dtBond`` (paper's per-bond "
 		     "estimate $2\\sqrt{m_{min}/K_{max}}$, $2\\sqrt{I_{min}/K_{rot,max}}$), ``dtNetwork`` (block Gershgorin bound over all bonds of "
 		     "each particle), ``dtRayleigh`` (eqs 38-40 over the TimoshenkoBondMat spheres), ``dtCrit`` = min of these "
-		     "(Rayleigh only if *contacts*), ``nBonds``, ``nParticles`` [s, -]. Use ``O.dt = xi*dtCrit`` (paper: xi = 0.05).").staticmethod("criticalTimeStep")
+		     "(Rayleigh only if *contacts*) divided by $\\sqrt{1+\\alpha}$ for Cundall's damping $\\alpha$ = *damping* (negative: the "
+		     "damping of the scene's NewtonIntegrator, 0 without one), ``damping``, ``nBonds``, ``nParticles`` [s, -]. "
+		     "Use ``O.dt = xi*dtCrit`` (paper: xi = 0.05).").staticmethod("criticalTimeStep")
 	);
 	// clang-format on
 	FUNCTOR2D(ScGeom, TimoshenkoBondPhys);

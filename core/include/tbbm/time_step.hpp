@@ -34,7 +34,13 @@ BondedTimeStep bondedTimeStep(const std::vector<BondStiffness>& bonds, const std
                               const std::vector<unsigned char>& blocked_translation = {},
                               const std::vector<unsigned char>& blocked_rotation = {});
 
-// dt_crit = min(dt_b, dt_G, dt_R if non-bonded contacts are active).
-double criticalTimeStep(const BondedTimeStep& bonded, double dt_rayleigh, bool contacts) noexcept;
+// 1 / sqrt(1 + alpha): Cundall's non-viscous damping scales a force by up to (1 + alpha), and the
+// leap-frog oscillator with it goes unstable just above dt = 2 / omega / sqrt(1 + alpha) (measured,
+// bond-algorithm.md section 3). Throws ParameterError unless 0 <= alpha < 1.
+double dampingTimeStepFactor(double alpha);
+
+// dt_crit = min(dt_b, dt_G, dt_R if non-bonded contacts are active) x dampingTimeStepFactor(damping):
+// the one critical step every host uses (the NumPy twin is tbbm.reference.timestep.critical_time_step).
+double criticalTimeStep(const BondedTimeStep& bonded, double dt_rayleigh, bool contacts, double damping = 0.0);
 
 }  // namespace tbbm

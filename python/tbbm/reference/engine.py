@@ -15,7 +15,8 @@ from ..scene import Scene, SceneError
 from .bond import FAILURE_MODES, BondState, bond_energy, bond_energy_modes, bond_step, bond_stresses, create_bonds
 from .contacts import ContactState, candidate_pairs, contact_step
 from .bond import cross, dot
-from .timestep import network_bond_time_step, paper_bond_time_step, rayleigh_time_step
+from .timestep import (critical_time_step, damping_time_step_factor, network_bond_time_step, paper_bond_time_step,
+                       rayleigh_time_step)
 
 
 @dataclass
@@ -39,9 +40,10 @@ def critical_time_steps(scene: Scene, bonds: BondState, effects: dict) -> dict:
         steps["paper_bond"] = paper_bond_time_step(bonds.a, bonds.b, bonds.terms, scene.mass, scene.inertia)
         steps["network_bond"] = network_bond_time_step(bonds.a, bonds.b, bonds.terms, scene.mass, scene.inertia,
                                                        scene.blocked)
-    # Non-viscous damping can scale a force by (1 + alpha): the stiffness it sees, so the step shrinks.
-    steps["damping_factor"] = 1.0 / math.sqrt(1.0 + scene.simulation["damping"])
-    steps["critical"] = min(steps["rayleigh"], steps["paper_bond"], steps["network_bond"]) * steps["damping_factor"]
+    damping = scene.simulation["damping"] if effects["damping"] else 0.0
+    steps["damping_factor"] = damping_time_step_factor(damping)
+    steps["critical"] = critical_time_step(steps["paper_bond"], steps["network_bond"], steps["rayleigh"],
+                                           bool(effects["contacts"]), damping)
     return steps
 
 
@@ -73,7 +75,7 @@ def prepare(scene: Scene) -> Prepared:
     return Prepared(scene, bonds, effects, time_steps, dt, steps)
 
 
-def _damp(force: np.ndarray, vel: np.ndarray, inv_mass: np.ndarray, dt: float, alpha: float) -> np.ndarray:
+def nonviscous_damping(force: np.ndarray, vel: np.ndarray, inv_mass: np.ndarray, dt: float, alpha: float) -> np.ndarray:
     """Non-viscous damping per component, sign taken at the mid-step velocity estimate (YADE's form)."""
     predicted = vel + 0.5 * dt * force * inv_mass[:, None]
     return force * (1.0 - alpha * np.sign(force * predicted))
@@ -200,8 +202,8 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
             scale_sum += float(np.sum(np.sqrt(dot(f_ext, f_ext))))
             scale_count += loaded_count
             if alpha > 0 and t < sim["damping_until"]:
-                damped_f = _damp(force, vel, inv_mass, dt, alpha)
-                damped_m = _damp(moment, angvel, inv_inertia, dt, alpha)
+                damped_f = nonviscous_damping(force, vel, inv_mass, dt, alpha)
+                damped_m = nonviscous_damping(moment, angvel, inv_inertia, dt, alpha)
             else:
                 damped_f, damped_m = force, moment
             acc = (damped_f * inv_mass[:, None] + gravity) * free_t

@@ -1,7 +1,11 @@
 """Critical time steps (eqs 38-40 and the network bound of docs/bond-algorithm.md section 3)."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from ..scene import SceneError
 
 
 def rayleigh_time_step(radius_min: float, density: float, young: float, poisson: float) -> float:
@@ -45,3 +49,18 @@ def network_bond_time_step(a, b, terms, mass, inertia, blocked) -> float:
     if len(rows) == 0 or rows.max() <= 0:
         return np.inf
     return float(2.0 / np.sqrt(rows.max()))
+
+
+def damping_time_step_factor(alpha: float) -> float:
+    """1 / sqrt(1 + alpha) (-): Cundall's non-viscous damping scales a force by up to (1 + alpha), and a
+    leap-frog oscillator with it grows just above dt = 2 / (omega sqrt(1 + alpha)) (measured in
+    tests/test_time_step_damping.py; docs/bond-algorithm.md section 3)."""
+    if not 0.0 <= alpha < 1.0:
+        raise SceneError("simulation.damping", alpha, "must be in [0, 1)")
+    return 1.0 / math.sqrt(1.0 + alpha)
+
+
+def critical_time_step(dt_bond: float, dt_network: float, dt_rayleigh: float, contacts: bool, damping: float) -> float:
+    """The one critical step (s): min(per-bond, network, Rayleigh if contacts) x the damping factor."""
+    dt = min(dt_bond, dt_network, dt_rayleigh) if contacts else min(dt_bond, dt_network)
+    return dt * damping_time_step_factor(damping)
