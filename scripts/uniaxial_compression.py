@@ -26,7 +26,8 @@ folder. The script
 * moves the platens towards each other at half the total velocity each: total strain rate
   ``strain_rate`` = (v_top + v_bottom) / H0,
 * ``NewtonIntegrator(damping=0.5)`` (Cundall's non-viscous damping, as the paper), no gravity,
-* dt = ``xi`` x ``dtCrit`` of the plugin's ``criticalTimeStep`` (bonds, network, Rayleigh),
+* dt = ``xi`` x ``dtCrit`` of the plugin's ``criticalTimeStep`` (bonds, network, Rayleigh; divided by
+  sqrt(1 + damping), the same critical step as every scene),
 * records every ``record_every`` steps (default: every 1e-5 of axial strain) into ``curves.csv``,
   every broken bond into ``broken_bonds.csv``, VTK snapshots at ``vtk_strains`` and at the end, the
   final bond list ``bonds_final.csv`` and ``run.json``; prints ``PROGRESS {json}`` lines.
@@ -40,11 +41,16 @@ Measured quantities:
   (H0/4 < z0 - z_bottom < 3 H0/4): mean(rho - rho0) / mean(rho0) (compression negative sign
   convention: expansion positive); ``eps_lat_fit`` is the least-squares radial expansion
   sum(d_rho rho0)/sum(rho0^2) of all particles of that slab (a cross-check);
+* ``eps_lat_full``: the same outer-shell measure over the whole height (the lateral strain that goes
+  with the platen-gap strain: both span the specimen);
 * gauge axial strain (``strain_gauge``): change of the distance between the mean z of the particles
   in the slabs 0.2-0.3 H0 and 0.7-0.8 H0 over its initial value (free of the platen-contact
   compliance; the paper's strain is the platen one);
 * broken bonds by mode (tensile, compressive, shear) from ``TimoshenkoBondPhys.failureMode``; each
-  broken bond's strain is computed from its failure time, so it is exact whatever the sampling.
+  broken bond's strain is computed from its failure time, so it is exact whatever the sampling. A bond
+  drawn with a zero strength (``strength_limit = "clip"``) breaks in the bonding step, where nothing is
+  loaded: it is counted apart (``zero_strength_bonds``; ``zero_strength`` = 1 in broken_bonds.csv),
+  not as a tensile failure, and the ``broken*`` columns and counts hold the other bonds only.
 
 Stop: after the peak, when stress < ``stop_drop`` x peak, or when strain > ``stop_strain_factor`` x
 (strain at peak) with stress < 0.95 peak and strain > ``min_peak_strain``; or at ``max_strain``;
@@ -253,7 +259,7 @@ if P["post_bonding_hook"]:
 	print("uniaxial_compression: running post_bonding_hook %s" % P["post_bonding_hook"])
 	with open(P["post_bonding_hook"]) as _hook:
 		exec(compile(_hook.read(), P["post_bonding_hook"], "exec"))
-ts = Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam.criticalTimeStep(contacts=True)
+ts = Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam.criticalTimeStep(contacts=True, damping=float(P["damping"]))
 ts = {k: (float(v) if isinstance(v, float) else int(v)) for k, v in dict(ts).items()}
 O.dt = float(P["dt"]) if P["dt"] else P["xi"] * ts["dtCrit"]
 v_half = 0.5 * P["strain_rate"] * H0
@@ -272,6 +278,9 @@ shell = slab & (rho_xy > R_out - 2.0 * float(np.max(rad0)))
 shell_ids = np.nonzero(shell)[0]
 slab_ids = np.nonzero(slab)[0]
 rho0_shell = rho_xy[shell_ids]
+# the outer shell over the whole height: the lateral strain that goes with the platen-gap strain
+shell_full_ids = np.nonzero(rho_xy > R_out - 2.0 * float(np.max(rad0)))[0]
+rho0_shell_full = rho_xy[shell_full_ids]
 # axial gauge on the particles (like strain gauges/LVDTs on a lab specimen, free of platen compliance):
 # mean z of the particles in the slabs 0.2-0.3 H0 and 0.7-0.8 H0
 g_lo = np.nonzero((zrel > 0.2 * H0) & (zrel < 0.3 * H0))[0]
@@ -314,8 +323,18 @@ sys.stdout.flush()
 
 MODES = {1: "tensile", 2: "compressive", 3: "shear"}
 broken_seen = set()
-counts = {1: 0, 2: 0, 3: 0}
+counts = {1: 0, 2: 0, 3: 0}  # failures of bonds with a non-zero strength, by mode
+zero_strength = [0]  # bonds broken in the bonding step: nothing is loaded there, so only a zero strength fails
 broken_rows = []
+
+
+def count_failure(m, failure_iter):
+	"""Count one new failure; returns 1 for a zero-strength bond (broken before the loading began)."""
+	if failure_iter < it0:
+		zero_strength[0] += 1
+		return 1
+	counts[m] = counts.get(m, 0) + 1
+	return 0
 
 
 def strain_at_time(t):
@@ -334,11 +353,11 @@ def collect_broken():
 			key = (int(a["id1"][k]), int(a["id2"][k]))
 			broken_seen.add(key)
 			m = int(a["failureMode"][k])
-			counts[m] = counts.get(m, 0) + 1
+			zero = count_failure(m, int(a["failureIter"][k]))
 			fp = a["failurePosition"][k]
 			tf = float(a["failureTime"][k])
 			broken_rows.append((int(a["failureIter"][k]), tf, strain_at_time(tf), fp[0], fp[1], fp[2], m, MODES.get(m, "none"),
-			                    key[0], key[1]))
+			                    key[0], key[1], zero))
 		return
 	for I in O.interactions:
 		ph = I.phys
@@ -349,11 +368,11 @@ def collect_broken():
 			continue
 		broken_seen.add(key)
 		m = int(ph.failureMode)
-		counts[m] = counts.get(m, 0) + 1
+		zero = count_failure(m, int(ph.failureIter))
 		fp = ph.failurePosition
 		tf = float(ph.failureTime)
 		broken_rows.append((int(ph.failureIter), tf, strain_at_time(tf), fp[0], fp[1], fp[2], m, MODES.get(m, "none"),
-		                    I.id1, I.id2))
+		                    I.id1, I.id2, zero))
 
 
 def bond_list():
@@ -388,6 +407,14 @@ def lateral():
 	sel = np.isin(slab_ids, shell_ids)
 	outer = float(np.mean(d[sel]) / np.mean(rho0_slab[sel])) if np.any(sel) else float("nan")
 	return outer, fit
+
+
+def lateral_full():
+	"""Lateral strain of the outer shell over the whole height (expansion positive)."""
+	p = positions(shell_full_ids)
+	if len(p) == 0:
+		return float("nan")
+	return float(np.mean(np.hypot(p[:, 0] - cx, p[:, 1] - cy) - rho0_shell_full) / np.mean(rho0_shell_full))
 
 
 def write_vtk(tag):
@@ -436,7 +463,7 @@ def write_vtk(tag):
 
 
 CURVE_COLS = ["iter", "time", "strain", "stress", "stress_top", "stress_bottom", "eps_lat", "eps_lat_fit", "broken",
-              "broken_tensile", "broken_compressive", "broken_shear", "platen_contacts", "gap", "strain_gauge"]
+              "broken_tensile", "broken_compressive", "broken_shear", "platen_contacts", "gap", "strain_gauge", "eps_lat_full"]
 curves = open(os.path.join(OUT, "curves.csv"), "w")
 curves.write(",".join(CURVE_COLS) + "\n")
 
@@ -458,8 +485,8 @@ def sample():
 	ncont = 0
 	for b in (bottom, top):
 		ncont += sum(1 for _ in O.interactions.withBody(b))
-	row = [O.iter - it0, O.time - t0, strain, 0.5 * (sb + st), st, sb, lat, latfit, len(broken_seen), counts[1], counts[2],
-	       counts[3], ncont, gap, eg]
+	row = [O.iter - it0, O.time - t0, strain, 0.5 * (sb + st), st, sb, lat, latfit, len(broken_seen) - zero_strength[0], counts[1], counts[2],
+	       counts[3], ncont, gap, eg, lateral_full()]
 	curves.write(",".join("%.10g" % v for v in row) + "\n")
 	curves.flush()
 	return dict(zip(CURVE_COLS, row))
@@ -550,9 +577,9 @@ collect_broken()
 if P["vtk_final"]:
 	vtk_written.append(write_vtk("final"))
 with open(os.path.join(OUT, "broken_bonds.csv"), "w") as f:
-	f.write("iter,time,strain,x,y,z,mode,mode_name,id1,id2\n")
+	f.write("iter,time,strain,x,y,z,mode,mode_name,id1,id2,zero_strength\n")
 	for r in sorted(broken_rows, key=lambda r: r[1]):
-		f.write("%d,%.10g,%.10g,%.9g,%.9g,%.9g,%d,%s,%d,%d\n" % r)
+		f.write("%d,%.10g,%.10g,%.9g,%.9g,%.9g,%d,%s,%d,%d,%d\n" % r)
 with open(os.path.join(OUT, "bonds_final.csv"), "w") as f:
 	f.write("id1,id2,x,y,z,intact,mode\n")
 	for i1, i2, ok, m in bond_list():
@@ -578,8 +605,9 @@ run_info.update({
         "stop_reason": stop_reason,
         "peak_stress": peak["stress"],
         "peak_strain": peak["strain"],
-        "broken": len(broken_seen),
+        "broken": len(broken_seen) - zero_strength[0],
         "broken_by_mode": {MODES[k]: counts[k] for k in (1, 2, 3)},
+        "zero_strength_bonds": zero_strength[0],
         "law_nBroken": n_broken(),
         "bond_route": P["bond_route"],
         "time_split": time_split(),

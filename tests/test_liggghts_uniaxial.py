@@ -55,10 +55,18 @@ def test_same_specimen_and_time_step(both):
     assert g["dt_crit"] == pytest.approx(y["dt_crit"], rel=1e-9)
 
 
-def test_first_step_failures_identical(both):
-    """Same seeded strengths: the zero-strength bonds break in the first step in both engines."""
-    _, _, cy, cg = both
-    assert int(cy["broken"][1]) == int(cg["broken"][1]) > 0
+def test_zero_strength_bonds_identical(both):
+    """Same seeded strengths: the same zero-strength bonds break unloaded in both engines, counted
+    apart from the failures (none in the broken columns at the first records)."""
+    y, g, cy, cg = both
+    assert y["zero_strength_bonds"] == g["zero_strength_bonds"] > 0
+    assert int(cy["broken"][1]) == int(cg["broken"][1]) == 0
+
+    def zero_pairs(run_out):
+        b = U.load_results(run_out)["broken"]
+        z = b["zero_strength"] == 1
+        return sorted(zip(b["id1"][z].tolist(), b["id2"][z].tolist()))
+    assert zero_pairs(y["out"]) == zero_pairs(g["out"])
 
 
 def test_bulk_properties_agree(both):

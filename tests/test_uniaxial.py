@@ -49,6 +49,56 @@ def test_analysis_linear_curve_and_coarse_peak():
     assert a["nu_c04"] == pytest.approx(0.15, rel=1e-9)
 
 
+def write_synthetic_run(folder, compliance=0.3, nu_gauge=0.2, nu_platen=0.15, zero=7):
+    """A run folder whose answers are known: the stress is linear in the gauge strain (E = 30 GPa, peak
+    60 MPa at gauge strain 2e-3); the platen gap adds an end compliance (platen strain = (1 + c) x
+    gauge strain); lateral strain nu_gauge x gauge strain in the middle half, nu_platen x platen strain
+    over the whole height; `zero` zero-strength failure records at strain 0 beside 3 loaded ones."""
+    eg = np.linspace(0, 3e-3, 301)
+    stress = np.where(eg <= 2e-3, 30e9 * eg, 60e6 - 60e9 * (eg - 2e-3))
+    ep = (1 + compliance) * eg
+    cols = {"iter": np.arange(301) * 10, "time": np.arange(301) * 1e-6, "strain": ep, "stress": stress,
+            "eps_lat": nu_gauge * eg, "eps_lat_fit": nu_gauge * eg, "broken": np.zeros(301), "strain_gauge": eg,
+            "eps_lat_full": nu_platen * ep}
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / "curves.csv", "w") as f:
+        f.write(",".join(cols) + "\n")
+        for k in range(301):
+            f.write(",".join(f"{cols[c][k]:.12g}" for c in cols) + "\n")
+    with open(folder / "broken_bonds.csv", "w") as f:
+        f.write("iter,time,strain,x,y,z,mode,mode_name,id1,id2,zero_strength\n")
+        for k in range(zero):
+            f.write(f"0,0,0,0,0,0,1,tensile,{k},{k + 1},1\n")
+        for k, m in enumerate(("tensile", "shear", "tensile")):
+            f.write(f"{100 + k},1e-4,{0.002 + 1e-4 * k},0,0,0,{1 if m == 'tensile' else 3},{m},{50 + k},{51 + k},0\n")
+    (folder / "run.json").write_text(json.dumps({"case": 48, "bonds": 107, "zero_strength_bonds": zero, "broken": 3,
+                                                 "broken_by_mode": {"tensile": 2, "compressive": 0, "shear": 1}}))
+
+
+def test_each_strain_with_the_lateral_strain_of_its_region(tmp_path):
+    # issue 12 item 3: nu_c over one region each; the gauge values are the compared ones
+    write_synthetic_run(tmp_path, compliance=0.3, nu_gauge=0.2, nu_platen=0.15)
+    s = u.summarise(tmp_path)
+    assert s["strain_basis"] == "gauge" == u.COMPARED_STRAIN
+    assert s["Ec_gpa"] == pytest.approx(30.0, rel=1e-9) and s["Ec_gauge_gpa"] == s["Ec_gpa"]
+    assert s["eps_c"] == pytest.approx(2e-3, rel=1e-9) and s["fc_mpa"] == pytest.approx(60.0, rel=1e-9)
+    assert s["nu_c"] == pytest.approx(0.2, rel=1e-9) and s["nu_c_gauge"] == s["nu_c"]
+    assert s["Ec_platen_gpa"] == pytest.approx(30.0 / 1.3, rel=1e-9)
+    assert s["eps_c_platen"] == pytest.approx(1.3 * 2e-3, rel=1e-9)
+    assert s["nu_c_platen"] == pytest.approx(0.15, rel=1e-9)
+
+
+def test_zero_strength_bonds_are_counted_apart(tmp_path):
+    # issue 12 item 2: 7 bonds of zero strength break unloaded; 3 of the 100 loaded bonds fail later
+    write_synthetic_run(tmp_path, zero=7)
+    s = u.summarise(tmp_path)
+    assert s["zero_strength_bonds"] == 7 and s["broken"] == 3
+    assert s["broken_fraction"] == pytest.approx(3 / 100, rel=1e-12)
+    broken = u.load_results(tmp_path)["broken"]
+    at_end = u.broken_by_mode_vs_strain(broken, [1.0])
+    assert {m: int(v[0]) for m, v in at_end.items()} == {"tensile": 2, "compressive": 0, "shear": 1}
+
+
 def test_analysis_rejects_empty_curve():
     with pytest.raises(u.UniaxialError):
         u.analyse([0, 1e-4], [0, 0])
@@ -194,7 +244,8 @@ def test_lean_geometry_gives_the_same_curve_as_scgeom6d(tmp_path):
 def test_share_of_bonds_broken_at_start_by_strength_reading(tmp_path):
     # Table 3's cov 0.8 (tensile, shear): the default truncated normal has no zero strength, so no
     # bond is broken before any load; the clipped reading gives P(N < -1.25) = 10.56 % zero
-    # strengths, which fail in the bonding step. Tolerance: 5 binomial standard deviations.
+    # strengths, which fail unloaded in the bonding step and are counted apart. Tolerance: 5 binomial
+    # standard deviations.
     broken = {}
     for limit in ("truncate", "clip"):
         out = tmp_path / limit
@@ -202,7 +253,12 @@ def test_share_of_bonds_broken_at_start_by_strength_reading(tmp_path):
         s = u.run_uniaxial(48, size="tiny", threads=1, out=out, packing=PACKING_FILE, quiet=True, plots=False, xi=0.8,
                            max_strain=2e-5, timeout=300, **kw)
         curves = np.genfromtxt(out / "curves.csv", delimiter=",", names=True)
-        broken[limit] = (int(curves["broken"][0]), s["bonds"])
+        records = u.load_results(out)["broken"]
+        zero_records = int(np.sum(records["zero_strength"])) if records is not None else 0
+        # counted apart: not in the broken columns, nor among the tensile failures (issue 12, item 2)
+        assert int(curves["broken"][0]) == 0 and int(curves["broken_tensile"][0]) == 0
+        assert s["zero_strength_bonds"] == zero_records
+        broken[limit] = (s["zero_strength_bonds"], s["bonds"])
     assert broken["truncate"][0] == 0
     k, n = broken["clip"]
     p = 0.10565

@@ -9,10 +9,10 @@ The deck is ``liggghts_style/examples/in.uniaxial`` (generic: every number comes
 * ``bot.stl``, ``top.stl``: two squares (side 3 D) at the packing's end planes;
 * ``uniaxial_params.in``: Table 2 / Table 3 values, dt = xi x the critical step, platen speed, groups.
 
-dt: the same critical step as the YADE plugin's ``criticalTimeStep(contacts=True)`` (min of the
-paper's per-bond estimate, the network bound and Rayleigh, *without* the reference harness's damping
-factor 1/sqrt(1 + alpha), which the plugin does not apply), computed with the reference's formulas
-(``tbbm.reference.timestep``) on the bonds by eta; so the same xi gives the same dt as YADE.
+dt: the same critical step as the YADE plugin's ``criticalTimeStep(contacts=True)`` and every scene (min
+of the paper's per-bond estimate, the network bound and Rayleigh, divided by sqrt(1 + damping)),
+computed with the reference's formulas (``tbbm.reference.timestep``) on the bonds by eta; so the same
+xi gives the same dt as YADE.
 
 :func:`run_uniaxial_liggghts` runs the deck (``mpirun -np N liggghts-tbbm``), converts the output into
 the YADE run's files (``curves.csv``, ``broken_bonds.csv``, ``bonds_final.csv``, ``run.json``) and
@@ -83,7 +83,7 @@ def eta_pairs(pos, rad, eta):
 def critical_steps(pos, rad, pairs, p) -> dict:
     """The YADE plugin's criticalTimeStep(contacts=True) from the reference's formulas (s)."""
     from .reference.bond import create_bonds
-    from .reference.timestep import network_bond_time_step, paper_bond_time_step, rayleigh_time_step
+    from .reference.timestep import critical_time_step, network_bond_time_step, paper_bond_time_step, rayleigh_time_step
 
     mass = p["rho"] * 4.0 / 3.0 * math.pi * rad ** 3
     inertia = 0.4 * mass * rad ** 2
@@ -101,8 +101,8 @@ def critical_steps(pos, rad, pairs, p) -> dict:
     ts = {"dtBond": paper_bond_time_step(a, b, terms, mass, inertia),
           "dtNetwork": network_bond_time_step(a, b, terms, mass, inertia, np.zeros((len(rad), 6), bool)),
           "dtRayleigh": rayleigh_time_step(float(rad.min()), p["rho"], p["E_p"], p["nu_p"])}
-    ts["dtCrit"] = min(ts.values())
-    ts["reference_critical_with_damping_factor"] = ts["dtCrit"] / math.sqrt(1.0 + p["damping"])
+    ts["dtCrit"] = critical_time_step(ts["dtBond"], ts["dtNetwork"], ts["dtRayleigh"], True, p["damping"])
+    ts["damping"] = float(p["damping"])
     ts["longest_bond"] = float(length.max()) if len(length) else 0.0
     ts["zero_strength_bonds"] = int(np.count_nonzero(~ok))
     return ts
@@ -355,7 +355,8 @@ def convert_outputs(work, out, info, wall, np_) -> dict:
     # the zero row YADE records before the first step
     zero = {"step": 0.0, "strain": 0.0, "stress": 0.0, "stress_top": 0.0, "stress_bottom": 0.0, "lat_d": 0.0,
             "lat_rho0": 1.0, "fit_drr0": 0.0, "fit_r0sq": 1.0, "broken": 0.0, "broken_tensile": 0.0,
-            "broken_compressive": 0.0, "broken_shear": 0.0, "z_glo": np.nan, "z_ghi": np.nan}
+            "broken_compressive": 0.0, "broken_shear": 0.0, "z_glo": np.nan, "z_ghi": np.nan, "latf_d": 0.0,
+            "latf_rho0": 1.0}
     raw = {k: np.concatenate([[zero[k]], np.asarray(v, float)]) for k, v in raw.items()}
     kstop, reason = yade_stop_index(raw["strain"], raw["stress"], p)
     raw = {k: v[:kstop + 1] for k, v in raw.items()}
@@ -369,35 +370,46 @@ def convert_outputs(work, out, info, wall, np_) -> dict:
             "broken": raw["broken"], "broken_tensile": raw["broken_tensile"],
             "broken_compressive": raw["broken_compressive"], "broken_shear": raw["broken_shear"],
             "platen_contacts": np.full(len(raw["step"]), np.nan), "gap": H0 * (1.0 - raw["strain"]),
-            "strain_gauge": gauge}
+            "strain_gauge": gauge, "eps_lat_full": raw["latf_d"] / raw["latf_rho0"]}
+    t_stop = float(raw["step"][-1]) * dt
+    bonds = _read_bonds(work / "bonds_final.txt")
+    # a bond drawn with a zero strength breaks in the first step, unloaded: counted apart (as YADE), so the
+    # deck's cumulative counts lose those broken by each row's time
+    zero = [r for r in bonds if min(r["strength"]) <= 0 and not r["intact"]]
+    row_time = raw["step"] * dt + 0.5 * dt
+    for key, modes in (("broken", tuple(U.MODES)), ("broken_tensile", ("tensile",)),
+                       ("broken_compressive", ("compressive",)), ("broken_shear", ("shear",))):
+        tz = np.sort([r["failure_time"] for r in zero if r["failure"] in modes])
+        cols[key] = cols[key] - np.searchsorted(tz, row_time, side="right")
     names = list(cols)
     with open(out / "curves.csv", "w") as f:
         f.write(",".join(names) + "\n")
         for k in range(len(raw["step"])):
             f.write(",".join("%.10g" % cols[c][k] for c in names) + "\n")
-    t_stop = float(raw["step"][-1]) * dt
 
     # bonds: final file of the fix; failures after the YADE stop time are counted as intact
-    bonds = _read_bonds(work / "bonds_final.txt")
     _info, state = _read_state(work / "state_final.txt")
     xyz = state[:, 1:4]
     counts = {m: 0 for m in U.MODES}
     brows, frows = [], []
+    n_zero = 0
     rate = p["strain_rate"]
     for r in bonds:
         broken = (not r["intact"]) and r["failure_time"] <= t_stop + 0.5 * dt
         if broken:
-            counts[r["failure"]] += 1
+            is_zero = min(r["strength"]) <= 0
+            n_zero += is_zero
+            counts[r["failure"]] += 0 if is_zero else 1
             tf = r["failure_time"]
             fp = r["failure_pos"]
             brows.append((int(round(tf / dt)) + 1, tf, rate * tf, fp[0], fp[1], fp[2], MODE_ID[r["failure"]],
-                          r["failure"], r["i"], r["j"]))
+                          r["failure"], r["i"], r["j"], int(is_zero)))
         mid = 0.5 * (xyz[r["i"]] + xyz[r["j"]])
         frows.append((r["i"], r["j"], *mid, 0 if broken else 1, MODE_ID[r["failure"]] if broken else 0))
     with open(out / "broken_bonds.csv", "w") as f:
-        f.write("iter,time,strain,x,y,z,mode,mode_name,id1,id2\n")
+        f.write("iter,time,strain,x,y,z,mode,mode_name,id1,id2,zero_strength\n")
         for r in sorted(brows, key=lambda r: r[1]):
-            f.write("%d,%.10g,%.10g,%.9g,%.9g,%.9g,%d,%s,%d,%d\n" % r)
+            f.write("%d,%.10g,%.10g,%.9g,%.9g,%.9g,%d,%s,%d,%d,%d\n" % r)
     with open(out / "bonds_final.csv", "w") as f:
         f.write("id1,id2,x,y,z,intact,mode\n")
         for r in frows:
@@ -410,6 +422,7 @@ def convert_outputs(work, out, info, wall, np_) -> dict:
         "bonds": len(bonds), "bonds_per_particle": 2.0 * len(bonds) / info["particles"], "steps": steps,
         "steps_run": total_steps, "stop_reason": reason, "peak_stress": float(raw["stress"][k_peak]),
         "peak_strain": float(raw["strain"][k_peak]), "broken": sum(counts.values()), "broken_by_mode": counts,
+        "zero_strength_bonds": n_zero,
         "threads": int(np_), "liggghts_np": int(np_), "wall_seconds": wall,
         "seconds_per_step": wall / max(total_steps, 1),
         "liggghts_command": " ".join(_mpirun(np_) + [str(LAUNCHER), "-in", str(DECK)]),

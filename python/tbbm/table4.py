@@ -23,8 +23,8 @@ from . import eurocode as ec
 
 CASES = (28, 48, 68)
 #: The columns the issue fixes first, then the comparison columns.
-COLUMNS = ["case", "fc_mpa", "Ec_gpa", "eps_c", "nu_c", "particles", "bonds",
-           "Ec_gauge_gpa", "nu_c_gauge", "porosity", "broken_fraction", "tensile_share",
+COLUMNS = ["case", "fc_mpa", "Ec_gpa", "eps_c", "nu_c", "particles", "bonds", "strain_basis",
+           "Ec_platen_gpa", "eps_c_platen", "nu_c_platen", "porosity", "broken_fraction", "zero_strength_bonds", "tensile_share",
            "band_inclination_deg", "band_concentration", "paper_fc_mpa", "paper_Ec_gpa", "paper_eps_c", "paper_nu_c",
            "dev_fc_pct", "dev_Ec_pct", "dev_eps_c_pct", "eurocode_eps_c1", "eurocode_Ecm_gpa_0.3",
            "eurocode_Ecm_gpa_1/3", "xi", "dt", "steps", "threads", "wall_seconds",
@@ -90,7 +90,8 @@ def case_row(case: int, run_dir: Path) -> dict:
     """One Table 4 row from a run folder's summary.json (and curves.csv, broken_bonds.csv)."""
     s = json.loads((Path(run_dir) / "summary.json").read_text())
     n3 = steps_to_strain(Path(run_dir) / "curves.csv")
-    band = post_peak_band(Path(run_dir) / "broken_bonds.csv", s["eps_c"], s.get("diameter_m") or 0.1,
+    # failure records carry the platen-gap strain
+    band = post_peak_band(Path(run_dir) / "broken_bonds.csv", s.get("eps_c_platen", s["eps_c"]), s.get("diameter_m") or 0.1,
                           s.get("height_m") or 0.2)
     paper = ec.PAPER_CASES[case]
     t = ec.targets(case)
@@ -98,8 +99,10 @@ def case_row(case: int, run_dir: Path) -> dict:
     total = sum(bm.values()) or 1
     return {
         "case": case, "fc_mpa": s["fc_mpa"], "Ec_gpa": s["Ec_gpa"], "eps_c": s["eps_c"], "nu_c": s["nu_c"],
-        "particles": s["particles"], "bonds": s["bonds"], "Ec_gauge_gpa": s.get("Ec_gauge_gpa"),
-        "nu_c_gauge": s.get("nu_c_gauge"), "porosity": s.get("porosity"), "broken_fraction": s.get("broken_fraction"),
+        "particles": s["particles"], "bonds": s["bonds"], "strain_basis": s.get("strain_basis", "platen"),
+        "Ec_platen_gpa": s.get("Ec_platen_gpa"), "eps_c_platen": s.get("eps_c_platen"), "nu_c_platen": s.get("nu_c_platen"),
+        "porosity": s.get("porosity"), "broken_fraction": s.get("broken_fraction"),
+        "zero_strength_bonds": s.get("zero_strength_bonds", 0),
         "tensile_share": bm.get("tensile", 0) / total,
         "band_inclination_deg": band[0], "band_concentration": band[1],
         "paper_fc_mpa": paper["fc_mpa"], "paper_Ec_gpa": paper["Ec_gpa"], "paper_eps_c": paper["eps_c"],
@@ -141,19 +144,24 @@ def markdown(rows: list[dict]) -> str:
         cells = []
         for r in rows:
             ours, paper = r[key], r[pkey]
-            dev = "" if paper is None else f"{ec.deviation(ours, paper):+.1f}"
+            dev = "" if paper is None or ours is None else f"{ec.deviation(ours, paper):+.1f}"
             cells.append(f"{fmt(ours)} | {'' if paper is None else fmt(paper)} | {dev}")
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
 
+    basis = rows[0].get("strain_basis", "platen") if rows else "platen"
     line("fc' (MPa)", "fc_mpa", "paper_fc_mpa", lambda v: f"{v:.1f}")
-    line("Ec(0.4) (GPa), platen gap", "Ec_gpa", "paper_Ec_gpa", lambda v: f"{v:.1f}")
-    line("Ec(0.4) (GPa), particle gauge", "Ec_gauge_gpa", "paper_Ec_gpa", lambda v: f"{v:.1f}")
-    line("eps_c", "eps_c", "paper_eps_c", lambda v: f"{v:.6f}")
-    line("nu_c(0.4), shell", "nu_c", "paper_nu_c", lambda v: f"{v:.3f}")
-    line("nu_c(0.4), gauge", "nu_c_gauge", "paper_nu_c", lambda v: f"{v:.3f}")
+    line(f"Ec(0.4) (GPa), {basis} (compared)", "Ec_gpa", "paper_Ec_gpa", lambda v: f"{v:.1f}")
+    line(f"eps_c, {basis} (compared)", "eps_c", "paper_eps_c", lambda v: f"{v:.6f}")
+    line(f"nu_c(0.4), {basis} (compared)", "nu_c", "paper_nu_c", lambda v: f"{v:.3f}")
+    if basis != "platen":
+        line("Ec(0.4) (GPa), platen gap", "Ec_platen_gpa", "paper_Ec_gpa", lambda v: f"{v:.1f}")
+        line("eps_c, platen gap", "eps_c_platen", "paper_eps_c", lambda v: f"{v:.6f}")
+        line("nu_c(0.4), platen gap and whole-height shell", "nu_c_platen", "paper_nu_c",
+             lambda v: "n/a" if v is None else f"{v:.3f}")
     extra = ["", "| run | " + " | ".join(f"case {r['case']}" for r in rows) + " |", "|---|" + "---|" * len(rows)]
     for label, key, fmt in (("particles", "particles", str), ("bonds", "bonds", str),
-                            ("broken bonds at the end (% of bonds)", "broken_fraction", lambda v: f"{100 * v:.1f}"),
+                            ("broken bonds at the end (% of loaded bonds)", "broken_fraction", lambda v: f"{100 * v:.1f}"),
+                            ("zero-strength bonds (broken unloaded, apart)", "zero_strength_bonds", str),
                             ("tensile share of broken bonds (%)", "tensile_share", lambda v: f"{100 * v:.1f}"),
                             ("post-peak band inclination (deg from horizontal)", "band_inclination_deg", lambda v: f"{v:.0f}"),
                             ("post-peak band concentration (1 = diffuse)", "band_concentration", lambda v: f"{v:.2f}"),
@@ -184,13 +192,17 @@ def plot_cases(run_dirs: dict[int, Path], dest: Path) -> list[str]:
     for case, d in sorted(run_dirs.items()):
         cv = np.genfromtxt(Path(d) / "curves.csv", delimiter=",", names=True)
         run = json.loads((Path(d) / "run.json").read_text())
+        summary = Path(d) / "summary.json"
+        basis = json.loads(summary.read_text()).get("strain_basis", "platen") if summary.is_file() else "platen"
         c = colours.get(case, "k")
-        ax.plot(cv["strain"] * 1e3, cv["stress"] / 1e6, "-", color=c, lw=1.5, label=f"DEM case {case}")
+        strain = cv["strain_gauge"] if basis == "gauge" else cv["strain"]
+        ax.plot(strain * 1e3, cv["stress"] / 1e6, "-", color=c, lw=1.5, label=f"DEM case {case} ({basis} strain)")
         e, s = ec.curve(case, ec.EXPONENT_CODE)
         ax.plot(e * 1e3, s, "--", color=c, lw=1, label=f"Eurocode 2, f_cm = {case} MPa")
         p = ec.PAPER_CASES[case]
         ax.plot([p["eps_c"] * 1e3], [p["fc_mpa"]], "s", color=c, mfc="none", ms=6)
-        ax2.plot(cv["strain"] * 1e3, 100.0 * cv["broken"] / max(run["bonds"], 1), "-", color=c, label=f"case {case}")
+        loaded = max(run["bonds"] - int(run.get("zero_strength_bonds") or 0), 1)
+        ax2.plot(cv["strain"] * 1e3, 100.0 * cv["broken"] / loaded, "-", color=c, label=f"case {case}")
     ax.plot([], [], "ks", mfc="none", label="paper Table 4 peaks")
     ax.set_xlabel("axial strain (‰)")
     ax.set_ylabel("axial stress (MPa)")

@@ -14,6 +14,11 @@ Host side of ``scripts/uniaxial_compression.py`` (run in YADE through ``yade_plu
   paper did: f_c' ~ S_T at fixed E_b, eps_c ~ S_T / E_b.
 
 Units in results: MPa, GPa, strains dimensionless (compression positive, lateral expansion positive).
+
+Two axial strains, each with the lateral strain of the same region: the platen gap (whole height,
+outer shell over the whole height; carries the particle-platen compliance) and the particle gauge
+(middle half, outer shell of the middle half). The summary's ``Ec_gpa``, ``eps_c``, ``nu_c`` are the
+gauge values (:data:`COMPARED_STRAIN`, why: docs/uniaxial.md), the ``*_platen`` keys the others.
 """
 from __future__ import annotations
 
@@ -36,6 +41,8 @@ PLUGIN_SO = ROOT / "yade_plugin" / "build" / "prefix" / "lib" / "x86_64-linux-gn
 
 R_MIN, R_MAX = 1.15e-3, 2.71e-3
 MODES = ("tensile", "compressive", "shear")
+#: the strain compared with the paper and Eurocode: "gauge" (docs/uniaxial.md, "Which strain")
+COMPARED_STRAIN = "gauge"
 
 #: Table 2 of the paper (SI units), as keys of the YADE script's parameters.
 TABLE2 = {
@@ -224,14 +231,26 @@ def analyse(strain, stress, eps_lat=None, level: float = 0.4) -> dict:
             "level": level}
 
 
+def loaded_failures(broken: dict | None) -> np.ndarray | None:
+    """Mask of the failure records of bonds with a non-zero strength (a zero-strength bond breaks
+    unloaded in the bonding step and is counted apart); all records when the column is absent."""
+    if broken is None:
+        return None
+    n = len(np.atleast_1d(broken.get("strain", [])))
+    if "zero_strength" not in broken:
+        return np.ones(n, dtype=bool)
+    return np.atleast_1d(broken["zero_strength"]) == 0
+
+
 def broken_by_mode_vs_strain(broken: dict | None, strains) -> dict:
-    """Cumulative broken bonds per mode at the given strains, from the failure records."""
+    """Cumulative broken bonds (non-zero strength) per mode at the given strains, from the failure records."""
     strains = np.asarray(strains, dtype=float)
     res = {m: np.zeros(len(strains), dtype=int) for m in MODES}
     if broken is None or len(broken.get("strain", [])) == 0:
         return res
+    loaded = loaded_failures(broken)
     for m in MODES:
-        es = np.sort(broken["strain"][broken["mode_name"] == m])
+        es = np.sort(broken["strain"][(broken["mode_name"] == m) & loaded])
         res[m] = np.searchsorted(es, strains, side="right")
     return res
 
@@ -243,15 +262,21 @@ def summarise(out, target=None) -> dict:
     cv, run = r["curves"], r["run"]
     if cv is None:
         raise UniaxialError(f"{out}: no curves.csv")
-    a = analyse(cv["strain"], cv["stress"] / 1e6, cv["eps_lat"])
-    a_fit = analyse(cv["strain"], cv["stress"] / 1e6, cv["eps_lat_fit"])
-    a_g = None
+    stress = cv["stress"] / 1e6
+    # each axial strain with the lateral strain of the same region: the platen gap spans the height
+    # (outer shell over the whole height), the gauge the middle half (outer shell of the middle half)
+    a_p = analyse(cv["strain"], stress, cv["eps_lat_full"] if "eps_lat_full" in cv else None)
+    a_g = a_fit = None
     if "strain_gauge" in cv and np.any(np.isfinite(cv["strain_gauge"])):
-        a_g = analyse(cv["strain_gauge"], cv["stress"] / 1e6, cv["eps_lat"])
+        a_g = analyse(cv["strain_gauge"], stress, cv["eps_lat"])
+        a_fit = analyse(cv["strain_gauge"], stress, cv["eps_lat_fit"])
+    basis = COMPARED_STRAIN if a_g is not None else "platen"
+    a = a_g if basis == "gauge" else a_p
     target = float(target if target is not None else run.get("case") or 48)
     cmp_ = ec.compare(a["fc"], a["Ec04"] / 1e3, a["eps_c"], target)
     broken_modes = run.get("broken_by_mode", {})
-    nb = max(int(run.get("bonds", 0)), 1)
+    zero = int(run.get("zero_strength_bonds") or 0)
+    nb = max(int(run.get("bonds", 0)) - zero, 1)
     bmode_peak = broken_by_mode_vs_strain(r["broken"], [a["eps_c"]])
     summary = {
         "case": run.get("case"),
@@ -262,10 +287,16 @@ def summarise(out, target=None) -> dict:
         "eps_c": a["eps_c"],
         "eps_04": a["eps_04"],
         "nu_c": a["nu_c04"],
-        "nu_c_fit": a_fit["nu_c04"],
+        "strain_basis": basis,
+        "nu_c_fit": a_fit["nu_c04"] if a_fit else None,
         "Ec_gauge_gpa": a_g["Ec04"] / 1e3 if a_g else None,
         "eps_c_gauge": a_g["eps_c"] if a_g else None,
+        "eps_04_gauge": a_g["eps_04"] if a_g else None,
         "nu_c_gauge": a_g["nu_c04"] if a_g else None,
+        "Ec_platen_gpa": a_p["Ec04"] / 1e3,
+        "eps_c_platen": a_p["eps_c"],
+        "eps_04_platen": a_p["eps_04"],
+        "nu_c_platen": a_p["nu_c04"] if math.isfinite(a_p["nu_c04"]) else None,
         "particles": run.get("particles"),
         "bonds": run.get("bonds"),
         "bonds_per_particle": run.get("bonds_per_particle"),
@@ -275,6 +306,7 @@ def summarise(out, target=None) -> dict:
         "height_m": run.get("height"),
         "broken": run.get("broken"),
         "broken_fraction": (run.get("broken") or 0) / nb,
+        "zero_strength_bonds": zero,
         "broken_by_mode": broken_modes,
         "broken_by_mode_at_peak": {m: int(v[0]) for m, v in bmode_peak.items()},
         "E_b_gpa": run.get("params", {}).get("E_b", float("nan")) / 1e9,
@@ -313,13 +345,15 @@ def plot_all(out, summary: dict | None = None) -> list[str]:
     files = []
     eps = cv["strain"]
     sig = cv["stress"] / 1e6
+    gauge_basis = s.get("strain_basis") == "gauge"
+    eps_cmp = cv["strain_gauge"] if gauge_basis else eps
 
     fig, ax = plt.subplots(figsize=(7, 4.5))
     engine_name = {"yade": "YADE", "liggghts": "LIGGGHTS"}.get(run.get("engine", "yade"), run.get("engine"))
-    ax.plot(eps * 1e3, sig, "k-", lw=1.5, label=f"DEM (TBBM, {engine_name})")
-    ax.plot(-cv["eps_lat"] * 1e3, sig, "k--", lw=1, label="DEM lateral strain (expansion)")
-    if "strain_gauge" in cv:
-        ax.plot(cv["strain_gauge"] * 1e3, sig, color="0.5", lw=1, label="DEM, strain on the particle gauge")
+    ax.plot(eps_cmp * 1e3, sig, "k-", lw=1.5, label=f"DEM (TBBM, {engine_name}), {s.get('strain_basis', 'platen')} strain")
+    ax.plot(-cv["eps_lat"] * 1e3, sig, "k--", lw=1, label="DEM lateral strain, middle half (expansion)")
+    if gauge_basis:
+        ax.plot(eps * 1e3, sig, color="0.5", lw=1, label="DEM, platen-gap strain")
     for expo, st, lab in ((ec.EXPONENT_CODE, "b-", "Eurocode 2, E_cm exp 0.3"), (ec.EXPONENT_PAPER, "c:", "Eurocode 2, E_cm exp 1/3")):
         e, sc = ec.curve(target, expo)
         ax.plot(e * 1e3, sc, st, lw=1.2, label=f"{lab} (f_cm = {target:g} MPa)")
@@ -339,13 +373,13 @@ def plot_all(out, summary: dict | None = None) -> list[str]:
     plt.close(fig)
     files.append("stress_strain.png")
 
-    nb = max(int(run.get("bonds", 1)), 1)
+    nb = max(int(run.get("bonds", 1)) - int(run.get("zero_strength_bonds") or 0), 1)
     fig, ax = plt.subplots(figsize=(7, 4.5))
     ax.plot(eps * 1e3, sig, "k-", label="stress")
-    ax.set_xlabel("axial strain (‰)")
+    ax.set_xlabel("axial strain, platen gap (‰)")
     ax.set_ylabel("axial stress (MPa)")
     ax2 = ax.twinx()
-    ax2.plot(eps * 1e3, 100.0 * cv["broken"] / nb, "r-", label="broken bonds")
+    ax2.plot(eps * 1e3, 100.0 * cv["broken"] / nb, "r-", label="broken bonds (non-zero strength)")
     ax2.set_ylabel("broken bonds (% of initial bonds)", color="r")
     ax.set_title("Stress and broken bonds (cf. Figs 7, 11)")
     fig.tight_layout()
@@ -358,7 +392,7 @@ def plot_all(out, summary: dict | None = None) -> list[str]:
     modes = broken_by_mode_vs_strain(br, grid)
     for m, c in zip(MODES, ("r", "k", "b")):
         ax.plot(grid * 1e3, modes[m], c, label=m)
-    ax.set_xlabel("axial strain (‰)")
+    ax.set_xlabel("axial strain, platen gap (‰)")
     ax.set_ylabel("broken bonds (cumulative)")
     ax.set_title("Bond failure mode against axial strain (cf. Fig. 8)")
     ax.legend()
@@ -437,11 +471,13 @@ def format_summary(s: dict) -> str:
         f"  Ec(0.4)  = {s['Ec_gpa']:8.2f} GPa   (E_cm {t['E_cm_gpa_0.3']:.1f} [exp 0.3]: {c['dev_Ec_pct_0.3']:+.1f} %, "
         f"{t['E_cm_gpa_1/3']:.1f} [exp 1/3]: {c['dev_Ec_pct_1/3']:+.1f} %); initial slope {s['E_initial_gpa']:.2f} GPa",
         f"  eps_c    = {s['eps_c']:.6f}    (eps_c1 {t['eps_c1']:.6f}: {c['dev_eps_c_pct']:+.1f} %)",
-        f"  nu_c(0.4)= {s['nu_c']:.3f}       (slab fit {s['nu_c_fit']:.3f})",
-        (f"  on the particle gauge (mid 0.5 H, no platen compliance): Ec(0.4) = {s['Ec_gauge_gpa']:.2f} GPa, "
-         f"eps_c = {s['eps_c_gauge']:.6f}, nu_c = {s['nu_c_gauge']:.3f}") if s.get("Ec_gauge_gpa") else "",
-        f"  broken bonds {s['broken']} ({100*s['broken_fraction']:.1f} %): " +
+        f"  nu_c(0.4)= {s['nu_c']:.3f}" + (f"       (slab fit {s['nu_c_fit']:.3f})" if s.get("nu_c_fit") is not None else ""),
+        f"  (strain: {s['strain_basis']}; platen gap, whole height: Ec(0.4) = {s['Ec_platen_gpa']:.2f} GPa, "
+        f"eps_c = {s['eps_c_platen']:.6f}, nu_c = " + (f"{s['nu_c_platen']:.3f})" if s.get("nu_c_platen") is not None else "n/a)"),
+        f"  broken bonds {s['broken']} ({100*s['broken_fraction']:.1f} % of the loaded bonds): " +
         ", ".join(f"{m} {n}" for m, n in s["broken_by_mode"].items()),
+        (f"  zero-strength bonds (broken unloaded in the bonding step, counted apart): {s['zero_strength_bonds']}"
+         if s.get("zero_strength_bonds") else ""),
         f"  {s['steps']} steps, dt = {s['dt']:.3g} s (xi = {s['xi']:.3g}), stop: {s['stop_reason']}, "
         f"{s['wall_seconds']:.1f} s in {s.get('engine', 'yade')} ({1e3*s['seconds_per_step']:.3f} ms/step, {s['threads']} thread(s))",
     ]
