@@ -162,3 +162,28 @@ def test_vibration_integrator_error_is_quadratic_in_xi():
     ratio = (f[0.9] - f[0.2]) / (f[0.5] - f[0.2])
     assert ratio == pytest.approx((0.81 - 0.04) / (0.25 - 0.04), rel=0.15)
     assert 0 < (f[0.9] - f[0.2]) / f[0.2] < 1e-6
+
+
+def test_paper_size_points_are_planned_and_measured_against_their_own_finest_run():
+    # issue 12 item 7: rate 0.3/1/5 and xi 0.5/0.8 at paper size, medium between; each cylinder case's
+    # errors are against the finest run of the same case and knob (never the tiny sweep's)
+    pts = study.plan(["yade"], parts=("cylinder-paper",))
+    got = {(p["knob"], p["params"][p["knob"]]) for p in pts}
+    assert got == {("rate", 0.3), ("rate", 1.0), ("rate", 5.0), ("xi", 0.5), ("xi", 0.8), ("size", "medium"),
+                   ("size", "paper")}
+    assert all(p["case"] == "cylinder-paper" and p["params"]["size"] in ("medium", "paper") for p in pts)
+
+    def run(case, knob, params, fc):
+        return {"engine": "yade", "case": case, "knob": knob, "params": params, "cached": True,
+                "result": {"value": fc, "fc_mpa": fc, "Ec_gpa": 20.0, "eps_c": 0.0025, "steps": 1, "wall_seconds": 1.0}}
+    runs = [run("cylinder-paper", "rate", dict(study.CYLINDER_PAPER_BASE, rate=0.3), 50.0),
+            run("cylinder-paper", "rate", dict(study.CYLINDER_PAPER_BASE, rate=1.0), 51.0),
+            run("cylinder", "rate", dict(study.CYLINDER_BASE, rate=0.3), 40.0),
+            run("cylinder", "rate", dict(study.CYLINDER_BASE, rate=1.0), 42.0)]
+    rows = {(r["case"], r["knob_value"]): r for r in study.rows_from_runs(runs)}
+    assert rows[("cylinder-paper", 1.0)]["error"] == pytest.approx(0.02, rel=1e-12)
+    assert rows[("cylinder", 1.0)]["error"] == pytest.approx(0.05, rel=1e-12)
+    assert rows[("cylinder-paper", 1.0)]["recommended"] and not rows[("cylinder-paper", 0.3)]["recommended"]
+    # the session-5 model change makes old cylinder cache entries stale, not the beam's
+    assert study.run_key("yade", "cylinder", study.CYLINDER_BASE)["version"] != study.CACHE_VERSION
+    assert study.run_key("yade", "beam-static", study.STATIC_BASE)["version"] == study.CACHE_VERSION

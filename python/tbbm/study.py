@@ -49,6 +49,9 @@ ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_OUT = ROOT / "validation" / "accuracy-cost"
 EFFECTS_OUT = ROOT / "benchmarks" / "effects"
 CACHE_VERSION = 1  # bump when a run's definition changes: old cache files are then ignored
+#: per-case versions on top of it: the cylinder's dt gained the damping factor and its Ec/eps_c became
+#: the gauge values in session 5 (docs/uniaxial.md), so only its old points are stale
+CASE_VERSION = {"cylinder": 2, "cylinder-paper": 2}
 THEORY_HZ = verify.beam_theory_frequency()
 #: Half a unit of the last digit of Table 1 (0.00005 mm) over the deflection: the paper's rounding.
 PAPER_ROUNDING = 0.5e-4 / 28.7142
@@ -61,6 +64,10 @@ STATIC_BASE = {"n": 5, "xi": 0.9, "damping": 0.8, "tol": 1e-8}
 VIBRATION_BASE = {"xi": 0.9, "free_time": 0.6}
 #: The cylinder: case 48, docs/uniaxial.md's xi 0.3, strain rate 1/s, the `tiny` packing.
 CYLINDER_BASE = {"size": "tiny", "xi": 0.3, "rate": 1.0}
+#: The cylinder at the size users run: the paper's specimen, `make demo`'s xi 0.8, 1 /s, 2 threads.
+CYLINDER_PAPER_BASE = {"size": "paper", "xi": 0.8, "rate": 1.0}
+#: Stop soon after the peak (as `make demo`): fc', Ec(0.4) and eps_c are all known by then.
+CYLINDER_PAPER_STOP = {"stop_drop": 0.8, "stop_strain_factor": 1.3}
 FINEST_STATIC_TOL = 1e-12
 
 FULL = {
@@ -71,6 +78,8 @@ FULL = {
     # of 1 /s, about 10 min for tiny on a quiet core) is left out of the default sweep: add it with
     # CYLINDER_SLOW_RATES when the machine is free.
     "cylinder": {"xi": [0.15, 0.3, 0.5], "rate": [0.3, 1.0, 3.0, 10.0], "size": ["tiny", "small"]},
+    # paper size (28,279 spheres, ~4 min per point at 1 /s on 2 threads; 0.3 /s ~14 min), medium between
+    "cylinder-paper": {"rate": [0.3, 1.0, 5.0], "xi": [0.5, 0.8], "size": ["medium", "paper"]},
 }
 #: Per-engine trims of the full sweep (the NumPy reference engine is ~1 ms per step).
 #: The reference and YADE give the same numbers as LIGGGHTS to round-off (same integrator and law), so
@@ -118,7 +127,7 @@ def _beam_vibration(engine, xi: float, free_time: float, release_mm: float = 10.
             "status": summary["status"], "wall_seconds": summary["wall_seconds"], "process_seconds": process}
 
 
-def _cylinder(size: str, xi: float, rate: float, threads: int = 1) -> dict:
+def _cylinder(size: str, xi: float, rate: float, threads: int = 1, **stop) -> dict:
     from . import uniaxial
 
     if not uniaxial.plugin_built():
@@ -126,7 +135,7 @@ def _cylinder(size: str, xi: float, rate: float, threads: int = 1) -> dict:
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="tbbm-study-") as tmp:
         s = uniaxial.run_uniaxial(48, size=size, threads=threads, out=tmp, quiet=True, plots=False, xi=xi,
-                                  strain_rate=rate, vtk_strains=[], vtk_final=False)
+                                  strain_rate=rate, vtk_strains=[], vtk_final=False, **stop)
     process = time.perf_counter() - t0
     return {"value": s["fc_mpa"], "unit": "MPa", "fc_mpa": s["fc_mpa"], "Ec_gpa": s["Ec_gpa"], "eps_c": s["eps_c"],
             "particles": s["particles"], "steps": s["steps"], "status": s.get("stop_reason", ""),
@@ -134,7 +143,8 @@ def _cylinder(size: str, xi: float, rate: float, threads: int = 1) -> dict:
 
 
 def run_key(engine: str, case: str, params: dict) -> dict:
-    return {"version": CACHE_VERSION, "engine": engine, "case": case, **{k: params[k] for k in sorted(params)}}
+    version = CACHE_VERSION if case not in CASE_VERSION else f"{CACHE_VERSION}.{CASE_VERSION[case]}"
+    return {"version": version, "engine": engine, "case": case, **{k: params[k] for k in sorted(params)}}
 
 
 def _cache_path(key: dict) -> Path:
@@ -147,6 +157,8 @@ def execute(engine: str, case: str, params: dict, threads: int = 1) -> dict:
     cylinder (size, xi, rate; engine yade)."""
     if case == "cylinder":
         return _cylinder(params["size"], params["xi"], params["rate"], threads=threads)
+    if case == "cylinder-paper":
+        return _cylinder(params["size"], params["xi"], params["rate"], threads=threads, **CYLINDER_PAPER_STOP)
     eng = get_engine(engine)
     if case == "beam-static":
         return _beam_static(eng, params["n"], params["xi"], params["damping"], params["tol"])
@@ -217,10 +229,17 @@ def plan(engines, quick: bool = False, parts=("static", "vibration", "cylinder")
                 for v in values + (CYLINDER_SLOW_RATES if slow and knob == "rate" else []):
                     points.append({"engine": engine, "case": "cylinder", "knob": knob,
                                    "params": dict(CYLINDER_BASE, **{knob: v})})
+        if "cylinder-paper" in parts and "cylinder-paper" in sweep and engine == "yade":
+            for knob, values in sweep["cylinder-paper"].items():
+                for v in values:
+                    points.append({"engine": engine, "case": "cylinder-paper", "knob": knob,
+                                   "params": dict(CYLINDER_PAPER_BASE, **{knob: v})})
     return points
 
 
 # --------------------------------------------------------------------------- errors
+
+CYLINDER_CASES = ("cylinder", "cylinder-paper")
 
 COLUMNS = ["engine", "case", "knob", "knob_value", "n", "xi", "damping", "static_tolerance", "free_time", "size",
            "strain_rate", "particles", "steps", "status", "value", "unit", "reference", "reference_kind", "error",
@@ -236,7 +255,8 @@ def _rel(a, b):
 
 
 def _is_base(case, params):
-    base = {"beam-static": STATIC_BASE, "beam-vibration": VIBRATION_BASE, "cylinder": CYLINDER_BASE}[case]
+    base = {"beam-static": STATIC_BASE, "beam-vibration": VIBRATION_BASE, "cylinder": CYLINDER_BASE,
+            "cylinder-paper": CYLINDER_PAPER_BASE}[case]
     return all(params[k] == v for k, v in base.items())
 
 
@@ -251,15 +271,16 @@ def rows_from_runs(runs: list[dict]) -> list[dict]:
     for r in runs:
         if r["case"] == "beam-static" and r["knob"] == "n":
             n_max[r["engine"]] = max(n_max.get(r["engine"], 0), r["params"]["n"])
-    cyl_ref = {}  # (knob) -> result of the finest run of that knob
+    cyl_ref = {}  # (case, knob) -> result of the finest run of that knob
     finest_value = {"xi": min, "rate": min, "size": lambda vs: max(vs, key=["tiny", "small", "medium", "paper"].index)}
-    for knob, pick in finest_value.items():
-        vals = [r["params"][knob] for r in runs if r["case"] == "cylinder" and r["knob"] == knob
-                and math.isfinite(r["result"].get("value", math.nan))]
-        if vals:
-            best = pick(vals)
-            cyl_ref[knob] = next(r["result"] for r in runs if r["case"] == "cylinder" and r["knob"] == knob
-                                 and r["params"][knob] == best)
+    for case in CYLINDER_CASES:
+        for knob, pick in finest_value.items():
+            vals = [r["params"][knob] for r in runs if r["case"] == case and r["knob"] == knob
+                    and math.isfinite(r["result"].get("value", math.nan))]
+            if vals:
+                best = pick(vals)
+                cyl_ref[(case, knob)] = next(r["result"] for r in runs if r["case"] == case and r["knob"] == knob
+                                             and r["params"][knob] == best)
     rows = []
     for r in runs:
         p, res, case = r["params"], r["result"], r["case"]
@@ -287,7 +308,7 @@ def rows_from_runs(runs: list[dict]) -> list[dict]:
                         "reference_kind": "theory eqs 36-37", "error": _rel(res.get("value"), THEORY_HZ)})
             row["error_plotted"] = row["error"]
         else:
-            ref = cyl_ref.get(r["knob"], {})
+            ref = cyl_ref.get((case, r["knob"]), {})
             errs = {q: _rel(res.get(q), ref.get(q)) for q in ("fc_mpa", "Ec_gpa", "eps_c")}
             row.update({"xi": p["xi"], "size": p["size"], "strain_rate": p["rate"], "particles": res.get("particles", ""),
                         "fc_mpa": res.get("fc_mpa"), "Ec_gpa": res.get("Ec_gpa"), "eps_c": res.get("eps_c"),
@@ -327,12 +348,13 @@ def plot(rows: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    cases = [c for c in ("beam-static", "beam-vibration", "cylinder") if any(r["case"] == c for r in rows)]
+    cases = [c for c in ("beam-static", "beam-vibration", *CYLINDER_CASES) if any(r["case"] == c for r in rows)]
     fig, axes = plt.subplots(1, len(cases), figsize=(6.0 * len(cases), 5.0), squeeze=False, layout="constrained")
     styles = {"reference": "-", "yade": "--", "liggghts": ":"}
     markers = {"n": "o", "xi": "s", "damping": "^", "tol": "v", "free_time": "D", "rate": "P", "size": "X"}
     titles = {"beam-static": "beam, static: N vs largest N; others vs converged (tol 1e-12)", "beam-vibration": "beam, vibration (vs 9.392 Hz)",
-              "cylinder": "cylinder, yade (max err fc', Ec, eps_c vs finest)"}
+              "cylinder": "cylinder, tiny, yade (max err fc', Ec, eps_c vs finest)",
+              "cylinder-paper": "cylinder, paper size, yade, 2 threads (max err vs finest)"}
     for ax, case in zip(axes[0], cases):
         sub = [r for r in rows if r["case"] == case and r["knob"] != "finest"]
         for engine in dict.fromkeys(r["engine"] for r in sub):
@@ -430,7 +452,7 @@ def table_markdown(rows: list[dict]) -> str:
         if r["knob"] == "finest":
             continue
         val = _f(r["value"])
-        res = f"{val:.6f} {r['unit']}" if r["case"] != "cylinder" else \
+        res = f"{val:.6f} {r['unit']}" if r["case"] not in CYLINDER_CASES else \
             f"fc' {_f(r['fc_mpa']):.2f}, Ec {_f(r['Ec_gpa']):.2f}, eps_c {_f(r['eps_c']):.5f}"
         ec = _f(r["error_plotted"])
         mark = " **(default)**" if str(r["recommended"]) == "True" else ""

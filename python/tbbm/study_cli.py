@@ -1,7 +1,7 @@
 """`tbbm study accuracy-cost` and `tbbm study effects-cost` (wired into tbbm.cli by ``add_subcommands``).
 
     tbbm study accuracy-cost [--engines reference yade liggghts] [--quick] [--no-cache] [--out DIR]
-                             [--parts static vibration cylinder] [--threads 1] [--slow] [--cached-only]
+                             [--parts static vibration cylinder cylinder-paper] [--threads 1] [--slow] [--cached-only]
     tbbm study effects-cost [--engines reference yade liggghts] [--particles 31] [--out DIR]
 
 See docs/accuracy-cost.md. Exit status 0 (also when an engine is unavailable: it is skipped).
@@ -46,7 +46,7 @@ def add_subcommands(subparsers) -> None:
     a.add_argument("--no-cache", dest="no_cache", action="store_true", help="rerun every point (and rewrite the cache)")
     a.add_argument("--out", help="output folder (default validation/accuracy-cost)")
     a.add_argument("--parts", nargs="+", default=["static", "vibration", "cylinder"],
-                   choices=["static", "vibration", "cylinder"])
+                   choices=["static", "vibration", "cylinder", "cylinder-paper"])
     a.add_argument("--threads", type=int, default=1, help="OpenMP threads of yade for the cylinder")
     a.add_argument("--slow", action="store_true", help="cylinder: also strain rate 0.1 /s (about 10 min more)")
     a.add_argument("--cached-only", dest="cached_only", action="store_true",
