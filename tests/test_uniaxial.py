@@ -72,7 +72,9 @@ def write_synthetic_run(folder, compliance=0.3, nu_gauge=0.2, nu_platen=0.15, ze
         for k, m in enumerate(("tensile", "shear", "tensile")):
             f.write(f"{100 + k},1e-4,{0.002 + 1e-4 * k},0,0,0,{1 if m == 'tensile' else 3},{m},{50 + k},{51 + k},0\n")
     (folder / "run.json").write_text(json.dumps({"case": 48, "bonds": 107, "zero_strength_bonds": zero, "broken": 3,
-                                                 "broken_by_mode": {"tensile": 2, "compressive": 0, "shear": 1}}))
+                                                 "broken_by_mode": {"tensile": 2, "compressive": 0, "shear": 1},
+                                                 "xi_effective": 0.8, "steps": 3000, "threads": 1, "dt": 1e-7,
+                                                 "wall_seconds": 1.5, "seconds_per_step": 5e-4}))
 
 
 def test_each_strain_with_the_lateral_strain_of_its_region(tmp_path):
@@ -140,7 +142,34 @@ def test_cli_registers_subcommands():
     a = p.parse_args(["table4", "--run", "--strength-limit", "truncate"])
     assert a.func is uniaxial_cli.cmd_table4 and a.run and a.strength_limit == "truncate"
     a = p.parse_args(["calibrate", "--target-fc", "48", "--target-eps-c", "0.00232"])
-    assert a.target_fc == 48.0 and a.target_eps_c == 0.00232
+    assert a.target_fc == [48.0] and a.target_eps_c == 0.00232
+    a = p.parse_args(["calibrate", "--target-fc", "28", "48", "68", "--size", "paper", "--dest", "x"])
+    assert a.target_fc == [28.0, 48.0, 68.0] and a.dest == "x"
+
+
+def test_calibration_converges_on_a_proportional_model_and_is_collected(tmp_path, monkeypatch):
+    # the paper's premise as an exact model: fc' = 0.5 S_T, eps_c = 0.06 S_T / E_b. From Table 3 the
+    # first update lands on the target (to round-off), so the second run must converge.
+    def fake_run(case, size, threads, out, packing, quiet, plots, E_b, S_T, **kw):
+        eps = 0.06 * S_T / E_b
+        write_synthetic_run(out)  # the folder a real run leaves (curves, records, run.json, summary.json)
+        u.summarise(out, target=case)
+        return {"fc_mpa": 0.5 * S_T / 1e6, "eps_c": eps, "Ec_gpa": 20.0, "nu_c": 0.2, "wall_seconds": 1.5}
+    monkeypatch.setattr(u, "run_uniaxial", fake_run)
+    results = []
+    for target in (28.0, 48.0):
+        r = u.calibrate(target, size="tiny", out=tmp_path / f"cal{target:g}", packing=tmp_path / "none.csv", quiet=True)
+        assert r["converged"] and len(r["history"]) == 2
+        assert r["S_T"] == pytest.approx(2e6 * target, rel=1e-12)
+        assert 0.06 * r["S_T"] / r["E_b"] == pytest.approx(ec.eps_c1(target), rel=1e-12)
+        results.append(r)
+    from tbbm import table4
+    cal = table4.collect_calibrated(results, tmp_path / "calibrated", wall_seconds=12.0)
+    assert [c["case"] for c in cal] == [28, 48] and all(c["runs"] == 2 for c in cal)
+    assert cal[1]["table3_E_b_gpa"] == 40.0 and cal[1]["wall_seconds"] == pytest.approx(3.0)
+    header = (tmp_path / "calibrated" / "table4.csv").read_text().splitlines()[0].split(",")
+    assert header == table4.COLUMNS
+    assert "0.2 min" in (tmp_path / "calibrated" / "calibration.md").read_text()
 
 
 # TBBM_UNIAXIAL_PACKING=file.csv runs the end-to-end test on that packing instead of tbbm.packing's "tiny"

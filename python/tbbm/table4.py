@@ -230,9 +230,59 @@ def portable_paths(text: str) -> str:
 
 def collect(runs: Path, dest: Path, cases=CASES) -> list[dict]:
     """Rows for the cases whose run folder is complete; copies their light files and writes the tables."""
-    runs, dest = Path(runs), Path(dest)
-    dest.mkdir(parents=True, exist_ok=True)
+    runs = Path(runs)
     found = {c: runs / f"case{c}" for c in cases if (runs / f"case{c}" / "summary.json").is_file()}
+    return collect_folders(found, dest)
+
+
+CALIBRATION_COLUMNS = ["case", "E_b_gpa", "S_T_mpa", "table3_E_b_gpa", "table3_S_T_mpa", "runs", "converged",
+                       "fc_mpa", "target_fc_mpa", "dev_fc_pct", "eps_c", "target_eps_c", "dev_eps_c_pct",
+                       "Ec_gpa", "eurocode_Ecm_gpa_0.3", "dev_Ec_eurocode_pct", "nu_c", "wall_seconds"]
+
+
+def collect_calibrated(results: list[dict], dest: Path, wall_seconds: float | None = None) -> list[dict]:
+    """validation/results/calibrated/: Table 4 of each calibration's last run (``case`` = the target
+    strength, the columns of table4.csv) and calibration.csv (our E_b, S_T beside Table 3's, runs, the
+    misses, the wall time of each calibration); `wall_seconds` of the whole calibration in calibration.md."""
+    dest = Path(dest)
+    found = {int(round(r["target_fc_mpa"])): Path(r["out"]) / f"iter{len(r['history'])}" for r in results}
+    rows = collect_folders(found, dest)
+    cal = []
+    for r in sorted(results, key=lambda r: r["target_fc_mpa"]):
+        case = int(round(r["target_fc_mpa"]))
+        last = r["history"][-1]
+        paper = ec.PAPER_CASES.get(case, {})
+        t = ec.targets(case)
+        cal.append({"case": case, "E_b_gpa": r["E_b"] / 1e9, "S_T_mpa": r["S_T"] / 1e6,
+                    "table3_E_b_gpa": paper.get("E_b", math.nan) / 1e9, "table3_S_T_mpa": paper.get("S_T", math.nan) / 1e6,
+                    "runs": len(r["history"]), "converged": r["converged"], "fc_mpa": last["fc_mpa"],
+                    "target_fc_mpa": r["target_fc_mpa"], "dev_fc_pct": ec.deviation(last["fc_mpa"], r["target_fc_mpa"]),
+                    "eps_c": last["eps_c"], "target_eps_c": r["target_eps_c"],
+                    "dev_eps_c_pct": ec.deviation(last["eps_c"], r["target_eps_c"]), "Ec_gpa": last["Ec_gpa"],
+                    "eurocode_Ecm_gpa_0.3": t["E_cm_gpa_0.3"], "dev_Ec_eurocode_pct": ec.deviation(last["Ec_gpa"], t["E_cm_gpa_0.3"]),
+                    "nu_c": last["nu_c"], "wall_seconds": sum(h["wall_seconds"] or 0.0 for h in r["history"])})
+    with open(dest / "calibration.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(CALIBRATION_COLUMNS)
+        for c in cal:
+            w.writerow([_fmt(c[k]) for k in CALIBRATION_COLUMNS])
+    lines = ["| target fc' (MPa) | E_b GPa (Table 3) | S_T MPa (Table 3) | runs | fc' (dev) | eps_c (dev) | "
+             "Ec(0.4) GPa (vs Eurocode E_cm) | nu_c | wall min |", "|---|---|---|---|---|---|---|---|---|"]
+    for c in cal:
+        lines.append(f"| {c['case']} | {c['E_b_gpa']:.2f} ({c['table3_E_b_gpa']:g}) | {c['S_T_mpa']:.1f} ({c['table3_S_T_mpa']:g}) | "
+                     f"{c['runs']}{'' if c['converged'] else ' (not converged)'} | {c['fc_mpa']:.2f} ({c['dev_fc_pct']:+.1f} %) | "
+                     f"{c['eps_c']:.5f} ({c['dev_eps_c_pct']:+.1f} %) | {c['Ec_gpa']:.1f} ({c['dev_Ec_eurocode_pct']:+.1f} %) | "
+                     f"{c['nu_c']:.3f} | {c['wall_seconds'] / 60:.1f} |")
+    if wall_seconds is not None:
+        lines += ["", f"Wall time of the whole calibration (every run, set-up included): {wall_seconds / 60:.1f} min."]
+    (dest / "calibration.md").write_text("\n".join(lines) + "\n")
+    return cal
+
+
+def collect_folders(found: dict, dest: Path) -> list[dict]:
+    """Rows for run folders {case: folder}; copies their light files and writes the tables into dest."""
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
     rows = [case_row(c, d) for c, d in sorted(found.items())]
     for c, d in found.items():
         (dest / f"case{c}").mkdir(exist_ok=True)

@@ -75,17 +75,37 @@ def cmd_calibrate(args) -> int:
     if not uniaxial.plugin_built():
         print(f"tbbm calibrate: the YADE plugin is not built; run: make -C {uniaxial.ROOT / 'yade_plugin'}", file=sys.stderr)
         return 4
-    try:
-        r = uniaxial.calibrate(args.target_fc, args.target_eps_c, size=args.size, threads=args.threads, out=args.out,
-                               max_iter=args.max_iter, packing=args.packing, **_overrides(args))
-    except uniaxial.UniaxialError as err:
-        print(f"tbbm calibrate: {err}", file=sys.stderr)
-        return 3
-    print(f"{'converged' if r['converged'] else 'NOT converged'} after {len(r['history'])} run(s); "
-          f"paste into a scene ({r['out']}/calibration.toml):")
-    print(r["toml"])
+    import time
+    from pathlib import Path
+
+    several = len(args.target_fc) > 1
+    if several and args.target_eps_c is not None:
+        print("tbbm calibrate: --target-eps-c goes with one --target-fc (several targets use Eurocode's eps_c1)",
+              file=sys.stderr)
+        return 2
+    results, t0 = [], time.perf_counter()
+    for fc in args.target_fc:
+        out = (Path(args.out) / f"calibrate_{fc:g}") if (args.out and several) else args.out
+        try:
+            r = uniaxial.calibrate(fc, args.target_eps_c, size=args.size, threads=args.threads, out=out,
+                                   max_iter=args.max_iter, packing=args.packing, **_overrides(args))
+        except uniaxial.UniaxialError as err:
+            print(f"tbbm calibrate: {err}", file=sys.stderr)
+            return 3
+        print(f"target {fc:g} MPa: {'converged' if r['converged'] else 'NOT converged'} after {len(r['history'])} run(s); "
+              f"paste into a scene ({r['out']}/calibration.toml):")
+        print(r["toml"])
+        results.append(r)
+    wall = time.perf_counter() - t0
+    print(f"calibration wall time: {wall / 60:.1f} min for {sum(len(r['history']) for r in results)} run(s)")
+    if args.dest:
+        from . import table4
+
+        table4.collect_calibrated(results, Path(args.dest), wall_seconds=wall)
+        print(f"written: {Path(args.dest)}/table4.csv, table4.md, calibration.csv, calibration.md and the case plots")
     if args.json:
-        print(json_text({k: v for k, v in r.items() if k != "toml"}))
+        slim = [{k: v for k, v in r.items() if k != "toml"} for r in results]
+        print(json_text(slim[0] if not several else {"calibrations": slim, "wall_seconds": wall}))
     return 0
 
 
@@ -127,14 +147,16 @@ def add_subcommands(subparsers) -> None:
     u.add_argument("--json", action="store_true", help="last line: the summary as JSON")
     u.set_defaults(func=cmd_uniaxial)
     c = subparsers.add_parser("calibrate", help="find E_b and S_T for a target strength (and strain at peak)")
-    c.add_argument("--target-fc", dest="target_fc", type=float, required=True, help="target fc' [MPa]")
+    c.add_argument("--target-fc", dest="target_fc", type=float, nargs="+", required=True,
+                   help="target fc' [MPa]; several (e.g. 28 48 68) run one after the other")
     c.add_argument("--target-eps-c", dest="target_eps_c", type=float,
                    help="target strain at peak (default: Eurocode eps_c1 of the target; 0: strength only)")
     _common(c)
     c.add_argument("--E-b", dest="E_b", type=float, help="starting E_b [Pa] (default: Table 3, interpolated)")
     c.add_argument("--S-T", dest="S_T", type=float, help="starting S_T [Pa] (default: Table 3, interpolated)")
     c.add_argument("--max-iter", dest="max_iter", type=int, default=4)
-    c.add_argument("--out", help="output folder (default out/calibrate_<fc>_<size>)")
+    c.add_argument("--out", help="output folder (default out/calibrate_<fc>_<size>; several targets: <out>/calibrate_<fc>)")
+    c.add_argument("--dest", help="also write Table 4 of the calibrated runs here (e.g. validation/results/calibrated)")
     c.add_argument("--json", action="store_true")
     c.set_defaults(func=cmd_calibrate)
     t = subparsers.add_parser("table4", help="Table 4 of our own: collect (and --run) the three cases, compare, plot")
