@@ -187,3 +187,27 @@ def test_paper_size_points_are_planned_and_measured_against_their_own_finest_run
     # the session-5 model change makes old cylinder cache entries stale, not the beam's
     assert study.run_key("yade", "cylinder", study.CYLINDER_BASE)["version"] != study.CACHE_VERSION
     assert study.run_key("yade", "beam-static", study.STATIC_BASE)["version"] == study.CACHE_VERSION
+
+
+def test_third_parameter_study_reports_each_variant_against_eurocode(tmp_path, monkeypatch):
+    # the driver only: each variant's overrides reach the calibration, and Ec is compared with E_cm
+    from tbbm import eurocode as ec
+    from tbbm import uniaxial
+
+    seen = []
+
+    def fake_calibrate(target, size, threads, out, max_iter, quiet, **kw):
+        seen.append(kw)
+        ec_gpa = 30.0 if kw.get("cov_T") == 0.4 else 26.0
+        return {"E_b": 40e9, "S_T": 100e6, "converged": True, "target_eps_c": ec.eps_c1(target),
+                "history": [{"fc_mpa": target, "eps_c": ec.eps_c1(target), "Ec_gpa": ec_gpa, "nu_c": 0.2}]}
+    monkeypatch.setattr(uniaxial, "calibrate", fake_calibrate)
+    variants = (("Table 2", {}), ("cov 0.4", {"cov_T": 0.4, "cov_S": 0.4}))
+    rows = study.third_parameter(48.0, size="medium", out=tmp_path / "runs", dest=tmp_path / "dest", variants=variants,
+                                 xi=0.8)
+    assert seen == [{"xi": 0.8}, {"xi": 0.8, "cov_T": 0.4, "cov_S": 0.4}]
+    e_cm = ec.E_cm(48.0, ec.EXPONENT_CODE)
+    assert rows[1]["dev_Ec_pct"] == pytest.approx(100 * (30.0 / e_cm - 1), rel=1e-12)
+    assert rows[0]["linearity"] == pytest.approx(26.0e3 * ec.eps_c1(48.0) / 48.0, rel=1e-12)
+    with open(tmp_path / "dest" / "third_parameter.csv", newline="") as f:
+        assert next(csv.reader(f)) == study.THIRD_PARAMETER_COLUMNS

@@ -545,3 +545,74 @@ def effects_cost(engines=("reference", "yade", "liggghts"), n: int = 31, out=Non
                   f"{r['process_seconds']:.2f} | {ratio} |")
     (out / "results.md").write_text("\n".join(md) + "\n")
     return {"rows": rows, "csv": out / "results.csv", "md": out / "results.md", "machine": info}
+
+
+# --------------------------------------------------------------------------- beyond the paper
+
+#: A third parameter beside E_b and S_T (issue 12, "Beyond the paper"): each variant is calibrated to
+#: the same fc' and eps_c (Eurocode's for the target) and its Ec(0.4) compared with Eurocode's E_cm.
+#: The strength scatter (cov of S_T and S_S) sets how much damage the ascending branch collects before
+#: the peak, so how straight it is; S_C/S_T and the bond radius multiplier move the compressive and the
+#: geometric side.
+THIRD_PARAMETER_VARIANTS = (
+    ("Table 2", {}),
+    ("cov 0.6", {"cov_T": 0.6, "cov_S": 0.6}),
+    ("cov 0.4", {"cov_T": 0.4, "cov_S": 0.4}),
+    ("cov 0.2", {"cov_T": 0.2, "cov_S": 0.2}),
+    ("S_C/S_T 10", {"S_C_factor": 10.0}),
+    ("lambda 0.8", {"lambda": 0.8}),
+    ("lambda 1.2", {"lambda": 1.2}),
+)
+THIRD_PARAMETER_COLUMNS = ["variant", "overrides", "target_fc_mpa", "E_b_gpa", "S_T_mpa", "runs", "converged", "fc_mpa",
+                           "dev_fc_pct", "eps_c", "dev_eps_c_pct", "Ec_gpa", "eurocode_Ecm_gpa_0.3", "dev_Ec_pct",
+                           "linearity", "nu_c", "wall_seconds"]
+
+
+def third_parameter(target: float = 48.0, size: str = "medium", threads: int = 2, out=None, dest=None,
+                    variants=THIRD_PARAMETER_VARIANTS, max_iter: int = 5, log=None, **settings) -> list[dict]:
+    """Calibrate E_b and S_T for each variant (fc' and eps_c within 2 %/3 % of Eurocode's) and report
+    how far Ec(0.4) then is from Eurocode's E_cm (exponent 0.3). ``linearity`` = Ec eps_c / fc'
+    (1 for a straight branch to the peak; Eurocode's E_cm eps_c1 / f_cm is 1.70 for 48 MPa).
+    Writes third_parameter.csv (and .md) into dest. settings: run_uniaxial keys (xi, stop rules)."""
+    from . import eurocode as ec
+    from . import uniaxial
+
+    out = Path(out) if out else ROOT / "out" / f"third_parameter_{target:g}_{size}"
+    rows = []
+    e_cm = ec.E_cm(target, ec.EXPONENT_CODE)
+    for name, overrides in variants:
+        tag = name.replace(" ", "_").replace("/", "")
+        t0 = time.perf_counter()
+        r = uniaxial.calibrate(target, size=size, threads=threads, out=out / tag, max_iter=max_iter, quiet=log is None,
+                               **settings, **overrides)
+        last = r["history"][-1]
+        row = {"variant": name, "overrides": json.dumps(overrides, sort_keys=True), "target_fc_mpa": target,
+               "E_b_gpa": r["E_b"] / 1e9, "S_T_mpa": r["S_T"] / 1e6, "runs": len(r["history"]), "converged": r["converged"],
+               "fc_mpa": last["fc_mpa"], "dev_fc_pct": ec.deviation(last["fc_mpa"], target), "eps_c": last["eps_c"],
+               "dev_eps_c_pct": ec.deviation(last["eps_c"], r["target_eps_c"]), "Ec_gpa": last["Ec_gpa"],
+               "eurocode_Ecm_gpa_0.3": e_cm, "dev_Ec_pct": ec.deviation(last["Ec_gpa"], e_cm),
+               "linearity": last["Ec_gpa"] * 1e3 * last["eps_c"] / last["fc_mpa"], "nu_c": last["nu_c"],
+               "wall_seconds": time.perf_counter() - t0}
+        rows.append(row)
+        if log:
+            log(f"  {name}: E_b {row['E_b_gpa']:.2f} GPa, S_T {row['S_T_mpa']:.1f} MPa, {row['runs']} runs -> fc' "
+                f"{row['fc_mpa']:.2f} ({row['dev_fc_pct']:+.1f} %), eps_c {row['eps_c']:.5f} ({row['dev_eps_c_pct']:+.1f} %), "
+                f"Ec {row['Ec_gpa']:.2f} GPa ({row['dev_Ec_pct']:+.1f} % vs E_cm {e_cm:.1f}), {row['wall_seconds']:.0f} s")
+    if dest:
+        dest = Path(dest)
+        dest.mkdir(parents=True, exist_ok=True)
+        with open(dest / "third_parameter.csv", "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(THIRD_PARAMETER_COLUMNS)
+            for row in rows:
+                w.writerow([row[c] for c in THIRD_PARAMETER_COLUMNS])
+        lines = [f"Target {target:g} MPa on the {size} specimen; Eurocode eps_c1 {ec.eps_c1(target):.5f}, E_cm {e_cm:.1f} GPa "
+                 f"(exponent 0.3), linearity E_cm eps_c1 / f_cm = {e_cm * 1e3 * ec.eps_c1(target) / target:.2f}.", "",
+                 "| variant | E_b GPa | S_T MPa | runs | fc' (dev) | eps_c (dev) | Ec(0.4) GPa (vs E_cm) | Ec eps_c / fc' | nu_c | wall s |",
+                 "|---|---|---|---|---|---|---|---|---|---|"]
+        for r in rows:
+            lines.append(f"| {r['variant']} | {r['E_b_gpa']:.2f} | {r['S_T_mpa']:.1f} | {r['runs']}{'' if r['converged'] else ' (not converged)'} | "
+                         f"{r['fc_mpa']:.2f} ({r['dev_fc_pct']:+.1f} %) | {r['eps_c']:.5f} ({r['dev_eps_c_pct']:+.1f} %) | "
+                         f"{r['Ec_gpa']:.2f} ({r['dev_Ec_pct']:+.1f} %) | {r['linearity']:.2f} | {r['nu_c']:.3f} | {r['wall_seconds']:.0f} |")
+        (dest / "third_parameter.md").write_text("\n".join(lines) + "\n")
+    return rows

@@ -3,6 +3,7 @@
     tbbm study accuracy-cost [--engines reference yade liggghts] [--quick] [--no-cache] [--out DIR]
                              [--parts static vibration cylinder cylinder-paper] [--threads 1] [--slow] [--cached-only]
     tbbm study effects-cost [--engines reference yade liggghts] [--particles 31] [--out DIR]
+    tbbm study third-parameter [--target-fc 48] [--size medium] [--threads 2] [--dest DIR]
 
 See docs/accuracy-cost.md. Exit status 0 (also when an engine is unavailable: it is skipped).
 """
@@ -36,6 +37,17 @@ def cmd_effects_cost(args) -> int:
     return 0
 
 
+def cmd_third_parameter(args) -> int:
+    from . import study
+
+    settings = {k: v for k, v in (("xi", args.xi), ("stop_drop", args.stop_drop),
+                                  ("stop_strain_factor", args.stop_strain_factor)) if v is not None}
+    rows = study.third_parameter(target=args.target_fc, size=args.size, threads=args.threads, out=args.out,
+                                 dest=args.dest, log=_log, **settings)
+    print(f"{len(rows)} variants calibrated" + (f"; wrote {args.dest}/third_parameter.csv and .md" if args.dest else ""))
+    return 0
+
+
 def add_subcommands(subparsers) -> None:
     """Register `study` (accuracy-cost, effects-cost) on an argparse subparsers object."""
     st = subparsers.add_parser("study", help="accuracy-versus-cost study and the effects benchmark")
@@ -52,6 +64,16 @@ def add_subcommands(subparsers) -> None:
     a.add_argument("--cached-only", dest="cached_only", action="store_true",
                    help="run nothing: write the CSV and PNG from the points already in the cache")
     a.set_defaults(func=cmd_accuracy_cost)
+    t = ss.add_parser("third-parameter", help="calibrate E_b, S_T with a third parameter varied; Ec(0.4) against Eurocode")
+    t.add_argument("--target-fc", dest="target_fc", type=float, default=48.0)
+    t.add_argument("--size", default="medium")
+    t.add_argument("--threads", type=int, default=2)
+    t.add_argument("--xi", type=float, default=0.8)
+    t.add_argument("--stop-drop", dest="stop_drop", type=float, default=0.8)
+    t.add_argument("--stop-strain-factor", dest="stop_strain_factor", type=float, default=1.3)
+    t.add_argument("--out", help="run folders (default out/third_parameter_<fc>_<size>)")
+    t.add_argument("--dest", help="write third_parameter.csv and .md here (e.g. validation/beyond-paper)")
+    t.set_defaults(func=cmd_third_parameter)
     e = ss.add_parser("effects-cost", help="beam with contacts off / on: wall times side by side")
     e.add_argument("--engines", nargs="+", default=["reference", "yade", "liggghts"])
     e.add_argument("--particles", type=int, default=31)
