@@ -200,6 +200,25 @@ def end_force_jumps(summary: dict) -> dict:
     return out
 
 
+def whole_step_energy(summary: dict) -> np.ndarray:
+    """Energy at whole steps, E_n = (K_{n-1/2} + K_{n+1/2}) / 2 + U_n (+ contact), per row from row 1
+    on (output.every = 1). The engines report the kinetic energy K of the velocities they hold after
+    step n, those of n+1/2, beside the bond energy U of the positions of step n: that sum differs
+    from the conserved one by about m v . a dt / 2, an oscillation first order in dt that hides the
+    drift. Averaging the two half steps around n leaves a second-order difference."""
+    ts = summary["_timeseries"]
+    if not np.all(np.diff(ts.column("step")) == 1):
+        raise ValueError("whole_step_energy needs output.every = 1")
+    kinetic = ts.column("kinetic_energy")
+    return 0.5 * (kinetic[:-1] + kinetic[1:]) + ts.column("bond_energy")[1:] + ts.column("contact_energy")[1:]
+
+
+def whole_step_drift(summary: dict) -> float:
+    """max |E - E_1| / E_1 of the whole-step energy (whole_step_energy) over the rows."""
+    e = whole_step_energy(summary)
+    return float(np.abs(e - e[0]).max() / e[0])
+
+
 def energy_drift(summary: dict) -> dict:
     """max |E - E0| / E0 of E = kinetic + bond (+ contact) over the rows, and the same relative to
     the largest bond energy (the part of E that the bond frame can spoil)."""
