@@ -51,7 +51,7 @@ def test_bonds_along_z_match_the_same_bond_along_x(engine):
     steps, turning the bond by ~0.04 rad (geometrically non-linear). Every step of the carried
     frame is rotation-equivariant (no global direction enters after creation), so the local end
     loads must equal the X bond's to round-off: bound 1e-9 of the largest component (measured
-    1.4e-11 on all three engines), the end position rotated back to 1e-10 of L (measured 9e-13)."""
+    1.5e-11 on all three engines), the end position rotated back to 1e-10 of L (measured 5e-13)."""
     data, cases = hc.axis_bond_data()
     summary = engine.run(hc.scene(data))
     dev = hc.axis_bond_deviation(summary, cases)
@@ -64,9 +64,13 @@ def test_bonds_along_z_match_the_same_bond_along_x(engine):
 
 def test_paper_rule_along_z_does_not_match_x():
     """The same scene with bond.frame_rule = "paper" on the reference: a bond along +-Z rebuilds
-    its frame from an arbitrary e2 = Z x n each step, so the shear and bending cantilevers run
-    away (measured: local loads differ from the X bond's by 1e34 relative, the free particles
-    thrown to 1e31 m without any non-finite value). Bound: differs by more than 1 (100 %)."""
+    its frame from an arbitrary e2 = Z x n each step, so the shear and bending cantilevers go
+    wrong (measured: local loads differ from the X bond's by 6.8 relative, end positions by 8 % of
+    L; the same on yade and liggghts. Before the step read its increments in the mean of the
+    frames before and after it (issue #12) they ran away within the 400 steps, 1e34 and 1e31 m;
+    now the mean of two frames on either side of a flip has nearly cancelling e2, e3 rows, so a
+    flipping step mostly loses its transverse increment, and they no longer run away). Bound:
+    differs by more than 1 (100 %)."""
     data, cases = hc.axis_bond_data(frame_rule="paper")
     dev = hc.axis_bond_deviation(reference.run(hc.scene(data)), cases)
     report("1 axis paper", "reference", **dev)
@@ -87,65 +91,84 @@ def test_spinning_chain_carried_frame_holds_and_paper_rule_jumps(engine):
 
     Carried rule:
     - no jump: change per row <= 0.15 of the largest force. A smooth force changes per step by at
-      most omega_max dt <= 2 dt/dt_crit = 0.2 of its amplitude; measured 0.078 (all engines).
-    - energy (kinetic + bond) within 8 % over the 2 revolutions. Not round-off: the contract's
-      incremental step takes v at n-1/2 against the axis at n, so a rotating bond sees a spurious
-      extension L (W dt)^2 / 2 per step, pi L W dt per revolution; the chain contracts and spins up
-      (energy + ~4 pi^2 / N per revolution, N = 3142 steps per revolution: 2.5 %; measured 4.7 %,
-      all engines). Case 3 shows it is O(dt).
+      most omega_max dt <= 2 dt/dt_crit = 0.2 of its amplitude; measured 0.077 (all engines).
+    - energy at whole steps (hard_cases.whole_step_energy), max |E - E1| / E1 over the 2
+      revolutions: measured 3.03e-4, bound 4.5e-4 (1.5 x: the three engines agree to 4 digits, so
+      round-off does not move it; the old contract, increments read in the frame after the step,
+      gave 0.045 by its spurious stretch L (W dt)^2 / 2 per step). Second order: with dt / 2
+      (12566 steps) it falls to 7.65e-5, ratio 0.253, bound 0.2 .. 0.3 (0.25 for a pure dt^2 error;
+      the old contract gave 0.48).
+    - the energy as the engines report it (kinetic at n+1/2 + bond at n) carries a first-order
+      oscillation m v . a dt / 2 of the vibration: measured 4.25e-3, halving with dt (0.495);
+      bound 6.4e-3 (1.5 x; old contract 0.047).
     Paper rule (bond.frame_rule = "paper"): e2 = Z x n turns by pi within a few steps as the axis
-    passes +-Z, reversing the stored shear: largest change per row >= 3x the carried rule's, both
-    for the total and the transverse force (measured 4.5x and 5.3x: 0.35 and 0.40). Its energy
-    drift is NOT larger here (measured 3.0 % against 4.7 %: the flips reverse the stored shear and
-    bending together, leaving U unchanged), so energy is not used to show it."""
+    passes +-Z, reversing the stored shear: largest change per row of the transverse force >= 3x
+    the carried rule's (measured 5.4x: 0.404), of the total force >= 2.5x (measured 3.3x: 0.254;
+    in the step of the flip the mean of the two frames, in which the increments are read, has
+    nearly cancelling e2, e3 rows, which softens the total jump). Its energy is not used to show
+    it (whole-step drift 1.4e-3, not asserted: the flips reverse stored shear and bending
+    together, leaving U unchanged)."""
     runs = {}
-    for rule in ("carried", "paper"):
-        data = hc.spinning_chain_data(frame_rule=rule, **SPIN)
+    for rule, dt_fraction in (("carried", 0.1), ("carried dt/2", 0.05), ("paper", 0.1)):
+        data = hc.spinning_chain_data(**{**SPIN, "dt_fraction": dt_fraction}, frame_rule=rule.split()[0])
         summary = engine.run(hc.scene(data))
         assert summary["status"] == "completed" and hc.finite_summary(summary)
         sweep = abs(hc.chain_axis_angle(summary)[-1]) / (2.0 * math.pi)
-        runs[rule] = {"jumps": hc.end_force_jumps(summary), "energy": hc.energy_drift(summary), "revolutions": sweep,
+        runs[rule] = {"jumps": hc.end_force_jumps(summary), "whole": hc.whole_step_drift(summary),
+                      "reported": hc.energy_drift(summary)["rel_total"], "revolutions": sweep,
                       "dt_ratio": summary["dt"] / summary["critical_time_steps"]["critical"]}
         report(f"2 spinning chain {rule}", engine, revolutions=sweep, **runs[rule]["jumps"],
-               energy_drift=runs[rule]["energy"]["rel_total"])
-    carried, paper = runs["carried"], runs["paper"]
-    assert carried["revolutions"] >= 1.9 and paper["revolutions"] >= 1.9
+               energy_drift_whole_step=runs[rule]["whole"], energy_drift_reported=runs[rule]["reported"])
+    carried, half, paper = runs["carried"], runs["carried dt/2"], runs["paper"]
+    report("2 spinning chain dt/2 over dt", engine, whole_step_ratio=half["whole"] / carried["whole"],
+           reported_ratio=half["reported"] / carried["reported"])
+    assert min(r["revolutions"] for r in runs.values()) >= 1.9
     assert 0.15 <= 2.0 * carried["dt_ratio"]  # the bound sits below the smooth-motion limit
     assert carried["jumps"]["total"] <= 0.15
     assert carried["jumps"]["transverse"] <= 0.15
-    assert carried["energy"]["rel_total"] <= 0.08
-    assert paper["jumps"]["total"] >= 3.0 * carried["jumps"]["total"]
+    assert carried["whole"] <= 4.5e-4
+    assert 0.2 <= half["whole"] / carried["whole"] <= 0.3
+    assert carried["reported"] <= 6.4e-3
+    assert paper["jumps"]["total"] >= 2.5 * carried["jumps"]["total"]
     assert paper["jumps"]["transverse"] >= 3.0 * carried["jumps"]["transverse"]
 
 
 # ----------------------------------------------------- 3. rigid rotation of a bonded cluster by 360
 
-def test_cluster_rigid_rotation_and_its_O_dt_drift(engine):
+def test_cluster_rigid_rotation_and_its_second_order_drift(engine):
     """27 particles (jittered 3x3x3 lattice, eta = 1.2, 54 bonds) in rigid rotation about (1, 2, 3)
     by 360 degrees, v = w x r and spin w for every particle, dt = 0.2 dt_crit (2000 steps), then
-    the same w with dt / 2 (4000 steps). Bounds and why:
+    the same w with dt / 2 (4000 steps), a row every step. Bounds and why:
     - bond energy <= 1e-2 of the kinetic energy: the real centripetal strain (bonds start
       unstressed, so the cluster breathes about the stretched state, ~(W/omega)^2); measured
-      6.4e-3 at both dt (it does not depend on dt: physical, not spurious);
-    - shape: pair distances within 2 % (measured 1.27 %, 0.58 % at dt / 2);
-    - energy drift <= 1.5 x 2 pi W dt = 3 % (measured 1.85 %): the incremental scheme's spurious
-      extension pi L W dt per revolution (see case 2) contracts the cluster and spins it up;
-    - O(dt): halving dt scales the energy drift by 0.4 .. 0.6 (measured 0.493) and the shape error
-      by <= 0.6 (measured 0.452). Same numbers on all engines to 1e-9."""
-    d1 = hc.rotating_cluster_data(dt_fraction=0.2)
-    d2 = hc.rotating_cluster_data(dt_fraction=0.1, spin=d1["_spin"])
+      6.44e-3 at both dt (it does not depend on dt: physical, not spurious);
+    - shape: pair distances within 0.75 % (measured 0.487 % at both dt, bound 1.5 x), the same
+      within 10 % at dt / 2 (measured ratio 1.001): the centripetal stretch, no longer a spurious
+      contraction (the old contract: 1.27 %, 0.58 % at dt / 2);
+    - energy at whole steps (hard_cases.whole_step_energy): measured 8.52e-6, bound 1.3e-5
+      (1.5 x; the engines agree to 4 digits); second order: ratio 0.250 at dt / 2, bound
+      0.2 .. 0.3. Every bond here has part of the spin along it: reading the increments in the
+      frame after the step gave a first-order stretch and, with spin along the bond, a
+      first-order transverse error (0.0185, ratio 0.493); the mean of the frames before and after
+      the step gives neither (docs/bond-algorithm.md step 3);
+    - the energy as reported (kinetic at n+1/2): measured 1.49e-4, bound 2.2e-4 (1.5 x), first
+      order by the half-step kinetic energy (ratio 0.494, not asserted)."""
+    d1 = hc.rotating_cluster_data(dt_fraction=0.2, every=1)
+    d2 = hc.rotating_cluster_data(dt_fraction=0.1, spin=d1["_spin"], every=1)
     initial = hc.cluster_positions()
-    e1 = hc.rigid_rotation_errors(engine.run(hc.scene(d1)), 27, initial)
-    e2 = hc.rigid_rotation_errors(engine.run(hc.scene(d2)), 27, initial)
+    s1, s2 = engine.run(hc.scene(d1)), engine.run(hc.scene(d2))
+    e1 = {**hc.rigid_rotation_errors(s1, 27, initial), "whole": hc.whole_step_drift(s1)}
+    e2 = {**hc.rigid_rotation_errors(s2, 27, initial), "whole": hc.whole_step_drift(s2)}
     report("3 cluster dt", engine, **e1)
-    report("3 cluster dt/2", engine, **e2, energy_ratio=e2["energy"] / e1["energy"], shape_ratio=e2["shape"] / e1["shape"])
-    w_dt = d1["_spin"] * d1["simulation"]["dt"]
+    report("3 cluster dt/2", engine, **e2, whole_ratio=e2["whole"] / e1["whole"], energy_ratio=e2["energy"] / e1["energy"],
+           shape_ratio=e2["shape"] / e1["shape"])
     for e in (e1, e2):
         assert e["bond_energy_max"] <= 1e-2
-        assert e["shape"] <= 0.02
-    assert e1["energy"] <= 1.5 * 2.0 * math.pi * w_dt
-    assert 0.4 <= e2["energy"] / e1["energy"] <= 0.6
-    assert e2["shape"] / e1["shape"] <= 0.6
+        assert e["shape"] <= 0.0075
+    assert e1["whole"] <= 1.3e-5
+    assert 0.2 <= e2["whole"] / e1["whole"] <= 0.3
+    assert e1["energy"] <= 2.2e-4
+    assert e2["shape"] / e1["shape"] == pytest.approx(1.0, abs=0.1)
     assert e2["bond_energy_max"] == pytest.approx(e1["bond_energy_max"], rel=0.1)
 
 

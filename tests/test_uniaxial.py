@@ -142,10 +142,14 @@ def test_tiny_specimen_end_to_end(tmp_path):
 @pytest.mark.skipif(not HAVE_PACKING, reason="tbbm.packing (cached_cylinder_packing) not available")
 def test_engine_and_law2_routes_give_the_same_curve(tmp_path):
     # The bond engine (flat bond array) and the Law2 route (one interaction per bond) on the tiny
-    # cylinder, 1 thread. The routes add a body's bond and contact loads in another order, so they
-    # differ by round-off, which the contact dynamics amplify (measured: below the CSV's 10 digits
-    # up to ~0.45 fc', then x10 per ~50 steps). Up to 0.4 fc' the stress agrees to 1e-8 relative
-    # (100x the CSV's precision) with the same broken bonds at every record; the peak to 2 %.
+    # cylinder, 1 thread. The core gives both routes the same bits; the routes add a body's bond
+    # and contact loads in another order, so they differ by round-off, which the contact dynamics
+    # amplify. Measured: identical to the CSV's 10 digits up to 0.32 fc', first difference 2.6e-10
+    # at 0.35 fc' (the record where the 8th bond breaks), 3.8e-7 at 0.40 fc', then x10 per ~50
+    # steps (before the bond step read its increments in the mean frame, issue #12, the onset was
+    # ~0.45 fc': another trajectory, the same mechanism). Up to 0.3 fc' the stress agrees to 1e-8
+    # relative (100x the CSV's precision) with the same broken bonds at every record (measured the
+    # same up to the peak); the peak to 2 % (measured 4e-5).
     curves = {}
     for r in ("engine", "law2"):
         out = tmp_path / r
@@ -158,7 +162,7 @@ def test_engine_and_law2_routes_give_the_same_curve(tmp_path):
     a, b = curves["engine"], curves["law2"]
     assert len(a) == len(b) > 50
     peak = float(np.max(b["stress"]))
-    pre = b["stress"] <= 0.4 * peak
+    pre = b["stress"] <= 0.3 * peak
     pre[np.argmax(b["stress"]):] = False  # the ascending branch only
     assert pre.sum() > 20
     rel = np.abs(a["stress"][pre] - b["stress"][pre]) / np.maximum(np.abs(b["stress"][pre]), 1.0)

@@ -291,10 +291,13 @@ inline bool mayFail(const double* props) noexcept {
     return tS <= 0 || (16.0 / 9.0) * (F[7] * F[7] + F[8] * F[8]) * (1.0 + 1e-9) >= tS * tS;
 }
 
-// Steps 1-2: new axis and frame.
+// Steps 1-2: new axis and frame (stored), and the mean of the frames before and after the step,
+// in which step 3 reads the increments (not stored).
 inline void updateAxisAndFrame(const double* xa, const double* wa, const double* xb, const double* wb, double dt,
-                               FrameRule rule, double* props) noexcept {
+                               FrameRule rule, double* props, double Qmean[9]) noexcept {
     double* Q = props + TimoshenkoBeamBond::kFrame;
+    double Qold[9];
+    for (int i = 0; i < 9; ++i) Qold[i] = Q[i];
     const Vec3 d{xb[0] - xa[0], xb[1] - xa[1], xb[2] - xa[2]};
     const double len = norm(d);
     const Vec3 n = len > 0 ? scale(d, 1.0 / len) : Vec3{Q[0], Q[1], Q[2]};
@@ -302,22 +305,26 @@ inline void updateAxisAndFrame(const double* xa, const double* wa, const double*
         carryFrame(Q, n, wa, wb, dt);
     else
         initialFrame(n, Q);  // eqs 21-23 every step
+    for (int i = 0; i < 9; ++i) Qmean[i] = 0.5 * (Qold[i] + Q[i]);
 }
 
-// Steps 3-6 in the frame of steps 1-2. Returns 0 for an intact bond (loads written), the failure
-// mode if it fails now (loads zero, stresses of the step stored).
+// Steps 3-6: increments read in the mean frame Qmean of steps 1-2, forces carried in the new frame.
+// Returns 0 for an intact bond (loads written), the failure mode if it fails now (loads zero,
+// stresses of the step stored).
 inline int loadBond(const double* va, const double* wa, const double* vb, const double* wb, double dt,
-                    bool breakable, double* props, BondLoads& out) noexcept {
+                    bool breakable, const double Qmean[9], double* props, BondLoads& out) noexcept {
     const double* Q = props + TimoshenkoBeamBond::kFrame;
     double* F = props + TimoshenkoBeamBond::kForceLocal;
     const double* K = props + TimoshenkoBeamBond::kStiffness;
 
-    // Step 3: local increments in the new frame (eqs 15-16); the translations as Q (v_a - v_b) dt.
+    // Step 3: local increments (eqs 15-16) read in the mean of the frames before and after the step,
+    // where the velocities of n-1/2 belong (a rigid rotation then gives no axial increment); the
+    // translations as Qmean (v_a - v_b) dt.
     double du[9];
     const double dv[3] = {va[0] - vb[0], va[1] - vb[1], va[2] - vb[2]};
-    toLocal(Q, dv, dt, du);
-    toLocal(Q, wa, dt, du + 3);
-    toLocal(Q, wb, dt, du + 6);
+    toLocal(Qmean, dv, dt, du);
+    toLocal(Qmean, wa, dt, du + 3);
+    toLocal(Qmean, wb, dt, du + 6);
 
     // Step 4: dF = K du, F <- F + dF (eqs 3, 24).
     addStiffnessIncrement(K, du, F);
@@ -352,8 +359,9 @@ inline int stepBond(const double* xa, const double* va, const double* wa, const 
         out = BondLoads{};
         return -1;
     }
-    updateAxisAndFrame(xa, wa, xb, wb, dt, rule, props);
-    return loadBond(va, wa, vb, wb, dt, breakable, props, out);
+    double Qmean[9];
+    updateAxisAndFrame(xa, wa, xb, wb, dt, rule, props, Qmean);
+    return loadBond(va, wa, vb, wb, dt, breakable, Qmean, props, out);
 }
 
 }  // namespace
@@ -422,6 +430,7 @@ std::size_t TimoshenkoBeamBond::calculateForces(const BodyState* bodies, const B
     for (std::size_t k0 = begin; k0 < end; k0 += kBlock) {
         const std::size_t k1 = std::min(end, k0 + kBlock);
         bool live[kBlock];
+        double qmean[kBlock][9];  // step 3's frames of the block, not stored
         for (std::size_t k = k0; k < k1; ++k) {
             double* props = list.props + k * kPropertySize;
             live[k - k0] = active(props);
@@ -431,14 +440,15 @@ std::size_t TimoshenkoBeamBond::calculateForces(const BodyState* bodies, const B
             }
             const BodyState& a = bodies[list.end_a[k]];
             const BodyState& b = bodies[list.end_b[k]];
-            updateAxisAndFrame(a.position, a.angular_velocity, b.position, b.angular_velocity, dt, rule, props);
+            updateAxisAndFrame(a.position, a.angular_velocity, b.position, b.angular_velocity, dt, rule, props,
+                               qmean[k - k0]);
         }
         for (std::size_t k = k0; k < k1; ++k) {
             if (!live[k - k0]) continue;
             const BodyState& a = bodies[list.end_a[k]];
             const BodyState& b = bodies[list.end_b[k]];
             const int res = loadBond(a.velocity, a.angular_velocity, b.velocity, b.angular_velocity, dt, breakable,
-                                     list.props + k * kPropertySize, list.loads[k]);
+                                     qmean[k - k0], list.props + k * kPropertySize, list.loads[k]);
             if (res > 0) {
                 ++n_failed;
                 if (failed) failed->push_back(k);

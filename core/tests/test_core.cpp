@@ -484,14 +484,19 @@ static Props rigidRotation(const TimoshenkoBeamBond& m, const Vec3& dir, const V
 
 static void testRigidRotation() {
     // Given a stress-free bond in each of the 28 directions, when it turns rigidly by Theta = 0.5 rad
-    // in N = 5000 steps of phi = 1e-4 rad about an axis with components across and along the bond,
-    // then F stays near zero. Bound: velocities are chords and increments are read in the new
-    // frame, so each step leaves a second-order residue: the stretch L0 (1 - cos phi_perp) <= L0 phi^2/2
-    // (always tension), and a transverse mismatch of the same order between the chord (along
-    // omega x n at mid-step) and the spin (taken in the new frame). Summed over N steps every
-    // component is below K1 L0 N phi^2 / 2 = 2.5e-5 K1 L0 (moments: K1 L0^2), checked with 10%
-    // margin; and the residue is first order in phi at fixed Theta (halving phi halves it), i.e.
-    // the time discretisation of a rigid rotation, not a frame error.
+    // in N = 5000 steps of phi = 1e-4 rad about an axis k with components across and along the bond,
+    // then F stays near zero. Bound: step 3 reads the increments in the mean of the frames before
+    // and after the step, whose rows are cos(phi/2) R^1/2 e_i + (1 - cos(phi/2)) (k . e_i) k for a
+    // frame turned by R = rot(k, phi). The chord of the step, d_n - d_{n-1} = 2 sin(phi/2) k x R^1/2
+    // d_{n-1}, is normal to k and to the mid-step axis: it reads as no axial increment at all, and as
+    // a transverse one of sin(phi) against the spin increment phi (read exactly: (k . e_i) phi), a
+    // mismatch phi - sin(phi) <= phi^3 / 6 per step. Summed over N steps with the couplings
+    // 2 K3 / (K1 L0) = 3 r^2 / (L0^2 (1 + Phi)) < 1, every component is below N phi^3 / 6 =
+    // Theta phi^2 / 6 = 8.3e-10 K1 L0 (moments: K1 L0^2); the axial one is the rounding of the
+    // positions on the circle, whose length changes telescope (eps |x| / L0 ~ 2e-15; bound 1e-14
+    // K1 L0); and the residue is second order in phi at fixed Theta (halving phi divides it by 4).
+    // The old contract (increments read in the frame after the step) left a first-order stretch
+    // L0 phi^2 / 2 per step here, 2.5e-5 K1 L0 in all.
     const TimoshenkoBeamBond m = model(concreteLike(FrameRule::Carried));
     const double L0 = 2e-3, dt = 1e-6, Theta = 0.5;
     auto residue = [&](const Vec3& dir, double phi, double* axial_out) {
@@ -510,20 +515,21 @@ static void testRigidRotation() {
         CHECK_CLOSE(vdot(frameRow(pr, 0), rotate(dir, vunit(omega), phi * N)), 1.0, 1e-12, 0);
         return worst;
     };
-    const double phi = 1e-4, bound = 1.1 * (Theta / phi) * phi * phi / 2;
-    double worst = 0;
+    const double phi = 1e-4, bound = (Theta / phi) * phi * phi * phi / 6;
+    double worst = 0, worst_axial = 0;
     for (const Vec3& dir : testDirections()) {
         double axial = 0;
         const double w = residue(dir, phi, &axial);
         CHECK(w <= bound);
-        CHECK(axial >= 0);  // the chord residue is a stretch
+        CHECK(std::abs(axial) <= 1e-14);
         worst = std::max(worst, w);
+        worst_axial = std::max(worst_axial, std::abs(axial));
     }
     const Vec3 offZ = testDirections()[26];
     const double ratio = residue(offZ, phi, nullptr) / residue(offZ, phi / 2, nullptr);
-    CHECK(ratio > 1.9 && ratio < 2.1);
-    std::printf("    rigid rotation: max |F|/(K1 L0) = %.3g (bound %.3g); halving phi divides it by %.4f\n", worst,
-                bound, ratio);
+    CHECK(ratio > 3.9 && ratio < 4.1);
+    std::printf("    rigid rotation: max |F|/(K1 L0) = %.3g (bound %.3g), axial %.3g; halving phi divides it by %.4f\n",
+                worst, bound, worst_axial, ratio);
 }
 
 static void testFrameContinuity() {
@@ -549,14 +555,11 @@ static void testFrameContinuity() {
         std::vector<Vec3> e2s{frameRow(pr, 1)};
         pr = rigidRotation(m, dir, omega, N, dt, pr, a, b, &e2s);
         for (std::size_t s = 1; s < e2s.size(); ++s) jump[ri] = std::max(jump[ri], vnorm(vsub(e2s[s], e2s[s - 1])));
-        // the transverse reaction on b should turn with the bond: compare with the rotated preload.
-        // (Only the part across the axis: the rigid rotation leaves an axial stretch residue
-        // K1 L0 N phi^2 / 2 ~ 0.25 of the preload, see testRigidRotation; across the axis the
-        // residue vanishes for a rotation axis normal to the bond.)
-        const Vec3 Fb{0.0, pr[kF + 7], pr[kF + 8]};
+        // the reaction on b should turn with the bond: compare with the rotated preload, the whole
+        // force (a rigid rotation adds no axial increment, see testRigidRotation).
+        const Vec3 Fb{pr[kF + 6], pr[kF + 7], pr[kF + 8]};
         fb_after[ri] = vscale(toGlobal(pr, Fb), -1.0);
-        const Vec3 f0 = rotate(r0.element2.force, vunit(omega), phi * N), e1 = frameRow(pr, 0);
-        fb_expected[ri] = vsub(f0, vscale(e1, vdot(f0, e1)));
+        fb_expected[ri] = rotate(r0.element2.force, vunit(omega), phi * N);
     }
     // then the carried frame moves by at most ~phi per step (it turns with the bond, 1% margin),
     CHECK(jump[0] <= 1.01 * phi);
@@ -567,7 +570,7 @@ static void testFrameContinuity() {
     const double f0 = vnorm(fb_expected[0]);
     CHECK(vnorm(vsub(fb_after[0], fb_expected[0])) <= 1e-3 * f0);
     CHECK(vnorm(vsub(fb_after[1], fb_expected[1])) >= 1.9 * f0);
-    std::printf("    through +Z: max frame jump carried %.3g, paper %.3g; transverse force off by %.3g, %.3g (relative)\n",
+    std::printf("    through +Z: max frame jump carried %.3g, paper %.3g; force on b off by %.3g, %.3g (relative)\n",
                 jump[0], jump[1], vnorm(vsub(fb_after[0], fb_expected[0])) / f0, vnorm(vsub(fb_after[1], fb_expected[1])) / f0);
 }
 
@@ -987,7 +990,8 @@ static void testParameterErrors() {
 
 static void testEnergy() {
     // Given random single increments from zero, then U(F) = 1/2 du^T K du with du the local
-    // increments in the frame after the step and K the printed matrix (exact for the linear element).
+    // increments in the mean of the frames before and after the step (step 3) and K the printed
+    // matrix (exact for the linear element).
     const TimoshenkoBeamBond m = model(concreteLike());
     Rng rng;
     for (int trial = 0; trial < 20; ++trial) {
@@ -1001,11 +1005,13 @@ static void testEnergy() {
         b.velocity = vscale(rng.vec(), 1e-2);
         a.angular_velocity = vscale(rng.vec(), 10.0);
         b.angular_velocity = vscale(rng.vec(), 10.0);
+        const Props before = pr;
         const ContactResult res = m.calculateForce(a, b, dt, pr.data());
+        auto meanRow = [&](int i) { return vscale(vadd(frameRow(before, i), frameRow(pr, i)), 0.5); };
         double du[12];
         const Vec3* v[4] = {&a.velocity, &a.angular_velocity, &b.velocity, &b.angular_velocity};
         for (int blk = 0; blk < 4; ++blk)
-            for (int i = 0; i < 3; ++i) du[3 * blk + i] = vdot(frameRow(pr, i), *v[blk]) * dt;
+            for (int i = 0; i < 3; ++i) du[3 * blk + i] = vdot(meanRow(i), *v[blk]) * dt;
         const Mat K = tableK(pr.data() + TimoshenkoBeamBond::kStiffness);
         double U = 0;
         for (int i = 0; i < 12; ++i)

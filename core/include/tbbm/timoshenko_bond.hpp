@@ -131,7 +131,7 @@ public:
     // Fixed property layout (offsets into the host's per-bond array). What a step of an
     // unbreakable bond reads and writes (frame, forces, L0, K, failure) comes first: 29 doubles,
     // four cache lines of the 40.
-    static constexpr int kFrame = 0;        // 9: rows e1, e2, e3 of Q
+    static constexpr int kFrame = 0;        // 9: rows e1, e2, e3 of Q (also the frame before the next step)
     static constexpr int kForceLocal = 9;   // 12: F_a M_a F_b M_b, local, on the bond ends
     static constexpr int kLength0 = 21;     // 1
     static constexpr int kStiffness = 22;   // 6: K1..K6
@@ -166,7 +166,9 @@ public:
     // Throws std::invalid_argument for equal ids, L0 <= 0 or bad radii.
     void initialiseBond(const ElementData& a, const ElementData& b, double* props) const;
 
-    // One step of one bond (section 2). Mutates only props; thread-safe for distinct props.
+    // One step of one bond (section 2): positions at step n, velocities at n-1/2, whose increments
+    // v dt are read in the mean of the stored frame (step n-1) and the new one (step n), so a rigid
+    // rotation adds no axial force. Mutates only props; thread-safe for distinct props.
     ContactResult calculateForce(const ElementData& a, const ElementData& b, double dt, double* props) const noexcept;
 
     // One step of bonds [begin, end) of a flat list (section 2, the same arithmetic as

@@ -247,13 +247,16 @@ def bond_step(bonds: BondState, pos, vel, angvel, dt: float, time: float, breaka
         return force, moment, np.zeros(len(bonds.a), dtype=bool), 0.0, 0
     a, b = bonds.a[live], bonds.b[live]
     axis = _normalise(pos[b] - pos[a])
+    before = bonds.frame[live]
     if bonds.frame_rule == "paper":
         frame = paper_frame(axis)
     else:
         twist = 0.5 * dt * dot(angvel[a] + angvel[b], axis)
-        frame = carried_frame(bonds.frame[live], axis, twist)
-    # eqs 15-16: global velocity increments into the bond frame
-    du = np.concatenate([np.einsum("kij,kj->ki", frame, x) * dt
+        frame = carried_frame(before, axis, twist)
+    # eqs 15-16: the velocities are those of the half step, so their increments are read in the
+    # mean of the frames before and after it (step 3: a rigid rotation then stretches nothing)
+    halfway = 0.5 * (before + frame)
+    du = np.concatenate([np.einsum("kij,kj->ki", halfway, x) * dt
                          for x in (vel[a], angvel[a], vel[b], angvel[b])], axis=1)
     total = bonds.force_local[live] + np.einsum("kij,kj->ki", bonds.stiffness[live], du)  # eqs 3, 24
     section = {key: val[live] for key, val in bonds.section.items()}
