@@ -492,7 +492,7 @@ def format_summary(s: dict) -> str:
 
 def calibrate(target_fc: float, target_eps_c: float | None = None, size="tiny", threads: int = 1, out=None,
               E_b: float | None = None, S_T: float | None = None, max_iter: int = 4, tol_fc: float = 0.02,
-              tol_eps: float = 0.03, packing=None, quiet: bool = False, **overrides) -> dict:
+              tol_eps: float = 0.02, packing=None, quiet: bool = False, **overrides) -> dict:
     """E_b and S_T for a target strength (MPa) and strain at peak, the way the paper calibrated.
 
     Start from Table 3 (interpolated for other targets) or the given E_b, S_T (Pa). Each iteration

@@ -88,7 +88,8 @@ def cmd_calibrate(args) -> int:
         out = (Path(args.out) / f"calibrate_{fc:g}") if (args.out and several) else args.out
         try:
             r = uniaxial.calibrate(fc, args.target_eps_c, size=args.size, threads=args.threads, out=out,
-                                   max_iter=args.max_iter, packing=args.packing, **_overrides(args))
+                                   max_iter=args.max_iter, packing=args.packing, tol_fc=args.tol, tol_eps=args.tol,
+                                   **_overrides(args))
         except uniaxial.UniaxialError as err:
             print(f"tbbm calibrate: {err}", file=sys.stderr)
             return 3
@@ -155,6 +156,7 @@ def add_subcommands(subparsers) -> None:
     c.add_argument("--E-b", dest="E_b", type=float, help="starting E_b [Pa] (default: Table 3, interpolated)")
     c.add_argument("--S-T", dest="S_T", type=float, help="starting S_T [Pa] (default: Table 3, interpolated)")
     c.add_argument("--max-iter", dest="max_iter", type=int, default=4)
+    c.add_argument("--tol", type=float, default=0.02, help="stop when fc' and eps_c are both within this of the targets")
     c.add_argument("--out", help="output folder (default out/calibrate_<fc>_<size>; several targets: <out>/calibrate_<fc>)")
     c.add_argument("--dest", help="also write Table 4 of the calibrated runs here (e.g. validation/results/calibrated)")
     c.add_argument("--json", action="store_true")
