@@ -12,7 +12,7 @@ AR       ?= ar
 
 BUILD := build
 LIB   := $(BUILD)/libtbbm_core.a
-SRCS  := src/common.cpp src/strengths.cpp src/timoshenko_bond.cpp src/hertz_mindlin.cpp src/time_step.cpp
+SRCS  := src/common.cpp src/strengths.cpp src/timoshenko_bond.cpp src/hertz_mindlin.cpp src/plane_contact.cpp src/time_step.cpp
 OBJS  := $(SRCS:src/%.cpp=$(BUILD)/obj/%.o)
 HDRS  := $(wildcard include/tbbm/*.hpp) src/vec3.hpp
 

@@ -11,6 +11,12 @@ namespace tbbm {
 
 using namespace detail;
 
+double restitutionBeta(double e) noexcept {
+    if (e == 1.0) return 0.0;
+    const double le = std::log(e);
+    return le / std::sqrt(le * le + M_PI * M_PI);
+}
+
 void HertzMindlinContact::setup(const ContactMaterial& m) {
     if (running_) throw std::logic_error("HertzMindlinContact::setup called between starting() and stopping()");
     auto positive = [](const char* key, double v) {
@@ -27,8 +33,7 @@ void HertzMindlinContact::setup(const ContactMaterial& m) {
     if (!(m.restitution > 0 && m.restitution <= 1))
         throw ParameterError("contact.restitution", m.restitution, "must be in (0, 1]");
     m_ = m;
-    const double le = std::log(m.restitution);
-    beta_ = m.restitution == 1.0 ? 0.0 : le / std::sqrt(le * le + M_PI * M_PI);  // EDEM damping ratio term
+    beta_ = restitutionBeta(m.restitution);  // EDEM damping ratio term
     set_up_ = true;
 }
 

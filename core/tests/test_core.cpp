@@ -1165,6 +1165,152 @@ static void testHertzMindlin() {
     h.stopping();
 }
 
+static void testPlaneContact() {
+    // Two materials (particle 70 GPa / 0.25, platen 200 GPa / 0.3), e = 1e-4 (the paper's platens).
+    const double Ep = 70e9, np = 0.25, Ew = 200e9, nw = 0.3, mu = 1.0, e = 1e-4;
+    PlaneContact pc;
+    CHECK_THROWS(std::logic_error, pc.starting());
+    pc.setup({Ep, np, Ew, nw, mu, e});
+    pc.starting();
+    const double r = 2e-3, m = 2700 * 4.0 / 3.0 * M_PI * r * r * r, dt = 1e-7;
+    const Vec3 n = vunit({0.3, -0.2, 1.0});
+    const Vec3 t = vunit(vcross(n, {1, 0, 0}));
+    const double Estar = 1.0 / ((1 - np * np) / Ep + (1 - nw * nw) / Ew);
+    const double G = 0.5 * (Ep / (2 * (1 + np)) + Ew / (2 * (1 + nw))), nu = 0.5 * (np + nw);
+    const double le = std::log(e), zeta = std::sqrt(5.0 / 6.0) * -le / std::sqrt(le * le + M_PI * M_PI);
+    CHECK_CLOSE(zeta, 0.86399, 1e-4, 0);  // sqrt(5/6) |beta(1e-4)| = 0.864 (docs/uniaxial.md)
+    Plane w;
+    w.point = {0.01, 0.02, -0.03};
+    w.normal = n;
+    auto particle = [&](double delta) {
+        ElementData a = element(5, vadd(w.point, vadd(vscale(n, r - delta), vscale(t, 3e-3))), r);
+        a.mass = m;
+        return a;
+    };
+    const double d1 = 2e-6, d2 = 3e-6;
+    auto hertz = [&](double d) { return 4.0 / 3.0 * Estar * std::sqrt(r * d) * d; };
+    auto kn = [&](double d) { return 2 * Estar * std::sqrt(r * d); };
+    auto ks = [&](double d) { return 4 * G / (2 - nu) * std::sqrt(r * d); };
+    // Static overlap: Hertz force along n (R* = r), the opposite on the plane, no torque.
+    {
+        std::vector<double> pr(PlaneContact::propertySize(), 0.0);
+        const PlaneContactResult res = pc.calculateForce(particle(d1), w, dt, pr.data());
+        CHECK(res.in_contact && !res.sliding);
+        CHECK_CLOSE(res.overlap, d1, 1e-9, 0);  // recovered from positions ~1e-2 m: 1e-16 x 1e-2 on 2e-6
+        for (int c = 0; c < 3; ++c) {
+            CHECK_CLOSE(res.particle.force[c], hertz(d1) * n[c], 1e-8, 1e-12 * hertz(d1));
+            CHECK(res.particle.dissipative_force[c] == 0 && res.particle.torque[c] == 0);
+            CHECK(res.plane_force[c] == -res.particle.force[c]);
+        }
+    }
+    // Approach and slip below the Coulomb limit: dashpots 2 zeta sqrt(m k), F_s = -k_s u_t dt;
+    // the moment of the tangential force about the centre has the lever h = r - delta.
+    {
+        std::vector<double> pr(PlaneContact::propertySize(), 0.0);
+        ElementData a = particle(d1);
+        const double un = -0.02, utm = 1e-3;
+        a.velocity = vadd(vscale(n, un), vscale(t, utm));
+        const PlaneContactResult res = pc.calculateForce(a, w, dt, pr.data());
+        const double cn = 2 * zeta * std::sqrt(m * kn(d1)), cs = 2 * zeta * std::sqrt(m * ks(d1));
+        CHECK(!res.sliding);
+        CHECK_CLOSE(res.normal_force, hertz(d1) - cn * un, 1e-8, 0);
+        const Vec3 Ft = vadd(vscale(t, -ks(d1) * utm * dt), vscale(t, -cs * utm));
+        const Vec3 M = vcross(vscale(n, -(r - d1)), Ft);
+        for (int c = 0; c < 3; ++c) {
+            CHECK_CLOSE(pr[c], -ks(d1) * utm * dt * t[c], 1e-8, 1e-12 * ks(d1) * utm * dt);
+            CHECK_CLOSE(res.particle.dissipative_force[c], -cn * un * n[c] - cs * utm * t[c], 1e-8, 1e-9 * hertz(d1));
+            CHECK_CLOSE(res.particle.torque[c] + res.particle.dissipative_torque[c], M[c], 1e-8, 1e-12 * vnorm(M));
+        }
+        // Incremental: a second step at a larger overlap adds k_s(d2) u_t dt to the stored force
+        // (a secant spring would give k_s(d2) x the whole displacement).
+        ElementData b = particle(d2);
+        b.velocity = vscale(t, utm);
+        pc.calculateForce(b, w, dt, pr.data());
+        for (int c = 0; c < 3; ++c)
+            CHECK_CLOSE(pr[c], -(ks(d1) + ks(d2)) * utm * dt * t[c], 1e-8, 1e-12 * ks(d2) * utm * dt);
+    }
+    // The spin moves the contact point with the lever r; a spin about n turns the stored force by
+    // half a step's angle, to first order (F_s - F_s x (dt/2 w n)).
+    {
+        std::vector<double> pr(PlaneContact::propertySize(), 0.0);
+        ElementData a = particle(d1);
+        const Vec3 s = vcross(n, t);
+        const double wt = 0.7;
+        a.angular_velocity = vscale(s, wt);  // w x n = wt s x n = wt t: slip -r wt t
+        pc.calculateForce(a, w, dt, pr.data());
+        for (int c = 0; c < 3; ++c) CHECK_CLOSE(pr[c], ks(d1) * r * wt * dt * t[c], 1e-8, 1e-12 * ks(d1) * r * wt * dt);
+        const Vec3 F0 = {pr[0], pr[1], pr[2]};
+        ElementData b = particle(d1);
+        const double wn = 50.0;
+        b.angular_velocity = vscale(n, wn);
+        pc.calculateForce(b, w, dt, pr.data());
+        const Vec3 F1 = vsub(F0, vcross(F0, vscale(n, 0.5 * dt * wn)));
+        for (int c = 0; c < 3; ++c) CHECK_CLOSE(pr[c], F1[c], 1e-12, 1e-15 * vnorm(F0));
+    }
+    // A moving plane: only the relative velocity counts.
+    {
+        std::vector<double> pr1(PlaneContact::propertySize(), 0.0), pr2(PlaneContact::propertySize(), 0.0);
+        ElementData a = particle(d1);
+        a.velocity = {0.1, -0.2, 0.05};
+        Plane w2 = w;
+        w2.velocity = {0.3, 0.1, -0.4};
+        const PlaneContactResult r1 = pc.calculateForce(a, w2, dt, pr1.data());
+        ElementData b = a;
+        b.velocity = vsub(a.velocity, w2.velocity);
+        const PlaneContactResult r2 = pc.calculateForce(b, w, dt, pr2.data());
+        for (int c = 0; c < 3; ++c) CHECK_CLOSE(r1.plane_force[c], r2.plane_force[c], 1e-12, 1e-18);
+    }
+    // Fast slip: the elastic force holds mu Fn, no tangential dashpot; separation drops it.
+    {
+        std::vector<double> pr(PlaneContact::propertySize(), 0.0);
+        ElementData a = particle(d1);
+        a.velocity = vscale(t, 50.0);
+        const PlaneContactResult res = pc.calculateForce(a, w, dt, pr.data());
+        CHECK(res.sliding);
+        const Vec3 Fs = {pr[0], pr[1], pr[2]};
+        CHECK_CLOSE(vnorm(Fs), mu * res.normal_force, 1e-12, 0);
+        CHECK_CLOSE(vdot(Fs, t), -mu * res.normal_force, 1e-12, 0);
+        const Vec3 tang = vsub(vadd(res.particle.force, res.particle.dissipative_force), vscale(n, res.normal_force));
+        for (int c = 0; c < 3; ++c) CHECK_CLOSE(tang[c], Fs[c], 1e-9, 1e-12 * res.normal_force);
+        const PlaneContactResult gone = pc.calculateForce(particle(-1e-7), w, dt, pr.data());
+        CHECK(!gone.in_contact && pr[0] == 0 && pr[1] == 0 && pr[2] == 0 && gone.plane_force[2] == 0);
+    }
+    // Fast separation: the dashpot would pull, the normal force is clipped at zero (no pull).
+    {
+        std::vector<double> pr(PlaneContact::propertySize(), 0.0);
+        ElementData a = particle(d1);
+        a.velocity = vscale(n, 100.0);
+        const PlaneContactResult res = pc.calculateForce(a, w, dt, pr.data());
+        CHECK(res.in_contact && res.normal_force == 0);
+        for (int c = 0; c < 3; ++c) CHECK_CLOSE(res.plane_force[c], 0.0, 0, 1e-12 * hertz(d1));
+    }
+    // Parameter keys.
+    auto bad = [&](const std::function<void(PlaneMaterial&)>& edit, const std::string& key) {
+        PlaneMaterial pm{Ep, np, Ew, nw, mu, e};
+        edit(pm);
+        PlaneContact q;
+        bool ok = false;
+        try {
+            q.setup(pm);
+        } catch (const ParameterError& err) {
+            ok = err.key() == key && std::string(err.what()).rfind(key + " = ", 0) == 0;
+        }
+        CHECK(ok && !q.isSetUp());
+    };
+    bad([](PlaneMaterial& q) { q.particle_young = 0; }, "plane.particle_young");
+    bad([](PlaneMaterial& q) { q.particle_poisson = 0.5; }, "plane.particle_poisson");
+    bad([](PlaneMaterial& q) { q.plane_young = INFINITY; }, "plane.plane_young");
+    bad([](PlaneMaterial& q) { q.plane_poisson = -0.1; }, "plane.plane_poisson");
+    bad([](PlaneMaterial& q) { q.friction = -1; }, "plane.friction");
+    bad([](PlaneMaterial& q) { q.restitution = 0; }, "plane.restitution");
+    bad([](PlaneMaterial& q) { q.restitution = 1.5; }, "plane.restitution");
+    CHECK_THROWS(std::logic_error, pc.setup({Ep, np, Ew, nw, mu, e}));
+    CHECK(PlaneContact::offset("shear_force") == PlaneContact::kShearForce);
+    CHECK_THROWS(std::out_of_range, PlaneContact::offset("nope"));
+    CHECK(restitutionBeta(1.0) == 0.0 && restitutionBeta(0.5) < 0);
+    pc.stopping();
+}
+
 static void testPropertiesAndLifeCycle() {
     const auto& decl = TimoshenkoBeamBond::contactProperties();
     int total = 0;
@@ -1237,6 +1383,7 @@ int main() {
         {"energy U(F) = 1/2 u^T K u", testEnergy},
         {"host pair order does not matter", testPairOrder},
         {"Hertz-Mindlin no-slip contact", testHertzMindlin},
+        {"particle-platen contact (Hertz on a plane, incremental tangential force)", testPlaneContact},
         {"property table and life cycle", testPropertiesAndLifeCycle},
     };
     int passed = 0, failed = 0;

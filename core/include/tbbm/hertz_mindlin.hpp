@@ -19,6 +19,11 @@ struct ContactMaterial {
     double restitution = 1;       // -, e in (0, 1]
 };
 
+// EDEM's damping term of a restitution coefficient e in (0, 1]: beta = ln e / sqrt(ln^2 e + pi^2)
+// (<= 0; 0 for e = 1). The normal dashpot is -2 sqrt(5/6) beta sqrt(S_n m*), i.e. a damping ratio of
+// sqrt(5/6) |beta| of the critical 2 sqrt(S_n m*). Shared by HertzMindlinContact and PlaneContact.
+double restitutionBeta(double restitution) noexcept;
+
 struct HertzMindlinResult {
     ElementForces element1;  // on the first element as passed by the host
     ElementForces element2;  // on the second element as passed by the host

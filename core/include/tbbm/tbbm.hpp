@@ -3,6 +3,7 @@
 
 #include "tbbm/common.hpp"
 #include "tbbm/hertz_mindlin.hpp"
+#include "tbbm/plane_contact.hpp"
 #include "tbbm/strengths.hpp"
 #include "tbbm/time_step.hpp"
 #include "tbbm/timoshenko_bond.hpp"
