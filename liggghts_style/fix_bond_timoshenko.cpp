@@ -465,6 +465,13 @@ void FixBondTimoshenko::create_bonds() {
   }
 }
 
+int FixBondTimoshenko::bond_slot(int i, int partner) const {
+  const int n = static_cast<int>(tab_[i][0]);
+  for (int s = 0; s < n; s++)
+    if (static_cast<int>(record(i, s)[0]) == partner) return s;
+  return -1;
+}
+
 void FixBondTimoshenko::add_record(int i, int partner_tag, const double *props) {
   int n = static_cast<int>(tab_[i][0]);
   double *rec = &tab_[i][1 + n * REC];

@@ -58,6 +58,14 @@ class FixBondTimoshenko : public Fix {
   bool created() const { return created_ != 0; }
   void write_bond_file(const char *path);
 
+  // for fix tbbm/contacts: the slot of local atom i's bond with the atom of tag `partner`, -1 if
+  // none; whether it is intact now; its overlap at bonding (m, where a later contact starts)
+  int bond_slot(int i, int partner) const;
+  bool bond_intact(int i, int slot) const {
+    return record(i, slot)[1 + tbbm::TimoshenkoBeamBond::kFailure] == 0.0;  // written at once on failure
+  }
+  double bond_overlap0(int i, int slot) const { return record(i, slot)[1 + tbbm::TimoshenkoBeamBond::kOverlap0]; }
+
   // per-bond record in an atom's table: partner tag, core properties, failure time, failure position
   static const int REC = 1 + tbbm::TimoshenkoBeamBond::kPropertySize + 1 + 3;
 

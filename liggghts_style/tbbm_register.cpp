@@ -19,7 +19,9 @@
 
 #include "comm.h"
 #include "fix_bond_timoshenko.h"
+#include "fix_tbbm_contacts.h"
 #include "fix_tbbm_leapfrog.h"
+#include "fix_tbbm_plane.h"
 #include "lammps.h"
 #include "modify.h"
 #include "universe.h"
@@ -54,11 +56,13 @@ extern "C" void tbbm_liggghts_register(LAMMPS *lmp) {
   if (!styles) return;
   (*styles)["bond/timoshenko"] = &make_fix<LAMMPS_NS::FixBondTimoshenko>;
   (*styles)["tbbm/leapfrog"] = &make_fix<LAMMPS_NS::FixTbbmLeapfrog>;
+  (*styles)["tbbm/contacts"] = &make_fix<LAMMPS_NS::FixTbbmContacts>;
+  (*styles)["tbbm/plane"] = &make_fix<LAMMPS_NS::FixTbbmPlane>;
   static bool told = false;
   if (!told && getenv("TBBM_LIGGGHTS_QUIET") == NULL) {
     int rank = 0;
     MPI_Comm_rank(lmp->world, &rank);
-    if (rank == 0 && lmp->screen) fprintf(lmp->screen, "TBBM: fix styles bond/timoshenko and tbbm/leapfrog registered\n");
+    if (rank == 0 && lmp->screen) fprintf(lmp->screen, "TBBM: fix styles bond/timoshenko, tbbm/leapfrog, tbbm/contacts and tbbm/plane registered\n");
     told = true;
   }
 }

@@ -232,6 +232,121 @@ def test_bad_keyword_stops_with_an_error_naming_it(tmp_path, args, message):
     assert message in str(err.value)
 
 
+def _contact_deck(tmp_path, fix_line):
+    deck = tmp_path / "in.bad"
+    deck.write_text("\n".join([
+        "atom_style sphere", "atom_modify map array sort 0 0.0", "communicate single vel yes", "newton off",
+        "boundary m m m", "region box block -1 3 -1 1 -1 1", "create_box 1 box",
+        "create_atoms 1 single 0 0 0", "create_atoms 1 single 1 0 0", "set atom * diameter 1.0 density 1000",
+        "pair_style none", "fix lf all tbbm/leapfrog", fix_line, "run 1"]) + "\n")
+    return deck
+
+
+_PLANE = "point 0 0 0 normal 0 0 1 young 1e9 poisson 0.3 particle_young 1e9 particle_poisson 0.3 friction 1"
+
+
+@pytest.mark.parametrize("fix_line, message", [
+    ("fix c all tbbm/contacts young 1e9 poisson 0.3 friction 0.5 bogus 3",
+     "Illegal fix tbbm/contacts command: unknown keyword bogus"),
+    ("fix c all tbbm/contacts young 1e9 poisson 0.3 friction abc", "Illegal fix tbbm/contacts command: friction abc is not a finite number"),
+    ("fix c all tbbm/contacts poisson 0.3 friction 0.5", "Illegal fix tbbm/contacts command: young is required"),
+    ("fix c all tbbm/contacts young 1e9 poisson 0.7 friction 0.5",
+     "Illegal fix tbbm/contacts command: poisson 0.7 (contact.poisson = 0.7: must be in [0, 0.5))"),
+    ("fix c all tbbm/contacts young 1e9 poisson 0.3 friction 0.5 max_contacts 0",
+     "Illegal fix tbbm/contacts command: max_contacts 0 must be a whole number in [1, 64]"),
+    ("fix c all tbbm/contacts young 1e9 poisson 0.3 friction 0.5 bonds lf",
+     "Illegal fix tbbm/contacts command: bonds lf is a fix tbbm/leapfrog, not bond/timoshenko"),
+    (f"fix p all tbbm/plane {_PLANE} bogus 1", "Illegal fix tbbm/plane command: unknown keyword bogus"),
+    ("fix p all tbbm/plane point 0 0 0 normal 0 0", "Illegal fix tbbm/plane command: normal needs 3 values"),
+    (f"fix p all tbbm/plane {_PLANE.replace('point 0 0 0 ', '')}", "Illegal fix tbbm/plane command: point is required"),
+    (f"fix p all tbbm/plane {_PLANE.replace('normal 0 0 1', 'normal 0 0 0')}", "Illegal fix tbbm/plane command: normal 0 0 0 has no direction"),
+    (f"fix p all tbbm/plane {_PLANE} restitution 0",
+     "Illegal fix tbbm/plane command: restitution 0 (plane.restitution = 0: must be in (0, 1])"),
+    (f"fix p all tbbm/plane {_PLANE.replace('poisson 0.3 particle', 'poisson 0.5 particle')}",
+     "Illegal fix tbbm/plane command: poisson 0.5 (plane.plane_poisson = 0.5: must be in [0, 0.5))"),
+])
+def test_contact_styles_stop_with_an_error_naming_the_keyword(tmp_path, fix_line, message):
+    """fix tbbm/contacts and fix tbbm/plane: a bad keyword or value stops LIGGGHTS naming it; values the
+    core refuses carry the core's ParameterError text."""
+    with pytest.raises(RuntimeError) as err:
+        liggghts_engine.run_deck(_contact_deck(tmp_path, fix_line))
+    assert message in str(err.value)
+
+
+def _press_deck(work, restart_at=None, steps=6000, processors=None):
+    """Five spheres between two platens (fix tbbm/plane, the top one also sliding along x), contacts by fix
+    tbbm/contacts, two bonds (one between overlapping particles) that break in compression half-way: contacts
+    of never-bonded pairs, of broken bonds and skipped intact overlapping bonds, sliding, spin (rolling
+    friction), all within 6000 steps. restart_at: write_restart, `clear`, read_restart there."""
+    work.mkdir(parents=True, exist_ok=True)
+    atoms = [(1, 1.0e-3, 0.0, 0.0, 1.0e-3), (2, 1.0e-3, 0.25e-3, 0.1e-3, 2.98e-3), (3, 0.9e-3, -0.2e-3, 0.3e-3, 4.9e-3),
+             (4, 1.0e-3, 0.1e-3, -0.2e-3, 6.70e-3), (5, 0.8e-3, 1.82e-3, 0.0, 0.85e-3)]
+    vel = {1: (0, 0, 0, 5, -3, 2), 2: (0.001, 0, 0, 0, 8, 0), 3: (0, -0.002, 0, -4, 0, 6), 4: (0, 0, -0.001, 1, 1, 1),
+           5: (0, 0, 0, 0, 0, -7)}
+    lines = ["press", "", "5 atoms", "1 atom types", "-0.005 0.005 xlo xhi", "-0.005 0.005 ylo yhi",
+             "-0.002 0.010 zlo zhi", "", "Atoms", ""]
+    lines += [f"{t} 1 {2 * r!r} 2500 {x!r} {y!r} {z!r}" for t, r, x, y, z in atoms]
+    lines += ["", "Velocities", ""] + [f"{t} " + " ".join(repr(float(c)) for c in vel[t]) for t, *_ in atoms]
+    (work / "data.press").write_text("\n".join(lines) + "\n")
+    (work / "pairs.txt").write_text("2 3\n3 4\n")
+    material = "particle_young 1e8 particle_poisson 0.25 friction 0.8 restitution 1e-4 young 2e8 poisson 0.3"
+    fixes = ["pair_style none", "timestep 1e-6",
+             "fix c all tbbm/contacts young 1e8 poisson 0.25 friction 0.5 rolling_friction 0.3 restitution 0.5 bonds b",
+             f"fix bot all tbbm/plane point 0 0 0 normal 0 0 1 velocity 0 0 0.02 {material}",
+             f"fix top all tbbm/plane point 0 0 7.75e-3 normal 0 0 -1 velocity 0.005 0 -0.02 {material}",
+             "fix b all bond/timoshenko young 1e8 poisson 0.25 pairs pairs.txt compressive_strength 2e4 id_offset -1 "
+             "local_every 0",
+             "fix lf all tbbm/leapfrog damping 0 bonds b every 1000",
+             "thermo_style custom step f_c[1] f_c[2] f_c[3] f_c[4] f_b[3] f_bot[3] f_top[3]", "thermo 500"]
+    head = ["units si", "atom_style sphere", "atom_modify map array sort 0 0.0"]
+    comm = ["communicate single cutoff 0.006 vel yes", "newton off", ]
+    neigh = ["neighbor 1e-4 bin", "neigh_modify delay 0"]
+    d = head + comm + ["boundary f f f"] + ([f"processors {processors}"] if processors else []) + ["read_data data.press"]
+    d += neigh + fixes
+    if restart_at is None:
+        d += [f"run {steps}"]
+    else:
+        d += [f"run {restart_at}", "write_restart press.restart", "clear"] + head + ["read_restart press.restart"]
+        d += comm + neigh + fixes + [f"run {steps - restart_at}"]
+    d += ["fix_modify lf write state.txt", "fix_modify b write bonds.txt"]
+    (work / "in.press").write_text("\n".join(d) + "\n")
+    return work / "in.press"
+
+
+def _thermo(work):
+    text = (work / "log.liggghts").read_text(errors="replace").splitlines()
+    k = next(i for i, line in enumerate(text) if line.split()[:1] == ["Step"])
+    rows = []
+    for line in text[k + 1:]:
+        w = line.split()
+        if not w or not w[0].isdigit():
+            break
+        rows.append([float(x) for x in w])
+    return np.array(rows)
+
+
+def test_contacts_and_platens_restart_and_mpi_equal_the_straight_run(tmp_path):
+    """fix tbbm/contacts and fix tbbm/plane (with the bonds and the integrator): a run with write_restart /
+    `clear` / read_restart at step 2500 (a broken bond's contact, sliding, in progress), serially and with
+    the continuation and the first part on 2 ranks (1 x 1 x 2: the column crosses the processor boundary),
+    ends in the uninterrupted serial run's state bit for bit. The run does what it is meant to exercise."""
+    straight = _press_deck(tmp_path / "straight")
+    liggghts_engine.run_deck(straight)
+    th = _thermo(straight.parent)  # step contacts broken_bond_contacts skipped_intact sliding broken f_bot f_top
+    assert th[0, 3] == 1            # the overlapping intact bond: no contact force
+    assert th[:, 1].max() >= 3 and th[:, 2].max() >= 2 and th[:, 4].max() >= 1 and th[-1, 5] == 2
+    assert th[-1, 6] < 0 < th[-1, 7]  # the platens are pushed apart
+    ref_state = (straight.parent / "state.txt").read_text().splitlines()[1:]
+    ref_bonds = (straight.parent / "bonds.txt").read_text().splitlines()[1:]
+    for name, np_, procs in (("restart", 1, None), ("restart_mpi", 2, "1 1 2")):
+        deck = _press_deck(tmp_path / name, restart_at=2500, processors=procs)
+        proc = liggghts_engine.run_deck(deck, np_=np_)
+        if np_ == 2:
+            assert "1 by 1 by 2 MPI processor grid" in proc.stdout and "1 across processors" in proc.stdout
+        assert (deck.parent / "state.txt").read_text().splitlines()[1:] == ref_state, name
+        assert (deck.parent / "bonds.txt").read_text().splitlines()[1:] == ref_bonds, name
+
+
 def test_stock_liggghts_with_preload_library(tmp_path):
     """The LD_PRELOAD variant: Debian's unmodified /usr/bin/liggghts knows the style."""
     if not liggghts_engine.PRELOAD.exists():

@@ -1,0 +1,96 @@
+/* fix tbbm/contacts: particle-particle contacts for LIGGGHTS 3.8 with the core's Hertz-Mindlin
+   no-slip law and rolling resistance (tbbm::HertzMindlinContact), the contacts the YADE plugin
+   and the reference engine compute: pairs with an intact bond of a fix bond/timoshenko get no
+   contact, a broken bond's contact is measured from the bond's overlap at bonding, and it starts
+   in the step after the failure. This class only translates: candidate pairs, the per-atom
+   contact history, atom state in, the core's loads out. Use it with `pair_style none`.
+   See doc/fix_tbbm_contacts.md. Registered at run time by the launcher or the LD_PRELOAD library. */
+
+#ifndef TBBM_FIX_TBBM_CONTACTS_H
+#define TBBM_FIX_TBBM_CONTACTS_H
+
+#include <string>
+#include <vector>
+
+#include "fix.h"
+#include "tbbm/hertz_mindlin.hpp"
+
+namespace LAMMPS_NS {
+
+class FixBondTimoshenko;
+
+class FixTbbmContacts : public Fix {
+ public:
+  FixTbbmContacts(class LAMMPS *, int, char **);
+  ~FixTbbmContacts();
+  int setmask();
+  void init();
+  void setup_pre_force(int);
+  void pre_force(int);
+  void setup_pre_exchange();
+  void pre_exchange();
+  void setup_pre_neighbor();
+  void pre_neighbor();
+  void post_run();
+  double compute_vector(int);
+  double extend_cut_ghost();
+
+  void grow_arrays(int);
+  void copy_arrays(int, int, int);
+  void set_arrays(int);
+  int pack_exchange(int, double *);
+  int unpack_exchange(int, double *);
+  int pack_restart(int, double *);
+  void unpack_restart(int, int);
+  int size_restart(int);
+  int maxsize_restart();
+  void write_restart(FILE *);
+  void restart(char *);
+  double memory_usage();
+
+  static const int NP = tbbm::HertzMindlinContact::kPropertySize;  // the core's per-contact properties
+  static const int REC = 1 + NP;                                    // record: partner tag, properties
+
+ private:
+  tbbm::HertzMindlinContact law_;
+  tbbm::ContactMaterial material_;
+  std::string bonds_id_;
+  FixBondTimoshenko *bonds_;
+  int maxc_;           // contact records per atom
+  int width_;          // 1 + maxc_ * REC
+  double **tab_;       // per atom: [0] count, then records sorted by partner tag
+  int local_every_;    // local array every N steps (0: none)
+  double rmax_;        // largest radius (all ranks), for the ghost cutoff
+
+  // candidate pairs (i local; j local with j > i, or ghost), rebuilt when atom indices change
+  struct Candidate { int i, j, bond_slot; };
+  std::vector<Candidate> cand_;
+  int valid_;
+  // one evaluation's results, per candidate
+  struct Result {
+    int in_contact, kind, sliding;
+    double props[NP];
+    double load_i[6], load_j[6];  // force(3) torque(3) on i and j
+    double overlap, normal_force;
+  };
+  std::vector<Result> res_;
+  struct Share { int partner, k, side; };  // a contact's load on one local atom
+  std::vector<int> share_start_;
+  std::vector<Share> share_;
+  double counts_[4];   // this rank, last evaluation: contacts, of broken bonds, skipped intact overlapping, sliding
+  double totals_[4];
+  long long eval_step_, total_step_;
+  int nrows_, maxrows_;
+
+  void parse(int, char **);
+  void build_candidates();
+  void evaluate(bool stepping);
+  double *find(int a, int partner) const;        // record of partner in atom a's table, or NULL
+  void store(int a, int partner, const double *props);
+  void erase(int a, int partner);
+  [[noreturn]] void illegal(const std::string &what);
+};
+
+}  // namespace LAMMPS_NS
+
+#endif

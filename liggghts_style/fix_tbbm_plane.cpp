@@ -1,0 +1,274 @@
+/* fix tbbm/plane: see fix_tbbm_plane.h and doc/fix_tbbm_plane.md.
+
+   Each rank computes the contacts of its own atoms with the plane (no ghosts involved); the
+   per-atom contact state travels with the atoms (exchange, restart). Timing as in YADE, whose
+   NewtonIntegrator moves a wall after the forces of the step: step n evaluates the plane where it
+   is after n - 1 steps, then moves it by velocity x dt. */
+
+#include "fix_tbbm_plane.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <stdexcept>
+
+#include "atom.h"
+#include "comm.h"
+#include "error.h"
+#include "memory.h"
+#include "update.h"
+
+using namespace LAMMPS_NS;
+using namespace FixConst;
+
+namespace {
+
+const int NVEC = 7;  // force on the plane (3), contacts, point (3)
+
+bool to_number(const char *s, double &out) {
+  char *end = NULL;
+  errno = 0;
+  out = strtod(s, &end);
+  return !(end == s || *end != '\0' || errno == ERANGE || !std::isfinite(out));
+}
+
+// keyword of this fix for a key of the core's ParameterError ("plane.plane_young" -> young)
+std::string keyword_of(const std::string &key) {
+  std::string k = key.compare(0, 6, "plane.") == 0 ? key.substr(6) : key;
+  if (k == "plane_young") return "young";
+  if (k == "plane_poisson") return "poisson";
+  return k;
+}
+
+}  // namespace
+
+FixTbbmPlane::FixTbbmPlane(LAMMPS *lmp, int narg, char **arg)
+    : Fix(lmp, narg, arg), state_(NULL), eval_step_(-1), total_step_(-2) {
+  for (int c = 0; c < 3; c++) point_[c] = normal_[c] = velocity_[c] = eval_point_[c] = 0.0;
+  for (int c = 0; c < 4; c++) local_[c] = total_[c] = 0.0;
+  material_.particle_young = material_.particle_poisson = NAN;
+  material_.plane_young = material_.plane_poisson = material_.friction = NAN;
+  material_.restitution = 1.0;
+  parse(narg, arg);
+  try {
+    law_.setup(material_);
+  } catch (const tbbm::ParameterError &e) {
+    illegal(keyword_of(e.key()) + " " + e.value() + " (" + e.what() + ")");
+  }
+  for (int c = 0; c < 3; c++) eval_point_[c] = point_[c];
+
+  restart_global = 1;
+  restart_peratom = 1;
+  vector_flag = 1;
+  size_vector = NVEC;
+  global_freq = 1;
+  extvector = -1;
+  extlist = new int[NVEC]{1, 1, 1, 1, 0, 0, 0};
+  comm->maxexchange_fix += NS;
+  grow_arrays(atom->nmax);
+  atom->add_callback(0);
+  atom->add_callback(1);
+  for (int i = 0; i < atom->nlocal; i++) set_arrays(i);
+}
+
+FixTbbmPlane::~FixTbbmPlane() {
+  atom->delete_callback(id, 0);
+  atom->delete_callback(id, 1);
+  memory->destroy(state_);
+  delete[] extlist;
+  law_.stopping();
+}
+
+int FixTbbmPlane::setmask() { return POST_FORCE; }
+
+void FixTbbmPlane::illegal(const std::string &what) {
+  std::string msg = "Illegal fix tbbm/plane command: " + what;
+  error->all(FLERR, msg.c_str());
+  throw std::runtime_error(msg);  // not reached: error->all exits
+}
+
+void FixTbbmPlane::parse(int narg, char **arg) {
+  bool have_point = false, have_normal = false;
+  int iarg = 3;
+  while (iarg < narg) {
+    const std::string k(arg[iarg]);
+    auto need = [&](int n) {
+      if (iarg + n >= narg) illegal(k + " needs " + std::to_string(n) + " value" + (n > 1 ? "s" : ""));
+    };
+    auto num = [&](int at) {
+      double v;
+      if (!to_number(arg[at], v)) illegal(k + " " + arg[at] + " is not a finite number");
+      return v;
+    };
+    if (k == "point" || k == "normal" || k == "velocity") {
+      need(3);
+      double *dst = k == "point" ? point_ : (k == "normal" ? normal_ : velocity_);
+      for (int c = 0; c < 3; c++) dst[c] = num(iarg + 1 + c);
+      if (k == "point") have_point = true;
+      if (k == "normal") have_normal = true;
+      iarg += 4;
+    } else if (k == "young" || k == "poisson" || k == "particle_young" || k == "particle_poisson" ||
+               k == "friction" || k == "restitution") {
+      need(1);
+      const double v = num(iarg + 1);
+      if (k == "young") material_.plane_young = v;
+      else if (k == "poisson") material_.plane_poisson = v;
+      else if (k == "particle_young") material_.particle_young = v;
+      else if (k == "particle_poisson") material_.particle_poisson = v;
+      else if (k == "friction") material_.friction = v;
+      else material_.restitution = v;
+      iarg += 2;
+    } else {
+      illegal("unknown keyword " + k);
+    }
+  }
+  if (!have_point) illegal("point is required");
+  if (!have_normal) illegal("normal is required");
+  const char *required[] = {"young", "poisson", "particle_young", "particle_poisson", "friction"};
+  const double values[] = {material_.plane_young, material_.plane_poisson, material_.particle_young,
+                           material_.particle_poisson, material_.friction};
+  for (int k = 0; k < 5; k++)
+    if (std::isnan(values[k])) illegal(std::string(required[k]) + " is required");
+  const double len = std::sqrt(normal_[0] * normal_[0] + normal_[1] * normal_[1] + normal_[2] * normal_[2]);
+  if (!(len > 0)) illegal("normal 0 0 0 has no direction");
+  for (int c = 0; c < 3; c++) normal_[c] /= len;
+}
+
+void FixTbbmPlane::init() {
+  if (!atom->radius_flag || !atom->rmass_flag || !atom->omega_flag || !atom->torque_flag)
+    error->all(FLERR, "Fix tbbm/plane requires atom_style sphere (radius, rmass, omega, torque)");
+  if (!law_.isSetUp()) error->all(FLERR, "Fix tbbm/plane: contact law not set up");
+  law_.stopping();
+  law_.starting();
+}
+
+void FixTbbmPlane::post_run() { law_.stopping(); }
+
+/* ----------------------------------------------------------------------
+   contacts of the local atoms with the plane at point_; stepping: update their state and move the
+   plane by one step afterwards; else (setup) the loads of the stored state, nothing changed
+------------------------------------------------------------------------- */
+
+void FixTbbmPlane::evaluate(bool stepping) {
+  const double dt = stepping ? update->dt : 0.0;
+  double **x = atom->x, **v = atom->v, **omega = atom->omega, **f = atom->f, **torque = atom->torque;
+  const double *radius = atom->radius, *rmass = atom->rmass;
+  const int *mask = atom->mask;
+  const int nlocal = atom->nlocal;
+  tbbm::Plane plane;
+  for (int c = 0; c < 3; c++) {
+    plane.point[c] = point_[c];
+    plane.normal[c] = normal_[c];
+    plane.velocity[c] = velocity_[c];
+  }
+  double sum[4] = {0.0, 0.0, 0.0, 0.0};
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    // cheap rejection before building the element: apart, and no stored state to drop
+    const double h = (x[i][0] - point_[0]) * normal_[0] + (x[i][1] - point_[1]) * normal_[1] +
+                     (x[i][2] - point_[2]) * normal_[2];
+    double *s = state_[i];
+    if (!(radius[i] - h > 0) && s[0] == 0.0 && s[1] == 0.0 && s[2] == 0.0) continue;
+    tbbm::ElementData e;
+    e.id = atom->tag[i];
+    e.radius = radius[i];
+    e.mass = rmass[i];
+    for (int c = 0; c < 3; c++) {
+      e.position[c] = x[i][c];
+      e.velocity[c] = v[i][c];
+      e.angular_velocity[c] = omega[i][c];
+    }
+    double scratch[NS];
+    double *props = s;
+    if (!stepping) {
+      memcpy(scratch, s, sizeof scratch);
+      props = scratch;
+    }
+    const tbbm::PlaneContactResult r = law_.calculateForce(e, plane, dt, props);
+    if (!r.in_contact) continue;
+    const tbbm::ElementForces &p = r.particle;
+    for (int c = 0; c < 3; c++) {
+      f[i][c] += p.force[c] + p.dissipative_force[c];
+      torque[i][c] += p.torque[c] + p.dissipative_torque[c];
+      sum[c] += r.plane_force[c];
+    }
+    sum[3] += 1.0;
+  }
+  for (int c = 0; c < 4; c++) local_[c] = sum[c];
+  for (int c = 0; c < 3; c++) eval_point_[c] = point_[c];
+  eval_step_ = update->ntimestep;
+  if (stepping)
+    for (int c = 0; c < 3; c++) point_[c] += velocity_[c] * update->dt;
+}
+
+void FixTbbmPlane::setup(int) { evaluate(false); }
+
+void FixTbbmPlane::post_force(int) { evaluate(true); }
+
+double FixTbbmPlane::compute_vector(int n) {
+  // collective: every rank evaluates the same variables at the same step
+  if (total_step_ != eval_step_) {
+    MPI_Allreduce(local_, total_, 4, MPI_DOUBLE, MPI_SUM, world);
+    total_step_ = eval_step_;
+  }
+  if (n >= 0 && n < 4) return total_[n];
+  if (n >= 4 && n < NVEC) return eval_point_[n - 4];
+  return 0.0;
+}
+
+/* ----------------------------------------------------------------------
+   per-atom state: grow, copy, exchange, restart
+------------------------------------------------------------------------- */
+
+void FixTbbmPlane::grow_arrays(int nmax) { memory->grow(state_, nmax, NS, "tbbm/plane:state"); }
+
+void FixTbbmPlane::copy_arrays(int i, int j, int) { memcpy(state_[j], state_[i], sizeof(double) * NS); }
+
+void FixTbbmPlane::set_arrays(int i) {
+  for (int c = 0; c < NS; c++) state_[i][c] = 0.0;
+}
+
+int FixTbbmPlane::pack_exchange(int i, double *buf) {
+  memcpy(buf, state_[i], sizeof(double) * NS);
+  return NS;
+}
+
+int FixTbbmPlane::unpack_exchange(int nlocal, double *buf) {
+  memcpy(state_[nlocal], buf, sizeof(double) * NS);
+  return NS;
+}
+
+int FixTbbmPlane::pack_restart(int i, double *buf) {
+  buf[0] = NS + 1;
+  memcpy(buf + 1, state_[i], sizeof(double) * NS);
+  return NS + 1;
+}
+
+void FixTbbmPlane::unpack_restart(int nlocal, int nth) {
+  double **extra = atom->extra;
+  int m = 0;
+  for (int k = 0; k < nth; k++) m += static_cast<int>(extra[nlocal][m]);
+  m++;
+  memcpy(state_[nlocal], &extra[nlocal][m], sizeof(double) * NS);
+}
+
+int FixTbbmPlane::size_restart(int) { return NS + 1; }
+
+int FixTbbmPlane::maxsize_restart() { return NS + 1; }
+
+void FixTbbmPlane::write_restart(FILE *fp) {
+  if (comm->me == 0) {
+    double list[3] = {point_[0], point_[1], point_[2]};
+    int size = sizeof(list);
+    fwrite(&size, sizeof(int), 1, fp);
+    fwrite(list, sizeof(double), 3, fp);
+  }
+}
+
+void FixTbbmPlane::restart(char *buf) {
+  const double *list = reinterpret_cast<const double *>(buf);
+  for (int c = 0; c < 3; c++) point_[c] = eval_point_[c] = list[c];
+}
+
+double FixTbbmPlane::memory_usage() { return static_cast<double>(atom->nmax) * NS * sizeof(double); }
