@@ -1,18 +1,21 @@
 """The uniaxial compression test in LIGGGHTS (liggghts_style/examples/in.uniaxial, tbbm.liggghts_uniaxial)
 against the YADE run (scripts/uniaxial_compression.py) on the tiny specimen, case 48, xi = 0.3.
 
-Tolerances (measured, see the report / module docstring of tbbm.liggghts_uniaxial):
-* same model up to the contact laws: same packing, bonds (880, same ids and seeded strengths: 85
-  zero-strength bonds break in the first step in both), same dt (the plugin's dtCrit, xi = 0.3);
-* the ascending branch up to 0.7 eps_c agrees within 0.5 % below 0.002 strain and 2.5 % below 0.0045
-  (LIGGGHTS stiffer: the Hertz force it adds on intact bonded pairs that overlap, about 1 % of the bond
-  compression at 0.0037, and its particle-platen restitution 0.051 instead of 1e-4: LIGGGHTS refuses
-  e <= 0.05) -> Ec(0.4) within 3 %, the curve (stress > 0.1 fc') within 3 % up to 0.5 eps_c and within
-  7 % up to 0.7 eps_c (from 0.0038 strain the failure cascades give transient ~1 MPa dips, 3-5 %, at
-  slightly different strains in the two engines);
-* the peak of the tiny specimen sits on a plateau with two nearly equal maxima (docs/uniaxial.md), so
-  after localisation the runs depart: YADE itself with e_pg 0.051 instead of 1e-4 moves fc' by -6 %
-  and eps_c by -20 % (the other maximum). fc' within 10 %, eps_c within 25 %, nu_c within 10 %.
+Both engines run the same model: same packing, bonds (880, same ids and seeded strengths), same dt (the
+plugin's dtCrit, xi = 0.3), the core's bond law, the core's Hertz-Mindlin contacts with rolling resistance
+(none on intact bonded pairs: fix tbbm/contacts in LIGGGHTS, the plugin in YADE), and the same
+particle-platen law with the paper's restitution 1e-4 (the core's tbbm::PlaneContact in fix tbbm/plane,
+YADE's Mindlin law on its Walls). What is left is round-off: the engines sum forces in different orders and
+YADE's hertzian wall has R* = r (1 - 1e-8); a bond near its strength can then break a few steps earlier in
+one engine, and from there the runs drift apart as any two DEM runs do.
+
+Measured (default truncated strengths): the platen stress agrees within 0.0024 % at every recorded strain
+up to 0.4 fc' (before this model, 1.2 %: the Hertz force LIGGGHTS's pair style added on intact bonded pairs
+that overlap, its CDT rolling resistance, and its platen restitution 0.051, which alone gave -22 % at the
+first samples); within 0.024 % up to 0.5 eps_c and 0.23 % up to 0.7 eps_c (stress > 0.1 fc'); then the
+failure cascades happen at slightly different strains: fc' +1.6 %, Ec(0.4) +0.3 %, eps_c -1.6 %, nu_c +0.5 %.
+MPI: np 2 gives the np 1 curve bit for bit (fix tbbm/contacts and fix bond/timoshenko sum each atom's loads
+in an order independent of the processor split).
 """
 from __future__ import annotations
 
@@ -26,24 +29,53 @@ from tbbm import uniaxial as U
 
 pytestmark = [pytest.mark.liggghts, pytest.mark.yade, pytest.mark.slow]
 
-TOL = {"fc_mpa": 0.10, "Ec_gpa": 0.03, "eps_c": 0.25, "nu_c": 0.10}
-CURVE_TOL = 0.03       # up to 0.5 eps_c (measured 1.5 %)
-CURVE_TOL_LATE = 0.07  # up to 0.7 eps_c: bond-failure cascades give ~1 MPa dips at slightly different strains (measured 5.1 %)
+#: platen stress up to 0.4 fc': the acceptance bound of issue #12 item 6. Measured 0.0024 %: the bound is
+#: 400 x the round-off drift, and still below each of the former model differences it must exclude
+#: (1.2 % from the pair style's force on intact bonded pairs, 22 % at the first samples from e_pg = 0.051)
+STRESS_TOL_04 = 0.01
+#: bulk properties after localisation (chaotic drift, see the module docstring): fc' measured +1.6 %
+#: (-3.8 % with clipped strengths); Ec(0.4) +0.3 % (it moves with fc': the secant at 0.4 fc'); nu_c +0.5 %;
+#: eps_c -1.6 %, but the tiny specimen's peak sits on a plateau with two nearly equal maxima
+#: (docs/uniaxial.md), so a small drift may pick the other one (-20 % in YADE alone with e_pg 0.051)
+TOL = {"fc_mpa": 0.05, "Ec_gpa": 0.01, "eps_c": 0.25, "nu_c": 0.03}
+#: the ascending branch (stress > 0.1 fc'): measured 0.024 % up to 0.5 eps_c, 0.23 % up to 0.7 eps_c
+CURVE_TOL = {0.5: 0.002, 0.7: 0.01}
+#: np 2 against np 1: the same forces bit for bit; only global sums (platen force over the ranks) round
+MPI_TOL = 1e-12
 
 
-@pytest.fixture(scope="module")
-def both(tmp_path_factory):
+def _needs_both():
     if not U.plugin_built():
         pytest.skip("YADE plugin not built (make -C yade_plugin)")
     if not L.launcher_built():
         pytest.skip("LIGGGHTS launcher not built (make -C liggghts_style)")
+
+
+@pytest.fixture(scope="module")
+def both(tmp_path_factory):
+    _needs_both()
     base = tmp_path_factory.mktemp("uniaxial")
-    # clipped strengths (not the default): the zero-strength bonds give a first-step failure count to compare
-    y = U.run_uniaxial(48, size="tiny", threads=1, xi=0.3, out=base / "yade", quiet=True, plots=False, timeout=240,
-                       strength_limit="clip")
-    g = L.run_uniaxial_liggghts(48, "tiny", np=1, xi=0.3, out=base / "liggghts", quiet=True, plots=False, timeout=240,
-                                strength_limit="clip")
+    y = U.run_uniaxial(48, size="tiny", threads=1, xi=0.3, out=base / "yade", quiet=True, plots=False, timeout=240)
+    g = L.run_uniaxial_liggghts(48, "tiny", np=1, xi=0.3, out=base / "liggghts", quiet=True, plots=False, timeout=240)
     return y, g, U.load_results(base / "yade")["curves"], U.load_results(base / "liggghts")["curves"]
+
+
+@pytest.fixture(scope="module")
+def clipped(tmp_path_factory):
+    """The start of a run with clipped strengths (not the default): zero-strength bonds break in the first step."""
+    _needs_both()
+    base = tmp_path_factory.mktemp("uniaxial_clip")
+    kw = dict(xi=0.3, quiet=True, plots=False, timeout=240, strength_limit="clip", max_strain=3e-4)
+    U.run_uniaxial(48, size="tiny", threads=1, out=base / "yade", **kw)
+    L.run_uniaxial_liggghts(48, "tiny", np=1, out=base / "liggghts", **kw)
+    return U.load_results(base / "yade")["curves"], U.load_results(base / "liggghts")["curves"]
+
+
+def _upto_04(y, cy):
+    """Indices of YADE's recorded samples from the first step to the first one at or above 0.4 fc'."""
+    s = np.asarray(cy["stress"], float)
+    k = int(np.argmax(s >= 0.4 * y["fc_mpa"] * 1e6))
+    return np.arange(1, k + 1)
 
 
 def test_same_specimen_and_time_step(both):
@@ -55,10 +87,24 @@ def test_same_specimen_and_time_step(both):
     assert g["dt_crit"] == pytest.approx(y["dt_crit"], rel=1e-9)
 
 
-def test_first_step_failures_identical(both):
+def test_first_step_failures_identical(clipped):
     """Same seeded strengths: the zero-strength bonds break in the first step in both engines."""
-    _, _, cy, cg = both
+    cy, cg = clipped
     assert int(cy["broken"][1]) == int(cg["broken"][1]) > 0
+
+
+def test_platen_stress_agrees_within_1_percent_up_to_0_4_fc(both):
+    """Every recorded sample up to 0.4 fc' (the same steps in both engines: same dt and sampling)."""
+    y, _, cy, cg = both
+    idx = _upto_04(y, cy)
+    assert len(idx) > 100
+    ey, eg = np.asarray(cy["strain"], float), np.asarray(cg["strain"], float)
+    # same strains: YADE's from the gap of its incrementally moved walls, which rounds at ~1e-12
+    assert np.max(np.abs(eg[idx] - ey[idx])) <= 1e-10
+    sy, sg = np.asarray(cy["stress"], float)[idx], np.asarray(cg["stress"], float)[idx]
+    rel = np.abs(sg / sy - 1)
+    k = int(np.argmax(rel))
+    assert rel[k] <= STRESS_TOL_04, f"stress {sg[k]:.6g} Pa (LIGGGHTS) vs {sy[k]:.6g} Pa (YADE) at strain {ey[idx[k]]:.5g}"
 
 
 def test_bulk_properties_agree(both):
@@ -68,23 +114,42 @@ def test_bulk_properties_agree(both):
         assert abs(g[k] / y[k] - 1) <= tol, f"{k}: LIGGGHTS {g[k]:.5g} vs YADE {y[k]:.5g} (tol {tol:.0%})"
 
 
-@pytest.mark.parametrize("upto, tol", [(0.5, CURVE_TOL), (0.7, CURVE_TOL_LATE)])
-def test_ascending_branch_agrees(both, upto, tol):
+@pytest.mark.parametrize("upto", sorted(CURVE_TOL))
+def test_ascending_branch_agrees(both, upto):
     y, _, cy, cg = both
     e = np.linspace(0, upto * y["eps_c"], 200)[1:]
     sy = np.interp(e, cy["strain"], cy["stress"])
     sg = np.interp(e, cg["strain"], cg["stress"])
     sel = sy > 0.1 * y["fc_mpa"] * 1e6
     worst = float(np.max(np.abs(sg[sel] / sy[sel] - 1)))
-    assert worst <= tol, f"largest stress difference {worst:.3%} below {upto} eps_c"
+    assert worst <= CURVE_TOL[upto], f"largest stress difference {worst:.3%} below {upto} eps_c"
 
 
-def test_summary_keys_and_bonded_contact_measure(both):
+def test_summary_keys_and_no_contact_on_intact_bonds(both):
     y, g, _, _ = both
     for k in ("fc_mpa", "Ec_gpa", "eps_c", "nu_c", "particles", "bonds", "porosity", "broken_by_mode", "wall_seconds"):
         assert k in g
     assert set(g["broken_by_mode"]) == set(y["broken_by_mode"])
-    rows = [r for r in g["bonded_contact"] if 0 < r["strain"] <= 0.7 * g["eps_c"]]
-    assert rows
-    # the Hertz force LIGGGHTS adds on intact bonded pairs stays a small fraction of the bond compression
-    assert max(r["hertz_over_bond_compression"] for r in rows) < 0.05
+    rows = [r for r in g["bonded_contact"] if 0 < r["strain"] <= g["eps_c"]]
+    assert len(rows) >= 2
+    # fix tbbm/contacts skips intact bonded pairs: no contact, no force on them in any snapshot ...
+    assert all(r["bonded_contacts"] == 0 and r["Fn_bonded_sum"] == 0 for r in g["bonded_contact"])
+    # ... though many of them overlap (what a granular pair style pushed on), and broken bonds do touch
+    assert max(r["intact_bonded_overlapping"] for r in rows) > 50
+    assert max(r["broken_bond_contacts"] for r in rows) > 0
+
+
+def test_mpi_two_ranks_equal_serial(both, tmp_path):
+    """np 2 up to past 0.4 fc': the np 1 run's curve (bonds and contacts cross the processor boundary)."""
+    y, g, _, cg = both
+    p = L.run_uniaxial_liggghts(48, "tiny", np=2, xi=0.3, out=tmp_path / "np2", quiet=True, plots=False, timeout=240,
+                                max_strain=0.0022)
+    assert p["liggghts_np"] == 2
+    c2 = U.load_results(tmp_path / "np2")["curves"]
+    log = (tmp_path / "np2" / "liggghts" / "liggghts_stdout.txt").read_text(errors="replace")
+    assert int(log.split("bonds created")[1].split("),")[1].split()[0]) > 0  # bonds across the processors
+    n = len(c2["stress"])
+    assert np.asarray(c2["strain"])[-1] >= 0.4 * y["fc_mpa"] * 1e6 / (y["Ec_gpa"] * 1e9)
+    s1, s2 = np.asarray(cg["stress"], float)[1:n], np.asarray(c2["stress"], float)[1:n]
+    assert np.max(np.abs(s2 / s1 - 1)) <= MPI_TOL
+    assert np.array_equal(np.asarray(cg["broken"])[:n], np.asarray(c2["broken"]))

@@ -5,9 +5,14 @@ The deck is ``liggghts_style/examples/in.uniaxial`` (generic: every number comes
 
 * ``data.uniaxial``: the packing CSV (the same file the YADE run reads), trimmed to the platen planes
   exactly as ``scripts/uniaxial_compression.py`` does (``platen_seating = "trim"``), atom ID = YADE body
-  id + 1 (so ``id_offset -1`` gives the same per-bond strength draws), two atom types (2 = platens);
-* ``bot.stl``, ``top.stl``: two squares (side 3 D) at the packing's end planes;
-* ``uniaxial_params.in``: Table 2 / Table 3 values, dt = xi x the critical step, platen speed, groups.
+  id + 1 (so ``id_offset -1`` gives the same per-bond strength draws), one atom type;
+* ``uniaxial_params.in``: Table 2 / Table 3 values, dt = xi x the critical step, platen planes and speed,
+  groups.
+
+The model is the YADE run's: particle contacts by ``fix tbbm/contacts`` (the core's Hertz-Mindlin with rolling
+resistance, none on intact bonded pairs, a broken bond's from its overlap at bonding), no pair style; the
+platens by ``fix tbbm/plane`` (the core's particle-platen law, the one YADE applies to its Walls, with the
+paper's restitution e_pg = 1e-4).
 
 dt: the same critical step as the YADE plugin's ``criticalTimeStep(contacts=True)`` (min of the
 paper's per-bond estimate, the network bound and Rayleigh, *without* the reference harness's damping
@@ -17,8 +22,8 @@ factor 1/sqrt(1 + alpha), which the plugin does not apply), computed with the re
 :func:`run_uniaxial_liggghts` runs the deck (``mpirun -np N liggghts-tbbm``), converts the output into
 the YADE run's files (``curves.csv``, ``broken_bonds.csv``, ``bonds_final.csv``, ``run.json``) and
 analyses them with :func:`tbbm.uniaxial.summarise` (so with :func:`tbbm.uniaxial.analyse`): the summary
-has the YADE run's keys, plus ``engine`` = "liggghts" and ``bonded_contact`` (the Hertz force LIGGGHTS
-adds to intact bonded pairs that overlap, from the contact/bond snapshots).
+has the YADE run's keys, plus ``engine`` = "liggghts" and ``bonded_contact`` (per contact/bond snapshot:
+the contacts, and those acting on intact bonded pairs, which fix tbbm/contacts skips, so zero).
 
 Lateral strain: the same two measures as YADE (outer shell of the middle half; slab least-squares
 fit), computed in the deck from ``fix store/state`` initial positions and ``compute reduce``; the
@@ -45,9 +50,6 @@ from .specimen import seat_packing
 ROOT = Path(__file__).resolve().parents[2]
 DECK = ROOT / "liggghts_style" / "examples" / "in.uniaxial"
 MODE_ID = {"tensile": 1, "compressive": 2, "shear": 3}
-#: LIGGGHTS 3.8's Hertz models refuse a restitution <= 0.05 (global_properties.cpp sanity check, not
-#: switched off by hard_particles): the paper's particle-platen e = 1e-4 is run as 0.051
-E_MIN_LIGGGHTS = 0.051
 
 #: keys of the YADE script's DEFAULTS that the deck uses (the rest are host-side)
 DECK_DEFAULTS = {
@@ -108,20 +110,8 @@ def critical_steps(pos, rad, pairs, p) -> dict:
     return ts
 
 
-def _stl_square(path, cx, cy, z, half, normal_up):
-    c = [(cx - half, cy - half, z), (cx + half, cy - half, z), (cx + half, cy + half, z), (cx - half, cy + half, z)]
-    tris = [(0, 1, 2), (0, 2, 3)] if normal_up else [(0, 2, 1), (0, 3, 2)]
-    n = "0 0 1" if normal_up else "0 0 -1"
-    out = ["solid platen"]
-    for t in tris:
-        out += [f"  facet normal {n}", "    outer loop"] + [f"      vertex {_g(c[k][0])} {_g(c[k][1])} {_g(c[k][2])}" for k in t]
-        out += ["    endloop", "  endfacet"]
-    out.append("endsolid platen")
-    Path(path).write_text("\n".join(out) + "\n")
-
-
 def prepare_inputs(params: dict, work) -> dict:
-    """Data file, STLs and uniaxial_params.in in `work`; returns the geometry/run info (run.json base)."""
+    """Data file and uniaxial_params.in in `work`; returns the geometry/run info (run.json base)."""
     from . import packing as pk
 
     work = Path(work)
@@ -142,6 +132,9 @@ def prepare_inputs(params: dict, work) -> dict:
     H0 = zt - zb
     porosity = 1.0 - float(np.sum(4.0 / 3.0 * math.pi * rad0 ** 3)) / (area * H0)
 
+    if p["mu_r_pg"] != 0:
+        print("tbbm.liggghts_uniaxial: mu_r_pg != 0 is not supported for the platens (the YADE run's Mindlin law "
+              "without moments); using 0", file=sys.stderr)
     pairs = eta_pairs(pos0, rad0, p["eta"])
     ts = critical_steps(pos0, rad0, pairs, p)
     dt = float(p["dt"]) if p["dt"] else p["xi"] * ts["dtCrit"]
@@ -151,43 +144,41 @@ def prepare_inputs(params: dict, work) -> dict:
     e1 = ec.eps_c1(float(p["case"])) if p.get("case") not in (None, "") else 0.00232
     snap_every = max(rec, int(round(0.4 * e1 * steps_per_strain / rec)) * rec)
     r_min, r_max = float(rad0.min()), float(rad0.max())
-    # initial gaps/overlaps of the bonded pairs (the Hertz term acts on overlapping bonded pairs)
+    # initial gaps/overlaps of the bonded pairs (fix tbbm/contacts gives overlapping intact bonded pairs no contact)
     dist = np.linalg.norm(pos0[pairs[:, 1]] - pos0[pairs[:, 0]], axis=1)
     overlap = rad0[pairs[:, 0]] + rad0[pairs[:, 1]] - dist
 
     # data file: atom-ID type diameter density x y z
     lo = np.array([cx - 2 * D, cy - 2 * D, zb - 0.5 * H0])
     hi = np.array([cx + 2 * D, cy + 2 * D, zt + 0.5 * H0])
-    lines = ["LIGGGHTS data file written by tbbm.liggghts_uniaxial", "", f"{n} atoms", "2 atom types"]
+    lines = ["LIGGGHTS data file written by tbbm.liggghts_uniaxial", "", f"{n} atoms", "1 atom types"]
     for c, name in enumerate("xyz"):
         lines.append(f"{_g(lo[c])} {_g(hi[c])} {name}lo {name}hi")
     lines += ["", "Atoms", ""]
     lines += [f"{k + 1} 1 {_g(2 * rad0[k])} {_g(p['rho'])} {_g(pos0[k, 0])} {_g(pos0[k, 1])} {_g(pos0[k, 2])}"
               for k in range(n)]
     (work / "data.uniaxial").write_text("\n".join(lines) + "\n")
-    _stl_square(work / "bot.stl", cx, cy, zb, 1.5 * D, True)
-    _stl_square(work / "top.stl", cx, cy, zt, 1.5 * D, False)
 
     skin = 0.1 * r_min
     v = {
-        "data_file": "data.uniaxial", "stl_bot": "bot.stl", "stl_top": "top.stl",
+        "data_file": "data.uniaxial",
         "comm_cutoff": _g(max(2.0 * ts["longest_bond"], 4.0 * r_max) + skin), "skin": _g(skin),
         "E_p": _g(p["E_p"]), "nu_p": _g(p["nu_p"]), "E_w": _g(p["platen_young"]), "nu_w": _g(p["platen_poisson"]),
-        "e_pp": _g(p["e_pp"]), "e_pg": _g(max(p["e_pg"], E_MIN_LIGGGHTS)), "mu_pp": _g(p["mu_pp"]), "mu_pg": _g(p["mu_pg"]),
-        "mu_r_pp": _g(p["mu_r_pp"]), "mu_r_pg": _g(p["mu_r_pg"]), "dt": _g(dt), "v_half": _g(0.5 * rate * H0),
+        "e_pp": _g(p["e_pp"]), "e_pg": _g(p["e_pg"]), "mu_pp": _g(p["mu_pp"]), "mu_pg": _g(p["mu_pg"]),
+        "mu_r_pp": _g(p["mu_r_pp"]), "dt": _g(dt), "v_half": _g(0.5 * rate * H0),
         "E_b": _g(p["E_b"]), "nu_b": _g(p["nu_b"]), "f_s": _g(p["shear_form_factor"]), "lambda": _g(p["lambda"]),
         "eta": _g(p["eta"]), "S_T": _g(p["S_T"]), "S_C": _g(p["S_C_factor"] * p["S_T"]),
         "S_S": _g(p["S_S_factor"] * p["S_T"]), "cov_C": _g(p["cov_C"]), "cov_T": _g(p["cov_T"]),
         "cov_S": _g(p["cov_S"]), "seed": str(int(p["seed"])), "frame_rule": p["frame_rule"],
         "strength_limit": p["strength_limit"],
-        "damping": _g(p["damping"]), "rec": str(rec), "z_bot0": _g(zb), "H0": _g(H0), "cx": _g(cx), "cy": _g(cy),
+        "damping": _g(p["damping"]), "rec": str(rec), "z_bot0": _g(zb), "z_top0": _g(zt), "H0": _g(H0), "cx": _g(cx), "cy": _g(cy),
         "rho_shell": _g(R_out - 2.0 * r_max), "rate": _g(rate), "area": _g(area),
         "check_every": str(int(p["check_every"])), "thermo_every": str(100 * rec), "snap_every": str(snap_every),
         "min_peak_strain": _g(p["min_peak_strain"]), "stop_drop": _g(p["stop_drop"]),
         "stop_strain_factor": _g(p["stop_strain_factor"]), "max_strain": _g(p["max_strain"]),
     }
     (work / "uniaxial_params.in").write_text("# written by tbbm.liggghts_uniaxial\n" + "".join(
-        f'variable        {k} {"string" if k in ("data_file", "stl_bot", "stl_top", "frame_rule", "strength_limit") else "equal"} {val}\n'
+        f'variable        {k} {"string" if k in ("data_file", "frame_rule", "strength_limit") else "equal"} {val}\n'
         for k, val in v.items()))
 
     zrel = pos0[:, 2] - zb
@@ -202,12 +193,15 @@ def prepare_inputs(params: dict, work) -> dict:
         "packing_meta": meta, "particles": n, "bonds_expected": int(len(pairs)), "diameter": D, "height": H0,
         "area": area, "porosity": porosity, "porosity_meta": meta.get("porosity"), "dt": dt, "timestep": ts,
         "xi_effective": dt / ts["dtCrit"], "platen_velocity": 0.5 * rate * H0, "record_every": rec,
-        "snap_every": snap_every, "seating": seat, "e_pg_used": max(p["e_pg"], E_MIN_LIGGGHTS), "lateral_shell_particles": int(shell.sum()),
+        "snap_every": snap_every, "seating": seat, "e_pg_used": p["e_pg"], "lateral_shell_particles": int(shell.sum()),
         "lateral_slab_particles": int(slab.sum()), "gauge0": gauge0, "center": [cx, cy],
         "bonded_pairs_initial_overlap": {"max_over_r_min": float(overlap.max() / r_min) if len(overlap) else 0.0,
                                          "overlapping": int(np.count_nonzero(overlap > 0))},
-        "platen_contact": "LIGGGHTS fix mesh/surface/stress (2 square STL) + fix wall/gran model hertz tangential "
-                          "history (EDEM damping from e_pg, friction mu_pg, no rolling resistance)",
+        "platen_contact": "fix tbbm/plane x2: the core's tbbm::PlaneContact, the law of the YADE run's Walls (Hertz "
+                          "on a plane, incremental tangential force, betan = betas = sqrt(5/6)|beta(e_pg)|, friction "
+                          "mu_pg, no rolling resistance)",
+        "particle_contact": "fix tbbm/contacts: the core's tbbm::HertzMindlinContact with rolling resistance, none on "
+                            "intact bonded pairs, a broken bond's from its overlap at bonding (pair_style none)",
     }
 
 
@@ -297,17 +291,25 @@ def _read_local_dump(path):
 
 
 def bonded_contact_effect(work, info) -> list[dict]:
-    """Per snapshot: contacts (pair style, delta > 0) between intact bonded pairs and their share.
+    """Per snapshot: the particle contacts of fix tbbm/contacts, and those acting on intact bonded pairs.
 
-    Returns rows {strain, contacts, bonded_contacts, Fn_bonded_sum (N), Fn_all_sum (N),
-    share_of_contact_force, bond_axial_compression_sum (N), hertz_over_bond_compression,
-    hertz_over_bond_on_same_pairs}: the Hertz contact force on intact bonded pairs (|F|, what LIGGGHTS
-    adds and the YADE plugin does not) compared with all pair contact forces, with the compressive axial
-    forces of all intact bonds and with the |axial force| of the bonds of those same pairs.
+    Returns rows {step, strain, contacts, broken_bond_contacts, bonded_contacts, Fn_bonded_sum (N),
+    Fn_all_sum (N), intact_bonds, intact_bonded_overlapping}: ``bonded_contacts`` and ``Fn_bonded_sum`` count
+    the contacts (and their normal forces) between pairs whose bond is intact in the same snapshot, which the
+    fix skips (the YADE plugin's rule: an intact bond carries its pair alone), so they are zero;
+    ``intact_bonded_overlapping`` is how many intact bonded pairs overlap and get no contact force for that
+    reason (what a granular pair style would push on).
     """
     work = Path(work)
     cont = _read_local_dump(work / "contacts_snap.txt")
     bonds = _read_local_dump(work / "bonds_snap.txt")
+    counts = {}
+    path = work / "contacts_counts.txt"
+    if path.is_file():  # fix print: a title line, then step contacts broken_bond_contacts intact_bonded_overlapping sliding
+        for line in path.read_text().splitlines()[1:]:
+            w = line.split()
+            if len(w) >= 4:
+                counts[int(float(w[0]))] = int(float(w[3]))
     rate, dt = info["params"]["strain_rate"], info["dt"]
     rows = []
     for step in sorted(cont):
@@ -315,26 +317,15 @@ def bonded_contact_effect(work, info) -> list[dict]:
         if b is None or len(b) == 0:
             continue
         intact = {(int(min(i, j)), int(max(i, j))) for i, j, ok in b[:, :3] if ok > 0.5}
-        # columns: id1 id2 fx fy fz delta
-        if len(c):
-            live = c[c[:, 5] > 0] if c.shape[1] >= 6 else c
-        else:
-            live = np.zeros((0, 6))
-        fmag = np.linalg.norm(live[:, 2:5], axis=1) if len(live) else np.zeros(0)
-        isb = np.array([(int(min(r[0], r[1])), int(max(r[0], r[1]))) in intact for r in live], bool)
-        # column 4: F_bx of the bond frame = the bond's axial force, tension positive (bond-algorithm.md)
-        bond_comp = float(np.sum(np.clip(-b[b[:, 2] > 0.5, 3], 0, None)))
-        bond_tens = float(np.sum(np.clip(b[b[:, 2] > 0.5, 3], 0, None)))
-        fb = float(fmag[isb].sum()) if len(fmag) else 0.0
-        fn_bond = {(int(min(i, j)), int(max(i, j))): fn for i, j, ok, fn in b[:, :4] if ok > 0.5}
-        same = [abs(fn_bond[(int(min(r[0], r[1])), int(max(r[0], r[1])))]) for r in live[isb]] if isb.any() else []
+        # columns: tag_a tag_b force_on_b(3) overlap normal_force kind (0 never bonded, 1 broken bond)
+        live = c if len(c) else np.zeros((0, 8))
+        isb = np.array([(int(r[0]), int(r[1])) in intact for r in live], bool)
+        fn = live[:, 6] if len(live) else np.zeros(0)
         rows.append({"step": step, "strain": rate * step * dt, "contacts": int(len(live)),
-                     "bonded_contacts": int(isb.sum()), "intact_bonds": len(intact), "Fn_bonded_sum": fb,
-                     "Fn_all_sum": float(fmag.sum()), "share_of_contact_force": fb / fmag.sum() if fmag.sum() > 0 else 0.0,
-                     "bond_axial_compression_sum": bond_comp, "bond_axial_tension_sum": bond_tens,
-                     "hertz_over_bond_compression": fb / bond_comp if bond_comp > 0 else float("nan"),
-                     "bond_axial_on_contacting_pairs": float(np.sum(same)),
-                     "hertz_over_bond_on_same_pairs": fb / float(np.sum(same)) if np.sum(same) > 0 else float("nan")})
+                     "broken_bond_contacts": int(np.count_nonzero(live[:, 7] > 0.5)) if len(live) else 0,
+                     "bonded_contacts": int(isb.sum()), "Fn_bonded_sum": float(fn[isb].sum()),
+                     "Fn_all_sum": float(fn.sum()), "intact_bonds": len(intact),
+                     "intact_bonded_overlapping": counts.get(step)})
     return rows
 
 
