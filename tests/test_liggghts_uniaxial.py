@@ -14,6 +14,9 @@ up to 0.4 fc' (before this model, 1.2 %: the Hertz force LIGGGHTS's pair style a
 that overlap, its CDT rolling resistance, and its platen restitution 0.051, which alone gave -22 % at the
 first samples); within 0.024 % up to 0.5 eps_c and 0.23 % up to 0.7 eps_c (stress > 0.1 fc'); then the
 failure cascades happen at slightly different strains: fc' +1.6 %, Ec(0.4) +0.3 %, eps_c -1.6 %, nu_c +0.5 %.
+That is YADE's own sensitivity: YADE against YADE with dt changed by 1e-10 (relative) differs by 0.019 % up
+to 0.4 fc' and by fc' +1.4 %, Ec +0.3 %, eps_c -1.6 %, nu_c +0.5 % (with clipped strengths: 0.63 % up to
+0.4 fc', where LIGGGHTS differs by 0.47 %).
 MPI: np 2 gives the np 1 curve bit for bit (fix tbbm/contacts and fix bond/timoshenko sum each atom's loads
 in an order independent of the processor split).
 """
@@ -29,8 +32,9 @@ from tbbm import uniaxial as U
 
 pytestmark = [pytest.mark.liggghts, pytest.mark.yade, pytest.mark.slow]
 
-#: platen stress up to 0.4 fc': the acceptance bound of issue #12 item 6. Measured 0.0024 %: the bound is
-#: 400 x the round-off drift, and still below each of the former model differences it must exclude
+#: platen stress up to 0.4 fc': the acceptance bound of issue #12 item 6. Measured 0.0024 % (YADE's own
+#: drift under a 1e-10 change of dt: 0.019 %; with clipped strengths 0.63 %), so the bound leaves room for
+#: round-off on other machines, and it is still below each of the former model differences it must exclude
 #: (1.2 % from the pair style's force on intact bonded pairs, 22 % at the first samples from e_pg = 0.051)
 STRESS_TOL_04 = 0.01
 #: bulk properties after localisation (chaotic drift, see the module docstring): fc' measured +1.6 %
