@@ -6,8 +6,7 @@ The deck is ``liggghts_style/examples/in.uniaxial`` (generic: every number comes
 * ``data.uniaxial``: the packing CSV (the same file the YADE run reads), trimmed to the platen planes
   exactly as ``scripts/uniaxial_compression.py`` does (``platen_seating = "trim"``), atom ID = YADE body
   id + 1 (so ``id_offset -1`` gives the same per-bond strength draws), one atom type;
-* ``uniaxial_params.in``: Table 2 / Table 3 values, dt = xi x the critical step, platen planes and speed,
-  groups.
+* ``uniaxial_params.in``: Table 2 / Table 3 values, dt = xi x the critical step, platen speed, groups.
 
 The model is the YADE run's: particle contacts by ``fix tbbm/contacts`` (the core's Hertz-Mindlin with rolling
 resistance, none on intact bonded pairs, a broken bond's from its overlap at bonding), no pair style; the
@@ -118,6 +117,9 @@ def prepare_inputs(params: dict, work) -> dict:
     work.mkdir(parents=True, exist_ok=True)
     p = dict(DECK_DEFAULTS)
     p.update({k: v for k, v in params.items() if v is not None or k in ("dt", "record_every")})
+    if p["mu_r_pg"] != 0:
+        print("tbbm.liggghts_uniaxial: mu_r_pg != 0 is not supported for the platens (the YADE run's Mindlin law "
+              "without moments); using 0", file=sys.stderr)
     pos0, rad0, meta = pk.load_packing(p["packing"])
     pos0, rad0, seat = seat_packing(pos0, rad0, meta, p["platen_seating"], p["trim_min"])
     n = len(rad0)
@@ -132,9 +134,6 @@ def prepare_inputs(params: dict, work) -> dict:
     H0 = zt - zb
     porosity = 1.0 - float(np.sum(4.0 / 3.0 * math.pi * rad0 ** 3)) / (area * H0)
 
-    if p["mu_r_pg"] != 0:
-        print("tbbm.liggghts_uniaxial: mu_r_pg != 0 is not supported for the platens (the YADE run's Mindlin law "
-              "without moments); using 0", file=sys.stderr)
     pairs = eta_pairs(pos0, rad0, p["eta"])
     ts = critical_steps(pos0, rad0, pairs, p)
     dt = float(p["dt"]) if p["dt"] else p["xi"] * ts["dtCrit"]
@@ -161,17 +160,17 @@ def prepare_inputs(params: dict, work) -> dict:
 
     skin = 0.1 * r_min
     v = {
-        "data_file": "data.uniaxial",
+        "data_file": "data.uniaxial", "z_top0": _g(zt),
         "comm_cutoff": _g(max(2.0 * ts["longest_bond"], 4.0 * r_max) + skin), "skin": _g(skin),
         "E_p": _g(p["E_p"]), "nu_p": _g(p["nu_p"]), "E_w": _g(p["platen_young"]), "nu_w": _g(p["platen_poisson"]),
         "e_pp": _g(p["e_pp"]), "e_pg": _g(p["e_pg"]), "mu_pp": _g(p["mu_pp"]), "mu_pg": _g(p["mu_pg"]),
-        "mu_r_pp": _g(p["mu_r_pp"]), "dt": _g(dt), "v_half": _g(0.5 * rate * H0),
+        "mu_r_pp": _g(p["mu_r_pp"]), "mu_r_pg": _g(p["mu_r_pg"]), "dt": _g(dt), "v_half": _g(0.5 * rate * H0),
         "E_b": _g(p["E_b"]), "nu_b": _g(p["nu_b"]), "f_s": _g(p["shear_form_factor"]), "lambda": _g(p["lambda"]),
         "eta": _g(p["eta"]), "S_T": _g(p["S_T"]), "S_C": _g(p["S_C_factor"] * p["S_T"]),
         "S_S": _g(p["S_S_factor"] * p["S_T"]), "cov_C": _g(p["cov_C"]), "cov_T": _g(p["cov_T"]),
         "cov_S": _g(p["cov_S"]), "seed": str(int(p["seed"])), "frame_rule": p["frame_rule"],
         "strength_limit": p["strength_limit"],
-        "damping": _g(p["damping"]), "rec": str(rec), "z_bot0": _g(zb), "z_top0": _g(zt), "H0": _g(H0), "cx": _g(cx), "cy": _g(cy),
+        "damping": _g(p["damping"]), "rec": str(rec), "z_bot0": _g(zb), "H0": _g(H0), "cx": _g(cx), "cy": _g(cy),
         "rho_shell": _g(R_out - 2.0 * r_max), "rate": _g(rate), "area": _g(area),
         "check_every": str(int(p["check_every"])), "thermo_every": str(100 * rec), "snap_every": str(snap_every),
         "min_peak_strain": _g(p["min_peak_strain"]), "stop_drop": _g(p["stop_drop"]),
