@@ -9,14 +9,15 @@ YADE's Mindlin law on its Walls). What is left is round-off: the engines sum for
 YADE's hertzian wall has R* = r (1 - 1e-8); a bond near its strength can then break a few steps earlier in
 one engine, and from there the runs drift apart as any two DEM runs do.
 
-Measured (default truncated strengths): the platen stress agrees within 0.0024 % at every recorded strain
+Measured (default truncated strengths): the platen stress agrees within 0.0032 % at every recorded strain
 up to 0.4 fc' (before this model, 1.2 %: the Hertz force LIGGGHTS's pair style added on intact bonded pairs
 that overlap, its CDT rolling resistance, and its platen restitution 0.051, which alone gave -22 % at the
-first samples); within 0.024 % up to 0.5 eps_c and 0.23 % up to 0.7 eps_c (stress > 0.1 fc'); then the
-failure cascades happen at slightly different strains: fc' +1.6 %, Ec(0.4) +0.3 %, eps_c -1.6 %, nu_c +0.5 %.
-That is YADE's own sensitivity: YADE against YADE with dt changed by 1e-10 (relative) differs by 0.019 % up
-to 0.4 fc' and by fc' +1.4 %, Ec +0.3 %, eps_c -1.6 %, nu_c +0.5 % (with clipped strengths: 0.63 % up to
-0.4 fc', where LIGGGHTS differs by 0.47 %).
+first samples); within 0.05 % up to 0.5 eps_c and 0.29 % up to 0.7 eps_c (platen strain, stress > 0.1 fc');
+then the failure cascades happen at slightly different strains: fc' -0.9 %, Ec(0.4) +0.02 % (platen -0.2 %),
+eps_c +7 % (platen +2 %), nu_c -0.06 %. That is YADE's own sensitivity: YADE against YADE with dt changed by
+1e-10 (relative) differs by 0.0054 % up to 0.4 fc', by 0.16 % / 0.28 % up to 0.5 / 0.7 eps_c and by fc'
+-0.8 %, eps_c -1 % (with clipped strengths: 0.73 % up to 0.4 fc' and fc' -2.2 %, where LIGGGHTS differs
+by 0.28 % and -1.0 %).
 MPI: np 2 gives the np 1 curve bit for bit (fix tbbm/contacts and fix bond/timoshenko sum each atom's loads
 in an order independent of the processor split).
 """
@@ -32,18 +33,19 @@ from tbbm import uniaxial as U
 
 pytestmark = [pytest.mark.liggghts, pytest.mark.yade, pytest.mark.slow]
 
-#: platen stress up to 0.4 fc': the acceptance bound of issue #12 item 6. Measured 0.0024 % (YADE's own
-#: drift under a 1e-10 change of dt: 0.019 %; with clipped strengths 0.63 %), so the bound leaves room for
+#: platen stress up to 0.4 fc': the acceptance bound of issue #12 item 6. Measured 0.0032 % (YADE's own
+#: drift under a 1e-10 change of dt: 0.0054 %; with clipped strengths 0.73 %), so the bound leaves room for
 #: round-off on other machines, and it is still below each of the former model differences it must exclude
 #: (1.2 % from the pair style's force on intact bonded pairs, 22 % at the first samples from e_pg = 0.051)
 STRESS_TOL_04 = 0.01
-#: bulk properties after localisation (chaotic drift, see the module docstring): fc' measured +1.6 %
-#: (-3.8 % with clipped strengths); Ec(0.4) +0.3 % (it moves with fc': the secant at 0.4 fc'); nu_c +0.5 %;
-#: eps_c -1.6 %, but the tiny specimen's peak sits on a plateau with two nearly equal maxima
+#: bulk properties after localisation (chaotic drift, see the module docstring): fc' measured -0.9 %
+#: (YADE against itself: up to -2.2 %); Ec(0.4) +0.02 % (it moves with fc': the secant at 0.4 fc'); nu_c
+#: -0.06 %; eps_c +7 %: the tiny specimen's peak sits on a plateau with two nearly equal maxima
 #: (docs/uniaxial.md), so a small drift may pick the other one (-20 % in YADE alone with e_pg 0.051)
 TOL = {"fc_mpa": 0.05, "Ec_gpa": 0.01, "eps_c": 0.25, "nu_c": 0.03}
-#: the ascending branch (stress > 0.1 fc'): measured 0.024 % up to 0.5 eps_c, 0.23 % up to 0.7 eps_c
-CURVE_TOL = {0.5: 0.002, 0.7: 0.01}
+#: the ascending branch (stress > 0.1 fc', platen strain): measured 0.05 % up to 0.5 eps_c, 0.29 % up to
+#: 0.7 eps_c; YADE against itself (dt changed by 1e-10): 0.16 % and 0.28 %
+CURVE_TOL = {0.5: 0.005, 0.7: 0.01}
 #: np 2 against np 1: the same forces bit for bit; only global sums (platen force over the ranks) round
 MPI_TOL = 1e-12
 
@@ -70,9 +72,9 @@ def clipped(tmp_path_factory):
     _needs_both()
     base = tmp_path_factory.mktemp("uniaxial_clip")
     kw = dict(xi=0.3, quiet=True, plots=False, timeout=240, strength_limit="clip", max_strain=3e-4)
-    U.run_uniaxial(48, size="tiny", threads=1, out=base / "yade", **kw)
-    L.run_uniaxial_liggghts(48, "tiny", np=1, out=base / "liggghts", **kw)
-    return U.load_results(base / "yade")["curves"], U.load_results(base / "liggghts")["curves"]
+    y = U.run_uniaxial(48, size="tiny", threads=1, out=base / "yade", **kw)
+    g = L.run_uniaxial_liggghts(48, "tiny", np=1, out=base / "liggghts", **kw)
+    return y, g, U.load_results(base / "yade")["curves"], U.load_results(base / "liggghts")["curves"]
 
 
 def _upto_04(y, cy):
@@ -91,10 +93,18 @@ def test_same_specimen_and_time_step(both):
     assert g["dt_crit"] == pytest.approx(y["dt_crit"], rel=1e-9)
 
 
-def test_first_step_failures_identical(clipped):
-    """Same seeded strengths: the zero-strength bonds break in the first step in both engines."""
-    cy, cg = clipped
-    assert int(cy["broken"][1]) == int(cg["broken"][1]) > 0
+def test_zero_strength_bonds_identical(clipped):
+    """Same seeded strengths: the same zero-strength bonds break unloaded in both engines, counted
+    apart from the failures (none in the broken columns at the first records)."""
+    y, g, cy, cg = clipped
+    assert y["zero_strength_bonds"] == g["zero_strength_bonds"] > 0
+    assert int(cy["broken"][1]) == int(cg["broken"][1]) == 0
+
+    def zero_pairs(run_out):
+        b = U.load_results(run_out)["broken"]
+        z = b["zero_strength"] == 1
+        return sorted(zip(b["id1"][z].tolist(), b["id2"][z].tolist()))
+    assert zero_pairs(y["out"]) == zero_pairs(g["out"])
 
 
 def test_platen_stress_agrees_within_1_percent_up_to_0_4_fc(both):
@@ -121,7 +131,7 @@ def test_bulk_properties_agree(both):
 @pytest.mark.parametrize("upto", sorted(CURVE_TOL))
 def test_ascending_branch_agrees(both, upto):
     y, _, cy, cg = both
-    e = np.linspace(0, upto * y["eps_c"], 200)[1:]
+    e = np.linspace(0, upto * y.get("eps_c_platen", y["eps_c"]), 200)[1:]  # the curves' strain is the platen one
     sy = np.interp(e, cy["strain"], cy["stress"])
     sg = np.interp(e, cg["strain"], cg["stress"])
     sel = sy > 0.1 * y["fc_mpa"] * 1e6
@@ -134,7 +144,7 @@ def test_summary_keys_and_no_contact_on_intact_bonds(both):
     for k in ("fc_mpa", "Ec_gpa", "eps_c", "nu_c", "particles", "bonds", "porosity", "broken_by_mode", "wall_seconds"):
         assert k in g
     assert set(g["broken_by_mode"]) == set(y["broken_by_mode"])
-    rows = [r for r in g["bonded_contact"] if 0 < r["strain"] <= g["eps_c"]]
+    rows = [r for r in g["bonded_contact"] if 0 < r["strain"] <= g.get("eps_c_platen", g["eps_c"])]
     assert len(rows) >= 2
     # fix tbbm/contacts skips intact bonded pairs: no contact, no force on them in any snapshot ...
     assert all(r["bonded_contacts"] == 0 and r["Fn_bonded_sum"] == 0 for r in g["bonded_contact"])
@@ -153,7 +163,7 @@ def test_mpi_two_ranks_equal_serial(both, tmp_path):
     log = (tmp_path / "np2" / "liggghts" / "liggghts_stdout.txt").read_text(errors="replace")
     assert int(log.split("bonds created")[1].split("),")[1].split()[0]) > 0  # bonds across the processors
     n = len(c2["stress"])
-    assert np.asarray(c2["strain"])[-1] >= 0.4 * y["fc_mpa"] * 1e6 / (y["Ec_gpa"] * 1e9)
+    assert np.max(c2["stress"]) >= 0.4 * y["fc_mpa"] * 1e6
     s1, s2 = np.asarray(cg["stress"], float)[1:n], np.asarray(c2["stress"], float)[1:n]
     assert np.max(np.abs(s2 / s1 - 1)) <= MPI_TOL
     assert np.array_equal(np.asarray(cg["broken"])[:n], np.asarray(c2["broken"]))

@@ -49,6 +49,58 @@ def test_analysis_linear_curve_and_coarse_peak():
     assert a["nu_c04"] == pytest.approx(0.15, rel=1e-9)
 
 
+def write_synthetic_run(folder, compliance=0.3, nu_gauge=0.2, nu_platen=0.15, zero=7):
+    """A run folder whose answers are known: the stress is linear in the gauge strain (E = 30 GPa, peak
+    60 MPa at gauge strain 2e-3); the platen gap adds an end compliance (platen strain = (1 + c) x
+    gauge strain); lateral strain nu_gauge x gauge strain in the middle half, nu_platen x platen strain
+    over the whole height; `zero` zero-strength failure records at strain 0 beside 3 loaded ones."""
+    eg = np.linspace(0, 3e-3, 301)
+    stress = np.where(eg <= 2e-3, 30e9 * eg, 60e6 - 60e9 * (eg - 2e-3))
+    ep = (1 + compliance) * eg
+    cols = {"iter": np.arange(301) * 10, "time": np.arange(301) * 1e-6, "strain": ep, "stress": stress,
+            "eps_lat": nu_gauge * eg, "eps_lat_fit": nu_gauge * eg, "broken": np.zeros(301), "strain_gauge": eg,
+            "eps_lat_full": nu_platen * ep}
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / "curves.csv", "w") as f:
+        f.write(",".join(cols) + "\n")
+        for k in range(301):
+            f.write(",".join(f"{cols[c][k]:.12g}" for c in cols) + "\n")
+    with open(folder / "broken_bonds.csv", "w") as f:
+        f.write("iter,time,strain,x,y,z,mode,mode_name,id1,id2,zero_strength\n")
+        for k in range(zero):
+            f.write(f"0,0,0,0,0,0,1,tensile,{k},{k + 1},1\n")
+        for k, m in enumerate(("tensile", "shear", "tensile")):
+            f.write(f"{100 + k},1e-4,{0.002 + 1e-4 * k},0,0,0,{1 if m == 'tensile' else 3},{m},{50 + k},{51 + k},0\n")
+    (folder / "run.json").write_text(json.dumps({"case": 48, "bonds": 107, "zero_strength_bonds": zero, "broken": 3,
+                                                 "broken_by_mode": {"tensile": 2, "compressive": 0, "shear": 1},
+                                                 "xi_effective": 0.8, "steps": 3000, "threads": 1, "dt": 1e-7,
+                                                 "wall_seconds": 1.5, "seconds_per_step": 5e-4}))
+
+
+def test_each_strain_with_the_lateral_strain_of_its_region(tmp_path):
+    # issue 12 item 3: nu_c over one region each; the gauge values are the compared ones
+    write_synthetic_run(tmp_path, compliance=0.3, nu_gauge=0.2, nu_platen=0.15)
+    s = u.summarise(tmp_path)
+    assert s["strain_basis"] == "gauge" == u.COMPARED_STRAIN
+    assert s["Ec_gpa"] == pytest.approx(30.0, rel=1e-9) and s["Ec_gauge_gpa"] == s["Ec_gpa"]
+    assert s["eps_c"] == pytest.approx(2e-3, rel=1e-9) and s["fc_mpa"] == pytest.approx(60.0, rel=1e-9)
+    assert s["nu_c"] == pytest.approx(0.2, rel=1e-9) and s["nu_c_gauge"] == s["nu_c"]
+    assert s["Ec_platen_gpa"] == pytest.approx(30.0 / 1.3, rel=1e-9)
+    assert s["eps_c_platen"] == pytest.approx(1.3 * 2e-3, rel=1e-9)
+    assert s["nu_c_platen"] == pytest.approx(0.15, rel=1e-9)
+
+
+def test_zero_strength_bonds_are_counted_apart(tmp_path):
+    # issue 12 item 2: 7 bonds of zero strength break unloaded; 3 of the 100 loaded bonds fail later
+    write_synthetic_run(tmp_path, zero=7)
+    s = u.summarise(tmp_path)
+    assert s["zero_strength_bonds"] == 7 and s["broken"] == 3
+    assert s["broken_fraction"] == pytest.approx(3 / 100, rel=1e-12)
+    broken = u.load_results(tmp_path)["broken"]
+    at_end = u.broken_by_mode_vs_strain(broken, [1.0])
+    assert {m: int(v[0]) for m, v in at_end.items()} == {"tensile": 2, "compressive": 0, "shear": 1}
+
+
 def test_analysis_rejects_empty_curve():
     with pytest.raises(u.UniaxialError):
         u.analyse([0, 1e-4], [0, 0])
@@ -90,7 +142,34 @@ def test_cli_registers_subcommands():
     a = p.parse_args(["table4", "--run", "--strength-limit", "truncate"])
     assert a.func is uniaxial_cli.cmd_table4 and a.run and a.strength_limit == "truncate"
     a = p.parse_args(["calibrate", "--target-fc", "48", "--target-eps-c", "0.00232"])
-    assert a.target_fc == 48.0 and a.target_eps_c == 0.00232
+    assert a.target_fc == [48.0] and a.target_eps_c == 0.00232
+    a = p.parse_args(["calibrate", "--target-fc", "28", "48", "68", "--size", "paper", "--dest", "x"])
+    assert a.target_fc == [28.0, 48.0, 68.0] and a.dest == "x"
+
+
+def test_calibration_converges_on_a_proportional_model_and_is_collected(tmp_path, monkeypatch):
+    # the paper's premise as an exact model: fc' = 0.5 S_T, eps_c = 0.06 S_T / E_b. From Table 3 the
+    # first update lands on the target (to round-off), so the second run must converge.
+    def fake_run(case, size, threads, out, packing, quiet, plots, E_b, S_T, **kw):
+        eps = 0.06 * S_T / E_b
+        write_synthetic_run(out)  # the folder a real run leaves (curves, records, run.json, summary.json)
+        u.summarise(out, target=case)
+        return {"fc_mpa": 0.5 * S_T / 1e6, "eps_c": eps, "Ec_gpa": 20.0, "nu_c": 0.2, "wall_seconds": 1.5}
+    monkeypatch.setattr(u, "run_uniaxial", fake_run)
+    results = []
+    for target in (28.0, 48.0):
+        r = u.calibrate(target, size="tiny", out=tmp_path / f"cal{target:g}", packing=tmp_path / "none.csv", quiet=True)
+        assert r["converged"] and len(r["history"]) == 2
+        assert r["S_T"] == pytest.approx(2e6 * target, rel=1e-12)
+        assert 0.06 * r["S_T"] / r["E_b"] == pytest.approx(ec.eps_c1(target), rel=1e-12)
+        results.append(r)
+    from tbbm import table4
+    cal = table4.collect_calibrated(results, tmp_path / "calibrated", wall_seconds=12.0)
+    assert [c["case"] for c in cal] == [28, 48] and all(c["runs"] == 2 for c in cal)
+    assert cal[1]["table3_E_b_gpa"] == 40.0 and cal[1]["wall_seconds"] == pytest.approx(3.0)
+    header = (tmp_path / "calibrated" / "table4.csv").read_text().splitlines()[0].split(",")
+    assert header == table4.COLUMNS
+    assert "0.2 min" in (tmp_path / "calibrated" / "calibration.md").read_text()
 
 
 # TBBM_UNIAXIAL_PACKING=file.csv runs the end-to-end test on that packing instead of tbbm.packing's "tiny"
@@ -194,7 +273,8 @@ def test_lean_geometry_gives_the_same_curve_as_scgeom6d(tmp_path):
 def test_share_of_bonds_broken_at_start_by_strength_reading(tmp_path):
     # Table 3's cov 0.8 (tensile, shear): the default truncated normal has no zero strength, so no
     # bond is broken before any load; the clipped reading gives P(N < -1.25) = 10.56 % zero
-    # strengths, which fail in the bonding step. Tolerance: 5 binomial standard deviations.
+    # strengths, which fail unloaded in the bonding step and are counted apart. Tolerance: 5 binomial
+    # standard deviations.
     broken = {}
     for limit in ("truncate", "clip"):
         out = tmp_path / limit
@@ -202,7 +282,12 @@ def test_share_of_bonds_broken_at_start_by_strength_reading(tmp_path):
         s = u.run_uniaxial(48, size="tiny", threads=1, out=out, packing=PACKING_FILE, quiet=True, plots=False, xi=0.8,
                            max_strain=2e-5, timeout=300, **kw)
         curves = np.genfromtxt(out / "curves.csv", delimiter=",", names=True)
-        broken[limit] = (int(curves["broken"][0]), s["bonds"])
+        records = u.load_results(out)["broken"]
+        zero_records = int(np.sum(records["zero_strength"])) if records is not None else 0
+        # counted apart: not in the broken columns, nor among the tensile failures (issue 12, item 2)
+        assert int(curves["broken"][0]) == 0 and int(curves["broken_tensile"][0]) == 0
+        assert s["zero_strength_bonds"] == zero_records
+        broken[limit] = (s["zero_strength_bonds"], s["bonds"])
     assert broken["truncate"][0] == 0
     k, n = broken["clip"]
     p = 0.10565

@@ -49,6 +49,9 @@ ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_OUT = ROOT / "validation" / "accuracy-cost"
 EFFECTS_OUT = ROOT / "benchmarks" / "effects"
 CACHE_VERSION = 1  # bump when a run's definition changes: old cache files are then ignored
+#: per-case versions on top of it: the cylinder's dt gained the damping factor and its Ec/eps_c became
+#: the gauge values in session 5 (docs/uniaxial.md), so only its old points are stale
+CASE_VERSION = {"cylinder": 2, "cylinder-paper": 2}
 THEORY_HZ = verify.beam_theory_frequency()
 #: Half a unit of the last digit of Table 1 (0.00005 mm) over the deflection: the paper's rounding.
 PAPER_ROUNDING = 0.5e-4 / 28.7142
@@ -61,6 +64,10 @@ STATIC_BASE = {"n": 5, "xi": 0.9, "damping": 0.8, "tol": 1e-8}
 VIBRATION_BASE = {"xi": 0.9, "free_time": 0.6}
 #: The cylinder: case 48, docs/uniaxial.md's xi 0.3, strain rate 1/s, the `tiny` packing.
 CYLINDER_BASE = {"size": "tiny", "xi": 0.3, "rate": 1.0}
+#: The cylinder at the size users run: the paper's specimen, `make demo`'s xi 0.8, 1 /s, 2 threads.
+CYLINDER_PAPER_BASE = {"size": "paper", "xi": 0.8, "rate": 1.0}
+#: Stop soon after the peak (as `make demo`): fc', Ec(0.4) and eps_c are all known by then.
+CYLINDER_PAPER_STOP = {"stop_drop": 0.8, "stop_strain_factor": 1.3}
 FINEST_STATIC_TOL = 1e-12
 
 FULL = {
@@ -71,6 +78,8 @@ FULL = {
     # of 1 /s, about 10 min for tiny on a quiet core) is left out of the default sweep: add it with
     # CYLINDER_SLOW_RATES when the machine is free.
     "cylinder": {"xi": [0.15, 0.3, 0.5], "rate": [0.3, 1.0, 3.0, 10.0], "size": ["tiny", "small"]},
+    # paper size (28,279 spheres, ~4 min per point at 1 /s on 2 threads; 0.3 /s ~14 min), medium between
+    "cylinder-paper": {"rate": [0.3, 1.0, 5.0], "xi": [0.5, 0.8], "size": ["medium", "paper"]},
 }
 #: Per-engine trims of the full sweep (the NumPy reference engine is ~1 ms per step).
 #: The reference and YADE give the same numbers as LIGGGHTS to round-off (same integrator and law), so
@@ -118,7 +127,7 @@ def _beam_vibration(engine, xi: float, free_time: float, release_mm: float = 10.
             "status": summary["status"], "wall_seconds": summary["wall_seconds"], "process_seconds": process}
 
 
-def _cylinder(size: str, xi: float, rate: float, threads: int = 1) -> dict:
+def _cylinder(size: str, xi: float, rate: float, threads: int = 1, **stop) -> dict:
     from . import uniaxial
 
     if not uniaxial.plugin_built():
@@ -126,7 +135,7 @@ def _cylinder(size: str, xi: float, rate: float, threads: int = 1) -> dict:
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="tbbm-study-") as tmp:
         s = uniaxial.run_uniaxial(48, size=size, threads=threads, out=tmp, quiet=True, plots=False, xi=xi,
-                                  strain_rate=rate, vtk_strains=[], vtk_final=False)
+                                  strain_rate=rate, vtk_strains=[], vtk_final=False, **stop)
     process = time.perf_counter() - t0
     return {"value": s["fc_mpa"], "unit": "MPa", "fc_mpa": s["fc_mpa"], "Ec_gpa": s["Ec_gpa"], "eps_c": s["eps_c"],
             "particles": s["particles"], "steps": s["steps"], "status": s.get("stop_reason", ""),
@@ -134,7 +143,8 @@ def _cylinder(size: str, xi: float, rate: float, threads: int = 1) -> dict:
 
 
 def run_key(engine: str, case: str, params: dict) -> dict:
-    return {"version": CACHE_VERSION, "engine": engine, "case": case, **{k: params[k] for k in sorted(params)}}
+    version = CACHE_VERSION if case not in CASE_VERSION else f"{CACHE_VERSION}.{CASE_VERSION[case]}"
+    return {"version": version, "engine": engine, "case": case, **{k: params[k] for k in sorted(params)}}
 
 
 def _cache_path(key: dict) -> Path:
@@ -147,6 +157,8 @@ def execute(engine: str, case: str, params: dict, threads: int = 1) -> dict:
     cylinder (size, xi, rate; engine yade)."""
     if case == "cylinder":
         return _cylinder(params["size"], params["xi"], params["rate"], threads=threads)
+    if case == "cylinder-paper":
+        return _cylinder(params["size"], params["xi"], params["rate"], threads=threads, **CYLINDER_PAPER_STOP)
     eng = get_engine(engine)
     if case == "beam-static":
         return _beam_static(eng, params["n"], params["xi"], params["damping"], params["tol"])
@@ -217,10 +229,17 @@ def plan(engines, quick: bool = False, parts=("static", "vibration", "cylinder")
                 for v in values + (CYLINDER_SLOW_RATES if slow and knob == "rate" else []):
                     points.append({"engine": engine, "case": "cylinder", "knob": knob,
                                    "params": dict(CYLINDER_BASE, **{knob: v})})
+        if "cylinder-paper" in parts and "cylinder-paper" in sweep and engine == "yade":
+            for knob, values in sweep["cylinder-paper"].items():
+                for v in values:
+                    points.append({"engine": engine, "case": "cylinder-paper", "knob": knob,
+                                   "params": dict(CYLINDER_PAPER_BASE, **{knob: v})})
     return points
 
 
 # --------------------------------------------------------------------------- errors
+
+CYLINDER_CASES = ("cylinder", "cylinder-paper")
 
 COLUMNS = ["engine", "case", "knob", "knob_value", "n", "xi", "damping", "static_tolerance", "free_time", "size",
            "strain_rate", "particles", "steps", "status", "value", "unit", "reference", "reference_kind", "error",
@@ -236,7 +255,8 @@ def _rel(a, b):
 
 
 def _is_base(case, params):
-    base = {"beam-static": STATIC_BASE, "beam-vibration": VIBRATION_BASE, "cylinder": CYLINDER_BASE}[case]
+    base = {"beam-static": STATIC_BASE, "beam-vibration": VIBRATION_BASE, "cylinder": CYLINDER_BASE,
+            "cylinder-paper": CYLINDER_PAPER_BASE}[case]
     return all(params[k] == v for k, v in base.items())
 
 
@@ -251,15 +271,16 @@ def rows_from_runs(runs: list[dict]) -> list[dict]:
     for r in runs:
         if r["case"] == "beam-static" and r["knob"] == "n":
             n_max[r["engine"]] = max(n_max.get(r["engine"], 0), r["params"]["n"])
-    cyl_ref = {}  # (knob) -> result of the finest run of that knob
+    cyl_ref = {}  # (case, knob) -> result of the finest run of that knob
     finest_value = {"xi": min, "rate": min, "size": lambda vs: max(vs, key=["tiny", "small", "medium", "paper"].index)}
-    for knob, pick in finest_value.items():
-        vals = [r["params"][knob] for r in runs if r["case"] == "cylinder" and r["knob"] == knob
-                and math.isfinite(r["result"].get("value", math.nan))]
-        if vals:
-            best = pick(vals)
-            cyl_ref[knob] = next(r["result"] for r in runs if r["case"] == "cylinder" and r["knob"] == knob
-                                 and r["params"][knob] == best)
+    for case in CYLINDER_CASES:
+        for knob, pick in finest_value.items():
+            vals = [r["params"][knob] for r in runs if r["case"] == case and r["knob"] == knob
+                    and math.isfinite(r["result"].get("value", math.nan))]
+            if vals:
+                best = pick(vals)
+                cyl_ref[(case, knob)] = next(r["result"] for r in runs if r["case"] == case and r["knob"] == knob
+                                             and r["params"][knob] == best)
     rows = []
     for r in runs:
         p, res, case = r["params"], r["result"], r["case"]
@@ -287,7 +308,7 @@ def rows_from_runs(runs: list[dict]) -> list[dict]:
                         "reference_kind": "theory eqs 36-37", "error": _rel(res.get("value"), THEORY_HZ)})
             row["error_plotted"] = row["error"]
         else:
-            ref = cyl_ref.get(r["knob"], {})
+            ref = cyl_ref.get((case, r["knob"]), {})
             errs = {q: _rel(res.get(q), ref.get(q)) for q in ("fc_mpa", "Ec_gpa", "eps_c")}
             row.update({"xi": p["xi"], "size": p["size"], "strain_rate": p["rate"], "particles": res.get("particles", ""),
                         "fc_mpa": res.get("fc_mpa"), "Ec_gpa": res.get("Ec_gpa"), "eps_c": res.get("eps_c"),
@@ -327,12 +348,13 @@ def plot(rows: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    cases = [c for c in ("beam-static", "beam-vibration", "cylinder") if any(r["case"] == c for r in rows)]
+    cases = [c for c in ("beam-static", "beam-vibration", *CYLINDER_CASES) if any(r["case"] == c for r in rows)]
     fig, axes = plt.subplots(1, len(cases), figsize=(6.0 * len(cases), 5.0), squeeze=False, layout="constrained")
     styles = {"reference": "-", "yade": "--", "liggghts": ":"}
     markers = {"n": "o", "xi": "s", "damping": "^", "tol": "v", "free_time": "D", "rate": "P", "size": "X"}
     titles = {"beam-static": "beam, static: N vs largest N; others vs converged (tol 1e-12)", "beam-vibration": "beam, vibration (vs 9.392 Hz)",
-              "cylinder": "cylinder, yade (max err fc', Ec, eps_c vs finest)"}
+              "cylinder": "cylinder, tiny, yade (max err fc', Ec, eps_c vs finest)",
+              "cylinder-paper": "cylinder, paper size, yade, 2 threads (max err vs finest)"}
     for ax, case in zip(axes[0], cases):
         sub = [r for r in rows if r["case"] == case and r["knob"] != "finest"]
         for engine in dict.fromkeys(r["engine"] for r in sub):
@@ -430,7 +452,7 @@ def table_markdown(rows: list[dict]) -> str:
         if r["knob"] == "finest":
             continue
         val = _f(r["value"])
-        res = f"{val:.6f} {r['unit']}" if r["case"] != "cylinder" else \
+        res = f"{val:.6f} {r['unit']}" if r["case"] not in CYLINDER_CASES else \
             f"fc' {_f(r['fc_mpa']):.2f}, Ec {_f(r['Ec_gpa']):.2f}, eps_c {_f(r['eps_c']):.5f}"
         ec = _f(r["error_plotted"])
         mark = " **(default)**" if str(r["recommended"]) == "True" else ""
@@ -523,3 +545,74 @@ def effects_cost(engines=("reference", "yade", "liggghts"), n: int = 31, out=Non
                   f"{r['process_seconds']:.2f} | {ratio} |")
     (out / "results.md").write_text("\n".join(md) + "\n")
     return {"rows": rows, "csv": out / "results.csv", "md": out / "results.md", "machine": info}
+
+
+# --------------------------------------------------------------------------- beyond the paper
+
+#: A third parameter beside E_b and S_T (issue 12, "Beyond the paper"): each variant is calibrated to
+#: the same fc' and eps_c (Eurocode's for the target) and its Ec(0.4) compared with Eurocode's E_cm.
+#: The strength scatter (cov of S_T and S_S) sets how much damage the ascending branch collects before
+#: the peak, so how straight it is; S_C/S_T and the bond radius multiplier move the compressive and the
+#: geometric side.
+THIRD_PARAMETER_VARIANTS = (
+    ("Table 2", {}),
+    ("cov 0.6", {"cov_T": 0.6, "cov_S": 0.6}),
+    ("cov 0.4", {"cov_T": 0.4, "cov_S": 0.4}),
+    ("cov 0.2", {"cov_T": 0.2, "cov_S": 0.2}),
+    ("S_C/S_T 10", {"S_C_factor": 10.0}),
+    ("lambda 0.8", {"lambda": 0.8}),
+    ("lambda 1.2", {"lambda": 1.2}),
+)
+THIRD_PARAMETER_COLUMNS = ["variant", "overrides", "target_fc_mpa", "E_b_gpa", "S_T_mpa", "runs", "converged", "fc_mpa",
+                           "dev_fc_pct", "eps_c", "dev_eps_c_pct", "Ec_gpa", "eurocode_Ecm_gpa_0.3", "dev_Ec_pct",
+                           "linearity", "nu_c", "wall_seconds"]
+
+
+def third_parameter(target: float = 48.0, size: str = "medium", threads: int = 2, out=None, dest=None,
+                    variants=THIRD_PARAMETER_VARIANTS, max_iter: int = 5, log=None, **settings) -> list[dict]:
+    """Calibrate E_b and S_T for each variant (fc' and eps_c within 2 %/3 % of Eurocode's) and report
+    how far Ec(0.4) then is from Eurocode's E_cm (exponent 0.3). ``linearity`` = Ec eps_c / fc'
+    (1 for a straight branch to the peak; Eurocode's E_cm eps_c1 / f_cm is 1.70 for 48 MPa).
+    Writes third_parameter.csv (and .md) into dest. settings: run_uniaxial keys (xi, stop rules)."""
+    from . import eurocode as ec
+    from . import uniaxial
+
+    out = Path(out) if out else ROOT / "out" / f"third_parameter_{target:g}_{size}"
+    rows = []
+    e_cm = ec.E_cm(target, ec.EXPONENT_CODE)
+    for name, overrides in variants:
+        tag = name.replace(" ", "_").replace("/", "")
+        t0 = time.perf_counter()
+        r = uniaxial.calibrate(target, size=size, threads=threads, out=out / tag, max_iter=max_iter, quiet=log is None,
+                               **settings, **overrides)
+        last = r["history"][-1]
+        row = {"variant": name, "overrides": json.dumps(overrides, sort_keys=True), "target_fc_mpa": target,
+               "E_b_gpa": r["E_b"] / 1e9, "S_T_mpa": r["S_T"] / 1e6, "runs": len(r["history"]), "converged": r["converged"],
+               "fc_mpa": last["fc_mpa"], "dev_fc_pct": ec.deviation(last["fc_mpa"], target), "eps_c": last["eps_c"],
+               "dev_eps_c_pct": ec.deviation(last["eps_c"], r["target_eps_c"]), "Ec_gpa": last["Ec_gpa"],
+               "eurocode_Ecm_gpa_0.3": e_cm, "dev_Ec_pct": ec.deviation(last["Ec_gpa"], e_cm),
+               "linearity": last["Ec_gpa"] * 1e3 * last["eps_c"] / last["fc_mpa"], "nu_c": last["nu_c"],
+               "wall_seconds": time.perf_counter() - t0}
+        rows.append(row)
+        if log:
+            log(f"  {name}: E_b {row['E_b_gpa']:.2f} GPa, S_T {row['S_T_mpa']:.1f} MPa, {row['runs']} runs -> fc' "
+                f"{row['fc_mpa']:.2f} ({row['dev_fc_pct']:+.1f} %), eps_c {row['eps_c']:.5f} ({row['dev_eps_c_pct']:+.1f} %), "
+                f"Ec {row['Ec_gpa']:.2f} GPa ({row['dev_Ec_pct']:+.1f} % vs E_cm {e_cm:.1f}), {row['wall_seconds']:.0f} s")
+    if dest:
+        dest = Path(dest)
+        dest.mkdir(parents=True, exist_ok=True)
+        with open(dest / "third_parameter.csv", "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(THIRD_PARAMETER_COLUMNS)
+            for row in rows:
+                w.writerow([row[c] for c in THIRD_PARAMETER_COLUMNS])
+        lines = [f"Target {target:g} MPa on the {size} specimen; Eurocode eps_c1 {ec.eps_c1(target):.5f}, E_cm {e_cm:.1f} GPa "
+                 f"(exponent 0.3), linearity E_cm eps_c1 / f_cm = {e_cm * 1e3 * ec.eps_c1(target) / target:.2f}.", "",
+                 "| variant | E_b GPa | S_T MPa | runs | fc' (dev) | eps_c (dev) | Ec(0.4) GPa (vs E_cm) | Ec eps_c / fc' | nu_c | wall s |",
+                 "|---|---|---|---|---|---|---|---|---|---|"]
+        for r in rows:
+            lines.append(f"| {r['variant']} | {r['E_b_gpa']:.2f} | {r['S_T_mpa']:.1f} | {r['runs']}{'' if r['converged'] else ' (not converged)'} | "
+                         f"{r['fc_mpa']:.2f} ({r['dev_fc_pct']:+.1f} %) | {r['eps_c']:.5f} ({r['dev_eps_c_pct']:+.1f} %) | "
+                         f"{r['Ec_gpa']:.2f} ({r['dev_Ec_pct']:+.1f} %) | {r['linearity']:.2f} | {r['nu_c']:.3f} | {r['wall_seconds']:.0f} |")
+        (dest / "third_parameter.md").write_text("\n".join(lines) + "\n")
+    return rows
