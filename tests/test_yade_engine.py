@@ -357,7 +357,8 @@ def test_output_files_have_the_reference_layout(tmp_path):
     yade_engine.run(scene, out=tmp_path / "yade")
     ref = json.loads((tmp_path / "ref" / "summary.json").read_text())
     yade = json.loads((tmp_path / "yade" / "summary.json").read_text())
-    assert set(yade) - set(ref) == {"yade_engines", "yade_threads", "yade_route"} and set(ref) <= set(yade)
+    assert set(yade) - set(ref) == {"yade_engines", "yade_threads", "yade_route", "yade_critical_time_step"} \
+        and set(ref) <= set(yade)
     assert set(yade["particles"][0]) == set(ref["particles"][0])
     assert set(yade["bonds"][0]) == set(ref["bonds"][0])
     assert set(yade["energy"]) == set(ref["energy"])
