@@ -9,15 +9,15 @@ YADE's Mindlin law on its Walls). What is left is round-off: the engines sum for
 YADE's hertzian wall has R* = r (1 - 1e-8); a bond near its strength can then break a few steps earlier in
 one engine, and from there the runs drift apart as any two DEM runs do.
 
-Measured (default truncated strengths): the platen stress agrees within 0.0032 % at every recorded strain
-up to 0.4 fc' (before this model, 1.2 %: the Hertz force LIGGGHTS's pair style added on intact bonded pairs
-that overlap, its CDT rolling resistance, and its platen restitution 0.051, which alone gave -22 % at the
-first samples); within 0.05 % up to 0.5 eps_c and 0.29 % up to 0.7 eps_c (platen strain, stress > 0.1 fc');
-then the failure cascades happen at slightly different strains: fc' -0.9 %, Ec(0.4) +0.02 % (platen -0.2 %),
-eps_c +7 % (platen +2 %), nu_c -0.06 %. That is YADE's own sensitivity: YADE against YADE with dt changed by
-1e-10 (relative) differs by 0.0054 % up to 0.4 fc', by 0.16 % / 0.28 % up to 0.5 / 0.7 eps_c and by fc'
--0.8 %, eps_c -1 % (with clipped strengths: 0.73 % up to 0.4 fc' and fc' -2.2 %, where LIGGGHTS differs
-by 0.28 % and -1.0 %).
+Measured (default truncated strengths): the platen stress agrees within 0.018 % at every recorded strain
+up to 0.4 fc' (before this model: 22 % at the first samples, from the platen restitution 0.051 LIGGGHTS
+needed, and 1.2 % above 0.02 fc', from the Hertz force its pair style added on intact bonded pairs that
+overlap and its CDT rolling resistance); within 0.035 % up to 0.5 eps_c and 0.31 % up to 0.7 eps_c (platen
+strain, stress > 0.1 fc'); then the failure cascades happen at slightly different strains: fc' -2.9 %,
+Ec(0.4) -0.01 % (platen -0.7 %), eps_c -5.5 % (platen -2.8 %), nu_c -0.3 %. That is YADE's own sensitivity:
+YADE against YADE with dt changed by 1e-10 (relative) differs by 0.004 % up to 0.4 fc' and by fc' -3.1 %,
+Ec -0.00 % (platen -0.7 %), eps_c -5.0 %, nu_c -0.3 % (with clipped strengths: 0.86 % up to 0.4 fc' and
+fc' +6.3 %, where LIGGGHTS differs by 0.87 % and +5.9 %).
 MPI: np 2 gives the np 1 curve bit for bit (fix tbbm/contacts and fix bond/timoshenko sum each atom's loads
 in an order independent of the processor split).
 """
@@ -33,19 +33,21 @@ from tbbm import uniaxial as U
 
 pytestmark = [pytest.mark.liggghts, pytest.mark.yade, pytest.mark.slow]
 
-#: platen stress up to 0.4 fc': the acceptance bound of issue #12 item 6. Measured 0.0032 % (YADE's own
-#: drift under a 1e-10 change of dt: 0.0054 %; with clipped strengths 0.73 %), so the bound leaves room for
+#: platen stress up to 0.4 fc': the acceptance bound of issue #12 item 6. Measured 0.018 % (YADE's own
+#: drift under a 1e-10 change of dt: 0.004 %; with clipped strengths 0.86 %), so the bound leaves room for
 #: round-off on other machines, and it is still below each of the former model differences it must exclude
 #: (1.2 % from the pair style's force on intact bonded pairs, 22 % at the first samples from e_pg = 0.051)
 STRESS_TOL_04 = 0.01
-#: bulk properties after localisation (chaotic drift, see the module docstring): fc' measured -0.9 %
-#: (YADE against itself: up to -2.2 %); Ec(0.4) +0.02 % (it moves with fc': the secant at 0.4 fc'); nu_c
-#: -0.06 %; eps_c +7 %: the tiny specimen's peak sits on a plateau with two nearly equal maxima
-#: (docs/uniaxial.md), so a small drift may pick the other one (-20 % in YADE alone with e_pg 0.051)
-TOL = {"fc_mpa": 0.05, "Ec_gpa": 0.01, "eps_c": 0.25, "nu_c": 0.03}
-#: the ascending branch (stress > 0.1 fc', platen strain): measured 0.05 % up to 0.5 eps_c, 0.29 % up to
-#: 0.7 eps_c; YADE against itself (dt changed by 1e-10): 0.16 % and 0.28 %
-CURVE_TOL = {0.5: 0.005, 0.7: 0.01}
+#: bulk properties after localisation (chaotic drift, see the module docstring): fc' measured -2.9 %
+#: (YADE against itself: -3.1 %, +6.3 % with clipped strengths); Ec(0.4) -0.01 % (it moves with fc': the
+#: secant at 0.4 fc'); nu_c -0.3 % (YADE against itself up to 1.4 %); eps_c -5.5 %: the tiny specimen's
+#: peak sits on a plateau with two nearly equal maxima (docs/uniaxial.md), so a small drift may pick the
+#: other one (-20 % in YADE alone with e_pg 0.051)
+TOL = {"fc_mpa": 0.10, "Ec_gpa": 0.01, "eps_c": 0.25, "nu_c": 0.03}
+#: the ascending branch (stress > 0.1 fc', platen strain): measured 0.035 % up to 0.5 eps_c, 0.31 % up to
+#: 0.7 eps_c, where the failure cascades begin (YADE against itself, dt changed by 1e-10: 0.05 % and 0.09 %;
+#: with clipped strengths 1.1 % and 1.2 %, LIGGGHTS against YADE 1.0 % and 2.6 %)
+CURVE_TOL = {0.5: 0.005, 0.7: 0.02}
 #: np 2 against np 1: the same forces bit for bit; only global sums (platen force over the ranks) round
 MPI_TOL = 1e-12
 
