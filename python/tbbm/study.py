@@ -562,6 +562,8 @@ THIRD_PARAMETER_VARIANTS = (
     ("S_C/S_T 10", {"S_C_factor": 10.0}),
     ("lambda 0.8", {"lambda": 0.8}),
     ("lambda 1.2", {"lambda": 1.2}),
+    ("cov 1.0", {"cov_T": 1.0, "cov_S": 1.0}),
+    ("cov 1.5", {"cov_T": 1.5, "cov_S": 1.5}),
 )
 THIRD_PARAMETER_COLUMNS = ["variant", "overrides", "target_fc_mpa", "E_b_gpa", "S_T_mpa", "runs", "converged", "fc_mpa",
                            "dev_fc_pct", "eps_c", "dev_eps_c_pct", "Ec_gpa", "eurocode_Ecm_gpa_0.3", "dev_Ec_pct",
@@ -599,20 +601,27 @@ def third_parameter(target: float = 48.0, size: str = "medium", threads: int = 2
                 f"{row['fc_mpa']:.2f} ({row['dev_fc_pct']:+.1f} %), eps_c {row['eps_c']:.5f} ({row['dev_eps_c_pct']:+.1f} %), "
                 f"Ec {row['Ec_gpa']:.2f} GPa ({row['dev_Ec_pct']:+.1f} % vs E_cm {e_cm:.1f}), {row['wall_seconds']:.0f} s")
     if dest:
-        dest = Path(dest)
-        dest.mkdir(parents=True, exist_ok=True)
-        with open(dest / "third_parameter.csv", "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(THIRD_PARAMETER_COLUMNS)
-            for row in rows:
-                w.writerow([row[c] for c in THIRD_PARAMETER_COLUMNS])
-        lines = [f"Target {target:g} MPa on the {size} specimen; Eurocode eps_c1 {ec.eps_c1(target):.5f}, E_cm {e_cm:.1f} GPa "
-                 f"(exponent 0.3), linearity E_cm eps_c1 / f_cm = {e_cm * 1e3 * ec.eps_c1(target) / target:.2f}.", "",
-                 "| variant | E_b GPa | S_T MPa | runs | fc' (dev) | eps_c (dev) | Ec(0.4) GPa (vs E_cm) | Ec eps_c / fc' | nu_c | wall s |",
-                 "|---|---|---|---|---|---|---|---|---|---|"]
-        for r in rows:
-            lines.append(f"| {r['variant']} | {r['E_b_gpa']:.2f} | {r['S_T_mpa']:.1f} | {r['runs']}{'' if r['converged'] else ' (not converged)'} | "
-                         f"{r['fc_mpa']:.2f} ({r['dev_fc_pct']:+.1f} %) | {r['eps_c']:.5f} ({r['dev_eps_c_pct']:+.1f} %) | "
-                         f"{r['Ec_gpa']:.2f} ({r['dev_Ec_pct']:+.1f} %) | {r['linearity']:.2f} | {r['nu_c']:.3f} | {r['wall_seconds']:.0f} |")
-        (dest / "third_parameter.md").write_text("\n".join(lines) + "\n")
+        write_third_parameter(rows, Path(dest), target, size)
     return rows
+
+
+def write_third_parameter(rows: list[dict], dest: Path, target: float, size: str) -> None:
+    """third_parameter.csv and .md of the rows of :func:`third_parameter` (or of several runs of it)."""
+    from . import eurocode as ec
+
+    e_cm = ec.E_cm(target, ec.EXPONENT_CODE)
+    dest.mkdir(parents=True, exist_ok=True)
+    with open(dest / "third_parameter.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(THIRD_PARAMETER_COLUMNS)
+        for row in rows:
+            w.writerow([row[c] for c in THIRD_PARAMETER_COLUMNS])
+    lines = [f"Target {target:g} MPa on the {size} specimen; Eurocode eps_c1 {ec.eps_c1(target):.5f}, E_cm {e_cm:.1f} GPa "
+             f"(exponent 0.3), linearity E_cm eps_c1 / f_cm = {e_cm * 1e3 * ec.eps_c1(target) / target:.2f}.", "",
+             "| variant | E_b GPa | S_T MPa | runs | fc' (dev) | eps_c (dev) | Ec(0.4) GPa (vs E_cm) | Ec eps_c / fc' | nu_c | wall s |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['variant']} | {r['E_b_gpa']:.2f} | {r['S_T_mpa']:.1f} | {r['runs']}{'' if r['converged'] else ' (not converged)'} | "
+                     f"{r['fc_mpa']:.2f} ({r['dev_fc_pct']:+.1f} %) | {r['eps_c']:.5f} ({r['dev_eps_c_pct']:+.1f} %) | "
+                     f"{r['Ec_gpa']:.2f} ({r['dev_Ec_pct']:+.1f} %) | {r['linearity']:.2f} | {r['nu_c']:.3f} | {r['wall_seconds']:.0f} |")
+    (dest / "third_parameter.md").write_text("\n".join(lines) + "\n")
