@@ -571,11 +571,14 @@ THIRD_PARAMETER_COLUMNS = ["variant", "overrides", "target_fc_mpa", "E_b_gpa", "
 
 
 def third_parameter(target: float = 48.0, size: str = "medium", threads: int = 2, out=None, dest=None,
-                    variants=THIRD_PARAMETER_VARIANTS, max_iter: int = 5, log=None, **settings) -> list[dict]:
+                    variants=THIRD_PARAMETER_VARIANTS, max_iter: int = 5, log=None, resume: bool = True,
+                    **settings) -> list[dict]:
     """Calibrate E_b and S_T for each variant (fc' and eps_c within 2 %/3 % of Eurocode's) and report
     how far Ec(0.4) then is from Eurocode's E_cm (exponent 0.3). ``linearity`` = Ec eps_c / fc'
     (1 for a straight branch to the peak; Eurocode's E_cm eps_c1 / f_cm is 1.70 for 48 MPa).
-    Writes third_parameter.csv (and .md) into dest. settings: run_uniaxial keys (xi, stop rules)."""
+    Writes third_parameter.csv (and .md) into dest. settings: run_uniaxial keys (xi, stop rules).
+    resume: a variant whose folder already holds calibration.json is read, not rerun (its wall
+    seconds are then the sum of its runs')."""
     from . import eurocode as ec
     from . import uniaxial
 
@@ -585,8 +588,13 @@ def third_parameter(target: float = 48.0, size: str = "medium", threads: int = 2
     for name, overrides in variants:
         tag = name.replace(" ", "_").replace("/", "")
         t0 = time.perf_counter()
-        r = uniaxial.calibrate(target, size=size, threads=threads, out=out / tag, max_iter=max_iter, quiet=log is None,
-                               **settings, **overrides)
+        done = out / tag / "calibration.json"
+        if resume and done.is_file():  # a variant calibrated by an earlier (interrupted) study
+            r = json.loads(done.read_text())
+            t0 -= sum(h["wall_seconds"] or 0.0 for h in r["history"])
+        else:
+            r = uniaxial.calibrate(target, size=size, threads=threads, out=out / tag, max_iter=max_iter,
+                                   quiet=log is None, **settings, **overrides)
         last = r["history"][-1]
         row = {"variant": name, "overrides": json.dumps(overrides, sort_keys=True), "target_fc_mpa": target,
                "E_b_gpa": r["E_b"] / 1e9, "S_T_mpa": r["S_T"] / 1e6, "runs": len(r["history"]), "converged": r["converged"],
