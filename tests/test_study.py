@@ -208,6 +208,6 @@ def test_third_parameter_study_reports_each_variant_against_eurocode(tmp_path, m
     assert seen == [{"xi": 0.8}, {"xi": 0.8, "cov_T": 0.4, "cov_S": 0.4}]
     e_cm = ec.E_cm(48.0, ec.EXPONENT_CODE)
     assert rows[1]["dev_Ec_pct"] == pytest.approx(100 * (30.0 / e_cm - 1), rel=1e-12)
-    assert rows[0]["linearity"] == pytest.approx(26.0e3 * ec.eps_c1(48.0) / 48.0, rel=1e-12)
+    assert rows[0]["secant_ratio"] == pytest.approx(26.0e3 * ec.eps_c1(48.0) / 48.0, rel=1e-12)
     with open(tmp_path / "dest" / "third_parameter.csv", newline="") as f:
         assert next(csv.reader(f)) == study.THIRD_PARAMETER_COLUMNS

@@ -567,15 +567,16 @@ THIRD_PARAMETER_VARIANTS = (
 )
 THIRD_PARAMETER_COLUMNS = ["variant", "overrides", "target_fc_mpa", "E_b_gpa", "S_T_mpa", "runs", "converged", "fc_mpa",
                            "dev_fc_pct", "eps_c", "dev_eps_c_pct", "Ec_gpa", "eurocode_Ecm_gpa_0.3", "dev_Ec_pct",
-                           "linearity", "nu_c", "wall_seconds"]
+                           "secant_ratio", "nu_c", "wall_seconds"]
 
 
 def third_parameter(target: float = 48.0, size: str = "medium", threads: int = 2, out=None, dest=None,
                     variants=THIRD_PARAMETER_VARIANTS, max_iter: int = 5, log=None, resume: bool = True,
                     **settings) -> list[dict]:
-    """Calibrate E_b and S_T for each variant (fc' and eps_c within 2 %/3 % of Eurocode's) and report
-    how far Ec(0.4) then is from Eurocode's E_cm (exponent 0.3). ``linearity`` = Ec eps_c / fc'
-    (1 for a straight branch to the peak; Eurocode's E_cm eps_c1 / f_cm is 1.70 for 48 MPa).
+    """Calibrate E_b and S_T for each variant (fc' and eps_c within 2 % of Eurocode's) and report
+    how far Ec(0.4) then is from Eurocode's E_cm (exponent 0.3). ``secant_ratio`` = Ec eps_c / fc'
+    (1 for a straight branch to the peak, larger the more it softens before the peak; Eurocode's
+    E_cm eps_c1 / f_cm is 1.70 for 48 MPa).
     Writes third_parameter.csv (and .md) into dest. settings: run_uniaxial keys (xi, stop rules).
     resume: a variant whose folder already holds calibration.json is read, not rerun (its wall
     seconds are then the sum of its runs')."""
@@ -601,7 +602,7 @@ def third_parameter(target: float = 48.0, size: str = "medium", threads: int = 2
                "fc_mpa": last["fc_mpa"], "dev_fc_pct": ec.deviation(last["fc_mpa"], target), "eps_c": last["eps_c"],
                "dev_eps_c_pct": ec.deviation(last["eps_c"], r["target_eps_c"]), "Ec_gpa": last["Ec_gpa"],
                "eurocode_Ecm_gpa_0.3": e_cm, "dev_Ec_pct": ec.deviation(last["Ec_gpa"], e_cm),
-               "linearity": last["Ec_gpa"] * 1e3 * last["eps_c"] / last["fc_mpa"], "nu_c": last["nu_c"],
+               "secant_ratio": last["Ec_gpa"] * 1e3 * last["eps_c"] / last["fc_mpa"], "nu_c": last["nu_c"],
                "wall_seconds": time.perf_counter() - t0}
         rows.append(row)
         if log:
@@ -625,11 +626,11 @@ def write_third_parameter(rows: list[dict], dest: Path, target: float, size: str
         for row in rows:
             w.writerow([row[c] for c in THIRD_PARAMETER_COLUMNS])
     lines = [f"Target {target:g} MPa on the {size} specimen; Eurocode eps_c1 {ec.eps_c1(target):.5f}, E_cm {e_cm:.1f} GPa "
-             f"(exponent 0.3), linearity E_cm eps_c1 / f_cm = {e_cm * 1e3 * ec.eps_c1(target) / target:.2f}.", "",
+             f"(exponent 0.3), secant ratio E_cm eps_c1 / f_cm = {e_cm * 1e3 * ec.eps_c1(target) / target:.2f}.", "",
              "| variant | E_b GPa | S_T MPa | runs | fc' (dev) | eps_c (dev) | Ec(0.4) GPa (vs E_cm) | Ec eps_c / fc' | nu_c | wall s |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['variant']} | {r['E_b_gpa']:.2f} | {r['S_T_mpa']:.1f} | {r['runs']}{'' if r['converged'] else ' (not converged)'} | "
                      f"{r['fc_mpa']:.2f} ({r['dev_fc_pct']:+.1f} %) | {r['eps_c']:.5f} ({r['dev_eps_c_pct']:+.1f} %) | "
-                     f"{r['Ec_gpa']:.2f} ({r['dev_Ec_pct']:+.1f} %) | {r['linearity']:.2f} | {r['nu_c']:.3f} | {r['wall_seconds']:.0f} |")
+                     f"{r['Ec_gpa']:.2f} ({r['dev_Ec_pct']:+.1f} %) | {r['secant_ratio']:.2f} | {r['nu_c']:.3f} | {r['wall_seconds']:.0f} |")
     (dest / "third_parameter.md").write_text("\n".join(lines) + "\n")
