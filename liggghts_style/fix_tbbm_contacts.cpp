@@ -21,6 +21,7 @@
    force in that step) gets its contact from step n + 1, as in the YADE plugin. */
 
 #include "fix_tbbm_contacts.h"
+#include "tbbm_parse.h"
 
 #include <algorithm>
 #include <cerrno>
@@ -45,21 +46,10 @@ using tbbm::HertzMindlinContact;
 
 namespace {
 
+using tbbm_parse::to_int;
+using tbbm_parse::to_number;
+
 const int NLOCALCOLS = 8;  // tag_a tag_b force_on_b(3) overlap normal_force kind
-
-bool to_number(const char *s, double &out) {
-  char *end = NULL;
-  errno = 0;
-  out = strtod(s, &end);
-  return !(end == s || *end != '\0' || errno == ERANGE || !std::isfinite(out));
-}
-
-bool to_int(const char *s, long long &out) {
-  char *end = NULL;
-  errno = 0;
-  out = strtoll(s, &end, 10);
-  return !(end == s || *end != '\0' || errno == ERANGE);
-}
 
 // keyword of this fix for a key of the core's ParameterError ("contact.young" -> young)
 std::string keyword_of(const std::string &key) {

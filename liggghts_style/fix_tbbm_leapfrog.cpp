@@ -1,6 +1,7 @@
 /* fix tbbm/leapfrog: see fix_tbbm_leapfrog.h and doc/fix_tbbm_leapfrog.md. */
 
 #include "fix_tbbm_leapfrog.h"
+#include "tbbm_parse.h"
 
 #include <algorithm>
 #include <cerrno>
@@ -24,19 +25,9 @@ using namespace LAMMPS_NS;
 using namespace FixConst;
 
 namespace {
-bool to_double(const char *s, double &out, bool allow_inf) {
-  if (allow_inf && (strcmp(s, "inf") == 0 || strcmp(s, "INF") == 0)) { out = INFINITY; return true; }
-  char *end = NULL;
-  errno = 0;
-  out = strtod(s, &end);
-  return !(end == s || *end != '\0' || errno == ERANGE || !std::isfinite(out));
-}
-bool to_int(const char *s, long long &out) {
-  char *end = NULL;
-  errno = 0;
-  out = strtoll(s, &end, 10);
-  return !(end == s || *end != '\0' || errno == ERANGE);
-}
+
+using tbbm_parse::to_int;
+using tbbm_parse::to_number;
 inline double sgn(double v) { return (v > 0) - (v < 0); }
 }  // namespace
 
@@ -87,7 +78,7 @@ void FixTbbmLeapfrog::parse(int narg, char **arg) {
     };
     auto num = [&](const char *text, bool inf) {
       double v;
-      if (!to_double(text, v, inf)) illegal(k + " " + text + " is not a number");
+      if (!to_number(text, v, inf)) illegal(k + " " + text + " is not a number");
       return v;
     };
     if (k == "particles") { need(1); particles_file_ = arg[iarg + 1]; iarg += 2; }
@@ -158,7 +149,7 @@ void FixTbbmLeapfrog::read_particles() {
       }
       for (int c = 0; c < 16; c++) {
         double v;
-        if (!to_double(w[c].c_str(), v, c == 15)) {
+        if (!to_number(w[c].c_str(), v, c == 15)) {
           snprintf(bad, sizeof bad, "particles %s line %d: %s is not a number", particles_file_.c_str(), lineno,
                    w[c].c_str());
           nbad = 1;

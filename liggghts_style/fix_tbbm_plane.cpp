@@ -6,6 +6,7 @@
    is after n - 1 steps, then moves it by velocity x dt. */
 
 #include "fix_tbbm_plane.h"
+#include "tbbm_parse.h"
 
 #include <cerrno>
 #include <cmath>
@@ -24,14 +25,11 @@ using namespace FixConst;
 
 namespace {
 
+using tbbm_parse::to_int;
+using tbbm_parse::to_number;
+
 const int NVEC = 7;  // force on the plane (3), contacts, point (3)
 
-bool to_number(const char *s, double &out) {
-  char *end = NULL;
-  errno = 0;
-  out = strtod(s, &end);
-  return !(end == s || *end != '\0' || errno == ERANGE || !std::isfinite(out));
-}
 
 // keyword of this fix for a key of the core's ParameterError ("plane.plane_young" -> young)
 std::string keyword_of(const std::string &key) {
