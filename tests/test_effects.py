@@ -23,7 +23,7 @@ def test_beam_needs_bonds_damping_and_loads_only():
     scene = beam_scene(5)
     effects = active_effects(scene, bond_pairs(scene))
     assert effects == {"bonds": True, "breakage": False, "contacts": False, "rolling_friction": False,
-                       "damping": True, "gravity": False, "external_loads": True}
+                       "damping": True, "gravity": False, "external_loads": True, "walls": False}
 
 
 def test_bonding_by_eta_and_contacts_for_touching_unbonded_pairs():

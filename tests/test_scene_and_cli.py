@@ -33,7 +33,7 @@ def test_beam_scene_runs_and_writes_summary_and_timeseries(tmp_path, capsys):
     assert summary["engine"] == "reference" and summary["status"] == "static"
     assert summary["active_effects"] == {"bonds": True, "breakage": False, "contacts": False,
                                          "rolling_friction": False, "damping": True, "gravity": False,
-                                         "external_loads": True}
+                                         "external_loads": True, "walls": False}
     assert "active effects: bonds, damping, external_loads" in err
     # deflection of the paper's Table 1 (3 particles), 1e-4 mm
     assert -summary["particles"][1]["pos"][1] * 1e3 == pytest.approx(28.7151, abs=1e-4)

@@ -1,6 +1,6 @@
 """`tbbm` command line: run scenes on an engine, run the paper's verification cases.
 
-Exit status: 0 success, 1 a verification missed its tolerance, 2 bad input (nothing written),
+Exit status: 0 success, 1 a verification (or a scene's [[expect]]) missed its tolerance, 2 bad input (nothing written),
 3 the run went numerically wrong (what was written before is kept), 4 engine unavailable.
 """
 from __future__ import annotations
@@ -28,8 +28,27 @@ def cmd_run(args) -> int:
     print(f"tbbm: active effects: {_active_list(prepared.effects)}", file=sys.stderr)
     kwargs = {"yade": {"threads": args.threads}, "liggghts": {"np": args.np}}.get(args.engine, {})
     summary = engine.run(scene, out=Path(args.out), prepared=prepared, **kwargs)
-    print(f"tbbm: {summary['status']} after {summary['steps']} steps ({summary['wall_seconds']:.2f} s); "
-          f"results in {args.out}/summary.json and timeseries.csv", file=sys.stderr)
+    stopped = f" ({summary['stop_reason']})" if summary.get("stop_reason") else ""
+    files = "summary.json, timeseries.csv" + (", records.csv" if "records" in summary else "")
+    print(f"tbbm: {summary['status']}{stopped} after {summary['steps']} steps ({summary['wall_seconds']:.2f} s); "
+          f"results in {args.out}: {files}", file=sys.stderr)
+    failed = 0
+    for e in summary.get("expect", []):
+        got = "missing" if e["got"] is None else f"{e['got']:.10g}"
+        verdict = "ok" if e["ok"] else "FAILED"
+        failed += not e["ok"]
+        print(f"tbbm: expect {e['quantity']} = {e['value']:.10g} +- {e.get('tolerance', 0):.3g}: got {got} {verdict}"
+              + (f" ({e['error']})" if e.get("error") else ""), file=sys.stderr)
+    return 1 if failed else 0
+
+
+def cmd_analyse(args) -> int:
+    from .analysis.uniaxial_run import ANALYSIS_FILE, analyse_run
+    from .uniaxial import format_summary
+
+    result = analyse_run(args.out, target=args.target, plots=not args.no_plots)
+    print(json_text(result, indent=1) if args.json else format_summary(result))
+    print(f"tbbm: analysis in {args.out}/{ANALYSIS_FILE}", file=sys.stderr)
     return 0
 
 
@@ -119,6 +138,13 @@ def main(argv=None) -> int:
     demo = sub.add_parser("demo", help="verification table on the available engines")
     demo.add_argument("--engines", nargs="+", default=["reference", "yade", "liggghts"])
     demo.set_defaults(func=cmd_demo)
+    ana = sub.add_parser("analyse", help="analyse a run folder of a case's scene (uniaxial: fc', Ec, eps_c, nu_c, plots)")
+    ana.add_argument("case", choices=["uniaxial"])
+    ana.add_argument("out", help="the folder of `tbbm run SCENE --out OUT`")
+    ana.add_argument("--target", type=float, help="target fc' in MPa (default: the number in the scene's name, caseNN)")
+    ana.add_argument("--no-plots", action="store_true")
+    ana.add_argument("--json", action="store_true", help="print the analysis as JSON")
+    ana.set_defaults(func=cmd_analyse)
     doc = sub.add_parser("scene-doc", help="print the scene key table (docs/scene-format.md)")
     doc.set_defaults(func=lambda a: print(scene_format_markdown()) or 0)
     from .uniaxial_cli import add_subcommands as add_uniaxial_subcommands

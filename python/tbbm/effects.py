@@ -7,7 +7,7 @@ import numpy as np
 
 from .scene import Scene
 
-EFFECTS = ("bonds", "breakage", "contacts", "rolling_friction", "damping", "gravity", "external_loads")
+EFFECTS = ("bonds", "breakage", "contacts", "rolling_friction", "damping", "gravity", "external_loads", "walls")
 
 
 def bond_pairs(scene: Scene) -> np.ndarray:
@@ -46,4 +46,5 @@ def active_effects(scene: Scene, pairs: np.ndarray) -> dict[str, bool]:
         "damping": scene.simulation["damping"] > 0,
         "gravity": any(g != 0 for g in scene.simulation["gravity"]),
         "external_loads": bool(np.any(scene.force != 0) or np.any(scene.moment != 0)),
+        "walls": len(scene.walls) > 0,
     }

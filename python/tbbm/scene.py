@@ -14,6 +14,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+from .harness.records import radial_distance
+
 
 class SceneError(ValueError):
     """A scene key has a bad value: the message names the key and the value."""
@@ -67,6 +69,22 @@ def _fixed(v):
 
 
 INF = math.inf
+PACKING_SIZES = ("tiny", "small", "medium", "paper")
+FAILURE_NAMES = ("tensile", "compressive", "shear")
+#: record kind -> (meaning, keys it needs, keys it may take)
+RECORD_KINDS = {
+    "wall_force": ("N: the particles' push on the wall against its normal; with `walls`, the mean of the two",
+                   ("wall|walls",), ()),
+    "wall_stress": ("Pa: wall_force / area", ("wall|walls", "area"), ()),
+    "wall_contacts": ("-: particles touching the wall (with `walls`, the two walls)", ("wall|walls",), ()),
+    "wall_gap": ("m: (point_b - point_a) . normal_a", ("walls",), ()),
+    "wall_strain": ("-: (gap_0 - gap) / gap_0", ("walls",), ()),
+    "group_mean": ("m: mean coordinate of the group along the axis", ("group",), ("axis",)),
+    "group_strain": ("-: (d_0 - d) / d_0, d the distance of the two groups' mean coordinates", ("groups",), ("axis",)),
+    "lateral_strain": ("-: mean(rho - rho_0) / mean(rho_0), rho the distance from the axis line", ("group",), ("axis",)),
+    "lateral_strain_fit": ("-: sum((rho - rho_0) rho_0) / sum(rho_0^2)", ("group",), ("axis",)),
+    "broken_bonds": ("-: bonds broken since the start, by mode, without the zero-strength ones", (), ("mode",)),
+}
 
 SCHEMA: dict[str, list[Key]] = {
     "simulation": [
@@ -138,8 +156,97 @@ SCHEMA: dict[str, list[Key]] = {
     "output": [
         Key("every", "int", 100, "steps", "steps between rows of timeseries.csv", _positive),
         Key("track", "ints", [], "-", "particle indices whose positions are written to timeseries.csv"),
+        Key("record_every", "int", None, "steps", "steps between rows of records.csv (default: `every`)", _positive),
+        Key("record_every_time", "float", None, "s", "simulated time between rows of records.csv", _positive),
+        Key("record_every_strain", "float", None, "-",
+            "strain between rows of records.csv, of the wall_strain record `record_strain` (its walls' "
+            "prescribed motion makes it linear in time)", _positive),
+        Key("record_strain", "str", None, "-", "the wall_strain record that `record_every_strain` counts"),
+    ],
+    "packing": [
+        Key("file", "str", None, "-",
+            "particles from a packing CSV (tbbm.packing: a '# {json meta}' line, then x,y,z,r in m), "
+            "relative to the scene file; give this or `cylinder`"),
+        Key("cylinder", "str", None, "-",
+            'particles of a generated cylinder (axis z) of a named size: "tiny", "small", "medium" or "paper" '
+            "(tbbm.packing, cached under ~/.cache/tbbm/packings)", _one_of(*PACKING_SIZES)),
+        Key("seed", "int", 1, "-", "seed of the generated cylinder", lambda v: None if v >= 0 else "must be >= 0"),
+        Key("porosity", "float", 0.37, "-", "porosity of the generated cylinder",
+            lambda v: None if 0 < v < 1 else "must be in (0, 1)"),
+        Key("seating", "str", "none", "-",
+            '"trim": the spheres crossing the end planes (z0 and z0 + height of the packing\'s meta) are cut to '
+            'touch them, flat ends for platens; "none": the spheres as read', _one_of("trim", "none")),
+        Key("trim_min", "float", 0.5, "-", "with trim: a sphere left smaller than trim_min x the smallest radius is "
+            "dropped", _positive),
+    ],
+    "walls": [
+        Key("name", "str", None, "-", "name, for records (required)"),
+        Key("normal", "direction", None, "-",
+            'unit normal towards the particles: "+x", "-x", "+y", "-y", "+z" or "-z" (required)'),
+        Key("point", "point", "touch", "m",
+            'a point of the plane, or "touch": the plane touches the particle surface farthest against the normal '
+            '(normal +-z of a trimmed packing: its end plane)'),
+        Key("velocity", "vec3", [0.0, 0.0, 0.0], "m/s", "prescribed velocity (a wall does not respond to forces)"),
+        Key("closing_rate", "float", 0.0, "1/s",
+            "adds closing_rate x L/2 along the normal, L the particles' extent along it: two opposite walls with "
+            "the same rate close their gap at that strain rate", _non_negative),
+        Key("young", "float", 200e9, "Pa", "Young's modulus of the wall", _positive),
+        Key("poisson", "float", 0.3, "-", "Poisson's ratio of the wall", _poisson),
+        Key("friction", "float", 0.5, "-", "particle-wall friction coefficient mu", _non_negative),
+        Key("restitution", "float", 0.5, "-", "particle-wall coefficient of restitution e", _restitution),
+    ],
+    "groups": [
+        Key("name", "str", None, "-", "name, for records (required)"),
+        Key("indices", "ints", None, "-", "particle indices; omit to select by the region keys below"),
+        Key("axis", "axis", "z", "-", 'axis of the region: "x", "y" or "z"'),
+        Key("between", "floats2", [0.0, 1.0], "-",
+            "centres strictly between these fractions of the particles' extent along the axis (0: lowest "
+            "surface, 1: highest; along z of a trimmed packing: its end planes)", lambda v: None if 0 <= v[0] < v[1] <= 1 else "must be [a, b] with 0 <= a < b <= 1"),
+        Key("outer_shell", "float", 0.0, "-",
+            "keep only the particles whose distance from the axis line exceeds R_out - outer_shell x r_max "
+            "(R_out the largest distance plus radius; the line through the packing's centre); 0: all",
+            _non_negative),
+    ],
+    "records": [
+        Key("name", "str", None, "-", "column name in records.csv (required)"),
+        Key("kind", "str", None, "-", "what is recorded (required): " + ", ".join(
+            f"`{k}` ({v[0]})" for k, v in RECORD_KINDS.items()), _one_of(*RECORD_KINDS)),
+        Key("wall", "str", None, "-", "the wall of wall_force, wall_stress, wall_contacts"),
+        Key("walls", "strs2", None, "-", "[a, b], the walls of wall_gap and wall_strain (and of a two-wall mean force)"),
+        Key("group", "str", None, "-", "the group of group_mean, lateral_strain, lateral_strain_fit"),
+        Key("groups", "strs2", None, "-", "[low, high], the groups of group_strain"),
+        Key("axis", "axis", "z", "-", "axis of group_mean, group_strain and the lateral strains"),
+        Key("area", "float", None, "m^2", "the area wall_stress divides by (needed there)", _positive),
+        Key("mode", "str", "all", "-", 'broken_bonds: "all", "tensile", "compressive" or "shear"',
+            _one_of("all", *FAILURE_NAMES)),
+    ],
+    "stop": [
+        Key("stress", "str", None, "-", "the record whose peak the drop rules watch"),
+        Key("strain", "str", None, "-", "the record the strain rules read"),
+        Key("max_strain", "float_or_inf", INF, "-", "stop when the strain reaches this", _positive),
+        Key("drop", "float", 0.0, "-", "after the peak: stop when the stress < drop x peak; 0: never",
+            _unit_interval),
+        Key("strain_factor", "float_or_inf", INF, "-",
+            "after the peak: stop when the strain > strain_factor x the strain at the peak and the stress < 0.95 peak",
+            _at_least_one),
+        Key("min_strain", "float", 0.0, "-", "the peak rules act only beyond this strain", _non_negative),
+    ],
+    "expect": [
+        Key("quantity", "str", None, "-",
+            'a value of summary.json by dotted path (required), e.g. "records.stress.max", "steps", '
+            '"energy.kinetic"'),
+        Key("value", "float", None, "(its unit)", "the expected value (required)"),
+        Key("rel_tol", "float", 0.0, "-", "relative tolerance", _non_negative),
+        Key("abs_tol", "float", 0.0, "(its unit)", "absolute tolerance: passes when abs(got - value) <= abs_tol + rel_tol abs(value)",
+            _non_negative),
+        Key("why", "str", "", "-", "where the value and its tolerance come from"),
     ],
 }
+
+#: Array-of-tables sections (``[[name]]``); the others are single tables.
+ARRAY_SECTIONS = ("particles", "walls", "groups", "records", "expect")
+DIRECTIONS = {"+x": (0, 1.0), "-x": (0, -1.0), "+y": (1, 1.0), "-y": (1, -1.0), "+z": (2, 1.0), "-z": (2, -1.0)}
+AXES = {"x": 0, "y": 1, "z": 2}
 
 
 def _coerce(section: str, key: Key, raw: Any) -> Any:
@@ -176,6 +283,28 @@ def _coerce(section: str, key: Key, raw: Any) -> Any:
         if not isinstance(raw, list) or len(raw) != 3:
             raise SceneError(name, raw, "must be a list of three numbers")
         value = [number(v) for v in raw]
+    elif kind == "direction":
+        if raw not in DIRECTIONS:
+            raise SceneError(name, raw, f"must be one of {', '.join(DIRECTIONS)}")
+        value = raw
+    elif kind == "axis":
+        if raw not in AXES:
+            raise SceneError(name, raw, "must be one of x, y, z")
+        value = raw
+    elif kind == "point":
+        if raw == "touch":
+            return "touch"
+        if not isinstance(raw, list) or len(raw) != 3:
+            raise SceneError(name, raw, 'must be "touch" or a list of three numbers')
+        value = [number(v) for v in raw]
+    elif kind == "floats2":
+        if not isinstance(raw, list) or len(raw) != 2:
+            raise SceneError(name, raw, "must be a list of two numbers")
+        value = [number(v) for v in raw]
+    elif kind == "strs2":
+        if not isinstance(raw, list) or len(raw) != 2 or not all(isinstance(v, str) for v in raw):
+            raise SceneError(name, raw, "must be a list of two names")
+        value = list(raw)
     elif kind == "ints":
         if not isinstance(raw, list) or any(isinstance(v, bool) or not isinstance(v, int) for v in raw):
             raise SceneError(name, raw, "must be a list of whole numbers")
@@ -230,10 +359,191 @@ class Scene:
     pairs: np.ndarray | None   # (nb, 2) int, i < j, or None for bonding by eta
     source: str = ""
     name: str = field(default="scene")
+    #: walls resolved: name, normal (3,), axis, sense, point (3,) m, velocity (3,) m/s, young, poisson,
+    #: friction, restitution
+    walls: list = field(default_factory=list)
+    groups: dict = field(default_factory=dict)   # name -> (k,) int particle indices
+    records: list = field(default_factory=list)  # validated [[records]] tables
+    stop: dict = field(default_factory=dict)
+    expect: list = field(default_factory=list)
+    packing: dict = field(default_factory=dict)  # [packing] as given plus what reading it found (path, seating)
+    axis_center: np.ndarray = field(default_factory=lambda: np.zeros(3))  # m, a point of the groups' axis line
 
     @property
     def n_particles(self) -> int:
         return len(self.radius)
+
+
+def _particles_from_packing(table: dict, source: str):
+    """(pos, radius, info) of the [packing] section: a file or a generated cylinder, seated."""
+    from . import packing as pk
+    from .specimen import seat_packing
+
+    if (table["file"] is None) == (table["cylinder"] is None):
+        raise SceneError("packing.file", table["file"], "give exactly one of file and cylinder")
+    if table["file"] is not None:
+        path = Path(table["file"])
+        if not path.is_absolute() and source:
+            path = Path(source).parent / path
+        if not path.is_file():
+            raise SceneError("packing.file", table["file"], f"file not found ({path})")
+        try:
+            pos, rad, meta = pk.load_packing(path)
+        except ValueError as err:
+            raise SceneError("packing.file", table["file"], str(err)) from None
+    else:
+        diameter, height = pk.SPECIMEN_SIZES[table["cylinder"]]
+        pos, rad, meta, path = pk.cached_cylinder_packing(diameter, height, *pk.PAPER_RADII,
+                                                          porosity=table["porosity"], seed=table["seed"])
+        meta = {k: v for k, v in meta.items() if k != "cache_hit"}
+    if len(rad) == 0:
+        raise SceneError("packing.file", str(path), "holds no particles")
+    pos, rad, seat = seat_packing(pos, rad, meta, "trim" if table["seating"] == "trim" else "touch",
+                                  table["trim_min"])
+    return pos, rad, {**table, "path": str(path), "meta": meta, "seating_result": seat}
+
+
+def _extent(pos: np.ndarray, radius: np.ndarray, axis: int, ends: tuple | None = None) -> tuple[float, float]:
+    """Lowest and highest particle surface along an axis (m); along z of a trimmed packing its end
+    planes (`ends`), which the trimmed spheres touch."""
+    if axis == 2 and ends is not None:
+        return ends
+    return float(np.min(pos[:, axis] - radius)), float(np.max(pos[:, axis] + radius))
+
+
+def _resolve_walls(tables: list, pos: np.ndarray, radius: np.ndarray, ends: tuple | None) -> list:
+    walls, names = [], set()
+    for idx, raw in enumerate(tables):
+        w = _read_table("walls", raw, label=f"walls[{idx}]")
+        for required in ("name", "normal"):
+            if w[required] is None:
+                raise SceneError(f"walls[{idx}].{required}", None, "is required")
+        if w["name"] in names:
+            raise SceneError(f"walls[{idx}].name", w["name"], "repeats a wall name")
+        names.add(w["name"])
+        axis, sense = DIRECTIONS[w["normal"]]
+        normal = np.zeros(3)
+        normal[axis] = sense
+        lo, hi = _extent(pos, radius, axis, ends)
+        if w["point"] == "touch":
+            point = np.zeros(3)
+            point[axis] = lo if sense > 0 else hi
+        else:
+            point = np.array(w["point"], dtype=float)
+        velocity = np.array(w["velocity"], dtype=float) + normal * w["closing_rate"] * 0.5 * (hi - lo)
+        walls.append({**w, "normal": normal, "axis": axis, "sense": sense, "point": point, "velocity": velocity,
+                      "direction": w["normal"]})
+    return walls
+
+
+def _resolve_groups(tables: list, pos: np.ndarray, radius: np.ndarray, center: np.ndarray, ends: tuple | None) -> dict:
+    groups = {}
+    n = len(radius)
+    for idx, raw in enumerate(tables):
+        g = _read_table("groups", raw, label=f"groups[{idx}]")
+        label = f"groups[{idx}]"
+        if g["name"] is None:
+            raise SceneError(f"{label}.name", None, "is required")
+        if g["name"] in groups:
+            raise SceneError(f"{label}.name", g["name"], "repeats a group name")
+        if g["indices"] is not None:
+            region = [k for k in ("axis", "between", "outer_shell") if k in raw]
+            if region:
+                raise SceneError(f"{label}.{region[0]}", raw[region[0]], "give either indices or region keys")
+            bad = [k for k in g["indices"] if not 0 <= k < n]
+            if bad:
+                raise SceneError(f"{label}.indices", bad[0], f"names particle {bad[0]}, but there are {n}")
+            members = np.array(sorted(set(g["indices"])), dtype=np.int64)
+        else:
+            axis = AXES[g["axis"]]
+            lo, hi = _extent(pos, radius, axis, ends)
+            rel = pos[:, axis] - lo
+            a, b = g["between"]
+            keep = (rel > a * (hi - lo)) & (rel < b * (hi - lo))
+            if g["outer_shell"] > 0:
+                rho = radial_distance(pos, center, axis)
+                keep &= rho > float(np.max(rho + radius)) - g["outer_shell"] * float(radius.max())
+            members = np.flatnonzero(keep).astype(np.int64)
+        if len(members) == 0:
+            raise SceneError(f"{label}.name", g["name"], "selects no particle")
+        groups[g["name"]] = members
+    return groups
+
+
+def _resolve_records(tables: list, walls: list, groups: dict) -> list:
+    records, names = [], {"step", "time"}
+    wall_names = {w["name"] for w in walls}
+    for idx, raw in enumerate(tables):
+        label = f"records[{idx}]"
+        r = _read_table("records", raw, label=label)
+        for required in ("name", "kind"):
+            if r[required] is None:
+                raise SceneError(f"{label}.{required}", None, "is required")
+        if r["name"] in names:
+            raise SceneError(f"{label}.name", r["name"], "repeats a column name (step and time are always there)")
+        names.add(r["name"])
+        _, needs, may = RECORD_KINDS[r["kind"]]
+        if "wall|walls" in needs:  # one wall, or the mean of two
+            if (r["wall"] is None) == (r["walls"] is None):
+                raise SceneError(f"{label}.wall", r["wall"], f"kind {r['kind']!r} needs exactly one of wall and walls")
+            needs = tuple(k for k in needs if k != "wall|walls") + (("wall",) if r["wall"] is not None else ("walls",))
+        for key in ("wall", "walls", "group", "groups", "axis", "area", "mode"):
+            if key in raw and key not in needs and key not in may:
+                raise SceneError(f"{label}.{key}", raw[key], f"is not used by kind {r['kind']!r}")
+        for key in needs:
+            if r[key] is None:
+                raise SceneError(f"{label}.{key}", None, f"is required by kind {r['kind']!r}")
+        for key, known, what in (("wall", wall_names, "wall"), ("group", groups, "group")):
+            for ref in ([r[key]] if key in needs and r[key] is not None else []) + \
+                       (r[key + "s"] if key + "s" in needs and r[key + "s"] is not None else []):
+                if ref not in known:
+                    raise SceneError(f"{label}.{key if key in needs else key + 's'}", ref,
+                                     f"names no {what} (known: {', '.join(sorted(known)) or 'none'})")
+        if "walls" in needs:
+            a, b = (next(w for w in walls if w["name"] == nm) for nm in r["walls"])
+            if r["walls"][0] == r["walls"][1] or a["axis"] != b["axis"] or a["sense"] == b["sense"]:
+                raise SceneError(f"{label}.walls", r["walls"], "must name two facing walls (opposite normals)")
+        records.append(r)
+    return records
+
+
+def _check_stop(stop: dict, records: list) -> None:
+    kinds = {r["name"]: r["kind"] for r in records}
+    for key in ("stress", "strain"):
+        if stop[key] is not None and stop[key] not in kinds:
+            raise SceneError(f"stop.{key}", stop[key], f"names no record (known: {', '.join(kinds) or 'none'})")
+    if (stop["drop"] > 0 or math.isfinite(stop["strain_factor"])) and (stop["stress"] is None or stop["strain"] is None):
+        raise SceneError("stop.stress", stop["stress"], "the peak rules (drop, strain_factor) need stress and strain")
+    if math.isfinite(stop["max_strain"]) and stop["strain"] is None:
+        raise SceneError("stop.strain", None, "max_strain needs the strain record")
+
+
+def _check_output_records(output: dict, records: list) -> None:
+    given = [k for k in ("record_every", "record_every_time", "record_every_strain") if output[k] is not None]
+    if len(given) > 1:
+        raise SceneError(f"output.{given[1]}", output[given[1]], f"give at most one of {', '.join(given)}")
+    if output["record_every_strain"] is not None:
+        strain = next((r for r in records if r["name"] == output["record_strain"]), None)
+        if strain is None or strain["kind"] != "wall_strain":
+            raise SceneError("output.record_strain", output["record_strain"],
+                             "record_every_strain needs the name of a wall_strain record")
+
+
+def _read_expect(tables: list, records: list) -> list:
+    names = {r["name"] for r in records}
+    out = []
+    for idx, raw in enumerate(tables):
+        e = _read_table("expect", raw, label=f"expect[{idx}]")
+        for required in ("quantity", "value"):
+            if e[required] is None:
+                raise SceneError(f"expect[{idx}].{required}", None, "is required")
+        parts = e["quantity"].split(".")
+        if parts[0] == "records" and (len(parts) != 3 or parts[1] not in names
+                                      or parts[2] not in ("final", "max", "min")):
+            raise SceneError(f"expect[{idx}].quantity", e["quantity"],
+                             "records values are records.<name>.final|max|min of a [[records]] name")
+        out.append(e)
+    return out
 
 
 def scene_from_dict(data: dict, source: str = "", name: str = "scene") -> Scene:
@@ -244,6 +554,9 @@ def scene_from_dict(data: dict, source: str = "", name: str = "scene") -> Scene:
     for section in data:
         if section not in known:
             raise SceneError(section, data[section], f"unknown section (known: {', '.join(sorted(known))})")
+    for section in ARRAY_SECTIONS:
+        if section in data and not isinstance(data[section], list):
+            raise SceneError(section, data[section], f"must be an array of tables: write [[{section}]]")
     sim = _read_table("simulation", data.get("simulation", {}))
     bond = _read_table("bond", data.get("bond", {}))
     material = _read_table("particle_material", data.get("particle_material", {}))
@@ -252,24 +565,33 @@ def scene_from_dict(data: dict, source: str = "", name: str = "scene") -> Scene:
         raise SceneError("simulation.duration", sim["duration"], "give exactly one of duration and steps")
 
     raw_particles = data.get("particles")
-    if not isinstance(raw_particles, list) or not raw_particles:
-        raise SceneError("particles", raw_particles, "at least one [[particles]] entry is needed")
-    rows = []
-    for idx, p in enumerate(raw_particles):
-        row = _read_table("particles", p, label=f"particles[{idx}]")
-        for required in ("pos", "radius"):
-            if row[required] is None:
-                raise SceneError(f"particles[{idx}].{required}", None, "is required")
-        rows.append(row)
+    packing_info = {}
+    if "packing" in data:
+        if raw_particles is not None:
+            raise SceneError("particles", "[[particles]]", "give either [packing] or [[particles]], not both")
+        pos, radius, packing_info = _particles_from_packing(_read_table("packing", data["packing"]), source)
+        rows = [{"pos": None, "radius": None, "mass": None, "inertia": None, "fixed": "", "velocity": [0.0] * 3,
+                 "angular_velocity": [0.0] * 3, "force": [0.0] * 3, "moment": [0.0] * 3, "load_until": INF}
+                for _ in range(len(radius))]
+    else:
+        if not isinstance(raw_particles, list) or not raw_particles:
+            raise SceneError("particles", raw_particles, "at least one [[particles]] entry (or a [packing]) is needed")
+        rows = []
+        for idx, p in enumerate(raw_particles):
+            row = _read_table("particles", p, label=f"particles[{idx}]")
+            for required in ("pos", "radius"):
+                if row[required] is None:
+                    raise SceneError(f"particles[{idx}].{required}", None, "is required")
+            rows.append(row)
+        pos = np.array([r["pos"] for r in rows], dtype=float)
+        radius = np.array([r["radius"] for r in rows])
     n = len(rows)
-    radius = np.array([r["radius"] for r in rows])
     density = material["density"]
-    mass = np.array([r["mass"] if r["mass"] is not None else density * 4.0 / 3.0 * math.pi * r["radius"] ** 3
-                     for r in rows])
-    inertia = np.array([r["inertia"] if r["inertia"] is not None else 0.4 * m * r["radius"] ** 2
-                        for r, m in zip(rows, mass)])
-    blocked = np.array([[c in r["fixed"] for c in "xyzXYZ"] for r in rows], dtype=bool)
-    pos = np.array([r["pos"] for r in rows], dtype=float)
+    mass = np.array([r["mass"] if r["mass"] is not None else density * 4.0 / 3.0 * math.pi * rad ** 3
+                     for r, rad in zip(rows, radius)])
+    inertia = np.array([r["inertia"] if r["inertia"] is not None else 0.4 * m * rad ** 2
+                        for r, m, rad in zip(rows, mass, radius)])
+    blocked = np.array([[c in r["fixed"] for c in "xyzXYZ"] for r in rows], dtype=bool).reshape(n, 6)
 
     pairs = None
     if bond["pairs"] is not None:
@@ -289,14 +611,25 @@ def scene_from_dict(data: dict, source: str = "", name: str = "scene") -> Scene:
         if not 0 <= k < n:
             raise SceneError("output.track", output["track"], f"names particle {k}, but there are {n}")
     _check_coincident(pos, radius)
+    center = pos.mean(axis=0)
+    seat = packing_info.get("seating_result", {})
+    ends = (seat["z_bottom"], seat["z_top"]) if seat.get("platen_seating") == "trim" else None
+    walls = _resolve_walls(data.get("walls", []), pos, radius, ends)
+    groups = _resolve_groups(data.get("groups", []), pos, radius, center, ends)
+    records = _resolve_records(data.get("records", []), walls, groups)
+    stop = _read_table("stop", data.get("stop", {}))
+    _check_stop(stop, records)
+    _check_output_records(output, records)
+    expect = _read_expect(data.get("expect", []), records)
     return Scene(simulation=sim, bond=bond, material=material, output=output, pos=pos, radius=radius,
                  mass=mass, inertia=inertia, blocked=blocked,
-                 velocity=np.array([r["velocity"] for r in rows], dtype=float),
-                 angular_velocity=np.array([r["angular_velocity"] for r in rows], dtype=float),
-                 force=np.array([r["force"] for r in rows], dtype=float),
-                 moment=np.array([r["moment"] for r in rows], dtype=float),
+                 velocity=np.array([r["velocity"] for r in rows], dtype=float).reshape(n, 3),
+                 angular_velocity=np.array([r["angular_velocity"] for r in rows], dtype=float).reshape(n, 3),
+                 force=np.array([r["force"] for r in rows], dtype=float).reshape(n, 3),
+                 moment=np.array([r["moment"] for r in rows], dtype=float).reshape(n, 3),
                  load_until=np.array([r["load_until"] for r in rows], dtype=float),
-                 pairs=pairs, source=source, name=name)
+                 pairs=pairs, source=source, name=name, walls=walls, groups=groups, records=records, stop=stop,
+                 expect=expect, packing=packing_info, axis_center=center)
 
 
 def _check_coincident(pos: np.ndarray, radius: np.ndarray) -> None:
@@ -337,10 +670,10 @@ def scene_format_markdown() -> str:
     """The key table of docs/scene-format.md, generated from SCHEMA."""
     lines = []
     for section, keys in SCHEMA.items():
-        header = f"[[{section}]]" if section == "particles" else f"[{section}]"
+        header = f"[[{section}]]" if section in ARRAY_SECTIONS else f"[{section}]"
         lines += [f"### `{header}`", "", "| key | unit | default | meaning |", "| --- | --- | --- | --- |"]
         for k in keys:
-            default = "required" if k.default is None and k.name in ("pos", "radius") else (
+            default = "required" if k.default is None and "(required" in k.meaning or k.name in ("pos", "radius") else (
                 "-" if k.default is None else (f'"{k.default}"' if isinstance(k.default, str) else k.default))
             if isinstance(default, float) and math.isinf(default):
                 default = '"inf"'

@@ -255,8 +255,8 @@ def broken_by_mode_vs_strain(broken: dict | None, strains) -> dict:
     return res
 
 
-def summarise(out, target=None) -> dict:
-    """Analysis of a run folder: bulk properties, Eurocode comparison, counts; written to summary.json."""
+def summarise(out, target=None, name: str = "summary.json") -> dict:
+    """Analysis of a run folder: bulk properties, Eurocode comparison, counts; written to OUT/name."""
     out = Path(out)
     r = load_results(out)
     cv, run = r["curves"], r["run"]
@@ -280,6 +280,7 @@ def summarise(out, target=None) -> dict:
     bmode_peak = broken_by_mode_vs_strain(r["broken"], [a["eps_c"]])
     summary = {
         "case": run.get("case"),
+        "engine": run.get("engine", "yade"),
         "target_fc_mpa": target,
         "fc_mpa": a["fc"],
         "Ec_gpa": a["Ec04"] / 1e3,
@@ -323,7 +324,7 @@ def summarise(out, target=None) -> dict:
         "paper": ec.PAPER_CASES.get(int(target)) if target == int(target) else None,
         "out": str(out),
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=float))
+    (out / name).write_text(json.dumps(summary, indent=1, default=float))
     return summary
 
 

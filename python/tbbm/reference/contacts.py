@@ -117,3 +117,69 @@ def contact_step(state: ContactState, pairs: np.ndarray, overlap0: np.ndarray, p
     state.energy = float(np.sum((8.0 / 15.0) * e_star * np.sqrt(r_star) * delta ** 2.5
                                 + 0.5 * s_t * dot(shear, shear)))
     return force, moment, work, float(np.sum(np.sqrt(dot(f_j, f_j)))), len(keys)
+
+
+# --------------------------------------------------------------------- particle-plane (platen) contacts
+
+@dataclass
+class PlaneState:
+    """Elastic tangential force (N, global) of every particle against one plane; zero apart."""
+    shear_force: np.ndarray
+    energy: float = 0.0  # J stored in the contacts now
+    contacts: int = 0
+
+
+def plane_moduli(particle_young, particle_poisson, wall_young, wall_poisson) -> tuple[float, float]:
+    """E* (Pa) of a sphere on a plane of another material, and the shear coefficient 4 G/(2 - nu) (Pa)
+    with G and nu the two materials' means (docs/bond-algorithm.md section 7)."""
+    e_star = 1.0 / ((1.0 - particle_poisson ** 2) / particle_young + (1.0 - wall_poisson ** 2) / wall_young)
+    g_mean = 0.5 * (particle_young / (2.0 * (1.0 + particle_poisson)) + wall_young / (2.0 * (1.0 + wall_poisson)))
+    return e_star, 4.0 * g_mean / (2.0 - 0.5 * (particle_poisson + wall_poisson))
+
+
+def plane_contact_step(state: PlaneState, wall: dict, pos, vel, angvel, radius, mass, material: dict, dt: float):
+    """Hertz-Mindlin of every particle against one moving plane, incremental tangential force.
+
+    wall: point (3,) m at this step, normal (3,) towards the particles, velocity (3,) m/s, young, poisson,
+    friction, restitution. Returns (force (n,3), moment (n,3), force on the wall (3,))."""
+    n = len(radius)
+    force = np.zeros((n, 3))
+    moment = np.zeros((n, 3))
+    nrm = np.asarray(wall["normal"], dtype=float)
+    h = (pos - np.asarray(wall["point"])) @ nrm
+    delta = radius - h
+    touch = delta > 0
+    state.shear_force[~touch] = 0.0  # the tangential history ends with the contact
+    state.contacts = int(np.count_nonzero(touch))
+    if not touch.any():
+        state.energy = 0.0
+        return force, moment, np.zeros(3)
+    idx = np.flatnonzero(touch)
+    r, d, m, hk = radius[idx], delta[idx], mass[idx], h[idx]
+    e_star, shear_coef = plane_moduli(material["young"], material["poisson"], wall["young"], wall["poisson"])
+    zeta = -np.sqrt(5.0 / 6.0) * restitution_beta(wall["restitution"])
+    root = np.sqrt(r * d)
+    f_hertz = (4.0 / 3.0) * e_star * root * d
+    k_n, k_s = 2.0 * e_star * root, shear_coef * root
+    c_n, c_s = 2.0 * zeta * np.sqrt(m * k_n), 2.0 * zeta * np.sqrt(m * k_s)
+    w = angvel[idx]
+    v_rel = vel[idx] - np.asarray(wall["velocity"])
+    u_n = v_rel @ nrm
+    slip = v_rel - r[:, None] * cross(w, np.broadcast_to(nrm, w.shape))
+    u_t = slip - (slip @ nrm)[:, None] * nrm
+    f_s = state.shear_force[idx]
+    twist = (0.5 * dt * (w @ nrm))[:, None] * nrm  # half a step of the spin about n turns the stored force
+    f_s = f_s - cross(f_s, twist)
+    f_s = f_s - (k_s * dt)[:, None] * u_t
+    f_n = np.maximum(0.0, f_hertz - c_n * u_n)
+    limit = wall["friction"] * f_n
+    f_len = np.sqrt(dot(f_s, f_s))
+    sliding = f_len > limit
+    f_s[sliding] *= (limit[sliding] / f_len[sliding])[:, None]
+    f_t = np.where(sliding[:, None], f_s, f_s - c_s[:, None] * u_t)
+    state.shear_force[idx] = f_s
+    total = f_n[:, None] * nrm + f_t
+    force[idx] = total
+    moment[idx] = cross(-hk[:, None] * nrm, f_t)
+    state.energy = float(np.sum((8.0 / 15.0) * e_star * np.sqrt(r) * d ** 2.5 + dot(f_s, f_s) / (2.0 * k_s)))
+    return force, moment, -total.sum(axis=0)

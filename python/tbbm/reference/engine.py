@@ -13,7 +13,8 @@ from ..effects import active_effects, bond_pairs
 from ..output import NumericalError, TimeSeries, rotation_vector, write_summary
 from ..scene import Scene, SceneError
 from .bond import FAILURE_MODES, BondState, bond_energy, bond_energy_modes, bond_step, bond_stresses, create_bonds
-from .contacts import ContactState, candidate_pairs, contact_step
+from .contacts import ContactState, PlaneState, candidate_pairs, contact_step, plane_contact_step
+from ..harness.records import StopWatch, check_expectations, record_plan, records_summary, sample
 from .bond import cross, dot
 from .timestep import (critical_time_step, damping_time_step_factor, network_bond_time_step, paper_bond_time_step,
                        rayleigh_time_step)
@@ -28,6 +29,7 @@ class Prepared:
     time_steps: dict
     dt: float
     steps: int
+    records: dict | None = None  # harness.records.record_plan, when the scene has walls or records
 
 
 def critical_time_steps(scene: Scene, bonds: BondState, effects: dict) -> dict:
@@ -72,7 +74,8 @@ def prepare(scene: Scene) -> Prepared:
     dt = resolve_time_step(scene.simulation, time_steps["critical"])
     sim = scene.simulation
     steps = sim["steps"] if sim["steps"] is not None else int(math.ceil(sim["duration"] / dt - 1e-9))
-    return Prepared(scene, bonds, effects, time_steps, dt, steps)
+    plan = record_plan(scene, dt, bonds.strength) if (scene.records or scene.walls) else None
+    return Prepared(scene, bonds, effects, time_steps, dt, steps, plan)
 
 
 def nonviscous_damping(force: np.ndarray, vel: np.ndarray, inv_mass: np.ndarray, dt: float, alpha: float) -> np.ndarray:
@@ -122,6 +125,14 @@ def _unbalanced_force(net: np.ndarray, free: np.ndarray, scale_sum: float, scale
     return mean_net / max(scale_sum / scale_count, 1e-300)
 
 
+def records_summary_entries(plan: dict, rows: list, stop_reason, walls: list, wall_force) -> dict:
+    """The summary keys of a run with records or walls (the same for every engine)."""
+    return {"records": records_summary(plan["columns"], rows), "record_rows": len(rows),
+            "stop_reason": stop_reason, "zero_strength_bonds": len(plan["zero_strength"]),
+            "walls": [{"name": w["name"], "point": np.asarray(w["point"]).tolist(),
+                       "force": np.asarray(f).tolist()} for w, f in zip(walls, wall_force)]}
+
+
 def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None, progress=None) -> dict:
     """Run the scene; write DIR/summary.json and DIR/timeseries.csv when `out` is given.
 
@@ -146,6 +157,17 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
     series = TimeSeries(out / "timeseries.csv" if out is not None else None, tracked)
     dissipated = external_work = 0.0
     alpha = sim["damping"]
+    walls = [dict(w, point=np.array(w["point"], dtype=float)) for w in scene.walls]
+    planes = [PlaneState(np.zeros((n, 3))) for _ in walls]
+    wall_force = np.zeros((len(walls), 3))
+    plan = prep.records
+    watch = StopWatch(plan) if plan is not None else None
+    record_rows: list = []
+    records_file = None
+    if plan is not None and out is not None:
+        records_file = open(out / "records.csv", "w")
+        records_file.write(",".join(plan["columns"]) + "\n")
+    stop_reason = None
     start = wallclock.perf_counter()
     status, step = "completed", 0
     force = moment = np.zeros((n, 3))
@@ -160,8 +182,21 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
             raise NumericalError(f"non-finite value at step {step_no} (time {step_no * dt:.6g} s)")
         series.append(values)
 
+    def record(step_no):
+        values = sample(plan, step_no, step_no * dt, pos, np.array([w["point"] for w in walls]).reshape(-1, 3),
+                        wall_force, [p.contacts for p in planes], bonds.failure)
+        if not all(math.isfinite(v) for v in values):
+            raise NumericalError(f"non-finite record at step {step_no} (time {step_no * dt:.6g} s)")
+        record_rows.append(values)
+        if records_file is not None:
+            records_file.write(",".join(f"{v:.17g}" if isinstance(v, float) else str(v) for v in values) + "\n")
+            records_file.flush()
+        return watch.check(values)
+
     try:
         row(0, math.nan)
+        if plan is not None:
+            record(0)
         for step in range(1, prep.steps + 1):
             t = (step - 1) * dt
             force = np.zeros((n, 3))
@@ -193,6 +228,16 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
                 force += fc
                 moment += mc
                 dissipated += work - (contacts.energy - before)
+            plane_loads = []
+            for k, (wall, plane) in enumerate(zip(walls, planes)):
+                before = plane.energy
+                fw, mw, wall_force[k] = plane_contact_step(plane, wall, pos, vel, angvel, scene.radius, scene.mass,
+                                                           material, dt)
+                force += fw
+                moment += mw
+                scale_sum += float(np.sum(np.sqrt(dot(fw, fw))))
+                scale_count += plane.contacts
+                plane_loads.append((fw, mw, plane.energy - before))
             loaded = (t < scene.load_until)[:, None]
             f_ext = np.where(loaded, scene.force, 0.0)
             m_ext = np.where(loaded, scene.moment, 0.0)
@@ -216,9 +261,24 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
             # damping work on free components only: a blocked one never feels its damped force
             dissipated -= float(np.sum((damped_f - force) * v_mid * free_t)
                                 + np.sum((damped_m - moment) * w_mid * free_r)) * dt
+            for wall, (fw, mw, stored) in zip(walls, plane_loads):
+                # the wall's push on its prescribed path is external work; what the particles and the wall
+                # put into the contact, less what it stores, the dashpot and sliding dissipated
+                external_work += float(np.dot(fw.sum(axis=0), wall["velocity"])) * dt
+                into = -float(np.sum(fw * (v_mid - wall["velocity"])) + np.sum(mw * w_mid)) * dt
+                dissipated += into - stored
             vel, angvel = vel_new, angvel_new
             pos = pos + vel * dt
             quat = _turn(quat, angvel, dt)
+            for wall in walls:  # prescribed motion, integrated as the particles are
+                wall["point"] = wall["point"] + wall["velocity"] * dt
+            if plan is not None and step % plan["every"] == 0:
+                stop_reason = record(step)
+                if stop_reason is not None:
+                    unbalanced = _unbalanced_force(force + scene.mass[:, None] * gravity, free_t, scale_sum, scale_count)
+                    row(step, unbalanced)
+                    status = "stopped"
+                    break
             if step % scene.output["every"] == 0 or step == prep.steps:
                 unbalanced = _unbalanced_force(force + scene.mass[:, None] * gravity, free_t, scale_sum, scale_count)
                 row(step, unbalanced)
@@ -229,11 +289,17 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
                     break
     except NumericalError as err:
         series.close()
+        if records_file is not None:
+            records_file.close()
         if out is not None:
             write_summary(out / "summary.json", {"engine": "reference", "status": "diverged", "error": str(err),
                                                  "dt": dt, "steps": step, "active_effects": effects})
         raise
     series.close()
+    if plan is not None and (not record_rows or record_rows[-1][0] != step):
+        record(step)  # the last step is always a row
+    if records_file is not None:
+        records_file.close()
     summary = {
         "engine": "reference",
         "scene": scene.source,
@@ -252,6 +318,10 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
         "energy": {"kinetic": series.rows[-1][2], "bond": series.rows[-1][3], "contact": series.rows[-1][4],
                    "dissipated": dissipated, "external_work": external_work},
     }
+    if plan is not None:
+        summary.update(records_summary_entries(plan, record_rows, stop_reason, walls, wall_force))
+    if scene.expect:
+        summary["expect"] = check_expectations(scene.expect, summary)
     if out is not None:
         write_summary(out / "summary.json", summary)
     summary["_timeseries"] = series

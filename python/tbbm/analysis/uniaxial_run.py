@@ -1,0 +1,113 @@
+"""fc', Ec(0.4), eps_c, nu_c and the plots of a compression scene's run folder, any engine.
+
+A run of scenes/uniaxial/*.toml (``tbbm run SCENE --engine E --out OUT``) leaves summary.json (the
+engine's), records.csv and timeseries.csv. :func:`analyse_run` writes beside them the files the
+compression analysis reads (curves.csv: the records with ``iter``; broken_bonds.csv: every failure
+with its strain, mode and the zero-strength flag; bonds_final.csv; run.json), then runs
+tbbm.uniaxial's analysis (the one analysis of the test) into uniaxial.json and the PNGs.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+
+from ..harness.records import FAILURE_CODES, zero_strength_bonds
+from ..scene import load_scene
+
+ANALYSIS_FILE = "uniaxial.json"
+
+
+def _closing(scene) -> tuple[float, float]:
+    """Initial gap (m) of the two platens and their closing speed (m/s)."""
+    rec = next(r for r in scene.records if r["kind"] == "wall_strain")
+    a, b = (next(w for w in scene.walls if w["name"] == nm) for nm in rec["walls"])
+    gap0 = float(np.dot(b["point"] - a["point"], a["normal"]))
+    closing = -float(np.dot(b["velocity"] - a["velocity"], a["normal"]))
+    return gap0, closing
+
+
+def target_strength(scene, given=None) -> float:
+    """The case's target fc' (MPa): given, else the number after "case" in the scene's name."""
+    if given is not None:
+        return float(given)
+    m = re.search(r"case(\d+(?:\.\d+)?)", scene.name)
+    if not m:
+        raise ValueError(f"{scene.source}: cannot tell the target strength from the name; give --target")
+    return float(m.group(1))
+
+
+def write_uniaxial_files(out: Path, scene, summary: dict, target: float) -> dict:
+    """curves.csv, broken_bonds.csv, bonds_final.csv and run.json of a scene run; returns run.json's dict."""
+    gap0, closing = _closing(scene)
+    dt = float(summary["dt"])
+    with open(out / "records.csv") as f:
+        rows = list(csv.reader(f))
+    header = ["iter"] + rows[0][1:]
+    with open(out / "curves.csv", "w") as f:
+        f.write(",".join(header) + "\n")
+        for r in rows[1:]:
+            f.write(",".join(r) + "\n")
+    bonds = summary["bonds"]
+    strength = np.array([b["strength"] for b in bonds], dtype=float).reshape(-1, 3)
+    zero = set(zero_strength_bonds(strength).tolist())
+    broken = [(k, b) for k, b in enumerate(bonds) if not b["intact"]]
+    broken.sort(key=lambda kb: (kb[1]["failure_time"], kb[0]))
+    with open(out / "broken_bonds.csv", "w") as f:
+        f.write("iter,time,strain,x,y,z,mode,mode_name,id1,id2,zero_strength\n")
+        for k, b in broken:
+            t = float(b["failure_time"])
+            x, y, z = b["failure_pos"]
+            f.write(f"{int(round(t / dt)) + 1},{t:.10g},{closing * t / gap0:.10g},{x:.9g},{y:.9g},{z:.9g},"
+                    f"{FAILURE_CODES[b['failure']]},{b['failure']},{b['i']},{b['j']},{int(k in zero)}\n")
+    pos = np.array([p["pos"] for p in summary["particles"]], dtype=float)
+    with open(out / "bonds_final.csv", "w") as f:
+        f.write("id1,id2,x,y,z,intact,mode\n")
+        for b in bonds:
+            mid = 0.5 * (pos[b["i"]] + pos[b["j"]])
+            mode = 0 if b["intact"] else FAILURE_CODES[b["failure"]]
+            f.write(f"{b['i']},{b['j']},{mid[0]:.9g},{mid[1]:.9g},{mid[2]:.9g},{int(b['intact'])},{mode}\n")
+    meta = scene.packing.get("meta", {})
+    diameter = float(meta.get("diameter", math.nan))
+    loaded = [b for k, b in broken if k not in zero]
+    n = scene.n_particles
+    run = {
+        "case": f"{target:g}", "engine": summary["engine"], "scene": summary.get("scene"),
+        "params": {"E_b": scene.bond["young"], "S_T": scene.bond["tensile_strength"]},
+        "particles": n, "bonds": len(bonds), "bonds_per_particle": 2.0 * len(bonds) / n,
+        "diameter": diameter, "height": gap0,
+        "porosity": 1.0 - float(np.sum(4.0 / 3.0 * math.pi * scene.radius ** 3)) / (math.pi * diameter ** 2 / 4 * gap0),
+        "porosity_meta": meta.get("porosity_reached"),
+        "broken": len(loaded), "zero_strength_bonds": len(zero),
+        "broken_by_mode": {m: sum(1 for b in loaded if b["failure"] == m) for m in FAILURE_CODES},
+        "dt": dt, "xi_effective": dt / summary["critical_time_steps"]["critical"],
+        "timestep": {"dtCrit": summary["critical_time_steps"]["critical"]},
+        "steps": summary["steps"], "stop_reason": summary.get("stop_reason"),
+        "threads": summary.get("yade_threads", summary.get("liggghts_np", 1)),
+        "wall_seconds": summary["wall_seconds"], "seconds_per_step": summary["wall_seconds"] / max(summary["steps"], 1),
+        "active_effects": summary["active_effects"],
+    }
+    (out / "run.json").write_text(json.dumps(run, indent=1, default=float))
+    return run
+
+
+def analyse_run(out, target=None, plots: bool = True) -> dict:
+    """The compression analysis of a scene run folder; written to OUT/uniaxial.json (and PNGs)."""
+    from .. import uniaxial
+
+    out = Path(out)
+    summary = json.loads((out / "summary.json").read_text())
+    if summary.get("engine") is None or "records" not in summary:
+        raise ValueError(f"{out}: not a scene run with records (summary.json without records)")
+    scene = load_scene(summary["scene"])
+    fc_target = target_strength(scene, target)
+    write_uniaxial_files(out, scene, summary, fc_target)
+    result = uniaxial.summarise(out, target=fc_target, name=ANALYSIS_FILE)
+    if plots:
+        result["plots"] = uniaxial.plot_all(out, result)
+        (out / ANALYSIS_FILE).write_text(json.dumps(result, indent=1, default=float))
+    return result

@@ -1,0 +1,113 @@
+"""The uniaxial compression test of the bonded concrete cylinder as a scene (Brown, Chen & Ooi 2014,
+section 4; Tables 2 and 3): :func:`uniaxial_scene_text` writes it, every engine runs it.
+
+The scene holds the specimen (a generated or given packing, trimmed flat at the platens), two
+platens closing at the strain rate, the groups and records of the test (platen stress and strain,
+the particle gauge, lateral strains of the middle and the whole height, broken bonds by mode) and
+its stop rule. tbbm.analysis of the records gives fc', Ec(0.4), eps_c and nu_c.
+"""
+from __future__ import annotations
+
+import math
+
+from .. import uniaxial as _params  # Table 2, Table 3 and the loading defaults
+
+#: The test's stop rule and recording (as the YADE script had them): stop 0.7 below the peak, or at
+#: 1.5x the strain at peak once 5 % below it, beyond 3e-4 of strain; at most 2 % strain; a row every
+#: 1e-5 of strain.
+STOP = {"drop": 0.7, "strain_factor": 1.5, "min_strain": 3e-4, "max_strain": 0.02}
+RECORD_STRAIN = 1e-5
+
+
+def _toml(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, float) and math.isinf(value):
+        return '"inf"'
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    return repr(value)
+
+
+def _table(header: str, values: dict) -> list[str]:
+    return [header] + [f"{k} = {_toml(v)}" for k, v in values.items()] + [""]
+
+
+def uniaxial_scene_text(case=48, size: str = "tiny", packing_file: str | None = None, diameter: float | None = None,
+                        xi: float | None = None, strain_rate: float | None = None, damping: float | None = None,
+                        seed: int = 1, packing_seed: int = 1, strength_limit: str | None = None, stop: dict | None = None,
+                        record_strain: float = RECORD_STRAIN, E_b: float | None = None, S_T: float | None = None,
+                        expect: list | None = None) -> str:
+    """The TOML text of one compression test. case: a Table 3 target strength (28, 48, 68) or any target
+    (E_b, S_T interpolated); size: a generated cylinder ("tiny" ... "paper") unless packing_file (then
+    diameter, m, is needed for the stress area); the other keys override Table 2 and the loading."""
+    from ..packing import SPECIMEN_SIZES
+
+    p = dict(_params.TABLE2)
+    p.update(_params.LOADING)
+    p.update(_params.case_parameters(case))
+    for key, value in (("xi", xi), ("strain_rate", strain_rate), ("damping", damping),
+                       ("strength_limit", strength_limit), ("E_b", E_b), ("S_T", S_T)):
+        if value is not None:
+            p[key] = value
+    rules = dict(STOP, **(stop or {}))
+    if packing_file is None:
+        diameter = SPECIMEN_SIZES[size][0]
+        packing = {"cylinder": size, "seed": packing_seed, "porosity": 0.37, "seating": "trim"}
+    else:
+        if diameter is None:
+            raise ValueError("packing_file needs the specimen diameter (m) for the stress area")
+        packing = {"file": packing_file, "seating": "trim"}
+    area = math.pi * diameter ** 2 / 4.0
+    rate = float(p["strain_rate"])
+    # the paper gives the platens no elastic constants: the particles' (as the YADE script did)
+    platen = {"young": p["E_p"], "poisson": p["nu_p"], "friction": p["mu_pg"], "restitution": p["e_pg"]}
+    lines = [f"# Uniaxial compression of the bonded concrete cylinder, case {case} (Brown, Chen & Ooi 2014, section 4):",
+             f"# Table 2 with Table 3's E_b, S_T; {size if packing_file is None else packing_file} specimen, D = {diameter} m.",
+             "# Written by tbbm.cases.uniaxial.uniaxial_scene_text; run: tbbm run THIS.toml --engine reference|yade|liggghts",
+             ""]
+    lines += _table("[simulation]", {"duration": rules["max_strain"] / rate, "dt": "auto", "dt_safety": p["xi"],
+                                     "damping": p["damping"], "seed": seed, "contacts": "on"})
+    lines += _table("[bond]", {"young": p["E_b"], "poisson": p["nu_b"], "radius_multiplier": p["lambda"],
+                               "contact_radius_multiplier": p["eta"], "tensile_strength": p["S_T"],
+                               "compressive_strength": p["S_C_factor"] * p["S_T"],
+                               "shear_strength": p["S_S_factor"] * p["S_T"],
+                               "strength_cov": [p["cov_C"], p["cov_T"], p["cov_S"]],
+                               "strength_limit": p["strength_limit"]})
+    lines += _table("[particle_material]", {"density": p["rho"], "young": p["E_p"], "poisson": p["nu_p"],
+                                            "friction": p["mu_pp"], "rolling_friction": p["mu_r_pp"],
+                                            "restitution": p["e_pp"]})
+    lines += _table("[packing]", packing)
+    lines += ["# the platens: touching the trimmed ends, each closing at half the strain rate"]
+    lines += _table("[[walls]]", {"name": "bottom", "normal": "+z", "closing_rate": rate, **platen})
+    lines += _table("[[walls]]", {"name": "top", "normal": "-z", "closing_rate": rate, **platen})
+    lines += ["# gauge slabs (an extensometer on the particles), the middle half and the outer shell (2 r_max)"]
+    for name, between, shell in (("gauge_low", [0.2, 0.3], 0.0), ("gauge_high", [0.7, 0.8], 0.0),
+                                 ("middle", [0.25, 0.75], 0.0), ("middle_shell", [0.25, 0.75], 2.0),
+                                 ("shell", [0.0, 1.0], 2.0)):
+        lines += _table("[[groups]]", {"name": name, "axis": "z", "between": between, "outer_shell": shell})
+    records = [
+        {"name": "strain", "kind": "wall_strain", "walls": ["bottom", "top"]},
+        {"name": "stress", "kind": "wall_stress", "walls": ["top", "bottom"], "area": area},
+        {"name": "stress_top", "kind": "wall_stress", "wall": "top", "area": area},
+        {"name": "stress_bottom", "kind": "wall_stress", "wall": "bottom", "area": area},
+        {"name": "eps_lat", "kind": "lateral_strain", "group": "middle_shell"},
+        {"name": "eps_lat_fit", "kind": "lateral_strain_fit", "group": "middle"},
+        {"name": "broken", "kind": "broken_bonds"},
+        {"name": "broken_tensile", "kind": "broken_bonds", "mode": "tensile"},
+        {"name": "broken_compressive", "kind": "broken_bonds", "mode": "compressive"},
+        {"name": "broken_shear", "kind": "broken_bonds", "mode": "shear"},
+        {"name": "platen_contacts", "kind": "wall_contacts", "walls": ["bottom", "top"]},
+        {"name": "gap", "kind": "wall_gap", "walls": ["bottom", "top"]},
+        {"name": "strain_gauge", "kind": "group_strain", "groups": ["gauge_low", "gauge_high"]},
+        {"name": "eps_lat_full", "kind": "lateral_strain", "group": "shell"},
+    ]
+    for r in records:
+        lines += _table("[[records]]", r)
+    lines += _table("[output]", {"every": 100000, "record_every_strain": record_strain, "record_strain": "strain"})
+    lines += _table("[stop]", {"stress": "stress", "strain": "strain", **rules})
+    for e in expect or []:
+        lines += _table("[[expect]]", e)
+    return "\n".join(lines).rstrip() + "\n"
