@@ -110,6 +110,11 @@ PlaneContactResult PlaneContact::calculateForce(const ElementData& p, const Plan
     }
     sf[0] = Fs[0]; sf[1] = Fs[1]; sf[2] = Fs[2];
 
+    // Stored elastic energy: the Hertz normal potential (integral of F_hertz over delta) and the
+    // tangential spring's |F_s|^2 / (2 k_s) with the capped force and the current stiffness.
+    out.elastic_energy = (8.0 / 15.0) * estar_ * sRd * delta * delta;
+    if (ks > 0) out.elastic_energy += dot(Fs, Fs) / (2.0 * ks);
+
     // Loads on the particle, applied at the centre's projection onto the plane (lever h).
     const Vec3 arm = scale(n, -h);
     out.particle.force = add(scale(n, Fe), Fs);

@@ -1295,6 +1295,37 @@ static void testPlaneContact() {
         CHECK(res.in_contact && res.normal_force == 0);
         for (int c = 0; c < 3; ++c) CHECK_CLOSE(res.plane_force[c], 0.0, 0, 1e-12 * hertz(d1));
     }
+    // Stored elastic energy against hand values: E_p = E_w = 2 GPa, nu = 0 (E* = 1 GPa, G = 1 GPa,
+    // k_s = 2 GPa sqrt(r delta)), r = 10 mm, delta = 0.1 mm: Hertz (8/15) E* sqrt(r) delta^2.5 =
+    // 8/1500 J; k_s = 2e6 N/m, F_n = (4/3) E* sqrt(r delta) delta = 400/3 N. A slip of 1 m/s for
+    // 1e-5 s stores F_s = 20 N, 20^2 / (2 k_s) = 1e-4 J; 100 m/s is capped at mu F_n = 400/3 N:
+    // (400/3)^2 / 4e6 = 1/225 J. Apart: 0. (delta = 0.01 - 0.0099 carries ~1e-14 relative.)
+    {
+        PlaneContact q;
+        q.setup({2e9, 0.0, 2e9, 0.0, 1.0, 1.0});
+        q.starting();
+        Plane flat;  // through the origin, normal +z
+        ElementData a = element(3, {0.0, 0.0, 0.0099}, 0.01);
+        a.mass = 1.0;
+        std::vector<double> pr(PlaneContact::propertySize(), 0.0);
+        a.velocity = {1.0, 0.0, 0.0};
+        const PlaneContactResult stick = q.calculateForce(a, flat, 1e-5, pr.data());
+        CHECK(!stick.sliding);
+        CHECK_CLOSE(stick.normal_force, 400.0 / 3.0, 1e-10, 0);
+        CHECK_CLOSE(pr[0], -20.0, 1e-10, 0);
+        CHECK_CLOSE(stick.elastic_energy, 8.0 / 1500.0 + 1e-4, 1e-10, 0);
+        std::fill(pr.begin(), pr.end(), 0.0);
+        a.velocity = {100.0, 0.0, 0.0};
+        const PlaneContactResult slide = q.calculateForce(a, flat, 1e-5, pr.data());
+        CHECK(slide.sliding);
+        CHECK_CLOSE(slide.elastic_energy, 8.0 / 1500.0 + 1.0 / 225.0, 1e-10, 0);
+        a.velocity = {0.0, 0.0, 0.0};
+        std::fill(pr.begin(), pr.end(), 0.0);
+        CHECK_CLOSE(q.calculateForce(a, flat, 1e-5, pr.data()).elastic_energy, 8.0 / 1500.0, 1e-10, 0);
+        a.position[2] = 0.0101;
+        CHECK(q.calculateForce(a, flat, 1e-5, pr.data()).elastic_energy == 0.0);
+        q.stopping();
+    }
     // Parameter keys.
     auto bad = [&](const std::function<void(PlaneMaterial&)>& edit, const std::string& key) {
         PlaneMaterial pm{Ep, np, Ew, nw, mu, e};

@@ -35,6 +35,8 @@ struct PlaneContactResult {
     Vec3 plane_force{};       // N, on the plane: minus the particle's total force
     double overlap = 0;       // m, delta = r - (x - point) . normal
     double normal_force = 0;  // N, F_n >= 0 (elastic plus damping)
+    double elastic_energy = 0;  // J, (8/15) E* sqrt(r) delta^(5/2) + |F_s|^2 / (2 k_s), after this step's
+                                // update and Coulomb cap, k_s the current tangent stiffness; 0 apart
     bool in_contact = false;
     bool sliding = false;
 };
