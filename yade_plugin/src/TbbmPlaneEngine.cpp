@@ -1,0 +1,423 @@
+// Sphere-platen contacts on the core's tbbm::PlaneContact: YADE state in, one core call per (wall,
+// sphere) pair, loads out in a fixed order. Formulas live in core/ (plane_contact.cpp); this file
+// only translates and books.
+#include "TbbmPlaneEngine.hpp"
+
+#include <core/Body.hpp>
+#include <core/InteractionLoop.hpp>
+#include <core/Omega.hpp>
+#include <core/Scene.hpp>
+#include <core/State.hpp>
+#include <pkg/common/ElastMat.hpp>
+#include <pkg/common/ForceResetter.hpp>
+#include <pkg/common/Sphere.hpp>
+#include <pkg/common/Wall.hpp>
+#include <pkg/dem/NewtonIntegrator.hpp>
+
+#include <boost/python.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <stdexcept>
+#include <string>
+#include <unordered_map>
+#include <unordered_set>
+
+namespace yade {
+
+YADE_PLUGIN((TbbmPlaneEngine));
+
+namespace {
+	constexpr std::size_t S = std::size_t(tbbm::PlaneContact::kPropertySize); // 3: F_s
+	constexpr std::size_t kParallelPairs = 512; // (wall, sphere) pairs from which the core calls run on all threads
+
+	[[noreturn]] void refuse(const std::string& what) { throw std::invalid_argument("TbbmPlaneEngine." + what); }
+
+	std::string item(const char* name, std::size_t k) { return std::string(name) + "[" + std::to_string(k) + "]"; }
+
+	// A contiguous array as a numpy array of the given shape (a copy owned by numpy).
+	template <class T> boost::python::object numpyArray(const T* data, std::size_t n, std::size_t cols, const char* dtype)
+	{
+		namespace py = boost::python;
+		const std::size_t bytes = n * cols * sizeof(T);
+		PyObject*         raw   = PyBytes_FromStringAndSize(reinterpret_cast<const char*>(data), Py_ssize_t(bytes));
+		py::object        buf { py::handle<>(raw) };
+		py::object        np  = py::import("numpy");
+		py::object        a   = np.attr("frombuffer")(buf, dtype).attr("copy")();
+		return cols == 1 ? a : a.attr("reshape")(n, cols);
+	}
+
+	// The requirement part of a ParameterError's message ("<key> = <value>: <requirement>").
+	std::string requirement(const tbbm::ParameterError& e)
+	{
+		const std::string w = e.what(), head = e.key() + " = " + e.value() + ": ";
+		return w.compare(0, head.size(), head) == 0 ? w.substr(head.size()) : w;
+	}
+} // namespace
+
+// ================================================================ checks
+
+void TbbmPlaneEngine::refuseParameter(const tbbm::ParameterError& e, std::size_t wall, Body::id_t body) const
+{
+	const std::string& key = e.key();
+	std::string        name;
+	if (key == "plane.plane_young") name = item("young", wall);
+	else if (key == "plane.plane_poisson")
+		name = item("poisson", wall);
+	else if (key == "plane.friction")
+		name = item("friction", wall);
+	else if (key == "plane.restitution")
+		name = item("restitution", wall);
+	if (!name.empty()) refuse(name + " = " + e.value() + ": " + requirement(e) + " (wall " + std::to_string(wall) + ")");
+	// the particle side: the sphere's material
+	const std::string attr = key == "plane.particle_young" ? "young" : key == "plane.particle_poisson" ? "poisson" : key;
+	refuse("ids: body " + std::to_string(body) + ": its material's ElastMat." + attr + " = " + e.value() + ": " + requirement(e) + " (against wall "
+	       + std::to_string(wall) + ")");
+}
+
+void TbbmPlaneEngine::checkMaterials() const
+{
+	const std::size_t n = walls.size();
+	auto              size = [&](const char* name, std::size_t m, bool emptyOk) {
+                if (m != n && !(emptyOk && m == 0))
+                        refuse(std::string(name) + " has " + std::to_string(m) + " entries for " + std::to_string(n) + " walls (one per wall"
+                               + (emptyOk ? "; empty: 1 for every wall)" : ")"));
+	};
+	size("young", young.size(), false);
+	size("poisson", poisson.size(), false);
+	size("friction", friction.size(), false);
+	size("restitution", restitution.size(), true);
+	for (std::size_t k = 0; k < n; ++k) {
+		tbbm::PlaneMaterial m { 1.0, 0.0, double(young[k]), double(poisson[k]), double(friction[k]), restitution.empty() ? 1.0 : double(restitution[k]) };
+		tbbm::PlaneContact  law;
+		try {
+			law.setup(m); // the particle side here is a valid placeholder: only the wall's values are checked
+		} catch (const tbbm::ParameterError& e) {
+			refuseParameter(e, k, -1);
+		}
+	}
+}
+
+void TbbmPlaneEngine::checkWalls()
+{
+	checkMaterials();
+	const auto& bodies = *scene->bodies;
+	rt.planes.assign(walls.size(), tbbm::Plane {});
+	std::unordered_set<int> seen;
+	for (std::size_t k = 0; k < walls.size(); ++k) {
+		const int         id   = walls[k];
+		const std::string name = item("walls", k) + " (body " + std::to_string(id) + ")";
+		if (!seen.insert(id).second) refuse(name + ": this wall is given twice");
+		if (id < 0 || std::size_t(id) >= bodies.size() || !bodies[id]) refuse(name + ": no such body");
+		const Body& b = *bodies[id];
+		const auto* w = dynamic_cast<const Wall*>(b.shape.get());
+		if (!w) refuse(name + " is a " + (b.shape ? b.shape->getClassName() : std::string("body without shape")) + ", not a Wall");
+		if (w->axis < 0 || w->axis > 2) refuse(name + ": Wall.axis = " + std::to_string(w->axis) + ": must be 0, 1 or 2");
+		if (w->sense != 1 && w->sense != -1)
+			refuse(name + ": Wall.sense = " + std::to_string(w->sense)
+			       + ": must be +1 or -1 (the side the particles are on; 0, both sides, is not a platen)");
+		tbbm::Plane& p = rt.planes[k];
+		for (int c = 0; c < 3; ++c) {
+			p.point[c]    = double(b.state->pos[c]);
+			p.velocity[c] = double(b.state->vel[c]);
+			p.normal[c]   = c == w->axis ? double(w->sense) : 0.0;
+		}
+	}
+}
+
+void TbbmPlaneEngine::checkEngineOrder() const
+{
+	// loads added before ForceResetter are wiped; after NewtonIntegrator they miss this step
+	const auto& engines = scene->engines;
+	std::size_t self    = engines.size();
+	for (std::size_t i = 0; i < engines.size(); ++i)
+		if (engines[i].get() == this) self = i;
+	if (self == engines.size()) return; // not in O.engines (validate() before the engines are set)
+	const std::string me = "TbbmPlaneEngine (O.engines[" + std::to_string(self) + "])";
+	for (std::size_t i = 0; i < engines.size(); ++i) {
+		const Engine* e = engines[i].get();
+		if (i == self || !e || e->dead) continue;
+		if (i < self && dynamic_cast<const NewtonIntegrator*>(e))
+			throw std::invalid_argument(me + " runs after NewtonIntegrator (O.engines[" + std::to_string(i)
+			                            + "]): engine order: its loads would act one step late and the walls' reaction would miss the step; "
+			                              "put it before NewtonIntegrator");
+		if (i > self && dynamic_cast<const NewtonIntegrator*>(e)) break;
+		if (i > self && dynamic_cast<const ForceResetter*>(e))
+			throw std::invalid_argument(me + " runs before a ForceResetter (O.engines[" + std::to_string(i)
+			                            + "]) that wipes its loads: engine order: put it after ForceResetter, before NewtonIntegrator");
+	}
+}
+
+void TbbmPlaneEngine::buildRuntime()
+{
+	const auto& bodies = *scene->bodies;
+	rt.ready           = false; // until built (a refusal below leaves it unbuilt)
+	// the spheres, increasing id
+	std::vector<Body::id_t> list;
+	if (ids.empty()) {
+		for (std::size_t i = 0; i < bodies.size(); ++i)
+			if (bodies[i] && dynamic_cast<const Sphere*>(bodies[i]->shape.get())) list.push_back(Body::id_t(i));
+	} else {
+		list.assign(ids.begin(), ids.end());
+		std::sort(list.begin(), list.end());
+		for (std::size_t r = 0; r < list.size(); ++r) {
+			const Body::id_t id = list[r];
+			if (r > 0 && list[r - 1] == id) refuse("ids: body " + std::to_string(id) + " is given twice");
+			if (id < 0 || std::size_t(id) >= bodies.size() || !bodies[id]) refuse("ids: body " + std::to_string(id) + " does not exist");
+			const Body& b = *bodies[id];
+			if (!dynamic_cast<const Sphere*>(b.shape.get()))
+				refuse("ids: body " + std::to_string(id) + " is a " + (b.shape ? b.shape->getClassName() : std::string("body without shape")) + ", not a Sphere");
+		}
+	}
+	const std::size_t       n = list.size();
+	rt.radius.assign(n, 0.0);
+	rt.material.assign(n, nullptr);
+	rt.kind.assign(n, 0);
+	rt.particleMats.clear();
+	for (std::size_t s = 0; s < n; ++s) {
+		const Body& b = *bodies[list[s]];
+		const auto* m = dynamic_cast<const ElastMat*>(b.material.get());
+		if (!m)
+			refuse("ids: body " + std::to_string(list[s]) + " has material " + (b.material ? b.material->getClassName() : std::string("none"))
+			       + ", not an ElastMat (the particle side needs young and poisson: ElastMat, FrictMat, TimoshenkoBondMat)");
+		rt.radius[s]   = double(static_cast<const Sphere*>(b.shape.get())->radius);
+		rt.material[s] = b.material.get();
+		auto it        = std::find(rt.particleMats.begin(), rt.particleMats.end(), m);
+		rt.kind[s]     = int(it - rt.particleMats.begin());
+		if (it == rt.particleMats.end()) rt.particleMats.push_back(m);
+	}
+	// the tangential state, carried over by (wall id, sphere id) when either list changed
+	const std::size_t W = walls.size();
+	const bool same = stateWalls == walls && stateSpheres.size() == n && std::equal(list.begin(), list.end(), stateSpheres.begin())
+	        && shearForce.size() == W * n * S;
+	if (!same) {
+		std::vector<Real>                 next(W * n * S, Real(0));
+		std::unordered_map<int, std::size_t> oldWall, oldSphere;
+		for (std::size_t k = 0; k < stateWalls.size(); ++k)
+			oldWall[stateWalls[k]] = k;
+		for (std::size_t s = 0; s < stateSpheres.size(); ++s)
+			oldSphere[stateSpheres[s]] = s;
+		const std::size_t m = stateSpheres.size();
+		if (shearForce.size() == stateWalls.size() * m * S)
+			for (std::size_t k = 0; k < W; ++k) {
+				auto wk = oldWall.find(walls[k]);
+				if (wk == oldWall.end()) continue;
+				for (std::size_t s = 0; s < n; ++s) {
+					auto ss = oldSphere.find(int(list[s]));
+					if (ss == oldSphere.end()) continue;
+					for (std::size_t c = 0; c < S; ++c)
+						next[(k * n + s) * S + c] = shearForce[(wk->second * m + ss->second) * S + c];
+				}
+			}
+		shearForce.swap(next);
+		stateWalls = walls;
+		stateSpheres.assign(list.begin(), list.end());
+	}
+	rt.spheres.swap(list);
+	rt.results.resize(W * n);
+	rt.touching.assign(W * n, 0);
+	rt.walls   = walls;
+	rt.ids     = ids;
+	rt.nBodies = bodies.size();
+	rt.ready   = true;
+	// a sphere-wall functor in an InteractionLoop would add a second platen force
+	for (const auto& e : scene->engines)
+		if (const auto* loop = dynamic_cast<const InteractionLoop*>(e.get()))
+			for (const auto& f : loop->geomDispatcher->functors)
+				if (f && f->getClassName().find("Wall") != std::string::npos)
+					std::cerr << "TbbmPlaneEngine: the InteractionLoop has " << f->getClassName()
+					          << ": walls of this engine would get a second contact force there; remove it (or the walls' bounds)" << std::endl;
+}
+
+void TbbmPlaneEngine::setUpLaws()
+{
+	// one law per (wall, particle material); a few flops each, so every step (attributes may change)
+	const std::size_t W = walls.size(), M = rt.particleMats.size();
+	rt.laws.assign(W * M, tbbm::PlaneContact {});
+	for (std::size_t k = 0; k < W; ++k)
+		for (std::size_t j = 0; j < M; ++j) {
+			const ElastMat*     pm = rt.particleMats[j];
+			tbbm::PlaneMaterial m { double(pm->young), double(pm->poisson), double(young[k]), double(poisson[k]), double(friction[k]),
+				                restitution.empty() ? 1.0 : double(restitution[k]) };
+			try {
+				rt.laws[k * M + j].setup(m);
+			} catch (const tbbm::ParameterError& e) {
+				const std::size_t s = std::size_t(std::find(rt.kind.begin(), rt.kind.end(), int(j)) - rt.kind.begin());
+				refuseParameter(e, k, s < rt.spheres.size() ? rt.spheres[s] : -1);
+			}
+			rt.laws[k * M + j].starting();
+		}
+}
+
+void TbbmPlaneEngine::pyValidate()
+{
+	scene = Omega::instance().getScene().get(); // the current scene (an engine keeps the one it was made in until it runs)
+	checkEngineOrder();
+	checkWalls();
+	buildRuntime();
+	setUpLaws();
+}
+
+void TbbmPlaneEngine::postLoad(TbbmPlaneEngine&)
+{
+	// on construction with attributes and after O.load: the per-wall values alone (the bodies are
+	// checked at the first step: while loading, the scene is not yet the current one)
+	if (shearForce.size() != stateWalls.size() * stateSpheres.size() * S)
+		refuse("shearForce: inconsistent saved state (" + std::to_string(shearForce.size()) + " values for " + std::to_string(stateWalls.size())
+		       + " walls and " + std::to_string(stateSpheres.size()) + " spheres)");
+	checkMaterials();
+	rt.ready = false;
+}
+
+// ================================================================ run time
+
+void TbbmPlaneEngine::action()
+{
+	checkEngineOrder();
+	checkWalls();
+	const auto& bodies = *scene->bodies;
+	if (!rt.ready || rt.walls != walls || rt.ids != ids || rt.nBodies != bodies.size()) buildRuntime();
+	const std::size_t W = walls.size();
+	const double      dt = double(scene->dt);
+	for (int pass = 0; pass < 2; ++pass) {
+		setUpLaws();
+		const std::size_t n = rt.spheres.size(), M = rt.particleMats.size();
+		bool              stale = false; // a sphere erased or given another material since the runtime was built
+#ifdef YADE_OPENMP
+// a few hundred pairs take microseconds: threads would cost more than they save
+#pragma omp parallel for schedule(static) reduction(|| : stale) if (n * W >= kParallelPairs)
+#endif
+		for (long si = 0; si < long(n); ++si) {
+			const std::size_t       s = std::size_t(si);
+			const shared_ptr<Body>& b = bodies[rt.spheres[s]];
+			if (!b || b->material.get() != rt.material[s]) {
+				stale = true;
+				continue;
+			}
+			const State&      st = *b->state;
+			tbbm::ElementData e;
+			e.id     = long(b->id);
+			e.radius = rt.radius[s];
+			e.mass   = double(st.mass);
+			for (int c = 0; c < 3; ++c) {
+				e.position[c]         = double(st.pos[c]);
+				e.velocity[c]         = double(st.vel[c]);
+				e.angular_velocity[c] = double(st.angVel[c]);
+			}
+			for (std::size_t k = 0; k < W; ++k) {
+				const std::size_t              slot = k * n + s;
+				const tbbm::PlaneContactResult r = rt.laws[k * M + std::size_t(rt.kind[s])].calculateForce(e, rt.planes[k], dt, shearForce.data() + slot * S);
+				rt.touching[slot]                = r.in_contact ? 1 : 0;
+				if (r.in_contact) rt.results[slot] = r;
+			}
+		}
+		if (!stale) break;
+		if (pass == 1) refuse("ids: the spheres changed while the step ran");
+		buildRuntime(); // nothing was applied yet; the state of the pairs that stay is carried over
+	}
+	// loads in a fixed order: spheres in increasing id (walls in list order for each), then each
+	// wall's reaction summed in increasing sphere id, added from this thread
+	const std::size_t n = rt.spheres.size();
+	wallForces.assign(W, Vector3r::Zero());
+	nContacts.assign(W, 0);
+	Real energy = 0;
+	for (std::size_t s = 0; s < n; ++s) {
+		Vector3r f  = Vector3r::Zero(), m = Vector3r::Zero();
+		bool     any = false;
+		for (std::size_t k = 0; k < W; ++k) {
+			const std::size_t slot = k * n + s;
+			if (!rt.touching[slot]) continue;
+			const tbbm::PlaneContactResult& r = rt.results[slot];
+			const Vector3r                  fs(
+                                r.particle.force[0] + r.particle.dissipative_force[0], r.particle.force[1] + r.particle.dissipative_force[1],
+                                r.particle.force[2] + r.particle.dissipative_force[2]);
+			const Vector3r ms(
+			        r.particle.torque[0] + r.particle.dissipative_torque[0], r.particle.torque[1] + r.particle.dissipative_torque[1],
+			        r.particle.torque[2] + r.particle.dissipative_torque[2]);
+			if (any) {
+				f += fs;
+				m += ms;
+			} else {
+				f = fs;
+				m = ms;
+			}
+			any = true;
+			wallForces[k] += Vector3r(r.plane_force[0], r.plane_force[1], r.plane_force[2]);
+			++nContacts[k];
+		}
+		if (!any) continue;
+		scene->forces.addForce(rt.spheres[s], f);
+		scene->forces.addTorque(rt.spheres[s], m);
+	}
+	for (std::size_t k = 0; k < W; ++k) {
+		if (nContacts[k]) scene->forces.addForce(walls[k], wallForces[k]);
+		for (std::size_t s = 0; s < n; ++s)
+			if (rt.touching[k * n + s]) energy += rt.results[k * n + s].elastic_energy;
+	}
+	lastEnergy = energy;
+}
+
+// ================================================================ Python
+
+std::size_t TbbmPlaneEngine::wallIndex(long k, const char* caller) const
+{
+	const long n = long(walls.size());
+	if (k < 0) k += n;
+	if (k < 0 || k >= n) {
+		PyErr_SetString(
+		        PyExc_IndexError, ("TbbmPlaneEngine." + std::string(caller) + ": wall index " + std::to_string(k) + " out of range (" + std::to_string(n) + " walls)").c_str());
+		boost::python::throw_error_already_set();
+	}
+	return std::size_t(k);
+}
+
+Vector3r TbbmPlaneEngine::pyWallForce(long k) const
+{
+	const std::size_t i = wallIndex(k, "wallForce");
+	return i < wallForces.size() ? wallForces[i] : Vector3r::Zero();
+}
+
+boost::python::dict TbbmPlaneEngine::pyContacts(long k) const
+{
+	const std::size_t         w = wallIndex(k, "contacts");
+	const std::size_t         n = rt.spheres.size();
+	std::vector<std::int32_t> id;
+	std::vector<double>       overlap, fn, shear, tang, force, energy;
+	std::vector<unsigned char> sliding;
+	if (rt.ready && w < rt.walls.size() && rt.touching.size() == rt.walls.size() * n)
+		for (std::size_t s = 0; s < n; ++s) {
+			const std::size_t slot = w * n + s;
+			if (!rt.touching[slot]) continue;
+			const tbbm::PlaneContactResult& r = rt.results[slot];
+			id.push_back(std::int32_t(rt.spheres[s]));
+			overlap.push_back(r.overlap);
+			fn.push_back(r.normal_force);
+			energy.push_back(r.elastic_energy);
+			sliding.push_back(r.sliding ? 1 : 0);
+			const tbbm::Vec3& nrm = rt.planes.size() > w ? rt.planes[w].normal : tbbm::Vec3 { 0, 0, 1 };
+			double            ftot[3], along = 0;
+			for (int c = 0; c < 3; ++c) {
+				ftot[c] = r.particle.force[c] + r.particle.dissipative_force[c];
+				along += ftot[c] * nrm[c];
+			}
+			for (int c = 0; c < 3; ++c) {
+				shear.push_back(double(shearForce[slot * S + std::size_t(c)]));
+				tang.push_back(ftot[c] - along * nrm[c]);
+				force.push_back(ftot[c]);
+			}
+		}
+	boost::python::dict d;
+	const std::size_t   m  = id.size();
+	d["id"]              = numpyArray(id.data(), m, 1, "int32");
+	d["overlap"]         = numpyArray(overlap.data(), m, 1, "float64");
+	d["normalForce"]     = numpyArray(fn.data(), m, 1, "float64");
+	d["shearForce"]      = numpyArray(shear.data(), m, 3, "float64");
+	d["tangentialForce"] = numpyArray(tang.data(), m, 3, "float64");
+	d["force"]           = numpyArray(force.data(), m, 3, "float64");
+	d["energy"]          = numpyArray(energy.data(), m, 1, "float64");
+	d["sliding"]         = numpyArray(sliding.data(), m, 1, "bool");
+	return d;
+}
+
+} // namespace yade

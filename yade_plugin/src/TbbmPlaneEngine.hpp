@@ -1,0 +1,112 @@
+// Sphere-platen contacts in YADE on the core's tbbm::PlaneContact (docs/bond-algorithm.md section 7),
+// the law LIGGGHTS' fix tbbm/plane runs: one GlobalEngine for every (Wall body, sphere) pair. An
+// adapter only: it gathers the spheres' states, calls the core for each pair (OpenMP over the
+// spheres, each pair into its own slot) and adds the loads in a fixed order (spheres in increasing
+// id, walls in list order), so the result does not depend on the thread count. No contact formula
+// is written here.
+#pragma once
+
+#include <core/Body.hpp>
+#include <core/GlobalEngine.hpp>
+#include <lib/base/Math.hpp>
+
+#include <tbbm/plane_contact.hpp>
+
+#include <boost/python/dict.hpp>
+#include <boost/python/object.hpp>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace yade {
+
+class ElastMat;
+
+class TbbmPlaneEngine : public GlobalEngine {
+	// Not saved: rebuilt on the first step after creation or O.load, and whenever the walls, the
+	// ids, the number of bodies or a sphere's material changed.
+	struct Runtime {
+		std::vector<Body::id_t>                spheres;   // increasing id (= stateSpheres)
+		std::vector<double>                    radius;    // per sphere [m]
+		std::vector<const Material*>           material;  // per sphere, as seen when built
+		std::vector<int>                       kind;      // per sphere: index into particleMats
+		std::vector<const ElastMat*>           particleMats; // distinct particle materials
+		std::vector<tbbm::PlaneContact>        laws;      // [wall * particleMats.size() + kind], set up every step
+		std::vector<tbbm::Plane>               planes;    // per wall, this step
+		std::vector<tbbm::PlaneContactResult>  results;   // [wall * n + sphere], written only in contact
+		std::vector<unsigned char>             touching;  // [wall * n + sphere]: 1 in contact this step
+		std::vector<int>                       walls, ids; // the attributes it was built for
+		std::size_t                            nBodies = 0;
+		bool                                   ready   = false;
+	};
+	Runtime rt;
+
+	void                   checkWalls(); // the wall bodies and per-wall attributes; fills rt.planes
+	void                   checkMaterials() const; // per-wall attributes alone (sizes, the core's set-up)
+	void                   checkEngineOrder() const;
+	void                   buildRuntime();
+	void                   setUpLaws();
+	std::size_t            wallIndex(long k, const char* caller) const;
+	[[noreturn]] void      refuseParameter(const tbbm::ParameterError& e, std::size_t wall, Body::id_t body) const;
+
+public:
+	void action() override;
+	void postLoad(TbbmPlaneEngine&);
+
+	Vector3r              pyWallForce(long k) const;
+	Real                  pyEnergy() const { return lastEnergy; }
+	boost::python::dict   pyContacts(long k) const;
+	void                  pyValidate();
+	virtual ~TbbmPlaneEngine() {};
+
+	// clang-format off
+	YADE_CLASS_BASE_DOC_ATTRS_CTOR_PY(TbbmPlaneEngine, GlobalEngine,
+		"Contacts of spheres with platens (axis-aligned :yref:`Wall` bodies) on the TBBM core's particle-platen law ``tbbm::PlaneContact`` "
+		"(docs/bond-algorithm.md section 7: Hertz normal force $\\frac43E^*\\sqrt{r\\delta}\\,\\delta$ with a dashpot, incremental tangential "
+		"force with Coulomb's limit on its elastic part, damping from the restitution coefficient), the law LIGGGHTS' ``fix tbbm/plane`` and the "
+		"NumPy reference apply, so every host runs the same platens. Each step, for every wall in :yref:`walls<TbbmPlaneEngine.walls>` and every "
+		"sphere (all :yref:`Sphere` bodies, or :yref:`ids<TbbmPlaneEngine.ids>`), the core gets the sphere's :yref:`pos<State.pos>` (step n), "
+		":yref:`vel<State.vel>` and :yref:`angVel<State.angVel>` (n-1/2), :yref:`mass<State.mass>` and radius and the plane through the wall's "
+		":yref:`pos<State.pos>` with normal :yref:`sense<Wall.sense>` times the unit vector of :yref:`axis<Wall.axis>` (towards the particles) "
+		"moving with the wall's :yref:`vel<State.vel>`. The sphere gets the force and torque (elastic plus dissipative), the wall body the "
+		"opposite force (``O.forces.f(wallId)`` is the platen reaction). The pairs are computed in parallel into their own slots and the loads "
+		"added in increasing sphere id and wall order: 1 and 2 threads give the same bits. The tangential force of every (wall, sphere) pair is "
+		"saved with the simulation (``O.save``/``O.load`` continue bit for bit). Move a platen with ``blockedDOFs='xyzXYZ'`` and a prescribed "
+		":yref:`vel<State.vel>` (NewtonIntegrator moves it). Place this engine after :yref:`ForceResetter` and before :yref:`NewtonIntegrator` "
+		"(refused otherwise). Do not also give the walls a sphere-wall law in the InteractionLoop (the force would count twice; a warning says "
+		"so). Bad input raises ValueError naming the attribute: a per-wall material attribute on construction, the walls and spheres at the "
+		"first step or with ``validate()``.",
+		((vector<int>, walls, , , "Body ids of the platens, :yref:`Wall` bodies with :yref:`sense<Wall.sense>` +1 or -1 (the side the particles are on; 0 is refused) [-]."))
+		((vector<Real>, young, , , "Young's modulus $E_w$ of each wall [Pa], one entry per wall (> 0)."))
+		((vector<Real>, poisson, , , "Poisson's ratio $\\nu_w$ of each wall [-], one entry per wall, in [0, 0.5)."))
+		((vector<Real>, friction, , , "Sliding friction coefficient $\\mu$ of each wall's contacts [-] (a coefficient, not an angle), one entry per wall, >= 0."))
+		((vector<Real>, restitution, , , "Restitution coefficient $e$ in (0, 1] of each wall's contacts [-] (damping ratio $\\sqrt{5/6}|\\beta(e)|$, normal and tangential), one entry per wall; empty: 1 for every wall (no damping)."))
+		((vector<int>, ids, , , "Sphere bodies in contact with the walls [-]; empty: every :yref:`Sphere` body. The particle side of each contact is the sphere's material :yref:`young<ElastMat.young>` and :yref:`poisson<ElastMat.poisson>` (an :yref:`ElastMat`, e.g. FrictMat or TimoshenkoBondMat)."))
+		((vector<int>, nContacts, , Attr::readonly, "Number of contacts of each wall in the last step [-]."))
+		((vector<Vector3r>, wallForces, , Attr::hidden, "Force on each wall in the last step [N] (read with wallForce(k))."))
+		((Real, lastEnergy, 0, Attr::hidden, "Elastic energy of the contacts in the last step [J] (read with energy())."))
+		((vector<int>, stateWalls, , Attr::hidden, "Wall ids the tangential state is laid out for."))
+		((vector<int>, stateSpheres, , Attr::hidden, "Sphere ids the tangential state is laid out for (increasing)."))
+		((vector<Real>, shearForce, , Attr::hidden, "Elastic tangential force F_s of every (wall, sphere) pair, global [N], 3 per pair, wall after wall (the core's PlaneContact property).")),
+		/*ctor*/,
+		/*py*/
+		.def("wallForce", &TbbmPlaneEngine::pyWallForce, (boost::python::arg("k")),
+		     "Force on wall k (index into :yref:`walls<TbbmPlaneEngine.walls>`) in the last step [N]: minus the sum of its contacts' forces on the spheres, "
+		     "summed in increasing sphere id.")
+		.def("energy", &TbbmPlaneEngine::pyEnergy,
+		     "Elastic energy stored in the contacts in the last step [J]: $\\frac8{15}E^*\\sqrt r\\,\\delta^{5/2}+|F_s|^2/(2k_s)$ per contact "
+		     "(the core's elastic_energy), summed wall after wall in increasing sphere id.")
+		.def("contacts", &TbbmPlaneEngine::pyContacts, (boost::python::arg("k")),
+		     "The contacts of wall k in the last step as numpy arrays, in increasing sphere id: id (body ids), overlap $\\delta$ [m], normalForce "
+		     "$F_n\\ge0$ (elastic plus dashpot) [N], shearForce (n,3) elastic tangential force $F_s$ [N], tangentialForce (n,3) total tangential "
+		     "force on the sphere [N], force (n,3) total force on the sphere [N], energy [J], sliding (bool).")
+		.def("validate", &TbbmPlaneEngine::pyValidate,
+		     "Check the walls, the per-wall attributes, the spheres and their materials and the engine order now (as the first step does); raises "
+		     "ValueError naming the attribute, wall index or body.")
+	);
+	// clang-format on
+};
+REGISTER_SERIALIZABLE(TbbmPlaneEngine);
+
+} // namespace yade
