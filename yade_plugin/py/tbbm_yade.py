@@ -8,6 +8,8 @@
   the core's functions (``Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam.criticalTimeStep``).
 * :func:`bondedAssembly` -- spheres from a packing, bonded by eta at one bonding step, with the
   engines a bonded DEM run needs (collider, bond law, Hertz-Mindlin after breakage).
+* :func:`planeEngine` -- platens (Wall bodies) and their ``TbbmPlaneEngine`` from plain
+  descriptions (point, normal along an axis, velocity, material).
 """
 from __future__ import print_function
 import math
@@ -18,7 +20,7 @@ from yade import O  # noqa: F401  (the Omega instance)
 import yade.wrapper as _w
 
 __all__ = ['LayoutMismatch', 'selfcheck', 'selfcheckPassed', 'criticalTimeStep', 'bondedAssembly', 'nBroken', 'bondEnergy',
-           'exportBondsVtk']
+           'exportBondsVtk', 'planeEngine']
 
 _state = {'passed': False, 'report': None}
 _py_records = []
@@ -293,6 +295,61 @@ def bondedAssembly(positions, radii, material, damping=0.0, gravity=(0, 0, 0), s
 	steps = criticalTimeStep(contacts=True, damping=damping)
 	O.dt = safety * steps['dtCrit']
 	return {'ids': ids, 'engine': engine, 'ip2': ip2, 'law': law, 'timeSteps': steps, 'bonds': nbonds, 'route': route}
+
+
+_PLANE_KEYS = ('point', 'normal', 'velocity', 'young', 'poisson', 'friction', 'restitution')
+
+
+def planeEngine(walls, ids=None):
+	"""Platens on the core's particle-platen law: one yade ``Wall`` body per entry of `walls` and a
+	``TbbmPlaneEngine`` for them. Each wall is a dict with ``point`` (m, a point of the plane),
+	``normal`` (towards the particles, an axis direction: +-x, +-y or +-z as a 3-vector),
+	``velocity`` (m/s, default 0; prescribed: the body gets blockedDOFs 'xyzXYZ' and NewtonIntegrator
+	moves it), ``young`` (Pa), ``poisson`` (-), ``friction`` (mu, -) and ``restitution`` (e in (0, 1],
+	default 1). `ids`: the spheres (default: every sphere). Returns ``(engine, wallIds)``; put the
+	engine into O.engines after ForceResetter and before NewtonIntegrator. ``engine.wallForce(k)`` is
+	the force on wall k [N]. Raises ValueError naming the wall and key for a missing or unknown key
+	or a normal that is not an axis direction (the core's checks of the values follow on
+	construction).
+
+	Example::
+
+		engine, (bottom, top) = tbbm_yade.planeEngine([
+		        dict(point=(0, 0, 0), normal=(0, 0, 1), young=200e9, poisson=0.3, friction=0.5, restitution=1e-4),
+		        dict(point=(0, 0, 0.2), normal=(0, 0, -1), velocity=(0, 0, -0.05), young=200e9, poisson=0.3,
+		             friction=0.5, restitution=1e-4)])
+		O.engines = [ForceResetter(), engine, NewtonIntegrator(damping=0)]
+	"""
+	from yade import utils
+	bodies, mats = [], {k: [] for k in ('young', 'poisson', 'friction', 'restitution')}
+	walls = list(walls)
+	for k, w in enumerate(walls):
+		name = 'planeEngine: walls[%d]' % k
+		unknown = sorted(set(w) - set(_PLANE_KEYS))
+		if unknown:
+			raise ValueError('%s: unknown key(s) %s (known: %s)' % (name, ', '.join(unknown), ', '.join(_PLANE_KEYS)))
+		for key in ('point', 'normal', 'young', 'poisson', 'friction'):
+			if key not in w:
+				raise ValueError('%s: %s is missing' % (name, key))
+		n = [float(c) for c in w['normal']]
+		axes = [c for c in range(3) if n[c] != 0]
+		if len(n) != 3 or len(axes) != 1 or abs(n[axes[0]]) != 1:
+			raise ValueError('%s.normal = %r: must be an axis direction (+-x, +-y or +-z, a unit vector)' % (name, tuple(w['normal'])))
+		axis = axes[0]
+		mu = float(w['friction'])
+		# the wall body's own material is not read by the engine (its lists are); it records the values
+		mat = _w.FrictMat(young=float(w['young']), poisson=float(w['poisson']), frictionAngle=math.atan(mu) if mu >= 0 else 0.0)
+		b = utils.wall(tuple(float(c) for c in w['point']), axis=axis, sense=int(n[axis]), material=mat)
+		b.state.blockedDOFs = 'xyzXYZ'
+		b.state.vel = yade.Vector3(*[float(c) for c in w.get('velocity', (0, 0, 0))])
+		bodies.append(b)
+		for key in ('young', 'poisson', 'friction'):
+			mats[key].append(float(w[key]))
+		mats['restitution'].append(float(w.get('restitution', 1.0)))
+	# the values are checked (ValueError naming e.g. restitution[1]) before any body is added
+	engine = _w.TbbmPlaneEngine(walls=list(range(len(bodies))), ids=list(ids) if ids is not None else [], **mats)
+	engine.walls = [O.bodies.append(b) for b in bodies]
+	return engine, list(engine.walls)
 
 
 def nBroken(made):
