@@ -25,7 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from .engines import EngineUnavailable
-from .output import NumericalError, TimeSeries
+from .harness.records import check_expectations
+from .output import NumericalError, TimeSeries, write_summary
 from .reference import engine as _reference
 from .scene import Scene
 
@@ -83,6 +84,11 @@ def _job(scene: Scene, prep: _reference.Prepared, save_at: int | None = None) ->
         "pairs": np.stack([bonds.a, bonds.b], axis=1).tolist() if len(bonds.a) else [],
         "dt": prep.dt, "steps": prep.steps, "effects": prep.effects,
         "critical_time_steps": prep.time_steps,
+        "walls": [{"name": w["name"], "axis": int(w["axis"]), "sense": int(w["sense"]),
+                   "point": [float(c) for c in w["point"]], "velocity": [float(c) for c in w["velocity"]],
+                   "young": w["young"], "poisson": w["poisson"], "friction": w["friction"],
+                   "restitution": w["restitution"]} for w in scene.walls],
+        "records": prep.records,
     }
     if save_at is not None:
         job["save_at"] = int(save_at)
@@ -117,7 +123,7 @@ def _plugin_error(stderr: str) -> str | None:
 
 def run_job(job: dict, out: Path, threads: int = 1, timeout: float | None = None) -> dict:
     """Run one JSON job through the wrapper and the runner; return the raw summary (no _timeseries)."""
-    out = Path(out)
+    out = Path(out).resolve()  # yade runs in `out`: a relative path would not name the job there
     out.mkdir(parents=True, exist_ok=True)
     job_path = out / "yade_job.json"
     job_path.write_text(json.dumps(job))
@@ -170,6 +176,10 @@ def run(scene: Scene, out: Path | None = None, prepared: _reference.Prepared | N
         summary = run_job(job, out, threads)
         series = _read_timeseries(out / "timeseries.csv", scene.output["track"])
     summary["process_seconds"] = wallclock.perf_counter() - start
+    if scene.expect:
+        summary["expect"] = check_expectations(scene.expect, summary)
+        if out is not None:
+            write_summary(Path(out) / "summary.json", summary)
     if progress is not None:
         progress(summary["steps"], prep.steps)
     summary["_timeseries"] = series

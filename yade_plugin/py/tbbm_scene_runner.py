@@ -53,6 +53,7 @@ import numpy as np
 
 _here = os.path.dirname(os.path.abspath(globals().get('__file__', sys.argv[0])))
 sys.path.insert(0, os.path.normpath(os.path.join(_here, '..', '..', 'python')))
+from tbbm.harness.records import StopWatch, sample, summary_entries  # noqa: E402
 from tbbm.output import TimeSeries, rotation_vector, write_summary  # noqa: E402
 
 from yade import utils  # noqa: E402
@@ -142,6 +143,21 @@ for k in range(n):
 	b.state.vel = Vector3(*vel0[k])
 	b.state.angVel = Vector3(*angvel0[k])
 
+# ------------------------------------------------------------------ walls
+# planes with a prescribed velocity: YADE Wall bodies (ids n, n+1, ...), every DOF blocked so that
+# NewtonIntegrator moves them at their velocity; their contacts are the core's PlaneContact through
+# TbbmPlaneEngine (no InteractionLoop functor sees a wall: they get no bound)
+walls = job.get('walls') or []
+plan = job.get('records')
+wall_ids = []
+if walls:
+	wall_material = O.materials.append(FrictMat(label='walls'))  # read by nothing: TbbmPlaneEngine has each wall's constants
+	for w in walls:
+		b = utils.wall(tuple(w['point']), axis=int(w['axis']), sense=int(w['sense']), material=wall_material)
+		wall_ids.append(O.bodies.append(b))
+		b.state.blockedDOFs = 'xyzXYZ'
+		b.state.vel = Vector3(*w['velocity'])
+
 # ------------------------------------------------------------------ engines
 # route 'engine' (default): every bond in one TbbmBondEngine (flat array, one OpenMP pass); the
 # collider and the InteractionLoop exist only when contacts are active, and see only pairs without an
@@ -159,13 +175,24 @@ engines = [ForceResetter()]
 if effects['contacts']:
 	engines.append(InsertionSortCollider([Bo1_Sphere_Aabb()]))
 bond_engine = None
+plane_engine = None
+if walls:
+	plane_engine = TbbmPlaneEngine(walls=wall_ids, young=[float(w['young']) for w in walls],
+	                               poisson=[float(w['poisson']) for w in walls],
+	                               friction=[float(w['friction']) for w in walls],
+	                               restitution=[float(w['restitution']) for w in walls], ids=list(range(n)),
+	                               label='planes')
 if route == 'engine':
 	bond_engine = TbbmBondEngine(contacts=bool(effects['contacts']), label='bonds')
 	if effects['contacts']:
 		engines.append(InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [ip2], [law]))
+	if plane_engine is not None:
+		engines.append(plane_engine)
 	engines.append(bond_engine)  # right before the integrator: loads straight into the summed forces
 else:
 	engines.append(InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [ip2], [law]))
+	if plane_engine is not None:
+		engines.append(plane_engine)
 engines.append(newton)
 O.engines = engines
 O.dt = dt
@@ -300,11 +327,17 @@ def interactions_scan():
 			fc = ph.normalForce + ph.shearForce
 			scale_sum += fc.norm()
 			scale_count += 1
+	if plane_engine is not None:  # the platens' contacts: stored energy and force scale from the engine
+		u_contact += float(plane_engine.energy())
+		for k in range(len(walls)):
+			c = plane_engine.contacts(k)
+			scale_sum += float(np.sum(np.linalg.norm(np.asarray(c['force']).reshape(-1, 3), axis=1)))
+			scale_count += len(c['id'])
 	return u_bond, u_contact, scale_sum, scale_count, broken
 
 
 def external_work(it, p, v, w, q):
-	work = 0.0
+	work = float(plane_engine.work) if plane_engine is not None else 0.0  # the walls' push on their paths
 	for k in range(n):
 		if not (f_ext[k].any() or m_ext[k].any()):
 			continue
@@ -383,18 +416,78 @@ def run_to(target):
 		fail('yade stopped at iteration %d instead of %d (see the messages above)' % (O.iter, target))
 
 
+# ------------------------------------------------------------------ records (tbbm.harness.records)
+record_every = int(plan['every']) if plan else None
+record_rows = []
+failure = np.zeros(len(bond_ids), dtype=np.int64)  # per harness bond: 0 intact, 1 tensile, 2 compressive, 3 shear
+failure_state = {'seen': 0}
+harness_of = {}
+if plan and bond_engine is not None:
+	harness_of = {int(bond_engine.index(i, j)): k for k, (i, j) in enumerate(bond_ids)}
+records_file = None
+watch = StopWatch(plan) if plan else None
+stop_reason = None
+_FAILURE_CODES = {'none': 0, 'tensile': 1, 'compressive': 2, 'shear': 3}
+
+
+def update_failures():
+	"""The failure mode of every bond that failed since the last call (engine: its failure log)."""
+	if bond_engine is not None:
+		log = bond_engine.failureLog(failure_state['seen'])
+		for idx, mode in zip(log['index'], log['failureMode']):
+			failure[harness_of[int(idx)]] = int(mode)
+		failure_state['seen'] += len(log['index'])
+	else:
+		failure[:] = [_FAILURE_CODES[m or 'none'] for m in bond_table()['mode']]
+
+
+def wall_state():
+	points = np.array([tuple(O.bodies[b].state.pos) for b in wall_ids], dtype=float).reshape(-1, 3)
+	forces = np.array([tuple(plane_engine.wallForce(k)) for k in range(len(walls))], dtype=float).reshape(-1, 3) \
+	        if plane_engine is not None else np.zeros((0, 3))
+	return points, forces
+
+
+def record(it):
+	"""Append the records.csv row of iteration it; return the stop rule's reason, or None."""
+	update_failures()
+	points, forces = wall_state()
+	counts = list(plane_engine.nContacts) if plane_engine is not None else []
+	if len(counts) != len(walls):
+		counts = [0] * len(walls)  # before the first step
+	values = sample(plan, it, it * dt, np.asarray(TbbmBondEngine.bodyPositions(list(range(n)))), points, forces, counts,
+	                failure)
+	if not all(math.isfinite(v) for v in values):
+		raise FloatingPointError('non-finite record at step %d (time %.6g s)' % (it, it * dt))
+	record_rows.append(values)
+	records_file.write(','.join(('%.17g' % v) if isinstance(v, float) else str(v) for v in values) + '\n')
+	records_file.flush()
+	return watch.check(values)
+
+
 start = wallclock.perf_counter()
 try:
 	row(0, first=True)
+	if plan:
+		records_file = open(os.path.join(outdir, 'records.csv'), 'w')
+		records_file.write(','.join(plan['columns']) + '\n')
+		record(0)
 	events = set(load_off)
 	if damping_off_iter is not None and 0 < damping_off_iter < steps:
 		events.add(damping_off_iter)
 	if save_at is not None and 0 < int(save_at) < steps:
 		events.add(int(save_at))
 	while O.iter < steps:
-		nxt = min([steps, (O.iter // every + 1) * every] + [e for e in events if e > O.iter])
+		nxt = min([steps, (O.iter // every + 1) * every] + [e for e in events if e > O.iter]
+		          + ([(O.iter // record_every + 1) * record_every] if record_every else []))
 		run_to(nxt)
 		it = O.iter
+		if record_every and it % record_every == 0:
+			stop_reason = record(it)
+			if stop_reason is not None:
+				row(it)
+				status = 'stopped'
+				break
 		if it % every == 0 or it == steps:
 			ub = row(it)
 			if 0 < sim['static_tolerance'] and ub < sim['static_tolerance']:
@@ -414,6 +507,8 @@ try:
 			newton = [e for e in O.engines if isinstance(e, NewtonIntegrator)][0]
 			if bond_engine is not None:
 				bond_engine = [e for e in O.engines if isinstance(e, TbbmBondEngine)][0]
+			if plane_engine is not None:
+				plane_engine = [e for e in O.engines if isinstance(e, TbbmPlaneEngine)][0]
 			apply_loads(it)  # the force container (permanent forces) is not saved
 except FloatingPointError as err:
 	series.close()
@@ -425,6 +520,10 @@ except FloatingPointError as err:
 wall = wallclock.perf_counter() - start
 series.close()
 it = int(O.iter)
+if plan:
+	if not record_rows or record_rows[-1][0] != it:
+		record(it)  # the last step is always a row
+	records_file.close()
 p, v, w, q = last['p'], last['v'], last['w'], last['q']
 rot = rotation_vector(q)
 particles = []
@@ -475,5 +574,9 @@ summary = {
         'yade_route': route,
         'yade_threads': int(O.numThreads),
 }
+if plan:
+	points, forces = wall_state()
+	summary.update(summary_entries(plan, record_rows, stop_reason, [{'name': w['name'], 'point': p_} for w, p_ in zip(walls, points)],
+	                               forces))
 write_summary(Path(outdir) / 'summary.json', summary)
 sys.stdout.flush()

@@ -352,6 +352,9 @@ void TbbmPlaneEngine::action()
 	}
 	for (std::size_t k = 0; k < W; ++k) {
 		if (nContacts[k]) scene->forces.addForce(walls[k], wallForces[k]);
+		// the wall's push on the spheres along its prescribed path: external work for the energy balance
+		const tbbm::Vec3& v = rt.planes[k].velocity;
+		work -= (wallForces[k][0] * v[0] + wallForces[k][1] * v[1] + wallForces[k][2] * v[2]) * dt;
 		for (std::size_t s = 0; s < n; ++s)
 			if (rt.touching[k * n + s]) energy += rt.results[k * n + s].elastic_energy;
 	}

@@ -86,6 +86,7 @@ public:
 		((vector<int>, nContacts, , Attr::readonly, "Number of contacts of each wall in the last step [-]."))
 		((vector<Vector3r>, wallForces, , Attr::hidden, "Force on each wall in the last step [N] (read with wallForce(k))."))
 		((Real, lastEnergy, 0, Attr::hidden, "Elastic energy of the contacts in the last step [J] (read with energy())."))
+		((Real, work, 0, , "Work done on the spheres by the walls moving on their prescribed paths since the start [J]: the sum over steps of $-F_w\\cdot v_w\\,\\Delta t$ ($F_w$ the force on the wall, $v_w$ its velocity); the external work of an energy balance."))
 		((vector<int>, stateWalls, , Attr::hidden, "Wall ids the tangential state is laid out for."))
 		((vector<int>, stateSpheres, , Attr::hidden, "Sphere ids the tangential state is laid out for (increasing)."))
 		((vector<Real>, shearForce, , Attr::hidden, "Elastic tangential force F_s of every (wall, sphere) pair, global [N], 3 per pair, wall after wall (the core's PlaneContact property).")),

@@ -200,3 +200,12 @@ def check_expectations(expect: list, summary: dict) -> list:
         tol = e["abs_tol"] + e["rel_tol"] * abs(e["value"])
         results.append({**e, "got": got, "tolerance": tol, "ok": bool(abs(got - e["value"]) <= tol)})
     return results
+
+
+def summary_entries(plan: dict, rows: list, stop_reason, walls: list, wall_force) -> dict:
+    """The summary.json keys of a run with records or walls, the same for every engine. walls: dicts
+    with name and point (m, now); wall_force (nw, 3) N, on each wall in the last step."""
+    return {"records": records_summary(plan["columns"], rows), "record_rows": len(rows),
+            "stop_reason": stop_reason, "zero_strength_bonds": len(plan["zero_strength"]),
+            "walls": [{"name": w["name"], "point": [float(c) for c in w["point"]],
+                       "force": [float(c) for c in f]} for w, f in zip(walls, wall_force)]}

@@ -14,7 +14,7 @@ from ..output import NumericalError, TimeSeries, rotation_vector, write_summary
 from ..scene import Scene, SceneError
 from .bond import FAILURE_MODES, BondState, bond_energy, bond_energy_modes, bond_step, bond_stresses, create_bonds
 from .contacts import ContactState, PlaneState, candidate_pairs, contact_step, plane_contact_step
-from ..harness.records import StopWatch, check_expectations, record_plan, records_summary, sample
+from ..harness.records import StopWatch, check_expectations, record_plan, sample, summary_entries
 from .bond import cross, dot
 from .timestep import (critical_time_step, damping_time_step_factor, network_bond_time_step, paper_bond_time_step,
                        rayleigh_time_step)
@@ -123,14 +123,6 @@ def _unbalanced_force(net: np.ndarray, free: np.ndarray, scale_sum: float, scale
     residual = net * free
     mean_net = float(np.mean(np.sqrt(dot(residual, residual))[movable]))
     return mean_net / max(scale_sum / scale_count, 1e-300)
-
-
-def records_summary_entries(plan: dict, rows: list, stop_reason, walls: list, wall_force) -> dict:
-    """The summary keys of a run with records or walls (the same for every engine)."""
-    return {"records": records_summary(plan["columns"], rows), "record_rows": len(rows),
-            "stop_reason": stop_reason, "zero_strength_bonds": len(plan["zero_strength"]),
-            "walls": [{"name": w["name"], "point": np.asarray(w["point"]).tolist(),
-                       "force": np.asarray(f).tolist()} for w, f in zip(walls, wall_force)]}
 
 
 def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None, progress=None) -> dict:
@@ -319,7 +311,7 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
                    "dissipated": dissipated, "external_work": external_work},
     }
     if plan is not None:
-        summary.update(records_summary_entries(plan, record_rows, stop_reason, walls, wall_force))
+        summary.update(summary_entries(plan, record_rows, stop_reason, walls, wall_force))
     if scene.expect:
         summary["expect"] = check_expectations(scene.expect, summary)
     if out is not None:
