@@ -210,10 +210,10 @@ def test_tiny_specimen_end_to_end(tmp_path):
     run = json.loads((out / "run.json").read_text())
     assert run["bonds"] == s["bonds"] and run["broken"] == sum(bm.values())
     # the cylinder calls for every effect, and the run builds them: collider, bond law with its
-    # breakage checks, Hertz-Mindlin between particles (the plugin) and with the platens (YADE's)
+    # breakage checks, Hertz-Mindlin between particles (the plugin) and with the platens (TbbmPlaneEngine)
     assert all(run["active_effects"][k] for k in ("bonds", "breakage", "contacts", "rolling_friction", "damping"))
-    assert {"InsertionSortCollider", "Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam",
-            "Law2_ScGeom_MindlinPhys_Mindlin", "NewtonIntegrator"} <= set(run["yade_engines"])
+    assert {"InsertionSortCollider", "Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam", "TbbmBondEngine",
+            "TbbmPlaneEngine", "NewtonIntegrator"} <= set(run["yade_engines"])
 
 
 @pytest.mark.yade
@@ -232,8 +232,8 @@ def test_engine_and_law2_routes_give_the_same_curve(tmp_path):
     curves = {}
     for r in ("engine", "law2"):
         out = tmp_path / r
-        u.run_uniaxial(48, size="tiny", threads=1, out=out, packing=PACKING_FILE, quiet=True, plots=False, xi=0.8,
-                       strain_rate=4.0, max_strain=0.0015, bond_route=r, timeout=300)
+        u.run_uniaxial_script(48, size="tiny", threads=1, out=out, packing=PACKING_FILE, quiet=True, plots=False, xi=0.8,
+                              strain_rate=4.0, max_strain=0.0015, bond_route=r, timeout=300)
         curves[r] = np.genfromtxt(out / "curves.csv", delimiter=",", names=True)
         run = json.loads((out / "run.json").read_text())
         assert run["bond_route"] == r and ("TbbmBondEngine" in run["yade_engines"]) == (r == "engine")
@@ -259,8 +259,8 @@ def test_lean_geometry_gives_the_same_curve_as_scgeom6d(tmp_path):
     curves = {}
     for g in ("lean", "scgeom6d"):
         out = tmp_path / g
-        u.run_uniaxial(48, size="tiny", threads=1, out=out, packing=PACKING_FILE, quiet=True, plots=False, xi=0.8,
-                       strain_rate=4.0, max_strain=0.0015, sphere_geometry=g, timeout=300)
+        u.run_uniaxial_script(48, size="tiny", threads=1, out=out, packing=PACKING_FILE, quiet=True, plots=False, xi=0.8,
+                              strain_rate=4.0, max_strain=0.0015, sphere_geometry=g, timeout=300)
         curves[g] = np.genfromtxt(out / "curves.csv", delimiter=",", names=True)
         run = json.loads((out / "run.json").read_text())
         want = "Ig2_Sphere_Sphere_TbbmGeom" if g == "lean" else "Ig2_Sphere_Sphere_ScGeom6D"

@@ -50,8 +50,9 @@ DEFAULT_OUT = ROOT / "validation" / "accuracy-cost"
 EFFECTS_OUT = ROOT / "benchmarks" / "effects"
 CACHE_VERSION = 1  # bump when a run's definition changes: old cache files are then ignored
 #: per-case versions on top of it: the cylinder's dt gained the damping factor and its Ec/eps_c became
-#: the gauge values in session 5 (docs/uniaxial.md), so only its old points are stale
-CASE_VERSION = {"cylinder": 2, "cylinder-paper": 2}
+#: the gauge values (2); the test became a scene run by the engines' scene runners, platens on the
+#: core's PlaneContact (3), so only its old points are stale
+CASE_VERSION = {"cylinder": 3, "cylinder-paper": 3}
 THEORY_HZ = verify.beam_theory_frequency()
 #: Half a unit of the last digit of Table 1 (0.00005 mm) over the deflection: the paper's rounding.
 PAPER_ROUNDING = 0.5e-4 / 28.7142

@@ -431,9 +431,82 @@ def default_out(case, size) -> Path:
     return ROOT / "out" / f"uniaxial_{case}_{name}"
 
 
+#: run_uniaxial's keyword names of the stop rule -> the scene's [stop] keys
+STOP_KEYS = {"stop_drop": "drop", "stop_strain_factor": "strain_factor", "max_strain": "max_strain",
+             "min_peak_strain": "min_strain"}
+#: Table 2 keys run_uniaxial accepts as overrides (the third-parameter study varies them)
+TABLE2_KEYS = tuple(TABLE2)
+#: Older keywords that have no meaning in the scene path; accepted and ignored (VTK comes from the final state)
+IGNORED_KEYS = ("vtk_strains", "vtk_final")
+
+
 def run_uniaxial(case=48, size="tiny", engine: str = "yade", threads: int = 1, out=None, packing=None, seed: int = 1,
                  quiet: bool = False, plots: bool = True, timeout: float | None = None, **overrides) -> dict:
-    """One uniaxial compression test; returns :func:`summarise`'s dict (also ``<out>/summary.json``).
+    """One uniaxial compression test: writes its scene (tbbm.cases.uniaxial), runs it on an engine into
+    OUT/run/ (``tbbm run``), analyses it into OUT (curves.csv, broken_bonds.csv, run.json, summary.json
+    and the plots) and returns the analysis (:func:`summarise`'s dict).
+
+    case: 28, 48, 68 (Table 3) or any target strength (E_b, S_T interpolated) -- override with E_b=, S_T=;
+    size: a ``tbbm.packing.SPECIMEN_SIZES`` name; packing: a packing CSV instead; engine: reference, yade
+    (threads = OpenMP threads) or liggghts (threads = MPI ranks); overrides: xi, strain_rate, damping,
+    strength_limit, seed, the stop rule (stop_drop, stop_strain_factor, max_strain, min_peak_strain) and
+    Table 2's keys (cov_T, S_C_factor, lambda, ...).
+    """
+    from .cases.uniaxial import uniaxial_scene_text
+    from .analysis.uniaxial_run import analyse_run
+    from .engines import get_engine
+    from .scene import load_scene
+
+    if engine == "liggghts":  # until the LIGGGHTS scene runner has walls: the deck writer
+        return run_uniaxial_script(case, size, engine, threads, out, packing, seed, quiet, plots, timeout, **overrides)
+    unknown = sorted(set(overrides) - set(STOP_KEYS) - set(TABLE2_KEYS) - set(IGNORED_KEYS)
+                     - {"xi", "strain_rate", "damping", "E_b", "S_T", "record_strain"})
+    if unknown:
+        raise ValueError(f"{unknown[0]} = {overrides[unknown[0]]!r}: unknown uniaxial parameter")
+    out = Path(out) if out else default_out(case, size)
+    run_dir = out / "run"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    t0 = time.time()
+    stop = {STOP_KEYS[k]: v for k, v in overrides.items() if k in STOP_KEYS and v is not None}
+    table2 = {k: v for k, v in overrides.items() if k in TABLE2_KEYS and v is not None}
+    packing_file, diameter = None, None
+    if packing:
+        from . import packing as pk
+
+        packing_file = str(Path(packing).resolve())
+        diameter = float(pk.load_packing(packing_file)[2].get("diameter"))
+    text = uniaxial_scene_text(case, size if not packing else "custom", packing_file=packing_file, diameter=diameter,
+                               xi=overrides.get("xi"), strain_rate=overrides.get("strain_rate"),
+                               damping=overrides.get("damping"), strength_limit=overrides.get("strength_limit"),
+                               E_b=overrides.get("E_b"), S_T=overrides.get("S_T"), seed=seed, stop=stop,
+                               table2=table2, **({"record_strain": overrides["record_strain"]}
+                                                 if overrides.get("record_strain") else {}))
+    scene_path = run_dir / f"case{float(case):g}-{size if not packing else 'custom'}.toml"
+    scene_path.write_text(text)
+    if not quiet and not packing:
+        get_packing(size, seed=1, quiet=False)  # says so when the packing has to be generated
+    scene = load_scene(scene_path)
+    eng = get_engine(engine)
+    prepared = eng.prepare(scene)
+    if not quiet:
+        print(f"tbbm uniaxial: case {case}, size {size}, {scene.n_particles} particles, {len(prepared.bonds.a)} bonds, "
+              f"E_b = {scene.bond['young']/1e9:g} GPa, S_T = {scene.bond['tensile_strength']/1e6:g} MPa, "
+              f"dt = {prepared.dt:.4g} s (xi {scene.simulation['dt_safety']}), {engine}"
+              f"{f', {threads} thread(s)' if engine != 'reference' else ''} -> {out}", file=sys.stderr, flush=True)
+    kwargs = {"yade": {"threads": threads}, "liggghts": {"np": threads}}.get(engine, {})
+    eng.run(scene, out=run_dir, prepared=prepared, **kwargs)
+    summary = analyse_run(run_dir, target=float(case), plots=plots, dest=out, name="summary.json")
+    summary["wall_seconds_total"] = time.time() - t0
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=float))
+    return summary
+
+
+def run_uniaxial_script(case=48, size="tiny", engine: str = "yade", threads: int = 1, out=None, packing=None, seed: int = 1,
+                 quiet: bool = False, plots: bool = True, timeout: float | None = None, **overrides) -> dict:
+    """The compression test through the YADE script (scripts/uniaxial_compression.py) or the LIGGGHTS
+    deck writer (tbbm.liggghts_uniaxial): the path before the test became a scene, kept for the
+    benchmarks and experiments that measure the script's own routes (bond_route, sphere_geometry,
+    post_bonding_hook) until the scene runners replace them. Returns :func:`summarise`'s dict.
 
     case: 28, 48, 68 (Table 3) or any target strength (E_b, S_T interpolated) -- override with E_b=, S_T=;
     size: a ``tbbm.packing.SPECIMEN_SIZES`` name or (D, H) in m; packing: a packing CSV instead;

@@ -28,8 +28,9 @@ def _overrides(args) -> dict:
 
 def _common(p):
     p.add_argument("--size", default="tiny", choices=SIZES, help="specimen size (tbbm.packing.SPECIMEN_SIZES)")
-    p.add_argument("--engine", default="yade", choices=["yade", "liggghts"],
-                   help="yade (--threads = OpenMP threads) or liggghts (--threads = MPI ranks)")
+    p.add_argument("--engine", default="yade", choices=["yade", "liggghts", "reference"],
+                   help="yade (--threads = OpenMP threads), liggghts (--threads = MPI ranks) or the NumPy reference "
+                        "(tiny and small sizes: ~2 ms per step on 300 particles)")
     p.add_argument("--threads", type=int, default=1, help="OpenMP threads of yade (-j)")
     p.add_argument("--packing", help="packing CSV instead of the cached packing of --size")
     p.add_argument("--xi", type=float, help="dt = xi x critical step (default 0.05, the paper's)")
@@ -53,7 +54,7 @@ def cmd_uniaxial(args) -> int:
             print(f"tbbm uniaxial: the LIGGGHTS launcher is not built; run: make -C {uniaxial.ROOT / 'liggghts_style'}",
                   file=sys.stderr)
             return 4
-    elif not uniaxial.plugin_built():
+    elif args.engine == "yade" and not uniaxial.plugin_built():
         print(f"tbbm uniaxial: the YADE plugin is not built; run: make -C {uniaxial.ROOT / 'yade_plugin'}", file=sys.stderr)
         return 4
     try:

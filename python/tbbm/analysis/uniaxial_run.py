@@ -1,10 +1,12 @@
 """fc', Ec(0.4), eps_c, nu_c and the plots of a compression scene's run folder, any engine.
 
 A run of scenes/uniaxial/*.toml (``tbbm run SCENE --engine E --out OUT``) leaves summary.json (the
-engine's), records.csv and timeseries.csv. :func:`analyse_run` writes beside them the files the
+engine's), records.csv and timeseries.csv. :func:`analyse_run` writes beside them (or into a dest
+folder: ``tbbm uniaxial`` puts the run in OUT/run and the analysis in OUT) the files the
 compression analysis reads (curves.csv: the records with ``iter``; broken_bonds.csv: every failure
 with its strain, mode and the zero-strength flag; bonds_final.csv; run.json), then runs
-tbbm.uniaxial's analysis (the one analysis of the test) into uniaxial.json and the PNGs.
+tbbm.uniaxial's analysis (the one analysis of the test) into uniaxial.json and the PNGs, and VTK
+files of the start and the final state (vtk/; the scene path has no snapshots in between yet).
 """
 from __future__ import annotations
 
@@ -41,11 +43,12 @@ def target_strength(scene, given=None) -> float:
     return float(m.group(1))
 
 
-def write_uniaxial_files(out: Path, scene, summary: dict, target: float) -> dict:
-    """curves.csv, broken_bonds.csv, bonds_final.csv and run.json of a scene run; returns run.json's dict."""
+def write_uniaxial_files(run_dir: Path, out: Path, scene, summary: dict, target: float) -> dict:
+    """curves.csv, broken_bonds.csv, bonds_final.csv and run.json (in out) of a scene run (in run_dir);
+    returns run.json's dict."""
     gap0, closing = _closing(scene)
     dt = float(summary["dt"])
-    with open(out / "records.csv") as f:
+    with open(run_dir / "records.csv") as f:
         rows = list(csv.reader(f))
     header = ["iter"] + rows[0][1:]
     with open(out / "curves.csv", "w") as f:
@@ -90,24 +93,69 @@ def write_uniaxial_files(out: Path, scene, summary: dict, target: float) -> dict
         "threads": summary.get("yade_threads", summary.get("liggghts_np", 1)),
         "wall_seconds": summary["wall_seconds"], "seconds_per_step": summary["wall_seconds"] / max(summary["steps"], 1),
         "active_effects": summary["active_effects"],
+        "run_folder": str(run_dir),
     }
+    for key in ("yade_engines", "yade_route", "liggghts_np", "liggghts_command"):
+        if key in summary:
+            run[key] = summary[key]
     (out / "run.json").write_text(json.dumps(run, indent=1, default=float))
     return run
 
 
-def analyse_run(out, target=None, plots: bool = True) -> dict:
-    """The compression analysis of a scene run folder; written to OUT/uniaxial.json (and PNGs)."""
+def write_vtk(folder: Path, tag: str, pos: np.ndarray, pos0: np.ndarray, radius: np.ndarray, bonds: list,
+              broken: bool = True) -> None:
+    """Legacy-VTK (ASCII) particles and bonds for ParaView: folder/particles_TAG.vtk (radius, broken
+    bonds per particle, displacement) and folder/bonds_TAG.vtk (intact, failure mode). broken False:
+    every bond drawn intact (the start)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    n, m = len(radius), len(bonds)
+    lines = np.array([(b["i"], b["j"]) for b in bonds], dtype=int).reshape(-1, 2)
+    intact = np.array([1 if (b["intact"] or not broken) else 0 for b in bonds], dtype=int)
+    mode = np.array([0 if i else FAILURE_CODES[b["failure"]] for b, i in zip(bonds, intact)], dtype=int)
+    per_particle = np.zeros(n, dtype=int)
+    np.add.at(per_particle, lines[intact == 0].ravel(), 1)
+    with open(folder / f"particles_{tag}.vtk", "w") as f:
+        f.write(f"# vtk DataFile Version 3.0\nTBBM uniaxial particles {tag}\nASCII\nDATASET POLYDATA\nPOINTS {n} double\n")
+        np.savetxt(f, pos, fmt="%.9g")
+        f.write(f"VERTICES {n} {2 * n}\n")
+        np.savetxt(f, np.column_stack([np.ones(n, int), np.arange(n)]), fmt="%d")
+        f.write(f"POINT_DATA {n}\nSCALARS radius double 1\nLOOKUP_TABLE default\n")
+        np.savetxt(f, radius, fmt="%.9g")
+        f.write("SCALARS broken_bonds int 1\nLOOKUP_TABLE default\n")
+        np.savetxt(f, per_particle, fmt="%d")
+        f.write("VECTORS displacement double\n")
+        np.savetxt(f, pos - pos0, fmt="%.9g")
+    with open(folder / f"bonds_{tag}.vtk", "w") as f:
+        f.write(f"# vtk DataFile Version 3.0\nTBBM uniaxial bonds {tag}\nASCII\nDATASET POLYDATA\nPOINTS {n} double\n")
+        np.savetxt(f, pos, fmt="%.9g")
+        f.write(f"LINES {m} {3 * m}\n")
+        np.savetxt(f, np.column_stack([2 * np.ones(m, int), lines]), fmt="%d")
+        f.write(f"CELL_DATA {m}\nSCALARS intact int 1\nLOOKUP_TABLE default\n")
+        np.savetxt(f, intact, fmt="%d")
+        f.write("SCALARS failure_mode int 1\nLOOKUP_TABLE default\n")
+        np.savetxt(f, mode, fmt="%d")
+
+
+def analyse_run(run_dir, target=None, plots: bool = True, dest=None, name: str = ANALYSIS_FILE) -> dict:
+    """The compression analysis of a scene run folder: the analysis files, then DEST/name (default: the
+    run folder's uniaxial.json) and the PNGs."""
     from .. import uniaxial
 
-    out = Path(out)
-    summary = json.loads((out / "summary.json").read_text())
+    run_dir = Path(run_dir)
+    out = Path(dest) if dest is not None else run_dir
+    out.mkdir(parents=True, exist_ok=True)
+    summary = json.loads((run_dir / "summary.json").read_text())
     if summary.get("engine") is None or "records" not in summary:
-        raise ValueError(f"{out}: not a scene run with records (summary.json without records)")
+        raise ValueError(f"{run_dir}: not a scene run with records (summary.json without records)")
     scene = load_scene(summary["scene"])
     fc_target = target_strength(scene, target)
-    write_uniaxial_files(out, scene, summary, fc_target)
-    result = uniaxial.summarise(out, target=fc_target, name=ANALYSIS_FILE)
+    write_uniaxial_files(run_dir, out, scene, summary, fc_target)
+    final = np.array([p["pos"] for p in summary["particles"]], dtype=float)
+    write_vtk(out / "vtk", "strain_0", scene.pos, scene.pos, scene.radius, summary["bonds"], broken=False)
+    write_vtk(out / "vtk", "final", final, scene.pos, scene.radius, summary["bonds"])
+    result = uniaxial.summarise(out, target=fc_target, name=name)
+    result["vtk"] = ["strain_0", "final"]
     if plots:
         result["plots"] = uniaxial.plot_all(out, result)
-        (out / ANALYSIS_FILE).write_text(json.dumps(result, indent=1, default=float))
+        (out / name).write_text(json.dumps(result, indent=1, default=float))
     return result

@@ -39,13 +39,18 @@ def uniaxial_scene_text(case=48, size: str = "tiny", packing_file: str | None = 
                         xi: float | None = None, strain_rate: float | None = None, damping: float | None = None,
                         seed: int = 1, packing_seed: int = 1, strength_limit: str | None = None, stop: dict | None = None,
                         record_strain: float = RECORD_STRAIN, E_b: float | None = None, S_T: float | None = None,
-                        expect: list | None = None) -> str:
+                        expect: list | None = None, table2: dict | None = None) -> str:
     """The TOML text of one compression test. case: a Table 3 target strength (28, 48, 68) or any target
     (E_b, S_T interpolated); size: a generated cylinder ("tiny" ... "paper") unless packing_file (then
-    diameter, m, is needed for the stress area); the other keys override Table 2 and the loading."""
+    diameter, m, is needed for the stress area); table2: Table 2 keys (cov_T, S_C_factor, lambda, ...);
+    the other keys override Table 3 and the loading."""
     from ..packing import SPECIMEN_SIZES
 
     p = dict(_params.TABLE2)
+    for key, value in (table2 or {}).items():
+        if key not in p:
+            raise ValueError(f"{key} = {value!r}: not a Table 2 parameter (known: {', '.join(p)})")
+        p[key] = value
     p.update(_params.LOADING)
     p.update(_params.case_parameters(case))
     for key, value in (("xi", xi), ("strain_rate", strain_rate), ("damping", damping),
