@@ -42,6 +42,21 @@ def run_engine(name: str, scene, out: Path) -> dict:
     return engine.run(scene, out=out, prepared=prepared)
 
 
+def scenes_with_expectations() -> list[Path]:
+    return sorted(p for p in (ROOT / "scenes").rglob("*.toml") if "[[expect]]" in p.read_text())
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("path", scenes_with_expectations(), ids=lambda p: p.stem)
+def test_scene_expectations_hold_on_every_engine(path, engine, tmp_path):
+    # each [[expect]] entry states its value, tolerance and source in the scene file itself
+    from tbbm.scene import load_scene
+
+    scene = load_scene(path)
+    summary = run_engine(engine, scene, tmp_path)
+    assert summary["expect"] and all(e["ok"] for e in summary["expect"]), summary["expect"]
+
+
 def read_records(path: Path) -> tuple[list, np.ndarray]:
     with open(path) as f:
         rows = list(csv.reader(f))

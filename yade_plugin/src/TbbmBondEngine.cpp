@@ -1,5 +1,6 @@
 // The bond-engine route: YADE state in (gathered once per step), the core's batch kernel, summed
 // loads out. Formulas live in core/; this file only translates and books.
+#include "TbbmNumpy.hpp"
 #include "TbbmBondEngine.hpp"
 
 #include <core/Body.hpp>
@@ -97,17 +98,6 @@ namespace {
 		}
 	}
 
-	// A contiguous array as a numpy array of the given shape (a copy owned by numpy).
-	template <class T> boost::python::object numpyArray(const T* data, std::size_t n, std::size_t cols, const char* dtype)
-	{
-		namespace py = boost::python;
-		const std::size_t bytes = n * cols * sizeof(T);
-		PyObject*         raw   = PyBytes_FromStringAndSize(reinterpret_cast<const char*>(data), Py_ssize_t(bytes));
-		py::object        buf { py::handle<>(raw) };
-		py::object        np  = py::import("numpy");
-		py::object        a   = np.attr("frombuffer")(buf, dtype).attr("copy")();
-		return cols == 1 ? a : a.attr("reshape")(n, cols);
-	}
 } // namespace
 
 // ================================================================ look-ups
@@ -800,13 +790,13 @@ boost::python::dict TbbmBondEngine::pyArrays() const
                 for (std::size_t k = 0; k < n; ++k)
                         for (int i = 0; i < len; ++i)
                                 col[k * std::size_t(len) + std::size_t(i)] = state[k * P + std::size_t(off + i)];
-                return numpyArray(col.data(), n, std::size_t(len), "float64");
+                return tbbm_numpy::array(col.data(), n, std::size_t(len), "float64");
 	};
 	py::dict d;
-	d["id1"]         = numpyArray(id1.data(), n, 1, "int32");
-	d["id2"]         = numpyArray(id2.data(), n, 1, "int32");
-	d["failureIter"] = numpyArray(failureIter.data(), n, 1, "int32");
-	d["failureTime"] = numpyArray(failureTime.data(), n, 1, "float64");
+	d["id1"]         = tbbm_numpy::array(id1.data(), n, 1, "int32");
+	d["id2"]         = tbbm_numpy::array(id2.data(), n, 1, "int32");
+	d["failureIter"] = tbbm_numpy::array(failureIter.data(), n, 1, "int32");
+	d["failureTime"] = tbbm_numpy::array(failureTime.data(), n, 1, "float64");
 	std::vector<double> pos(3 * n), stress(3 * n), energy(n);
 	std::vector<unsigned char> intact(n);
 	std::vector<std::int32_t>  mode(n);
@@ -822,11 +812,11 @@ boost::python::dict TbbmBondEngine::pyArrays() const
 		mode[k]                     = std::int32_t(p[tbbm::TimoshenkoBeamBond::kFailure]);
 		energy[k] = intact[k] ? tbbm::bondEnergy(p + tbbm::TimoshenkoBeamBond::kForceLocal, p + tbbm::TimoshenkoBeamBond::kStiffness).total : 0.0;
 	}
-	d["failurePosition"] = numpyArray(pos.data(), n, 3, "float64");
-	d["stresses"]        = numpyArray(stress.data(), n, 3, "float64");
-	d["energy"]          = numpyArray(energy.data(), n, 1, "float64");
-	d["intact"]          = numpyArray(intact.data(), n, 1, "bool");
-	d["failureMode"]     = numpyArray(mode.data(), n, 1, "int32");
+	d["failurePosition"] = tbbm_numpy::array(pos.data(), n, 3, "float64");
+	d["stresses"]        = tbbm_numpy::array(stress.data(), n, 3, "float64");
+	d["energy"]          = tbbm_numpy::array(energy.data(), n, 1, "float64");
+	d["intact"]          = tbbm_numpy::array(intact.data(), n, 1, "bool");
+	d["failureMode"]     = tbbm_numpy::array(mode.data(), n, 1, "int32");
 	d["localForces"]     = column(tbbm::TimoshenkoBeamBond::kForceLocal, 12);
 	d["strengths"]       = column(tbbm::TimoshenkoBeamBond::kStrength, 3);
 	d["length0"]         = column(tbbm::TimoshenkoBeamBond::kLength0, 1);
@@ -865,16 +855,16 @@ boost::python::dict TbbmBondEngine::pyFailureLog(long start) const
 		}
 	}
 	boost::python::dict d;
-	d["overlap"]         = numpyArray(overlap.data(), m, 1, "float64");
-	d["shear"]           = numpyArray(shear.data(), m, 3, "float64");
-	d["force"]           = numpyArray(force.data(), m, 3, "float64");
-	d["index"]           = numpyArray(index.data(), m, 1, "int32");
-	d["id1"]             = numpyArray(a.data(), m, 1, "int32");
-	d["id2"]             = numpyArray(b.data(), m, 1, "int32");
-	d["failureMode"]     = numpyArray(mode.data(), m, 1, "int32");
-	d["failureIter"]     = numpyArray(iter.data(), m, 1, "int32");
-	d["failureTime"]     = numpyArray(t.data(), m, 1, "float64");
-	d["failurePosition"] = numpyArray(pos.data(), m, 3, "float64");
+	d["overlap"]         = tbbm_numpy::array(overlap.data(), m, 1, "float64");
+	d["shear"]           = tbbm_numpy::array(shear.data(), m, 3, "float64");
+	d["force"]           = tbbm_numpy::array(force.data(), m, 3, "float64");
+	d["index"]           = tbbm_numpy::array(index.data(), m, 1, "int32");
+	d["id1"]             = tbbm_numpy::array(a.data(), m, 1, "int32");
+	d["id2"]             = tbbm_numpy::array(b.data(), m, 1, "int32");
+	d["failureMode"]     = tbbm_numpy::array(mode.data(), m, 1, "int32");
+	d["failureIter"]     = tbbm_numpy::array(iter.data(), m, 1, "int32");
+	d["failureTime"]     = tbbm_numpy::array(t.data(), m, 1, "float64");
+	d["failurePosition"] = tbbm_numpy::array(pos.data(), m, 3, "float64");
 	return d;
 }
 
@@ -892,7 +882,7 @@ boost::python::object TbbmBondEngine::pyBodyPositions(const boost::python::objec
 		for (int c = 0; c < 3; ++c)
 			out[3 * std::size_t(r) + std::size_t(c)] = double(x[c]);
 	}
-	return numpyArray(out.data(), std::size_t(n), 3, "float64");
+	return tbbm_numpy::array(out.data(), std::size_t(n), 3, "float64");
 }
 
 boost::python::dict TbbmBondEngine::pyMemory() const

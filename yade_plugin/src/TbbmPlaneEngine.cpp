@@ -1,6 +1,7 @@
 // Sphere-platen contacts on the core's tbbm::PlaneContact: YADE state in, one core call per (wall,
 // sphere) pair, loads out in a fixed order. Formulas live in core/ (plane_contact.cpp); this file
 // only translates and books.
+#include "TbbmNumpy.hpp"
 #include "TbbmPlaneEngine.hpp"
 
 #include <core/Body.hpp>
@@ -36,17 +37,6 @@ namespace {
 
 	std::string item(const char* name, std::size_t k) { return std::string(name) + "[" + std::to_string(k) + "]"; }
 
-	// A contiguous array as a numpy array of the given shape (a copy owned by numpy).
-	template <class T> boost::python::object numpyArray(const T* data, std::size_t n, std::size_t cols, const char* dtype)
-	{
-		namespace py = boost::python;
-		const std::size_t bytes = n * cols * sizeof(T);
-		PyObject*         raw   = PyBytes_FromStringAndSize(reinterpret_cast<const char*>(data), Py_ssize_t(bytes));
-		py::object        buf { py::handle<>(raw) };
-		py::object        np  = py::import("numpy");
-		py::object        a   = np.attr("frombuffer")(buf, dtype).attr("copy")();
-		return cols == 1 ? a : a.attr("reshape")(n, cols);
-	}
 
 	// The requirement part of a ParameterError's message ("<key> = <value>: <requirement>").
 	std::string requirement(const tbbm::ParameterError& e)
@@ -412,14 +402,14 @@ boost::python::dict TbbmPlaneEngine::pyContacts(long k) const
 		}
 	boost::python::dict d;
 	const std::size_t   m  = id.size();
-	d["id"]              = numpyArray(id.data(), m, 1, "int32");
-	d["overlap"]         = numpyArray(overlap.data(), m, 1, "float64");
-	d["normalForce"]     = numpyArray(fn.data(), m, 1, "float64");
-	d["shearForce"]      = numpyArray(shear.data(), m, 3, "float64");
-	d["tangentialForce"] = numpyArray(tang.data(), m, 3, "float64");
-	d["force"]           = numpyArray(force.data(), m, 3, "float64");
-	d["energy"]          = numpyArray(energy.data(), m, 1, "float64");
-	d["sliding"]         = numpyArray(sliding.data(), m, 1, "bool");
+	d["id"]              = tbbm_numpy::array(id.data(), m, 1, "int32");
+	d["overlap"]         = tbbm_numpy::array(overlap.data(), m, 1, "float64");
+	d["normalForce"]     = tbbm_numpy::array(fn.data(), m, 1, "float64");
+	d["shearForce"]      = tbbm_numpy::array(shear.data(), m, 3, "float64");
+	d["tangentialForce"] = tbbm_numpy::array(tang.data(), m, 3, "float64");
+	d["force"]           = tbbm_numpy::array(force.data(), m, 3, "float64");
+	d["energy"]          = tbbm_numpy::array(energy.data(), m, 1, "float64");
+	d["sliding"]         = tbbm_numpy::array(sliding.data(), m, 1, "bool");
 	return d;
 }
 
