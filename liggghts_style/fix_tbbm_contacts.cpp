@@ -60,7 +60,8 @@ std::string keyword_of(const std::string &key) {
 
 FixTbbmContacts::FixTbbmContacts(LAMMPS *lmp, int narg, char **arg)
     : Fix(lmp, narg, arg), bonds_(NULL), maxc_(16), width_(0), tab_(NULL), local_every_(0), rmax_(0.0),
-      valid_(0), eval_step_(-1), total_step_(-2), nrows_(0), maxrows_(0) {
+      valid_(0), scale_sum_(0.0), work_(0.0), stored_(0.0), scale_count_(0), eval_step_(-1), total_step_(-2),
+      nrows_(0), maxrows_(0) {
   for (int k = 0; k < 4; k++) counts_[k] = totals_[k] = 0.0;
   // the masses are the atoms' rmass: the core's density (used only for a zero mass) is a placeholder
   material_.density = 1.0;
@@ -311,6 +312,14 @@ void FixTbbmContacts::evaluate(bool stepping) {
   res_.resize(nc);
   for (int k = 0; k < 4; k++) counts_[k] = 0.0;
   std::vector<unsigned char> had(nc, 0);
+  // the reference's moduli (tbbm.reference.contacts), for the stored energy only
+  const double E = material_.young, nu = material_.poisson;
+  const double estar = 1.0 / (2.0 * (1.0 - nu * nu) / E);
+  const double gstar = 1.0 / (2.0 * 2.0 * (2.0 - nu) * (1.0 + nu) / E);
+  if (stepping) {
+    scale_sum_ = work_ = stored_ = 0.0;
+    scale_count_ = 0;
+  }
 
   for (size_t k = 0; k < nc; k++) {
     const Candidate &c = cand_[k];
@@ -371,6 +380,21 @@ void FixTbbmContacts::evaluate(bool stepping) {
       counts_[0] += 1.0;
       counts_[1] += kind;
       counts_[3] += r.sliding;
+      if (stepping) {
+        const double *lj = r.load_j, *li = r.load_i;
+        scale_sum_ += std::sqrt(lj[0] * lj[0] + lj[1] * lj[1] + lj[2] * lj[2]);
+        scale_count_++;
+        double power = 0.0;
+        for (int q = 0; q < 3; q++)
+          power += li[q] * v[i][q] + li[3 + q] * omega[i][q] + lj[q] * v[j][q] + lj[3 + q] * omega[j][q];
+        work_ -= power * dt;
+        // Hertz (8/15) E* sqrt(R*) delta^(5/2) and the tangential spring S_t |s|^2 / 2
+        const double d = h.overlap, rstar = radius[i] * radius[j] / (radius[i] + radius[j]);
+        const double st = 8.0 * gstar * std::sqrt(rstar * d);
+        const double *sp = r.props + HertzMindlinContact::kShearDisplacement;
+        stored_ += (8.0 / 15.0) * estar * std::sqrt(rstar) * d * d * std::sqrt(d) +
+                   0.5 * st * (sp[0] * sp[0] + sp[1] * sp[1] + sp[2] * sp[2]);
+      }
     }
   }
 
@@ -448,6 +472,16 @@ void FixTbbmContacts::evaluate(bool stepping) {
 }
 
 void FixTbbmContacts::setup_pre_force(int) { evaluate(false); }
+
+void FixTbbmContacts::step_scale(double &sum, int &count) const {
+  sum = scale_sum_;
+  count = scale_count_;
+}
+
+void FixTbbmContacts::step_energy(double &work, double &stored) const {
+  work = work_;
+  stored = stored_;
+}
 
 void FixTbbmContacts::pre_force(int) { evaluate(true); }
 

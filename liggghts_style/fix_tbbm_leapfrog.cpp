@@ -17,6 +17,8 @@
 #include "domain.h"
 #include "error.h"
 #include "fix_bond_timoshenko.h"
+#include "fix_tbbm_contacts.h"
+#include "fix_tbbm_plane.h"
 #include "memory.h"
 #include "modify.h"
 #include "update.h"
@@ -32,9 +34,10 @@ inline double sgn(double v) { return (v > 0) - (v < 0); }
 }  // namespace
 
 FixTbbmLeapfrog::FixTbbmLeapfrog(LAMMPS *lmp, int narg, char **arg)
-    : Fix(lmp, narg, arg), alpha_(0.0), damping_until_(INFINITY), tolerance_(0.0), every_(100), steps_(-1),
-      bonds_(NULL), pa_(NULL), started_(0), restarted_(0), halted_(0), dissipated_(0.0), external_work_(0.0),
-      unbalanced_(NAN), dt0_(0.0), ext_sum_(0.0), ext_count_(0), ts_(NULL) {
+    : Fix(lmp, narg, arg), alpha_(0.0), damping_until_(INFINITY), tolerance_(0.0), every_(100), stop_every_(0),
+      steps_(-1), bonds_(NULL), pa_(NULL), started_(0), restarted_(0), halted_(0), dissipated_(0.0),
+      external_work_(0.0), unbalanced_(NAN), contact_energy_(0.0), plane_stored_(0.0), unbalanced_step_(-1),
+      row_step_(-1), dt0_(0.0), ext_sum_(0.0), ext_count_(0), ts_(NULL) {
   gravity_[0] = gravity_[1] = gravity_[2] = 0.0;
   parse(narg, arg);
   time_integrate = 1;
@@ -99,6 +102,11 @@ void FixTbbmLeapfrog::parse(int narg, char **arg) {
       need(1); long long n;
       if (!to_int(arg[iarg + 1], n) || n < 1) illegal("every " + std::string(arg[iarg + 1]) + " must be >= 1");
       every_ = static_cast<int>(n); iarg += 2;
+    } else if (k == "stop_every") {
+      need(1); long long n;
+      if (!to_int(arg[iarg + 1], n) || n < 1 || n > 2000000000)
+        illegal("stop_every " + std::string(arg[iarg + 1]) + " must be >= 1");
+      stop_every_ = static_cast<int>(n); iarg += 2;
     } else if (k == "steps") {
       need(1); long long n;
       if (!to_int(arg[iarg + 1], n) || n < 0) illegal("steps " + std::string(arg[iarg + 1]) + " must be >= 0");
@@ -193,6 +201,13 @@ void FixTbbmLeapfrog::init() {
     if (ifix < 0 || strcmp(modify->fix[ifix]->style, "bond/timoshenko") != 0)
       illegal("bonds " + bonds_id_ + " is not the ID of a fix bond/timoshenko");
     bonds_ = static_cast<FixBondTimoshenko *>(modify->fix[ifix]);
+  }
+  planes_.clear();
+  contacts_.clear();
+  for (int k = 0; k < modify->nfix; k++) {
+    if (strcmp(modify->fix[k]->style, "tbbm/plane") == 0) planes_.push_back(static_cast<FixTbbmPlane *>(modify->fix[k]));
+    if (strcmp(modify->fix[k]->style, "tbbm/contacts") == 0)
+      contacts_.push_back(static_cast<FixTbbmContacts *>(modify->fix[k]));
   }
   for (int i = 0; i < atom->nlocal; i++)
     if (pa_[i][MASS] <= 0.0) {  // not in the particles file: sphere defaults
@@ -315,25 +330,57 @@ void FixTbbmLeapfrog::final_integrate() {
       p[Q] = n0 / nn; p[Q + 1] = n1 / nn; p[Q + 2] = n2 / nn; p[Q + 3] = n3 / nn;
     }
   }
-  double loc[2] = {work, diss}, glob[2];
-  MPI_Allreduce(loc, glob, 2, MPI_DOUBLE, MPI_SUM, world);
-  external_work_ += glob[0];
-  dissipated_ += glob[1];
+  // the planes' and the contacts' energies of this step (the reference's bookkeeping): the walls' push on
+  // their prescribed paths is external work; what went into a contact and is not stored now was dissipated
+  double loc[7] = {work, diss, 0.0, 0.0, 0.0, 0.0, 0.0}, glob[7];
+  for (FixTbbmPlane *p : planes_) {
+    double pw, pin, pst;
+    p->step_energy(pw, pin, pst);
+    loc[2] += pw;
+    loc[3] += pin;
+    loc[4] += pst;
+  }
+  for (FixTbbmContacts *c : contacts_) {
+    double cw, cst;
+    c->step_energy(cw, cst);
+    loc[5] += cw;
+    loc[6] += cst;
+  }
+  MPI_Allreduce(loc, glob, 7, MPI_DOUBLE, MPI_SUM, world);
+  external_work_ += glob[0] + glob[2];
+  dissipated_ += glob[1] + (glob[3] - (glob[4] - plane_stored_)) + (glob[5] - (glob[6] - contact_energy_));
+  plane_stored_ = glob[4];
+  contact_energy_ = glob[6];
   if (bonds_) {
     double rel = bonds_->released_energy(), relsum;
     MPI_Allreduce(&rel, &relsum, 1, MPI_DOUBLE, MPI_SUM, world);
     dissipated_ += relsum;
   }
   const bigint step = update->ntimestep;
-  if (step % every_ == 0 || step == steps_) {
-    double bsum = 0.0;
-    int bcount = 0;
+  const bool row_step = step % every_ == 0 || step == steps_;
+  if (row_step || (stop_every_ > 0 && step % stop_every_ == 0)) {
+    // interaction force scale: bonds, contacts, planes, external loads (the reference's order)
+    double bsum = 0.0, ssum = 0.0;
+    int bcount = 0, scount = 0;
     if (bonds_) bonds_->step_scale(bsum, bcount);
+    for (FixTbbmContacts *c : contacts_) {
+      c->step_scale(ssum, scount);
+      bsum += ssum;
+      bcount += scount;
+    }
+    for (FixTbbmPlane *p : planes_) {
+      p->step_scale(ssum, scount);
+      bsum += ssum;
+      bcount += scount;
+    }
     double l[4] = {res_sum, static_cast<double>(movable), bsum + ext_sum_, static_cast<double>(bcount + ext_count_)};
     double g[4];
     MPI_Allreduce(l, g, 4, MPI_DOUBLE, MPI_SUM, world);
     if (g[3] == 0 || g[1] == 0) unbalanced_ = 0.0;
     else unbalanced_ = (g[0] / g[1]) / std::max(g[2] / g[3], 1e-300);
+    unbalanced_step_ = step;
+  }
+  if (row_step) {
     row(false);
     if (halted_ == 0 && tolerance_ > 0 && unbalanced_ < tolerance_) halted_ = 1;
   }
@@ -361,13 +408,14 @@ void FixTbbmLeapfrog::row(bool first) {
   const int broken = bonds_ ? bonds_->broken_total() : 0;
   const bigint step = update->ntimestep;
   const double time = step * update->dt;
-  const double vals[7] = {time, kinetic, benergy, 0.0, dissipated_, external_work_, static_cast<double>(broken)};
+  const double vals[7] = {time, kinetic, benergy, contact_energy_, dissipated_, external_work_, static_cast<double>(broken)};
   for (int c = 0; c < 7; c++)
     if (!std::isfinite(vals[c])) halted_ = 2;
   if (halted_ == 2) return;  // non-finite: the run is reported as diverged, the row is not written
+  row_step_ = step;
   if (ts_) {
     fprintf(ts_, "%lld,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d,", static_cast<long long>(step), time, kinetic, benergy,
-            0.0, dissipated_, external_work_, broken);
+            contact_energy_, dissipated_, external_work_, broken);
     if (std::isnan(unbalanced_)) fprintf(ts_, "nan"); else fprintf(ts_, "%.17g", unbalanced_);
     for (int k = 0; k < nt; k++)
       for (int c = 0; c < 3; c++) fprintf(ts_, ",%.17g", glob[1 + 3 * k + c]);
@@ -440,6 +488,15 @@ int FixTbbmLeapfrog::modify_param(int narg, char **arg) {
     write_state(arg[1]);
     return 2;
   }
+  if (strcmp(arg[0], "row") == 0) {
+    // the row of the step where a deck ended the run (a [stop] rule), unless that step has one
+    const bigint step = update->ntimestep;
+    if (step != row_step_ && halted_ != 2) {
+      if (unbalanced_step_ != step) unbalanced_ = NAN;  // not a stop_every step: no force scale kept
+      row(false);
+    }
+    return 1;
+  }
   return 0;
 }
 
@@ -481,11 +538,11 @@ int FixTbbmLeapfrog::maxsize_restart() { return PA + 1; }
 
 void FixTbbmLeapfrog::write_restart(FILE *fp) {
   if (comm->me == 0) {
-    double list[6] = {static_cast<double>(started_), static_cast<double>(halted_), dissipated_, external_work_,
-                      unbalanced_, dt0_};
+    double list[8] = {static_cast<double>(started_), static_cast<double>(halted_), dissipated_, external_work_,
+                      unbalanced_, dt0_, contact_energy_, plane_stored_};
     int size = sizeof(list);
     fwrite(&size, sizeof(int), 1, fp);
-    fwrite(list, sizeof(double), 6, fp);
+    fwrite(list, sizeof(double), 8, fp);
   }
 }
 
@@ -497,5 +554,7 @@ void FixTbbmLeapfrog::restart(char *buf) {
   external_work_ = list[3];
   unbalanced_ = list[4];
   dt0_ = list[5];
+  contact_energy_ = list[6];
+  plane_stored_ = list[7];
   restarted_ = 1;
 }

@@ -19,6 +19,8 @@
 namespace LAMMPS_NS {
 
 class FixBondTimoshenko;
+class FixTbbmPlane;
+class FixTbbmContacts;
 
 class FixTbbmLeapfrog : public Fix {
  public:
@@ -51,13 +53,20 @@ class FixTbbmLeapfrog : public Fix {
  private:
   double alpha_, damping_until_, gravity_[3], tolerance_;
   int every_;
+  int stop_every_;               // steps at which a deck may end the run and ask for a row (fix_modify row)
   long long steps_;              // total steps of the scene (a row is written at the last one)
   std::string particles_file_, timeseries_file_, bonds_id_;
   std::vector<int> track_;
   FixBondTimoshenko *bonds_;
+  std::vector<FixTbbmPlane *> planes_;      // every fix tbbm/plane: their energies and force scale
+  std::vector<FixTbbmContacts *> contacts_;  // every fix tbbm/contacts: likewise
   double **pa_;
   int started_, restarted_, halted_;
   double dissipated_, external_work_, unbalanced_;
+  double contact_energy_;        // J, stored in the particle contacts after the last step (all ranks)
+  double plane_stored_;          // J, stored in the plane contacts after the last step (all ranks)
+  long long unbalanced_step_;    // step of unbalanced_
+  long long row_step_;           // step of the last time-series row
   double dt0_;                   // timestep of the first run
   double ext_sum_;               // this rank, this step: sum |f_ext| of loaded particles
   int ext_count_;

@@ -13,6 +13,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <stdexcept>
+#include <string>
 
 #include "atom.h"
 #include "comm.h"
@@ -28,7 +29,7 @@ namespace {
 using tbbm_parse::to_int;
 using tbbm_parse::to_number;
 
-const int NVEC = 7;  // force on the plane (3), contacts, point (3)
+const int NVEC = 10;  // force on the plane (3), contacts, point of the evaluation (3), point now (3)
 
 
 // keyword of this fix for a key of the core's ParameterError ("plane.plane_young" -> young)
@@ -42,7 +43,8 @@ std::string keyword_of(const std::string &key) {
 }  // namespace
 
 FixTbbmPlane::FixTbbmPlane(LAMMPS *lmp, int narg, char **arg)
-    : Fix(lmp, narg, arg), state_(NULL), eval_step_(-1), total_step_(-2) {
+    : Fix(lmp, narg, arg), state_(NULL), eval_step_(-1), total_step_(-2), stored_(0.0), estar_(0.0),
+      shear_coef_(0.0), every_(0), fp_(NULL), row_step_(-1), restarted_(0) {
   for (int c = 0; c < 3; c++) point_[c] = normal_[c] = velocity_[c] = eval_point_[c] = 0.0;
   for (int c = 0; c < 4; c++) local_[c] = total_[c] = 0.0;
   material_.particle_young = material_.particle_poisson = NAN;
@@ -55,6 +57,14 @@ FixTbbmPlane::FixTbbmPlane(LAMMPS *lmp, int narg, char **arg)
     illegal(keyword_of(e.key()) + " " + e.value() + " (" + e.what() + ")");
   }
   for (int c = 0; c < 3; c++) eval_point_[c] = point_[c];
+  {  // the core's moduli (tbbm::PlaneContact::setup), for the stored energy only
+    const tbbm::PlaneMaterial &m = material_;
+    estar_ = 1.0 / ((1.0 - m.particle_poisson * m.particle_poisson) / m.particle_young +
+                    (1.0 - m.plane_poisson * m.plane_poisson) / m.plane_young);
+    const double G = 0.5 * (m.particle_young / (2.0 * (1.0 + m.particle_poisson)) +
+                            m.plane_young / (2.0 * (1.0 + m.plane_poisson)));
+    shear_coef_ = 4.0 * G / (2.0 - 0.5 * (m.particle_poisson + m.plane_poisson));
+  }
 
   restart_global = 1;
   restart_peratom = 1;
@@ -62,7 +72,7 @@ FixTbbmPlane::FixTbbmPlane(LAMMPS *lmp, int narg, char **arg)
   size_vector = NVEC;
   global_freq = 1;
   extvector = -1;
-  extlist = new int[NVEC]{1, 1, 1, 1, 0, 0, 0};
+  extlist = new int[NVEC]{1, 1, 1, 1, 0, 0, 0, 0, 0, 0};
   comm->maxexchange_fix += NS;
   grow_arrays(atom->nmax);
   atom->add_callback(0);
@@ -75,10 +85,11 @@ FixTbbmPlane::~FixTbbmPlane() {
   atom->delete_callback(id, 1);
   memory->destroy(state_);
   delete[] extlist;
+  if (fp_) fclose(fp_);
   law_.stopping();
 }
 
-int FixTbbmPlane::setmask() { return POST_FORCE; }
+int FixTbbmPlane::setmask() { return POST_FORCE | (every_ > 0 ? END_OF_STEP : 0); }
 
 void FixTbbmPlane::illegal(const std::string &what) {
   std::string msg = "Illegal fix tbbm/plane command: " + what;
@@ -117,12 +128,24 @@ void FixTbbmPlane::parse(int narg, char **arg) {
       else if (k == "friction") material_.friction = v;
       else material_.restitution = v;
       iarg += 2;
+    } else if (k == "file") {
+      need(1);
+      file_ = arg[iarg + 1];
+      iarg += 2;
+    } else if (k == "every") {
+      need(1);
+      long long n;
+      if (!to_int(arg[iarg + 1], n) || n < 1 || n > 2000000000)
+        illegal("every " + std::string(arg[iarg + 1]) + " must be a whole number >= 1");
+      every_ = static_cast<int>(n);
+      iarg += 2;
     } else {
       illegal("unknown keyword " + k);
     }
   }
   if (!have_point) illegal("point is required");
   if (!have_normal) illegal("normal is required");
+  if (every_ > 0 && file_.empty()) illegal("every needs file");
   const char *required[] = {"young", "poisson", "particle_young", "particle_poisson", "friction"};
   const double values[] = {material_.plane_young, material_.plane_poisson, material_.particle_young,
                            material_.particle_poisson, material_.friction};
@@ -161,6 +184,10 @@ void FixTbbmPlane::evaluate(bool stepping) {
     plane.velocity[c] = velocity_[c];
   }
   double sum[4] = {0.0, 0.0, 0.0, 0.0};
+  if (stepping) {
+    touch_.clear();
+    stored_ = 0.0;
+  }
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
     // cheap rejection before building the element: apart, and no stored state to drop
@@ -192,6 +219,23 @@ void FixTbbmPlane::evaluate(bool stepping) {
       sum[c] += r.plane_force[c];
     }
     sum[3] += 1.0;
+    if (stepping) {
+      Touch t;
+      t.i = i;
+      for (int c = 0; c < 3; c++) {
+        t.load[c] = p.force[c] + p.dissipative_force[c];
+        t.load[3 + c] = p.torque[c] + p.dissipative_torque[c];
+        t.v[c] = v[i][c];
+        t.v[3 + c] = omega[i][c];
+      }
+      touch_.push_back(t);
+      // elastic energy: Hertz (8/15) E* sqrt(r) delta^(5/2) and the tangential spring F_s^2 / (2 k_s)
+      // (the reference's tbbm.reference.contacts.plane_contact_step)
+      const double d = r.overlap, root = std::sqrt(radius[i] * d);
+      const double ks = shear_coef_ * root;
+      const double fs2 = s[0] * s[0] + s[1] * s[1] + s[2] * s[2];
+      stored_ += (8.0 / 15.0) * estar_ * std::sqrt(radius[i]) * d * d * std::sqrt(d) + (ks > 0 ? fs2 / (2.0 * ks) : 0.0);
+    }
   }
   for (int c = 0; c < 4; c++) local_[c] = sum[c];
   for (int c = 0; c < 3; c++) eval_point_[c] = point_[c];
@@ -204,6 +248,73 @@ void FixTbbmPlane::setup(int) { evaluate(false); }
 
 void FixTbbmPlane::post_force(int) { evaluate(true); }
 
+void FixTbbmPlane::end_of_step() {
+  if (every_ > 0 && update->ntimestep % every_ == 0) write_row();
+}
+
+void FixTbbmPlane::step_scale(double &sum, int &count) const {
+  sum = 0.0;
+  for (const Touch &t : touch_) sum += std::sqrt(t.load[0] * t.load[0] + t.load[1] * t.load[1] + t.load[2] * t.load[2]);
+  count = static_cast<int>(touch_.size());
+}
+
+void FixTbbmPlane::step_energy(double &work, double &into, double &stored) {
+  // the reference engine's wall energies: the particles' loads F, M of this step at the mid-step
+  // velocities; external work F . v_wall dt (the wall's push on its prescribed path), and what the
+  // particles and the wall put into the contact, -(F . (v_mid - v_wall) + M . w_mid) dt
+  const double dt = update->dt;
+  double **v = atom->v, **omega = atom->omega;
+  work = into = 0.0;
+  for (const Touch &t : touch_) {
+    double p = 0.0, q = 0.0;
+    for (int c = 0; c < 3; c++) {
+      const double vm = 0.5 * (t.v[c] + v[t.i][c]), wm = 0.5 * (t.v[3 + c] + omega[t.i][c]);
+      p += t.load[c] * velocity_[c];
+      q += t.load[c] * (vm - velocity_[c]) + t.load[3 + c] * wm;
+    }
+    work += p * dt;
+    into -= q * dt;
+  }
+  stored = stored_;
+}
+
+/* ----------------------------------------------------------------------
+   rows file: one line per row step (collective): the force on the plane, the contacts and the
+   point after the step, as the reference's records read them
+------------------------------------------------------------------------- */
+
+void FixTbbmPlane::write_row() {
+  if (file_.empty()) error->all(FLERR, "Fix tbbm/plane: a row needs the file keyword");
+  const long long step = update->ntimestep;
+  if (step == row_step_) return;
+  double tot[4];
+  for (int k = 0; k < 4; k++) tot[k] = compute_vector(k);
+  row_step_ = step;
+  int ok = 1;
+  if (comm->me == 0) {
+    if (!fp_) {
+      fp_ = fopen(file_.c_str(), restarted_ ? "a" : "w");
+      if (fp_ && !restarted_) fprintf(fp_, "# step fx fy fz contacts px py pz (force on the plane, N; point after the step, m)\n");
+    }
+    if (!fp_) ok = 0;
+    else {
+      fprintf(fp_, "%lld %.17g %.17g %.17g %d %.17g %.17g %.17g\n", step, tot[0], tot[1], tot[2],
+              static_cast<int>(tot[3]), point_[0], point_[1], point_[2]);
+      fflush(fp_);
+    }
+  }
+  MPI_Bcast(&ok, 1, MPI_INT, 0, world);
+  if (!ok) error->all(FLERR, ("Fix tbbm/plane: cannot write " + file_).c_str());
+}
+
+int FixTbbmPlane::modify_param(int narg, char **arg) {
+  if (strcmp(arg[0], "row") == 0) {
+    write_row();
+    return 1;
+  }
+  return 0;
+}
+
 double FixTbbmPlane::compute_vector(int n) {
   // collective: every rank evaluates the same variables at the same step
   if (total_step_ != eval_step_) {
@@ -211,7 +322,8 @@ double FixTbbmPlane::compute_vector(int n) {
     total_step_ = eval_step_;
   }
   if (n >= 0 && n < 4) return total_[n];
-  if (n >= 4 && n < NVEC) return eval_point_[n - 4];
+  if (n >= 4 && n < 7) return eval_point_[n - 4];
+  if (n >= 7 && n < NVEC) return point_[n - 7];
   return 0.0;
 }
 
@@ -267,6 +379,7 @@ void FixTbbmPlane::write_restart(FILE *fp) {
 void FixTbbmPlane::restart(char *buf) {
   const double *list = reinterpret_cast<const double *>(buf);
   for (int c = 0; c < 3; c++) point_[c] = eval_point_[c] = list[c];
+  restarted_ = 1;
 }
 
 double FixTbbmPlane::memory_usage() { return static_cast<double>(atom->nmax) * NS * sizeof(double); }

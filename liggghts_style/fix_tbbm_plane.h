@@ -7,7 +7,9 @@
 #ifndef TBBM_FIX_TBBM_PLANE_H
 #define TBBM_FIX_TBBM_PLANE_H
 
+#include <cstdio>
 #include <string>
+#include <vector>
 
 #include "fix.h"
 #include "tbbm/plane_contact.hpp"
@@ -23,7 +25,18 @@ class FixTbbmPlane : public Fix {
   void setup(int);
   void post_force(int);
   void post_run();
+  void end_of_step();
   double compute_vector(int);
+  int modify_param(int, char **);
+
+  // for fix tbbm/leapfrog (energies and the unbalanced-force scale of the project's time series),
+  // this rank, the last stepping evaluation:
+  // sum of |load| on the touching particles and their number
+  void step_scale(double &sum, int &count) const;
+  // called after the particles have been moved (v, omega at n + 1/2): the wall's work on its
+  // prescribed path, the energy particles and wall put into the contacts (at the mid-step
+  // velocities), the elastic energy the contacts store now (J)
+  void step_energy(double &work, double &into, double &stored);
 
   void grow_arrays(int);
   void copy_arrays(int, int, int);
@@ -51,6 +64,19 @@ class FixTbbmPlane : public Fix {
   double total_[4];      // summed over the ranks (when total_step_ == eval_step_)
   double eval_point_[3]; // m, where the plane was at the last evaluation
   long long eval_step_, total_step_;
+  // the loads of the last stepping evaluation on each touching local atom, with the velocities
+  // they were computed from (for step_energy)
+  struct Touch { int i; double load[6], v[6]; };
+  std::vector<Touch> touch_;
+  double stored_;        // this rank, last stepping evaluation: elastic energy in the contacts (J)
+  double estar_, shear_coef_;  // the core's E* and 4 G/(2 - nu), for the stored energy
+  // rows file: step, force on the plane (3), contacts, point after the step (3)
+  std::string file_;
+  int every_;
+  FILE *fp_;
+  long long row_step_;   // step of the last row written
+  int restarted_;        // continued from a restart file: the rows file is appended to
+  void write_row();
   void evaluate(bool stepping);
   void parse(int, char **);
   [[noreturn]] void illegal(const std::string &what);
