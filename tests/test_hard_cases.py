@@ -305,11 +305,11 @@ def test_cascade_every_bond_breaks_and_energy_is_not_created(engine):
     (restitution 0.5; contacts on: active_effects["contacts"]) and fly apart. Bounds:
     - no NaN; 54 of 54 bonds broken;
     - kinetic + bond + contact <= initial + external work (0 here) + 1e-3 of the initial at every
-      row (measured: never above the initial; LIGGGHTS does not report contact energy, so there
-      the sum is the kinetic energy alone, a weaker but still valid check);
-    - dissipation: final kinetic energy between 5 % and 50 % of the initial (measured 22 %, 20 %
-      on LIGGGHTS whose contact model differs);
-    - contact energy seen > 0 (reference, yade: measured 0.064 J; 0 on LIGGGHTS by design);
+      row (measured: never above the initial);
+    - dissipation: final kinetic energy between 5 % and 50 % of the initial (measured 22 % on every
+      engine; LIGGGHTS measured 20 % while its decks used the granular pair style instead of fix
+      tbbm/contacts);
+    - contact energy seen > 0 (measured 0.064 J on every engine);
     - fragments fly apart: at the end >= 90 % of the particles move away from the centroid and the
       gyration radius grows at >= 5 /s (measured 100 % and 17.7 /s; the run is 3.8 ms long, so
       the radius itself has grown by only 3 %)."""
@@ -326,8 +326,7 @@ def test_cascade_every_bond_breaks_and_energy_is_not_created(engine):
     assert bal["broken"] == 54
     assert bal["excess"] <= 1e-3
     assert 0.05 <= bal["final_kinetic"] <= 0.5
-    if engine is not liggghts_engine:
-        assert bal["contact_energy_max"] > 0.0
+    assert bal["contact_energy_max"] > 0.0
     assert spread > 1.0
     assert moving["outward_fraction"] >= 0.9 and moving["spread_rate"] >= 5.0
 

@@ -358,11 +358,12 @@ def test_stock_liggghts_with_preload_library(tmp_path):
     assert "1 bonds created" in proc.stdout
 
 
-def test_bonded_pairs_and_the_pair_style():
-    """What actually happens with contacts on (pair gran hertz, doc "Bonded pairs and the pair
-    style"): bonded particles with a gap do not touch, so LIGGGHTS equals the reference exactly;
-    bonded particles that overlap ALSO get LIGGGHTS's Hertz contact force (the reference skips
-    contacts of intact bonds), which this test records as a known difference."""
+def test_bonded_pairs_get_no_contact():
+    """Contacts on: the deck uses fix tbbm/contacts (the core's Hertz-Mindlin, none on intact bonded
+    pairs), not LIGGGHTS's granular pair style. Two bonded particles with a gap, and two that overlap
+    by 0.1 mm: the bond carries the pair alone in both, so LIGGGHTS equals the reference (before, with
+    `pair gran model hertz`, the overlapping pair also got the pair style's Hertz force: 5.50 N
+    against the bond's 0.62 N)."""
     def two(gap):
         return scene_from_dict({
             "simulation": {"steps": 200, "dt": 1e-7, "contacts": "on"},
@@ -371,12 +372,12 @@ def test_bonded_pairs_and_the_pair_style():
             "particles": [{"pos": [0, 0, 0], "radius": 0.01, "velocity": [0.01, 0, 0]},
                           {"pos": [0.02 + gap, 0, 0], "radius": 0.01, "velocity": [-0.01, 0, 0]}],
             "output": {"every": 50}})
-    apart = two(1e-4)
-    ref, lig = reference.run(apart), liggghts_engine.run(apart)
-    assert lig["particles"][0]["force"] == pytest.approx(ref["particles"][0]["force"], rel=1e-12, abs=1e-12)
-    overlapping = two(-1e-4)
-    ref, lig = reference.run(overlapping), liggghts_engine.run(overlapping)
-    assert abs(lig["particles"][0]["force"][0]) > 2 * abs(ref["particles"][0]["force"][0])
+    for gap in (1e-4, -1e-4):
+        scene = two(gap)
+        ref, lig = reference.run(scene), liggghts_engine.run(scene)
+        assert lig["particles"][0]["force"] == pytest.approx(ref["particles"][0]["force"], rel=1e-12, abs=1e-12), gap
+        assert abs(ref["particles"][0]["force"][0]) > 0.1
+        assert lig["energy"]["contact"] == ref["energy"]["contact"] == 0.0
 
 
 def test_prepare_raises_the_reference_scene_errors():

@@ -1,18 +1,19 @@
 """The LIGGGHTS engine: runs a Scene in Debian's LIGGGHTS 3.8 with the TBBM fix styles
-(liggghts_style/: fix bond/timoshenko on the C++ core, fix tbbm/leapfrog, launcher liggghts-tbbm).
+(liggghts_style/: fix bond/timoshenko on the C++ core, fix tbbm/leapfrog, fix tbbm/contacts,
+fix tbbm/plane, launcher liggghts-tbbm).
 
 Same interface as tbbm.reference.engine: ``prepare(scene)`` validates everything before any
-simulation (bonds, effects and the critical time step come from the reference's prepare, so a bad
-scene raises the same SceneError) and checks that the launcher is built; ``run(scene, out=None,
-prepared=None, progress=None, np=1)`` writes a LIGGGHTS data file, a particles file (mass,
-inertia, blocked DOFs, external loads), a pairs file (the reference's bonds, atom IDs = index + 1)
-and an input deck into a work folder, runs
+simulation (bonds, effects, the critical time step and the record plan come from the reference's
+prepare, so a bad scene raises the same SceneError) and checks that the launcher is built;
+``run(scene, out=None, prepared=None, progress=None, np=1)`` writes a LIGGGHTS data file, a
+particles file (mass, inertia, blocked DOFs, external loads), a pairs file (the reference's
+bonds, atom IDs = index + 1) and an input deck into a work folder, runs
 
     mpirun -np N liggghts_style/build/liggghts-tbbm -in in.tbbm
 
-and converts the fixes' output (state.txt, bonds.txt, timeseries.csv) into OUT/summary.json and
-OUT/timeseries.csv with the reference's keys, columns and rows (engine "liggghts"; extra keys:
-``liggghts_np``, ``liggghts_command``, ``process_seconds``).
+and converts the fixes' output into OUT/summary.json, OUT/timeseries.csv and (with walls or
+records) OUT/records.csv with the reference's keys, columns and rows (engine "liggghts"; extra
+keys: ``liggghts_np``, ``liggghts_command``, ``process_seconds``).
 
 Integration: LIGGGHTS's own integrator (fix nve/sphere) is velocity Verlet; the reference and
 YADE run leap-frog (forces from x_n and v_{n-1/2}, damping, then v and x). The deck therefore uses
@@ -20,10 +21,31 @@ fix tbbm/leapfrog, the reference's section 4 step written as a LIGGGHTS fix (non
 until damping_until, blocked components keep their velocity, external loads until load_until,
 gravity after damping, per-particle mass and inertia), so the comparison is scheme for scheme.
 
-Non-bonded contacts (scene contacts on): LIGGGHTS's own `pair gran model hertz tangential history
-[rolling_friction cdt]`. That pair style also acts between bonded particles that overlap; see
-liggghts_style/doc/fix_bond_timoshenko.md ("Bonded pairs and the pair style"). The contact
-energy column is 0 (the pair style does not report it) and contact dissipation is not counted.
+Contacts (scene contacts on): fix tbbm/contacts, the core's Hertz-Mindlin with rolling resistance
+(none on intact bonded pairs, a broken bond's from its overlap at bonding), with `pair_style none`:
+the contacts of the reference and of YADE (LIGGGHTS's granular pair style also pushes on
+overlapping bonded pairs). One timing differs from the reference: a bond that breaks in step n
+gets its contact from step n + 1 (as in YADE), the reference's already in step n.
+
+Walls: one fix tbbm/plane per [[walls]] entry (the core's tbbm::PlaneContact, the law the
+reference mirrors; the wall's young, poisson, friction, restitution; the particle side from
+[particle_material]), after the bonds in the deck, so each particle's loads add up in the
+reference's order.
+
+Records ([[records]], walls): the deck writes what the records read at every record row
+(prep.records["every"] steps): the positions of the particles of the record groups
+(positions.dump, a LIGGGHTS dump in full precision), each wall's force, contacts and point
+(wall<k>.txt, fix tbbm/plane), and at the end each bond's failure step (bonds.txt) and every
+position (state.txt); the rows are then computed by tbbm.harness.records.sample, the reference's
+formulas. The [stop] rule is evaluated in the deck at each record row (its stress and strain
+records as LIGGGHTS variables, StopWatch's rules as in liggghts_style/examples/in.uniaxial), so
+a run ends at the row where it fires; the harness's StopWatch on the sampled rows then gives
+stop_reason (and must agree on the row).
+
+Energies: the time series and summary count what the reference counts: the walls' push on their
+prescribed paths in external_work, the elastic energy of the particle contacts in contact_energy,
+and the contacts' and the walls' dissipation in dissipated (fix tbbm/leapfrog collects them from
+fix tbbm/contacts and fix tbbm/plane).
 """
 from __future__ import annotations
 
@@ -41,7 +63,13 @@ import numpy as np
 from .engines import EngineUnavailable
 from .output import NumericalError, TimeSeries, rotation_vector, write_summary
 from .reference import engine as _reference
+from .harness.records import FAILURE_CODES, StopWatch, check_expectations, sample
 from .scene import Scene
+
+try:  # the harness's (the reference engine's until it moved there)
+    from .harness.records import summary_entries
+except ImportError:  # pragma: no cover - depends on the harness version
+    from .reference.engine import records_summary_entries as summary_entries
 
 ROOT = Path(__file__).resolve().parents[2]
 STYLE_DIR = ROOT / "liggghts_style"
@@ -84,6 +112,119 @@ def _mpirun(np_: int) -> list[str]:
     return cmd
 
 
+#: contact records per atom of fix tbbm/contacts (polydisperse dense packings reach about 16)
+MAX_CONTACTS = 32
+
+
+def _id_group(name: str, indices) -> list[str]:
+    """`group NAME id ...` lines (atom IDs = index + 1), 200 IDs a line (group adds to an existing group)."""
+    ids = [str(int(k) + 1) for k in indices]
+    return [f"group {name} id " + " ".join(ids[k:k + 200]) for k in range(0, len(ids), 200)]
+
+
+def _record_members(plan: dict) -> list[int]:
+    """The particles whose positions the records read (group_mean, group_strain, lateral strains)."""
+    members = set()
+    for it in plan["items"]:
+        for key in ("members", "low", "high"):
+            members.update(it.get(key, []))
+    return sorted(members)
+
+
+def _stop_rules_active(stop: dict) -> bool:
+    inf = ("inf", math.inf)
+    return (stop.get("max_strain") not in inf or stop.get("drop", 0) > 0 or stop.get("strain_factor") not in inf)
+
+
+def _record_variable(plan: dict, name: str, tag: str, zero_strength: int) -> tuple[list[str], str]:
+    """Deck lines and an equal-style formula of one record column, for the [stop] rule in the deck (the
+    records themselves are computed afterwards by tbbm.harness.records.sample from the dumped state)."""
+    it = next(i for i in plan["items"] if i["name"] == name)
+    kind, lines = it["kind"], []
+    normals = [w["normal"] for w in plan["walls"]]
+
+    def push(k):  # the particles' push on wall k against its normal: -(f . n), f the force on the wall
+        return "(-(" + "+".join(f"f_w{k}[{c + 1}]*({_g(normals[k][c])})" for c in range(3)) + "))"
+
+    def point_along(k, normal):  # point of wall k (after the step) . normal
+        return "(" + "+".join(f"f_w{k}[{8 + c}]*({_g(normal[c])})" for c in range(3)) + ")"
+
+    axis = "xyz"[it.get("axis", 2)]
+    if kind in ("wall_force", "wall_stress"):
+        ws = it["walls"]
+        total = push(ws[0]) if len(ws) == 1 else f"0.5*({push(ws[0])}+{push(ws[1])})"
+        return lines, f"({total}/({_g(it['area'])}))"
+    if kind == "wall_contacts":
+        return lines, "(" + "+".join(f"f_w{k}[4]" for k in it["walls"]) + ")"
+    if kind in ("wall_gap", "wall_strain"):
+        a, b = it["walls"]
+        gap = f"({point_along(b, normals[a])}-{point_along(a, normals[a])})"
+        return lines, gap if kind == "wall_gap" else f"(({_g(it['gap0'])}-{gap})/({_g(it['gap0'])}))"
+    if kind == "group_mean":
+        lines += _id_group(f"g_{tag}", it["members"]) + [f"compute c_{tag} g_{tag} reduce ave {axis}"]
+        return lines, f"c_c_{tag}"
+    if kind == "group_strain":
+        lines += _id_group(f"glo_{tag}", it["low"]) + _id_group(f"ghi_{tag}", it["high"])
+        lines += [f"compute clo_{tag} glo_{tag} reduce ave {axis}", f"compute chi_{tag} ghi_{tag} reduce ave {axis}"]
+        return lines, f"(({_g(it['d0'])}-(c_chi_{tag}-c_clo_{tag}))/({_g(it['d0'])}))"
+    if kind in ("lateral_strain", "lateral_strain_fit"):
+        a, b = [c for c in range(3) if c != it["axis"]]
+        ca, cb = plan["center"][a], plan["center"][b]
+        lines += _id_group(f"g_{tag}", it["members"])
+        lines += [f"fix x0_{tag} all store/state 0 x y z",
+                  f"variable rho_{tag} atom sqrt(({'xyz'[a]}-({_g(ca)}))^2+({'xyz'[b]}-({_g(cb)}))^2)",
+                  f"variable rho0_{tag} atom sqrt((f_x0_{tag}[{a + 1}]-({_g(ca)}))^2+(f_x0_{tag}[{b + 1}]-({_g(cb)}))^2)",
+                  f"variable d_{tag} atom v_rho_{tag}-v_rho0_{tag}"]
+        if kind == "lateral_strain":
+            lines += [f"compute c_{tag} g_{tag} reduce sum v_d_{tag} v_rho0_{tag}"]
+        else:
+            lines += [f"variable dr_{tag} atom v_d_{tag}*v_rho0_{tag}", f"variable rr_{tag} atom v_rho0_{tag}*v_rho0_{tag}",
+                      f"compute c_{tag} g_{tag} reduce sum v_dr_{tag} v_rr_{tag}"]
+        return lines, f"(c_c_{tag}[1]/c_c_{tag}[2])"
+    if kind == "broken_bonds":
+        if it["mode"] == "all":
+            return lines, f"(f_b[3]-{zero_strength})"
+        if zero_strength:
+            raise EngineUnavailable(f"LIGGGHTS engine: a [stop] rule on broken_bonds by mode ({name!r}) with "
+                                    f"{zero_strength} zero-strength bonds is not supported (their failure mode is not "
+                                    "known before they break)")
+        return lines, f"f_b[{3 + {'tensile': 1, 'compressive': 2, 'shear': 3}[it['mode']]}]"
+    raise AssertionError(kind)  # pragma: no cover - the schema knows every kind
+
+
+def _stop_deck(plan: dict) -> tuple[list[str], list[str]]:
+    """The [stop] rule in the deck (tbbm.harness.records.StopWatch's rules on equal-style variables, as
+    liggghts_style/examples/in.uniaxial): definitions, and the lines checked at each record row."""
+    stop = {k: (math.inf if v == "inf" else v) for k, v in plan["stop"].items()}
+    zero = len(plan["zero_strength"])
+    defs, rules = [], []
+    if stop.get("stress"):
+        lines, expr = _record_variable(plan, stop["stress"], "s", zero)
+        defs += lines + [f"variable rs equal {expr}"]
+    if stop.get("strain"):
+        lines, expr = _record_variable(plan, stop["strain"], "e", zero)
+        defs += lines + [f"variable re equal {expr}"]
+    if math.isfinite(stop["max_strain"]):
+        rules.append(f"(v_cur_e>={_g(stop['max_strain'])})")
+    peak = f"(v_cur_e>{_g(stop['min_strain'])})&&(v_peak>0)"
+    if stop.get("drop", 0) > 0:
+        rules.append(f"({peak}&&(v_cur_s<{_g(stop['drop'])}*v_peak))")
+    if math.isfinite(stop["strain_factor"]):
+        rules.append(f"({peak}&&(v_cur_e>{_g(stop['strain_factor'])}*v_epeak)&&(v_cur_s<0.95*v_peak))")
+    # LIGGGHTS's `if` compares numbers only in a simple form: the comparisons live in equal-style variables
+    defs += ["variable cur_s equal 0", "variable cur_e equal 0", "variable peak equal -1e300", "variable epeak equal 0",
+             "variable is_new equal v_cur_s>v_peak", "variable stop equal " + "||".join(rules)]
+    check = []
+    if stop.get("stress"):
+        check.append("variable cur_s equal ${rs}")
+    if stop.get("strain"):
+        check.append("variable cur_e equal ${re}")
+    if stop.get("stress"):
+        check.append('if "${is_new} == 1" then "variable peak equal ${cur_s}" "variable epeak equal ${cur_e}"')
+    check.append('if "${stop} == 1" then "jump SELF finish"')
+    return defs, check
+
+
 def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors: str | None = None,
                  restart_at: int | None = None, bond_by: str = "pairs") -> Path:
     """Data file, particles file, pairs file and deck for one run; returns the deck's path.
@@ -120,12 +261,15 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
 
     bonds = prep.bonds
     effects = prep.effects
+    plan = prep.records
     (work / "pairs.txt").write_text("".join(f"{a + 1} {b + 1}\n" for a, b in zip(bonds.a, bonds.b)))
     longest = float(np.max(bonds.length0)) if len(bonds.a) else 0.0
 
     sim, bond, mat, out = scene.simulation, scene.bond, scene.material, scene.output
     skin = 0.1 * float(radius.min())
     cutoff = max(2.0 * longest, 4.0 * span) + skin
+    rec_every = int(plan["every"]) if plan is not None else 0
+    stop_defs, stop_check = _stop_deck(plan) if plan is not None and _stop_rules_active(plan["stop"]) else ([], [])
 
     def header(restart: bool) -> list[str]:
         d = ["units si", "atom_style sphere", "atom_modify map array sort 0 0.0"]
@@ -138,23 +282,15 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
             d += ["read_data data.tbbm"]
         # no pair style: nothing to bin (bins would be sized from a zero cutoff)
         d += [f"neighbor {_g(skin)} {'bin' if effects['contacts'] else 'nsq'}", "neigh_modify delay 0"]
+        d += ["pair_style none", f"timestep {_g(prep.dt)}"]
         if effects["contacts"]:
-            e = mat["restitution"]
-            # LIGGGHTS refuses E > 1e9 Pa unless told the particles are hard (steel, rock, concrete)
-            d += ["hard_particles yes",
-                  f"fix m1 all property/global youngsModulus peratomtype {_g(mat['young'])}",
-                  f"fix m2 all property/global poissonsRatio peratomtype {_g(mat['poisson'])}",
-                  f"fix m3 all property/global coefficientRestitution peratomtypepair 1 {_g(e)}",
-                  f"fix m4 all property/global coefficientFriction peratomtypepair 1 {_g(mat['friction'])}"]
-            model = "pair_style gran model hertz tangential history"
-            if effects["rolling_friction"]:
-                d += [f"fix m5 all property/global coefficientRollingFriction peratomtypepair 1 "
-                      f"{_g(mat['rolling_friction'])}"]
-                model += " rolling_friction cdt"
-            d += [model, "pair_coeff * *"]
-        else:
-            d += ["pair_style none"]
-        d += [f"timestep {_g(prep.dt)}"]
+            # the core's Hertz-Mindlin with rolling resistance (the reference's and YADE's contacts), none on
+            # intact bonded pairs, a broken bond's from its overlap at bonding; it runs in pre_force and
+            # sees the bonds as the previous step left them
+            mu_r = mat["rolling_friction"] if effects["rolling_friction"] else 0.0
+            d += [f"fix c all tbbm/contacts young {_g(mat['young'])} poisson {_g(mat['poisson'])} "
+                  f"friction {_g(mat['friction'])} rolling_friction {_g(mu_r)} restitution {_g(mat['restitution'])}"
+                  + (" bonds b" if effects["bonds"] else "") + f" max_contacts {MAX_CONTACTS}"]
         if effects["bonds"]:
             cov = bond["strength_cov"]
             fb = (f"fix b all bond/timoshenko young {_g(bond['young'])} poisson {_g(bond['poisson'])} "
@@ -175,6 +311,18 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
             if bond_by == "pairs":
                 fb += " pairs pairs.txt"
             d += [fb]
+        for k, w in enumerate(scene.walls):
+            # the core's tbbm::PlaneContact (the law the reference mirrors); after the bonds, so each
+            # particle's loads add up as in the reference (bonds, contacts, walls in scene order)
+            p, nrm, v = w["point"], w["normal"], w["velocity"]
+            line = (f"fix w{k} all tbbm/plane point {_g(p[0])} {_g(p[1])} {_g(p[2])} "
+                    f"normal {_g(nrm[0])} {_g(nrm[1])} {_g(nrm[2])} velocity {_g(v[0])} {_g(v[1])} {_g(v[2])} "
+                    f"young {_g(w['young'])} poisson {_g(w['poisson'])} particle_young {_g(mat['young'])} "
+                    f"particle_poisson {_g(mat['poisson'])} friction {_g(w['friction'])} "
+                    f"restitution {_g(w['restitution'])}")
+            if plan is not None:
+                line += f" file wall{k}.txt every {rec_every}"
+            d += [line]
         tracked = [k + 1 for k in out["track"]]
         g = sim["gravity"]
         fl = (f"fix lf all tbbm/leapfrog particles particles.txt damping {_g(sim['damping'])} "
@@ -183,28 +331,48 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
               f"timeseries timeseries.csv track {len(tracked)} " + " ".join(str(t) for t in tracked))
         if effects["bonds"]:
             fl += " bonds b"
-        d += [fl, "variable halted equal f_lf[1]"]
+        if plan is not None:
+            fl += f" stop_every {rec_every}"
+        d += [fl, "variable halted equal f_lf[1]", "variable istep equal step"]
+        if plan is not None:
+            members = _record_members(plan)
+            if members:
+                # the positions the records read, at every record row, in full precision
+                d += _id_group("recorded", members)
+                d += [f"dump rp recorded custom {rec_every} positions.dump id x y z",
+                      'dump_modify rp format "%d %.17g %.17g %.17g" sort id' + (" append yes" if restart else "")]
+            d += stop_defs
         thermo = "thermo_style custom step atoms f_lf[4]" + (" f_b[3] f_b[7]" if effects["bonds"] else "")
         d += [thermo, f"thermo {max(int(out['every']), 1000)}"]
         return d
 
     deck = header(False)
     every = int(out["every"])
+    # chunk ends: the time-series rows (static and divergence checks), the record rows ([stop] checks), the end
+    ends = set(range(every, prep.steps + 1, every)) | {prep.steps}
+    if stop_check:
+        ends |= set(range(rec_every, prep.steps + 1, rec_every))
+    if restart_at is not None and 0 < restart_at < prep.steps:
+        ends.add(restart_at)
     done, first = 0, True
-    while done < prep.steps:
-        chunk = min(every - done % every, prep.steps - done)
-        if restart_at is not None and done < restart_at < done + chunk:
-            chunk = restart_at - done
-        deck.append(f"run {chunk} pre {'yes' if first else 'no'} post no")
-        deck.append('if "${halted} > 0" then "jump SELF finish"')
+    for end in sorted(e for e in ends if e > 0):
+        deck.append(f"run {end - done} pre {'yes' if first else 'no'} post no")
         first = False
-        done += chunk
+        done = end
+        if end % every == 0 or end == prep.steps:
+            deck.append('if "${halted} > 0" then "jump SELF finish"')
+        if stop_check and end % rec_every == 0:
+            deck += stop_check
         if restart_at is not None and done == restart_at and done < prep.steps:
             deck += ["write_restart restart.tbbm", "clear"] + header(True)
             first = True
     if prep.steps == 0:
         deck.append("run 0")
-    deck += ["label finish", "fix_modify lf write state.txt"]
+    # the row of the last step (a [stop] rule may end the run between time-series rows)
+    deck += ["label finish", "fix_modify lf row"]
+    if plan is not None:
+        deck += [f"fix_modify w{k} row" for k in range(len(scene.walls))]
+    deck += ["fix_modify lf write state.txt"]
     if effects["bonds"]:
         deck.append("fix_modify b write bonds.txt")
     path = work / "in.tbbm"
@@ -289,10 +457,100 @@ def run(scene: Scene, out: Path | None = None, prepared: _reference.Prepared | N
     return _run_in(scene, prep, out / "liggghts", out, progress, np, processors, restart_at, bond_by, timeout, start)
 
 
+def _read_positions(path: Path) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """{step: (atom IDs, positions (k, 3) m)} of the records' position dump (dump custom id x y z)."""
+    out: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    if not path.is_file():
+        return out
+    lines = path.read_text().splitlines()
+    k = 0
+    while k < len(lines):
+        if lines[k].startswith("ITEM: TIMESTEP"):
+            step = int(lines[k + 1])
+            count = int(lines[k + 3])
+            k += 4
+            while not lines[k].startswith("ITEM: ATOMS"):
+                k += 1
+            data = np.array([[float(x) for x in line.split()] for line in lines[k + 1:k + 1 + count]]).reshape(-1, 4)
+            out[step] = (data[:, 0].astype(np.int64), data[:, 1:4])
+            k += 1 + count
+        else:
+            k += 1
+    return out
+
+
+def _read_wall_rows(path: Path) -> dict[int, tuple[np.ndarray, int, np.ndarray]]:
+    """{step: (force on the wall (3) N, particles touching it, point after the step (3) m)} of fix tbbm/plane."""
+    out = {}
+    for line in path.read_text().splitlines():
+        if not line.strip() or line.startswith("#"):
+            continue
+        w = line.split()
+        out[int(w[0])] = (np.array([float(x) for x in w[1:4]]), int(w[4]), np.array([float(x) for x in w[5:8]]))
+    return out
+
+
+def record_rows(scene: Scene, prep: _reference.Prepared, work: Path, steps: int, final_pos: np.ndarray,
+                bonds: list[dict]) -> tuple[list[list], list, list]:
+    """The rows of records.csv, computed by tbbm.harness.records.sample (the reference's formulas) from
+    what the deck wrote: the positions of the recorded particles (positions.dump, state.txt at the last
+    step), each wall's force, contacts and point (wall<k>.txt) and each bond's failure step (bonds.txt).
+    Row steps: 0, every plan["every"] steps, the last step. Returns (rows, wall points, wall forces) of the
+    last row."""
+    plan, dt, n = prep.records, prep.dt, scene.n_particles
+    every = int(plan["every"])
+    row_steps = list(range(0, steps + 1, every))
+    if row_steps[-1] != steps:
+        row_steps.append(steps)
+    dumped = _read_positions(work / "positions.dump")
+    walls = [_read_wall_rows(work / f"wall{k}.txt") for k in range(len(scene.walls))]
+    # failure per bond in the harness's bond order: broken in step round(t / dt) + 1 (fix bond/timoshenko
+    # keeps the start of the step, (step - 1) dt), so in every row from that step on
+    index = {(int(a), int(b)): k for k, (a, b) in enumerate(zip(prep.bonds.a, prep.bonds.b))}
+    code = np.zeros(len(index), dtype=np.int64)
+    fail_step = np.full(len(index), np.iinfo(np.int64).max)
+    for rec in bonds:
+        k = index[(rec["i"], rec["j"])]
+        if not rec["intact"]:
+            code[k] = FAILURE_CODES[rec["failure"]]
+            fail_step[k] = int(round(rec["failure_time"] / dt)) + 1
+    pos = scene.pos.copy()
+    points = np.array([w["point"] for w in scene.walls], dtype=float).reshape(-1, 3)
+    forces = np.zeros((len(scene.walls), 3))
+    contacts = np.zeros(len(scene.walls), dtype=np.int64)
+    rows = []
+    for step in row_steps:
+        if step > 0:
+            if step == steps:
+                pos = final_pos
+            elif step in dumped:
+                ids, xyz = dumped[step]
+                pos = pos.copy()
+                pos[ids - 1] = xyz
+            elif _record_members(plan):
+                raise RuntimeError(f"LIGGGHTS engine: positions.dump has no record row at step {step}")
+            for k, table in enumerate(walls):
+                if step not in table:
+                    raise RuntimeError(f"LIGGGHTS engine: wall{k}.txt has no row at step {step}")
+                forces[k], contacts[k], points[k] = table[step]
+        failure = np.where(fail_step <= step, code, 0)
+        rows.append(sample(plan, step, step * dt, pos, points, forces, contacts, failure))
+    return rows, points, forces
+
+
+def _write_records(path: Path, columns: list, rows: list) -> None:
+    with open(path, "w") as f:  # the reference's format
+        f.write(",".join(columns) + "\n")
+        for values in rows:
+            f.write(",".join(f"{v:.17g}" if isinstance(v, float) else str(v) for v in values) + "\n")
+
+
 def _run_in(scene, prep, work, out, progress, np_, processors, restart_at, bond_by, timeout, start):
     work.mkdir(parents=True, exist_ok=True)
-    for name in ("state.txt", "bonds.txt", "timeseries.csv", "restart.tbbm"):
+    for name in ("state.txt", "bonds.txt", "timeseries.csv", "restart.tbbm", "positions.dump"):
         (work / name).unlink(missing_ok=True)
+    for old in work.glob("wall*.txt"):
+        old.unlink()
     deck = write_inputs(scene, prep, work, processors, restart_at, bond_by)
     run_deck(deck, np_, timeout)
     series = _read_timeseries(work / "timeseries.csv", scene.output["track"])
@@ -304,6 +562,27 @@ def _run_in(scene, prep, work, out, progress, np_, processors, restart_at, bond_
         raise NumericalError(f"LIGGGHTS engine: non-finite value near step {steps}")
     if len(state) != scene.n_particles or not np.array_equal(state[:, 0], np.arange(1, scene.n_particles + 1)):
         raise RuntimeError(f"LIGGGHTS engine: state.txt holds {len(state)} atoms, expected {scene.n_particles}")
+    plan = prep.records
+    stop_reason = None
+    if plan is not None:
+        rows, points, forces = record_rows(scene, prep, work, steps, state[:, 1:4], bonds)
+        if status == "completed" and steps < prep.steps:
+            status = "stopped"  # the deck's [stop] rule ended the run at this record row
+        watch = StopWatch(plan)
+        for k, values in enumerate(rows):
+            if not all(math.isfinite(v) for v in values):
+                raise NumericalError(f"LIGGGHTS engine: non-finite record at step {values[0]}")
+            reason = watch.check(values)
+            if reason is not None:
+                stop_reason = reason
+                if k < len(rows) - 1:  # the same rule on the harness's numbers fired a row earlier
+                    raise RuntimeError(f"LIGGGHTS engine: the [stop] rule fires at step {values[0]} on the records "
+                                       f"but the deck ran to step {steps}")
+                break
+        if status == "stopped" and stop_reason is None:
+            stop_reason = "stop rule (deck)"  # the deck's rule at the rounding edge of the harness's
+        if status != "stopped":
+            stop_reason = None
     rotation = rotation_vector(state[:, 10:14])
     last = series.rows[-1]
     summary = {
@@ -323,15 +602,24 @@ def _run_in(scene, prep, work, out, progress, np_, processors, restart_at, bond_
         "bonds": bonds,
         "energy": {"kinetic": last[2], "bond": last[3], "contact": last[4],
                    "dissipated": float(info["dissipated"]), "external_work": float(info["external_work"])},
-        "liggghts_np": int(np_),
-        "liggghts_command": " ".join(_mpirun(np_) + [str(LAUNCHER), "-in", "in.tbbm"]),
     }
+    if plan is not None:
+        walls = [{"name": w["name"], "point": points[k]} for k, w in enumerate(scene.walls)]
+        summary.update(summary_entries(plan, rows, stop_reason, walls, forces))
+    if scene.expect:
+        summary["expect"] = check_expectations(scene.expect, summary)
+    summary.update({"liggghts_np": int(np_),
+                    "liggghts_command": " ".join(_mpirun(np_) + [str(LAUNCHER), "-in", "in.tbbm"])})
     summary["process_seconds"] = wallclock.perf_counter() - start
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         write_summary(out / "summary.json", summary)
         shutil.copyfile(work / "timeseries.csv", out / "timeseries.csv")
+        if plan is not None:
+            _write_records(out / "records.csv", plan["columns"], rows)
     if progress is not None:
         progress(steps, prep.steps)
     summary["_timeseries"] = series
+    if plan is not None:
+        summary["_records"] = rows
     return summary
