@@ -212,6 +212,10 @@ def _stop_deck(plan: dict) -> tuple[list[str], list[str]]:
     if math.isfinite(stop["strain_factor"]):
         rules.append(f"({peak}&&(v_cur_e>{_g(stop['strain_factor'])}*v_epeak)&&(v_cur_s<0.95*v_peak))")
     # LIGGGHTS's `if` compares numbers only in a simple form: the comparisons live in equal-style variables
+    # LIGGGHTS refuses a compute between runs unless something used it in the run's last step: a silent
+    # fix print evaluates the two records at every record row (the chunks end there)
+    used = " ".join(v for v, key in (("${rs}", "stress"), ("${re}", "strain")) if stop.get(key))
+    defs += [f'fix rv all print {int(plan["every"])} "{used}" screen no']
     defs += ["variable cur_s equal 0", "variable cur_e equal 0", "variable peak equal -1e300", "variable epeak equal 0",
              "variable is_new equal v_cur_s>v_peak", "variable stop equal " + "||".join(rules)]
     check = []

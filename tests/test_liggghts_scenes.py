@@ -1,0 +1,299 @@
+"""Scenes of the second edition ([[walls]], [[records]], [stop], [[expect]]) on the LIGGGHTS engine
+against the reference engine: the compression test scenes/uniaxial/case48-tiny.toml (platens by fix
+tbbm/plane, contacts by fix tbbm/contacts, the [stop] rule in the deck, records computed by
+tbbm.harness.records.sample from what the deck wrote) and a sphere bouncing on a wall. Skipped when
+the launcher is not built (make -C liggghts_style).
+
+Measured (case48-tiny, 278 particles, 880 bonds, dt 8.0e-8 s, a record row every 125 steps):
+- platen stress up to the first bond failure (row 14, step 1750): 8.4e-16 relative (the engines run
+  the same leap-frog, bond law and plane law; only the summation order of the forces differs);
+- after it the runs drift apart as chaotic DEM runs do: 2.8e-13 at row 20, 1.3e-7 at row 30,
+  1.4e-4 at worst up to 0.4 fc' (row 190). The amplifier is the non-viscous damping (alpha 0.5):
+  its sign(f (v + dt f / 2m)) switches on round-off once broken bonds leave loosely held
+  particles; the same scene with damping 0 agrees to 2.5e-16 over 3300 steps through four
+  failures, and rolling friction 0 changes nothing (no particle contact acts before row 30);
+- fc' 35.83 MPa against the reference's 36.19 (-1.0 %), stop after 74875 steps against 74750
+  (stress < 0.7 peak); the reference takes 195 s for the whole curve, LIGGGHTS 9 s (np 1);
+- np 2 gives the np 1 records bit for bit over the whole curve (measured difference 0);
+- the bouncing sphere (walls only, restitution 1, friction, spin, a moving second wall that stops
+  the run by max_strain): records and time series equal to the reference bit for bit, dissipated
+  energy to 1e-20 J of 2.2e-6 J.
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tbbm.reference.engine as reference
+from tbbm import cli, liggghts_engine
+from tbbm.scene import scene_from_dict
+
+_available, _why = liggghts_engine.launcher_available()
+pytestmark = [pytest.mark.liggghts,
+              pytest.mark.skipif(not _available, reason=_why or "LIGGGHTS launcher not built (make -C liggghts_style)")]
+
+ROOT = Path(__file__).resolve().parents[1]
+CASE48 = ROOT / "scenes" / "uniaxial" / "case48-tiny.toml"
+#: the platen stress before any bond has failed: the same model scheme for scheme (measured 8.4e-16)
+STRESS_TOL_ELASTIC = 1e-9
+#: up to 0.4 fc' (measured 1.4e-4, see the module docstring)
+STRESS_TOL_04 = 0.01
+#: np 2 against np 1 (measured 0: every fix sums each atom's loads in an order independent of the split;
+#: only the platen force is summed over the ranks)
+MPI_TOL = 1e-12
+#: the reference's whole case48-tiny curve (`tbbm run scenes/uniaxial/case48-tiny.toml --engine reference`,
+#: 195 s): fc' 36.19 MPa, stopped by "stress < 0.7 peak" after 74750 steps
+REFERENCE_FC = 36.18967218107696e6
+REFERENCE_STOP_STEP = 74750
+
+
+def _case48(steps: int):
+    data = tomllib.loads(CASE48.read_text())
+    data["simulation"].pop("duration")
+    data["simulation"]["steps"] = steps
+    return scene_from_dict(data, source=str(CASE48), name=f"case48-tiny-{steps}")
+
+
+def _records(out: Path) -> tuple[list[str], np.ndarray]:
+    with open(out / "records.csv") as f:
+        columns = f.readline().strip().split(",")
+    return columns, np.atleast_2d(np.loadtxt(out / "records.csv", delimiter=",", skiprows=1))
+
+
+def _timeseries(out: Path) -> tuple[list[str], np.ndarray]:
+    with open(out / "timeseries.csv") as f:
+        columns = f.readline().strip().split(",")
+    return columns, np.atleast_2d(np.genfromtxt(out / "timeseries.csv", delimiter=",", skip_header=1))
+
+
+def _rel(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """|b - a| / |a| (0 where both are 0)."""
+    d = np.abs(b - a)
+    return np.where(a != 0, d / np.where(a != 0, np.abs(a), 1.0), d)
+
+
+@pytest.fixture(scope="module")
+def short(tmp_path_factory):
+    """case48-tiny cut to 2550 steps (records every 125 steps, the last row at 2550 off the cadence):
+    past the first bond failures."""
+    base = tmp_path_factory.mktemp("short")
+    scene = _case48(2550)
+    ref = reference.run(scene, out=base / "ref")
+    lig = liggghts_engine.run(scene, out=base / "lig")
+    return scene, ref, lig, base / "ref", base / "lig"
+
+
+@pytest.fixture(scope="module")
+def full(tmp_path_factory):
+    """The whole case48-tiny curve through the command line: `tbbm run SCENE --engine liggghts --out OUT`."""
+    out = tmp_path_factory.mktemp("full") / "np1"
+    t0 = time.perf_counter()
+    assert cli.main(["run", str(CASE48), "--engine", "liggghts", "--out", str(out)]) == 0
+    return out, time.perf_counter() - t0
+
+
+def test_compression_files_have_the_reference_layout(short):
+    scene, ref, lig, ref_out, lig_out = short
+    for name in ("summary.json", "timeseries.csv", "records.csv"):
+        assert (lig_out / name).is_file(), name
+    cr, rr = _records(ref_out)
+    cl, rl = _records(lig_out)
+    assert cl == cr
+    assert rl[:, 0].tolist() == rr[:, 0].tolist() == list(range(0, 2501, 125)) + [2550]
+    tr, sr = _timeseries(ref_out)
+    tl, sl = _timeseries(lig_out)
+    assert tl == tr and sl[:, 0].tolist() == sr[:, 0].tolist()
+    summary = json.loads((lig_out / "summary.json").read_text())
+    assert set(json.loads((ref_out / "summary.json").read_text())) <= set(summary)
+    for key in ("records", "record_rows", "stop_reason", "zero_strength_bonds", "walls"):
+        assert summary[key] is not None or key == "stop_reason", key
+    assert summary["record_rows"] == ref["record_rows"] == len(rr)
+    assert summary["status"] == ref["status"] == "completed" and summary["stop_reason"] is None
+    assert [w["name"] for w in summary["walls"]] == ["bottom", "top"]
+    for wl, wr in zip(summary["walls"], ref["walls"]):
+        assert wl["point"] == pytest.approx(wr["point"], rel=1e-15, abs=1e-18)
+        assert wl["force"] == pytest.approx(wr["force"], rel=1e-9)
+    deck = (lig_out / "liggghts" / "in.tbbm").read_text()
+    assert "pair_style none" in deck and "tbbm/contacts" in deck and deck.count("tbbm/plane") == 2
+    assert "pair_style gran" not in deck
+
+
+def test_compression_stress_equals_reference_up_to_first_failure(short):
+    """Every row up to the first bond failure (and the other columns over the same rows) to 1e-9."""
+    _, _, _, ref_out, lig_out = short
+    cols, rr = _records(ref_out)
+    _, rl = _records(lig_out)
+    broken = rr[:, cols.index("broken")]
+    assert np.array_equal(broken, rl[:, cols.index("broken")])
+    first = int(np.argmax(broken > 0))
+    assert first > 5, "the cut run must reach the first failure"
+    s = cols.index("stress")
+    rel = _rel(rr[1:first + 1, s], rl[1:first + 1, s])
+    k = int(np.argmax(rel))
+    assert rel[k] <= STRESS_TOL_ELASTIC, f"stress row {k + 1}: {rl[k + 1, s]!r} vs {rr[k + 1, s]!r}"
+    for c, name in enumerate(cols[2:], start=2):
+        scale = np.abs(rr[:first + 1, c]).max()
+        assert np.abs(rl[:first + 1, c] - rr[:first + 1, c]).max() <= STRESS_TOL_ELASTIC * max(scale, 1e-300), name
+
+
+def test_compression_energies_and_time_series_equal_reference(short):
+    """The walls' work and dissipation (fix tbbm/plane through fix tbbm/leapfrog) and the rest of the
+    time series, at the last row (past the first failures: to 1e-8, the run's drift is 1e-13 there)."""
+    _, ref, lig, ref_out, lig_out = short
+    for key in ("kinetic", "bond", "contact", "dissipated", "external_work"):
+        assert lig["energy"][key] == pytest.approx(ref["energy"][key], rel=1e-8, abs=1e-15), key
+    assert ref["energy"]["external_work"] > 0 and ref["energy"]["dissipated"] > 0
+    cols, sr = _timeseries(ref_out)
+    _, sl = _timeseries(lig_out)
+    for c, name in enumerate(cols[2:], start=2):
+        a, b = sr[1:, c], sl[1:, c]
+        assert np.abs(b - a).max() <= 1e-8 * max(np.abs(a).max(), 1e-300), name
+
+
+def test_compression_stops_in_the_deck(full):
+    """The whole curve: the deck's [stop] rule ends the run at the record row where the harness's
+    StopWatch fires (stress < 0.7 peak), a third of the way to max_strain."""
+    out, seconds = full
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "stopped" and summary["stop_reason"] == "stress < 0.7 peak"
+    prep = liggghts_engine.prepare(_case48(10))
+    cols, rows = _records(out)
+    assert cols == prep.records["columns"]
+    assert rows[-1, 0] == summary["steps"] and summary["steps"] % prep.records["every"] == 0
+    assert summary["steps"] == pytest.approx(REFERENCE_STOP_STEP, rel=0.02)
+    assert summary["steps"] < 0.35 * 250102  # the scene's duration / dt: max_strain 0.02 is never run
+    assert summary["records"]["stress"]["max"] == pytest.approx(REFERENCE_FC, rel=0.03)
+    ts = np.genfromtxt(out / "timeseries.csv", delimiter=",", skip_header=1)
+    assert ts[-1, 0] == summary["steps"]  # the row of the stop step
+    print(f"\nMEASURED case48-tiny LIGGGHTS np 1: {seconds:.1f} s, {summary['steps']} steps, "
+          f"fc' {summary['records']['stress']['max'] / 1e6:.3f} MPa")
+
+
+@pytest.mark.slow
+def test_compression_within_1_percent_up_to_0_4_fc(full, tmp_path):
+    """The reference cut to 25000 steps (about 65 s) against the whole LIGGGHTS curve: every row up to
+    0.4 fc' (fc' of the LIGGGHTS curve, within 1 % of the reference's)."""
+    out, _ = full
+    cols, rl = _records(out)
+    ref = reference.run(_case48(25000), out=tmp_path / "ref")
+    _, rr = _records(tmp_path / "ref")
+    s = cols.index("stress")
+    fc = rl[:, s].max()
+    k = int(np.argmax(rr[:, s] >= 0.4 * fc))
+    assert k > 100 and rr[k, s] >= 0.4 * fc
+    assert np.array_equal(rr[:k + 1, 0], rl[:k + 1, 0])
+    rel = _rel(rr[1:k + 1, s], rl[1:k + 1, s])
+    worst = int(np.argmax(rel))
+    print(f"\nMEASURED stress up to 0.4 fc' (row {k}): largest relative difference {rel[worst]:.3e} at row "
+          f"{worst + 1}; reference {ref['wall_seconds']:.1f} s for 25000 steps")
+    assert rel[worst] <= STRESS_TOL_04
+
+
+def test_compression_mpi_two_ranks_equal_serial(full, tmp_path):
+    out, _ = full
+    t0 = time.perf_counter()
+    assert cli.main(["run", str(CASE48), "--engine", "liggghts", "--np", "2", "--out", str(tmp_path)]) == 0
+    seconds = time.perf_counter() - t0
+    log = (tmp_path / "liggghts" / "log.liggghts").read_text(errors="replace")
+    assert "MPI processor grid" in log and " 1 by 1 by 1 " not in log
+    assert int(log.split("bonds created")[1].split("),")[1].split()[0]) > 0  # bonds across the processors
+    cols, r1 = _records(out)
+    _, r2 = _records(tmp_path)
+    assert r2.shape == r1.shape
+    for c, name in enumerate(cols):
+        assert np.abs(r2[:, c] - r1[:, c]).max() <= MPI_TOL * max(np.abs(r1[:, c]).max(), 1e-300), name
+    s1, s2 = (json.loads((d / "summary.json").read_text()) for d in (out, tmp_path))
+    assert (s2["steps"], s2["stop_reason"], s2["liggghts_np"]) == (s1["steps"], s1["stop_reason"], 2)
+    print(f"\nMEASURED np 2 against np 1: largest record difference "
+          f"{max(np.abs(r2[:, c] - r1[:, c]).max() for c in range(len(cols))):.3e}; np 2 {seconds:.1f} s")
+
+
+# ------------------------------------------------------------------------------------- a bouncing sphere
+
+def bounce_data() -> dict:
+    """A sphere thrown at a floor (restitution 1, friction 0.5) with spin and a sideways velocity, under
+    gravity; a second wall comes down from far above and ends the run by the max_strain rule of the
+    closing strain at a record row that is not a time-series row. Soft materials: the impact lasts
+    about 1900 steps."""
+    wall = {"young": 1e7, "poisson": 0.3, "friction": 0.5, "restitution": 1.0}
+    return {
+        "simulation": {"steps": 10000, "dt": 1e-6, "gravity": [0.0, 0.0, -9.81]},
+        "particle_material": {"density": 1000.0, "young": 1e7, "poisson": 0.3},
+        "particles": [{"pos": [0.0, 0.0, 0.011], "radius": 0.01, "velocity": [0.1, 0.0, -0.5],
+                       "angular_velocity": [0.0, 20.0, 5.0]}],
+        "walls": [{"name": "floor", "normal": "+z", "point": [0.0, 0.0, 0.0], **wall},
+                  {"name": "ceiling", "normal": "-z", "point": [0.0, 0.0, 0.2], "velocity": [0.0, 0.0, -1.0], **wall}],
+        "groups": [{"name": "ball", "indices": [0]}],
+        "records": [{"name": "force", "kind": "wall_force", "wall": "floor"},
+                    {"name": "touching", "kind": "wall_contacts", "wall": "floor"},
+                    {"name": "z", "kind": "group_mean", "group": "ball", "axis": "z"},
+                    {"name": "x", "kind": "group_mean", "group": "ball", "axis": "x"},
+                    {"name": "closing", "kind": "wall_strain", "walls": ["floor", "ceiling"]}],
+        "output": {"every": 700, "record_every": 250, "track": [0]},
+        "stop": {"strain": "closing", "max_strain": 0.03},
+        "expect": [{"quantity": "records.force.max", "value": 4.2673, "rel_tol": 1e-3,
+                    "why": "Hertz impact at 0.5 m/s, measured on the reference"}],
+    }
+
+
+def test_bouncing_sphere_equals_reference(tmp_path):
+    scene = scene_from_dict(bounce_data())
+    ref = reference.run(scene, out=tmp_path / "ref")
+    lig = liggghts_engine.run(scene, out=tmp_path / "lig")
+    assert lig["status"] == ref["status"] == "stopped" and lig["stop_reason"] == ref["stop_reason"] == "max_strain"
+    assert lig["steps"] == ref["steps"] == 6000
+    cols, rr = _records(tmp_path / "ref")
+    cl, rl = _records(tmp_path / "lig")
+    assert cl == cols and rl.shape == rr.shape
+    assert rr[:, cols.index("touching")].max() == 1 and rr[-1, cols.index("touching")] == 0  # it bounced off
+    assert rr[:, cols.index("force")].max() > 1.0
+    for c, name in enumerate(cols):
+        assert np.abs(rl[:, c] - rr[:, c]).max() <= 1e-12 * max(np.abs(rr[:, c]).max(), 1e-300), name
+    tc, tr = _timeseries(tmp_path / "ref")
+    tl_cols, tl = _timeseries(tmp_path / "lig")
+    assert tl_cols == tc and tl[:, 0].tolist() == tr[:, 0].tolist() == [0, 700, 1400, 2100, 2800, 3500, 4200,
+                                                                        4900, 5600, 6000]
+    for c, name in enumerate(tc[2:], start=2):
+        a, b = tr[1:, c], tl[1:, c]
+        assert np.abs(b - a).max() <= 1e-12 * max(np.abs(a).max(), 1e-300), name
+    assert ref["energy"]["dissipated"] > 0  # sliding friction on the floor
+    for key in ("kinetic", "dissipated", "external_work"):
+        assert lig["energy"][key] == pytest.approx(ref["energy"][key], rel=1e-12), key
+    assert [e["ok"] for e in lig["expect"]] == [e["ok"] for e in ref["expect"]] == [True]
+    assert lig["expect"][0]["got"] == pytest.approx(ref["expect"][0]["got"], rel=1e-12)
+    assert lig["walls"][1]["point"] == pytest.approx(ref["walls"][1]["point"], rel=1e-15)
+    for pl, pr in zip(lig["particles"], ref["particles"]):
+        for key in ("pos", "velocity", "angular_velocity", "force", "moment"):
+            assert pl[key] == pytest.approx(pr[key], rel=1e-10, abs=1e-15), key
+
+
+@pytest.mark.parametrize("record", ["strain", "strain_gauge", "eps_lat", "eps_lat_fit", "eps_lat_full", "broken",
+                                    "platen_contacts", "stress"])
+def test_stop_rule_reads_each_record_kind_in_the_deck(short, record, tmp_path):
+    """Each record kind the [stop] rule may read is a deck variable (wall strain, group strain, both
+    lateral strains, broken bonds, wall contacts, wall stress): with max_strain set between two rows of
+    that record (as strain), the deck stops at the later row, where the harness's StopWatch fires too."""
+    _, _, _, _, lig_out = short
+    cols, rows = _records(lig_out)
+    col = rows[:, cols.index(record)]
+    k = next(k for k in range(3, len(col) - 1) if col[k] > col[k - 1])  # the first rise after row 2
+    data = tomllib.loads(CASE48.read_text())
+    data["simulation"].pop("duration")
+    data["simulation"]["steps"] = 2550
+    data["stop"] = {"strain": record, "max_strain": float(0.5 * (col[k - 1] + col[k]))}
+    summary = liggghts_engine.run(scene_from_dict(data, source=str(CASE48)), out=tmp_path)
+    assert (summary["status"], summary["stop_reason"], summary["steps"]) == ("stopped", "max_strain", rows[k, 0])
+
+
+def test_stop_rule_on_a_group_mean():
+    data = bounce_data()
+    data["stop"] = {"strain": "x", "max_strain": 3.4e-4}  # x: 3.25e-4 m at step 3000, 3.62e-4 m at 3250
+    summary = liggghts_engine.run(scene_from_dict(data))
+    assert (summary["status"], summary["stop_reason"], summary["steps"]) == ("stopped", "max_strain", 3250)
+    assert summary["_records"][-2][5] < 3.4e-4 <= summary["_records"][-1][5]
