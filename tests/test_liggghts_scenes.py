@@ -297,3 +297,27 @@ def test_stop_rule_on_a_group_mean():
     summary = liggghts_engine.run(scene_from_dict(data))
     assert (summary["status"], summary["stop_reason"], summary["steps"]) == ("stopped", "max_strain", 3250)
     assert summary["_records"][-2][5] < 3.4e-4 <= summary["_records"][-1][5]
+
+
+def test_restart_with_walls_and_a_stop_rule_equals_the_straight_run():
+    """write_restart / `clear` / read_restart in the middle (planes, contacts, the record dump and the
+    [stop] rule's peak carried over), serially and continued on 2 ranks: the straight run's records bit
+    for bit, the time series too (to 1e-12 on 2 ranks, whose energy sums round differently). The bounce stops by a drop rule after the restart (the floor force peaks
+    at step 3000, 4.27 N, and is below 0.4 of it at 3500; with the peak forgotten at the restart the
+    deck would stop at 3750); case48 runs past its first failures."""
+    bounce = bounce_data()
+    bounce["stop"] = {"stress": "force", "strain": "closing", "drop": 0.4}
+    for scene, at, steps in ((scene_from_dict(bounce), 3100, 3500), (_case48(2550), 1300, 2550)):
+        straight = liggghts_engine.run(scene)
+        assert straight["steps"] == steps
+        for np_ in (1, 2):
+            again = liggghts_engine.run(scene, restart_at=at, np=np_)
+            assert (again["steps"], again["status"], again["stop_reason"]) == \
+                (straight["steps"], straight["status"], straight["stop_reason"])
+            assert np.array_equal(np.array(again["_records"]), np.array(straight["_records"]))
+            ta, ts = (np.array(x["_timeseries"].rows, float) for x in (again, straight))
+            if np_ == 1:
+                assert np.array_equal(ta, ts, equal_nan=True)
+                assert again["energy"] == straight["energy"]
+            else:  # the energies are summed per processor, then over the processors: round-off
+                assert np.allclose(ta, ts, rtol=1e-12, atol=0, equal_nan=True)

@@ -192,9 +192,10 @@ def _record_variable(plan: dict, name: str, tag: str, zero_strength: int) -> tup
     raise AssertionError(kind)  # pragma: no cover - the schema knows every kind
 
 
-def _stop_deck(plan: dict) -> tuple[list[str], list[str]]:
+def _stop_deck(plan: dict) -> tuple[list[str], list[str], list[str]]:
     """The [stop] rule in the deck (tbbm.harness.records.StopWatch's rules on equal-style variables, as
-    liggghts_style/examples/in.uniaxial): definitions, and the lines checked at each record row."""
+    liggghts_style/examples/in.uniaxial): definitions, the rule's state (the peak so far: defined once,
+    variables outlive `clear`), and the lines checked at each record row."""
     stop = {k: (math.inf if v == "inf" else v) for k, v in plan["stop"].items()}
     zero = len(plan["zero_strength"])
     defs, rules = [], []
@@ -216,8 +217,8 @@ def _stop_deck(plan: dict) -> tuple[list[str], list[str]]:
     # fix print evaluates the two records at every record row (the chunks end there)
     used = " ".join(v for v, key in (("${rs}", "stress"), ("${re}", "strain")) if stop.get(key))
     defs += [f'fix rv all print {int(plan["every"])} "{used}" screen no']
-    defs += ["variable cur_s equal 0", "variable cur_e equal 0", "variable peak equal -1e300", "variable epeak equal 0",
-             "variable is_new equal v_cur_s>v_peak", "variable stop equal " + "||".join(rules)]
+    state = ["variable cur_s equal 0", "variable cur_e equal 0", "variable peak equal -1e300", "variable epeak equal 0"]
+    defs += ["variable is_new equal v_cur_s>v_peak", "variable stop equal " + "||".join(rules)]
     check = []
     if stop.get("stress"):
         check.append("variable cur_s equal ${rs}")
@@ -226,7 +227,7 @@ def _stop_deck(plan: dict) -> tuple[list[str], list[str]]:
     if stop.get("stress"):
         check.append('if "${is_new} == 1" then "variable peak equal ${cur_s}" "variable epeak equal ${cur_e}"')
     check.append('if "${stop} == 1" then "jump SELF finish"')
-    return defs, check
+    return defs, state, check
 
 
 def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors: str | None = None,
@@ -273,7 +274,8 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
     skin = 0.1 * float(radius.min())
     cutoff = max(2.0 * longest, 4.0 * span) + skin
     rec_every = int(plan["every"]) if plan is not None else 0
-    stop_defs, stop_check = _stop_deck(plan) if plan is not None and _stop_rules_active(plan["stop"]) else ([], [])
+    stop_defs, stop_state, stop_check = (_stop_deck(plan) if plan is not None and _stop_rules_active(plan["stop"])
+                                         else ([], [], []))
 
     def header(restart: bool) -> list[str]:
         d = ["units si", "atom_style sphere", "atom_modify map array sort 0 0.0"]
@@ -345,7 +347,7 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
                 d += _id_group("recorded", members)
                 d += [f"dump rp recorded custom {rec_every} positions.dump id x y z",
                       'dump_modify rp format "%d %.17g %.17g %.17g" sort id' + (" append yes" if restart else "")]
-            d += stop_defs
+            d += stop_defs + ([] if restart else stop_state)
         thermo = "thermo_style custom step atoms f_lf[4]" + (" f_b[3] f_b[7]" if effects["bonds"] else "")
         d += [thermo, f"thermo {max(int(out['every']), 1000)}"]
         return d
