@@ -136,7 +136,7 @@ def _stop_rules_active(stop: dict) -> bool:
     return (stop.get("max_strain") not in inf or stop.get("drop", 0) > 0 or stop.get("strain_factor") not in inf)
 
 
-def _record_variable(plan: dict, name: str, tag: str, zero_strength: int) -> tuple[list[str], str]:
+def _record_variable(plan: dict, name: str, tag: str, zero_strength: int, bonds: bool) -> tuple[list[str], str]:
     """Deck lines and an equal-style formula of one record column, for the [stop] rule in the deck (the
     records themselves are computed afterwards by tbbm.harness.records.sample from the dumped state)."""
     it = next(i for i in plan["items"] if i["name"] == name)
@@ -182,6 +182,8 @@ def _record_variable(plan: dict, name: str, tag: str, zero_strength: int) -> tup
                       f"compute c_{tag} g_{tag} reduce sum v_dr_{tag} v_rr_{tag}"]
         return lines, f"(c_c_{tag}[1]/c_c_{tag}[2])"
     if kind == "broken_bonds":
+        if not bonds:
+            return lines, "0"
         if it["mode"] == "all":
             return lines, f"(f_b[3]-{zero_strength})"
         if zero_strength:
@@ -192,7 +194,7 @@ def _record_variable(plan: dict, name: str, tag: str, zero_strength: int) -> tup
     raise AssertionError(kind)  # pragma: no cover - the schema knows every kind
 
 
-def _stop_deck(plan: dict) -> tuple[list[str], list[str], list[str]]:
+def _stop_deck(plan: dict, bonds: bool) -> tuple[list[str], list[str], list[str]]:
     """The [stop] rule in the deck (tbbm.harness.records.StopWatch's rules on equal-style variables, as
     liggghts_style/examples/in.uniaxial): definitions, the rule's state (the peak so far: defined once,
     variables outlive `clear`), and the lines checked at each record row."""
@@ -200,10 +202,10 @@ def _stop_deck(plan: dict) -> tuple[list[str], list[str], list[str]]:
     zero = len(plan["zero_strength"])
     defs, rules = [], []
     if stop.get("stress"):
-        lines, expr = _record_variable(plan, stop["stress"], "s", zero)
+        lines, expr = _record_variable(plan, stop["stress"], "s", zero, bonds)
         defs += lines + [f"variable rs equal {expr}"]
     if stop.get("strain"):
-        lines, expr = _record_variable(plan, stop["strain"], "e", zero)
+        lines, expr = _record_variable(plan, stop["strain"], "e", zero, bonds)
         defs += lines + [f"variable re equal {expr}"]
     if math.isfinite(stop["max_strain"]):
         rules.append(f"(v_cur_e>={_g(stop['max_strain'])})")
@@ -274,7 +276,7 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
     skin = 0.1 * float(radius.min())
     cutoff = max(2.0 * longest, 4.0 * span) + skin
     rec_every = int(plan["every"]) if plan is not None else 0
-    stop_defs, stop_state, stop_check = (_stop_deck(plan) if plan is not None and _stop_rules_active(plan["stop"])
+    stop_defs, stop_state, stop_check = (_stop_deck(plan, effects["bonds"]) if plan is not None and _stop_rules_active(plan["stop"])
                                          else ([], [], []))
 
     def header(restart: bool) -> list[str]:
