@@ -408,14 +408,15 @@ void FixTbbmLeapfrog::row(bool first) {
   const int broken = bonds_ ? bonds_->broken_total() : 0;
   const bigint step = update->ntimestep;
   const double time = step * update->dt;
-  const double vals[7] = {time, kinetic, benergy, contact_energy_, dissipated_, external_work_, static_cast<double>(broken)};
+  const double stored = contact_energy_ + plane_stored_;  // particle and platen contacts, as the reference
+  const double vals[7] = {time, kinetic, benergy, stored, dissipated_, external_work_, static_cast<double>(broken)};
   for (int c = 0; c < 7; c++)
     if (!std::isfinite(vals[c])) halted_ = 2;
   if (halted_ == 2) return;  // non-finite: the run is reported as diverged, the row is not written
   row_step_ = step;
   if (ts_) {
     fprintf(ts_, "%lld,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d,", static_cast<long long>(step), time, kinetic, benergy,
-            contact_energy_, dissipated_, external_work_, broken);
+            stored, dissipated_, external_work_, broken);
     if (std::isnan(unbalanced_)) fprintf(ts_, "nan"); else fprintf(ts_, "%.17g", unbalanced_);
     for (int k = 0; k < nt; k++)
       for (int c = 0; c < 3; c++) fprintf(ts_, ",%.17g", glob[1 + 3 * k + c]);

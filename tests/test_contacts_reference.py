@@ -20,8 +20,8 @@ def test_normal_force_is_hertz():
     delta = 1e-6
     pos = np.array([[0.0, 0.0, 0.0], [2 * r - delta, 0.0, 0.0]])
     zero = np.zeros((2, 3))
-    f, m, work, _, _ = contact_step(ContactState(), np.array([[0, 1]]), np.zeros(1), pos, zero, zero,
-                                    np.array([r, r]), np.array([1e-5, 1e-5]), MAT, 1e-8, False)
+    f, m, _, _ = contact_step(ContactState(), np.array([[0, 1]]), np.zeros(1), pos, zero, zero,
+                              np.array([r, r]), np.array([1e-5, 1e-5]), MAT, 1e-8, False)
     e_star, _ = effective_moduli(30e9, 0.2)
     assert f[1, 0] == pytest.approx(4.0 / 3.0 * e_star * math.sqrt(r / 2) * delta ** 1.5, rel=1e-12)
     assert np.abs(f.sum(axis=0)).max() == 0.0

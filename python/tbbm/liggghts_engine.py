@@ -43,7 +43,7 @@ a run ends at the row where it fires; the harness's StopWatch on the sampled row
 stop_reason (and must agree on the row).
 
 Energies: the time series and summary count what the reference counts: the walls' push on their
-prescribed paths in external_work, the elastic energy of the particle contacts in contact_energy,
+prescribed paths in external_work, the elastic energy of the particle and platen contacts in contact_energy,
 and the contacts' and the walls' dissipation in dissipated (fix tbbm/leapfrog collects them from
 fix tbbm/contacts and fix tbbm/plane).
 """
@@ -63,13 +63,8 @@ import numpy as np
 from .engines import EngineUnavailable
 from .output import NumericalError, TimeSeries, rotation_vector, write_summary
 from .reference import engine as _reference
-from .harness.records import FAILURE_CODES, StopWatch, check_expectations, sample
+from .harness.records import FAILURE_CODES, StopWatch, check_expectations, sample, summary_entries
 from .scene import Scene
-
-try:  # the harness's (the reference engine's until it moved there)
-    from .harness.records import summary_entries
-except ImportError:  # pragma: no cover - depends on the harness version
-    from .reference.engine import records_summary_entries as summary_entries
 
 ROOT = Path(__file__).resolve().parents[2]
 STYLE_DIR = ROOT / "liggghts_style"

@@ -457,8 +457,6 @@ def run_uniaxial(case=48, size="tiny", engine: str = "yade", threads: int = 1, o
     from .engines import get_engine
     from .scene import load_scene
 
-    if engine == "liggghts":  # until the LIGGGHTS scene runner has walls: the deck writer
-        return run_uniaxial_script(case, size, engine, threads, out, packing, seed, quiet, plots, timeout, **overrides)
     unknown = sorted(set(overrides) - set(STOP_KEYS) - set(TABLE2_KEYS) - set(IGNORED_KEYS)
                      - {"xi", "strain_rate", "damping", "E_b", "S_T", "record_strain"})
     if unknown:

@@ -48,11 +48,11 @@ def cmd_uniaxial(args) -> int:
     from . import uniaxial
 
     if args.engine == "liggghts":
-        from .liggghts_uniaxial import launcher_built
+        from .liggghts_engine import launcher_available
 
-        if not launcher_built():
-            print(f"tbbm uniaxial: the LIGGGHTS launcher is not built; run: make -C {uniaxial.ROOT / 'liggghts_style'}",
-                  file=sys.stderr)
+        ok, why = launcher_available()
+        if not ok:
+            print(f"tbbm uniaxial: {why}", file=sys.stderr)
             return 4
     elif args.engine == "yade" and not uniaxial.plugin_built():
         print(f"tbbm uniaxial: the YADE plugin is not built; run: make -C {uniaxial.ROOT / 'yade_plugin'}", file=sys.stderr)

@@ -22,6 +22,11 @@ Scene -> YADE (body id = particle index):
                   contactRadiusMultiplier raised to cover every given pair
   contacts        InsertionSortCollider([Bo1_Sphere_Aabb]) and (engine route) the InteractionLoop only
                   when contacts are active; otherwise no collider and no force after breakage
+  walls           utils.wall bodies (ids n, n+1, ...; every DOF blocked, the prescribed velocity
+                  moves them) whose sphere contacts are TbbmPlaneEngine's (the core's PlaneContact);
+                  its work and stored energy enter the energy balance
+  records         tbbm.harness.records.sample every records["every"] steps into records.csv (row 0,
+                  the last step); the [stop] rule (StopWatch) ends the run at a record row
   external loads  O.forces.setPermF / setPermT until load_until (reapplied after O.load)
   damping         NewtonIntegrator(damping=alpha), set to 0 before the first step with
                   t = k dt >= damping_until; gravity = g with dampGravity=False (not damped)

@@ -46,8 +46,8 @@ def candidate_pairs(pos: np.ndarray, radius: np.ndarray) -> np.ndarray:
 
 def contact_step(state: ContactState, pairs: np.ndarray, overlap0: np.ndarray, pos, vel, angvel, radius,
                  mass, material: dict, dt: float, rolling: bool):
-    """Forces of all touching non-bonded pairs; returns (force, moment, work_in, sum of |force|, count)
-    with work_in the energy (J) the particles gave the contacts this step (stored or dissipated)."""
+    """Forces of all touching non-bonded pairs; returns (force, moment, sum of |force|, count). The
+    engine takes the energy the particles give the contacts from these loads at mid-step velocities."""
     n = len(pos)
     force = np.zeros((n, 3))
     moment = np.zeros((n, 3))
@@ -68,7 +68,7 @@ def contact_step(state: ContactState, pairs: np.ndarray, overlap0: np.ndarray, p
         shear[found] = state.shear[where[found]]
     if len(keys) == 0:
         state.keys, state.shear, state.energy = keys, shear, 0.0
-        return force, moment, 0.0, 0.0, 0
+        return force, moment, 0.0, 0
     nrm = chord / d[:, None]
     e_star, g_star = effective_moduli(material["young"], material["poisson"])
     r_star = radius[i] * radius[j] / (radius[i] + radius[j])
@@ -103,7 +103,6 @@ def contact_step(state: ContactState, pairs: np.ndarray, overlap0: np.ndarray, p
     scatter_add(force, i, -f_j)
     scatter_add(moment, i, cross(lever_i[:, None] * nrm, -f_t))
     scatter_add(moment, j, cross(-lever_j[:, None] * nrm, f_t))
-    work = -float(np.einsum("ki,ki->", f_j, u)) * dt
     if rolling and material["rolling_friction"] > 0:
         for end in (i, j):
             w = angvel[end]
@@ -112,11 +111,10 @@ def contact_step(state: ContactState, pairs: np.ndarray, overlap0: np.ndarray, p
             tau = np.zeros_like(w)
             tau[spin] = -(material["rolling_friction"] * f_n[spin] * radius[end][spin] / w_len[spin])[:, None] * w[spin]
             scatter_add(moment, end, tau)
-            work -= float(np.einsum("ki,ki->", tau, w)) * dt
     state.keys, state.shear = keys, shear
     state.energy = float(np.sum((8.0 / 15.0) * e_star * np.sqrt(r_star) * delta ** 2.5
                                 + 0.5 * s_t * dot(shear, shear)))
-    return force, moment, work, float(np.sum(np.sqrt(dot(f_j, f_j)))), len(keys)
+    return force, moment, float(np.sum(np.sqrt(dot(f_j, f_j)))), len(keys)
 
 
 # --------------------------------------------------------------------- particle-plane (platen) contacts

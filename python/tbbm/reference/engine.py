@@ -167,7 +167,8 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
     def row(step_no, unbalanced):
         kinetic = 0.5 * float(np.sum(scene.mass * dot(vel, vel))
                               + np.sum(scene.inertia * dot(angvel, angvel)))
-        values = [step_no, step_no * dt, kinetic, bond_energy(bonds), contacts.energy, dissipated, external_work,
+        stored = contacts.energy + sum(p.energy for p in planes)  # particle and platen contacts
+        values = [step_no, step_no * dt, kinetic, bond_energy(bonds), stored, dissipated, external_work,
                   int(np.sum(~bonds.intact)), unbalanced]
         values += [float(pos[k, c]) for k in tracked for c in range(3)]
         if not all(math.isfinite(v) for v in values[:8]):
@@ -213,13 +214,13 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
                 if was_bonded.any():
                     overlap0[was_bonded] = bonds.overlap0[np.searchsorted(bond_keys, keys[was_bonded])]
                 before = contacts.energy
-                fc, mc, work, mag, cnt = contact_step(contacts, cand, overlap0, pos, vel, angvel, scene.radius,
-                                                      scene.mass, material, dt, effects["rolling_friction"])
+                fc, mc, mag, cnt = contact_step(contacts, cand, overlap0, pos, vel, angvel, scene.radius,
+                                                scene.mass, material, dt, effects["rolling_friction"])
                 scale_sum += mag
                 scale_count += cnt
                 force += fc
                 moment += mc
-                dissipated += work - (contacts.energy - before)
+                contact_loads = (fc, mc, contacts.energy - before)
             plane_loads = []
             for k, (wall, plane) in enumerate(zip(walls, planes)):
                 before = plane.energy
@@ -253,6 +254,11 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
             # damping work on free components only: a blocked one never feels its damped force
             dissipated -= float(np.sum((damped_f - force) * v_mid * free_t)
                                 + np.sum((damped_m - moment) * w_mid * free_r)) * dt
+            if effects["contacts"]:
+                # what the particles put into the contacts, at the mid-step velocities (the power of
+                # leap-frog; v(n-1/2) would bias it by |F|^2 dt^2 / 2m every step), less what they store
+                fc, mc, stored = contact_loads
+                dissipated += -float(np.sum(fc * v_mid) + np.sum(mc * w_mid)) * dt - stored
             for wall, (fw, mw, stored) in zip(walls, plane_loads):
                 # the wall's push on its prescribed path is external work; what the particles and the wall
                 # put into the contact, less what it stores, the dashpot and sliding dissipated
