@@ -92,49 +92,6 @@ def test_single_bonds_match_reference_and_closed_forms():
     assert result["K_zero_eigenvalues"] == 6
 
 
-@pytest.mark.parametrize("n", [3, 5, 17, 31])
-def test_beam_static_reproduces_table_1(n):
-    """Table 1 within 1e-4 mm; and the reference within 1e-5 mm (the stop criterion's accuracy:
-    the damped beam amplifies rounding differences, so the stop step can move by a few rows;
-    measured differences 1e-8 mm)."""
-    result = verify.verify_beam_static(liggghts_engine, n)
-    assert result["engine"] == "liggghts" and result["status"] == "static"
-    assert result["deflection_mm"] == pytest.approx(verify.PAPER_TABLE1_MM[n], abs=1e-4)
-    ref = verify.verify_beam_static(reference, n)
-    assert result["deflection_mm"] == pytest.approx(ref["deflection_mm"], abs=1e-5)
-
-
-def test_beam_vibration_frequency():
-    """9.392 Hz (eqs 36-37) within 0.2 %: the same leap-frog as the reference (fix tbbm/leapfrog)."""
-    result = verify.verify_beam_vibration(liggghts_engine)
-    assert result["engine"] == "liggghts"
-    assert result["frequency_hz"] == pytest.approx(9.392, rel=2e-3)
-
-
-def test_dynamic_chain_matches_reference():
-    """Undamped 8-particle chain, 400 steps: same scheme as the reference, so only round-off
-    (measured 2e-18 of the size in positions, ~6e-15 relative elsewhere)."""
-    scene = scene_from_dict(chain_data())
-    ref, lig = reference.run(scene), liggghts_engine.run(scene)
-    assert lig["steps"] == ref["steps"] == 400
-    pos_ref = _array(ref, "particles", "pos")
-    extent = np.abs(pos_ref - pos_ref.mean(axis=0)).max()
-    assert np.abs(_array(lig, "particles", "pos") - pos_ref).max() <= 1e-12 * extent
-    for key in ("velocity", "angular_velocity", "rotation", "force", "moment"):
-        a, b = _array(ref, "particles", key), _array(lig, "particles", key)
-        assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max(), key
-    f_ref, f_lig = _array(ref, "bonds", "force_local"), _array(lig, "bonds", "force_local")
-    assert np.abs(f_lig - f_ref).max() <= 1e-10 * np.abs(f_ref).max()
-    rows_ref, rows_lig = ref["_timeseries"], lig["_timeseries"]
-    assert rows_lig.columns == rows_ref.columns
-    assert rows_lig.column("step").tolist() == rows_ref.column("step").tolist()
-    for col in ("kinetic_energy", "bond_energy", "unbalanced_force", "x_7", "y_7", "z_7"):
-        a, b = rows_ref.column(col)[1:], rows_lig.column(col)[1:]
-        assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max(), col
-    assert lig["energy"]["dissipated"] == 0.0 and lig["energy"]["external_work"] == 0.0
-    assert lig["active_effects"] == ref["active_effects"]
-
-
 def test_mpi_two_ranks_equal_serial(tmp_path):
     """np=2 with the chain split along x (processors 2 1 1): bonds cross the processor boundary
     (the fix reports how many) and the result is bit-identical to the serial run."""

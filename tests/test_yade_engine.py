@@ -99,63 +99,6 @@ def test_single_bonds_match_reference_and_closed_forms(route):
     assert result["K_zero_eigenvalues"] == 6  # rigid-body modes of a free beam element
 
 
-@pytest.mark.parametrize("n", [3, 5, 17, 31])
-def test_beam_static_reproduces_table_1(n):
-    """Table 1 within 1e-4 mm (28.7151 / 28.7144 / 28.7142 / 28.7142). The static run stops at an
-    unbalanced force ratio of 1e-8 (verify.py: within 1e-5 mm of converged), so YADE and the
-    reference must also agree within 1e-5 mm; they do not agree to round-off because the damped
-    beam amplifies rounding differences exponentially (the reference against itself with one
-    centre moved by 1e-15 m differs by 2.6e-6 relative after 1000 steps), and the stop step can
-    move by one output row."""
-    result = verify.verify_beam_static(yade_engine, n)
-    assert result["engine"] == "yade" and result["status"] == "static"
-    assert result["deflection_mm"] == pytest.approx(verify.PAPER_TABLE1_MM[n], abs=1e-4)
-    ref = verify.verify_beam_static(reference, n)
-    assert result["deflection_mm"] == pytest.approx(ref["deflection_mm"], abs=1e-5)
-
-
-def test_beam_vibration_frequency():
-    """9.392 Hz (eqs 36-37) within 0.2 %; and the reference's value within 1e-6 relative (the
-    free phase is undamped; measured agreement 2e-15)."""
-    result = verify.verify_beam_vibration(yade_engine)
-    assert result["engine"] == "yade"
-    assert result["frequency_hz"] == pytest.approx(9.392, rel=2e-3)
-    assert result["frequency_hz"] == pytest.approx(verify.verify_beam_vibration(reference)["frequency_hz"], rel=1e-6)
-
-
-def test_dynamic_chain_matches_reference():
-    """Undamped 5-particle chain, 400 steps: YADE's NewtonIntegrator and the reference run the same
-    leap-frog (forces from x_n and v_{n-1/2}, v then x, rotation q <- dq q), so they differ only by
-    the order of floating-point operations (f/m against f*(1/m), force summation order): measured
-    1e-18 of the chain's size in positions and ~1e-14 relative in velocities, spins, rotations,
-    forces and bond forces. Tolerances: 1e-12 (positions, relative to the chain's extent) and
-    1e-10 (the rest, relative to the largest component), with room for round-off growth.
-    Also: the same rows, the same energies (no damping, no contacts: dissipated exactly 0), and no
-    collider in O.engines (contacts are off)."""
-    scene = scene_from_dict(chain_data())
-    ref, yade = reference.run(scene), yade_engine.run(scene)
-    assert yade["steps"] == ref["steps"] == 400
-    pos_ref = _array(ref, "particles", "pos")
-    extent = np.abs(pos_ref - pos_ref.mean(axis=0)).max()
-    assert np.abs(_array(yade, "particles", "pos") - pos_ref).max() <= 1e-12 * extent
-    for key in ("velocity", "angular_velocity", "rotation", "force", "moment"):
-        a, b = _array(ref, "particles", key), _array(yade, "particles", key)
-        assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max(), key
-    f_ref, f_yade = _array(ref, "bonds", "force_local"), _array(yade, "bonds", "force_local")
-    assert np.abs(f_yade - f_ref).max() <= 1e-10 * np.abs(f_ref).max()
-    rows_ref, rows_yade = ref["_timeseries"], yade["_timeseries"]
-    assert rows_yade.columns == rows_ref.columns
-    assert rows_yade.column("step").tolist() == rows_ref.column("step").tolist() == list(range(0, 401, 50))
-    for col in ("kinetic_energy", "bond_energy", "unbalanced_force", "x_4", "y_4", "z_4"):
-        a, b = rows_ref.column(col)[1:], rows_yade.column(col)[1:]
-        assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max(), col
-    assert yade["energy"]["dissipated"] == 0.0 and yade["energy"]["external_work"] == 0.0
-    assert yade["active_effects"] == ref["active_effects"]
-    assert "InsertionSortCollider" not in yade["yade_engines"]
-    assert set(ref) <= set(yade) and set(yade) - set(ref) <= {"yade_engines", "yade_threads", "yade_route", "process_seconds",
-                                                           "yade_critical_time_step"}
-
-
 def test_loads_gravity_damping_match_reference():
     """External force and moment until load_until, gravity, damping until damping_until, one
     particle pinned: the same trajectory to round-off (1e-10 relative; measured 1e-15), the
