@@ -5,7 +5,7 @@ Run through the plugin's wrapper (it loads the TBBM plugin and runs the layout s
 
     yade_plugin/tbbm-yade -j2 scripts/uniaxial_compression.py params.json
 
-``params.json`` (written by ``tbbm.uniaxial.run_uniaxial``; every key has a default below) names the
+``params.json`` (written by ``tbbm.uniaxial.run_uniaxial_script``, the path before the test became a scene; every key has a default below) names the
 packing CSV (first line ``# {json meta}``, then ``x,y,z,r`` in metres, cylinder axis z) and the output
 folder. The script
 
