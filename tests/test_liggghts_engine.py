@@ -6,7 +6,6 @@ Run: /usr/bin/python3 -m pytest tests/test_liggghts_engine.py -q   (about 1 minu
 """
 from __future__ import annotations
 
-import math
 import subprocess
 
 import numpy as np
@@ -15,6 +14,7 @@ import pytest
 import tbbm.reference.engine as reference
 from tbbm import liggghts_engine, verify
 from tbbm.scene import SceneError, scene_from_dict
+from test_engines_agree import chain_data  # the 8-particle chain of the shared engine tests
 
 _available, _why = liggghts_engine.launcher_available()
 pytestmark = [pytest.mark.liggghts,
@@ -22,18 +22,6 @@ pytestmark = [pytest.mark.liggghts,
 
 
 # ------------------------------------------------------------------------------------------ scenes
-
-def chain_data(n=8, steps=400):
-    """An n-particle bonded chain along x (slightly zig-zag so all bond modes act) with initial
-    velocities and spins, no damping, no loads (the YADE engine test's chain, longer)."""
-    particles = [{"pos": [0.02 * k, 0.001 * k * k, 0.0005 * k], "radius": 0.01,
-                  "velocity": [0.01 * math.sin(k), 0.02 * math.cos(2 * k), -0.015 * k],
-                  "angular_velocity": [0.5 * k, -0.3, 0.2 * k * k]} for k in range(n)]
-    return {"simulation": {"steps": steps, "damping": 0.0},
-            "bond": {"young": 1e9, "poisson": 0.3, "pairs": [[k, k + 1] for k in range(n - 1)]},
-            "particle_material": {"density": 2500.0}, "particles": particles,
-            "output": {"every": 50, "track": [0, n - 1]}}
-
 
 def breaking_data(steps=600):
     """A 3x3x2 cluster bonded by eta = 1.1 flying apart: finite strengths with cov 0.8, some bonds

@@ -493,12 +493,13 @@ def _resolve_records(tables: list, walls: list, groups: dict) -> list:
         for key in needs:
             if r[key] is None:
                 raise SceneError(f"{label}.{key}", None, f"is required by kind {r['kind']!r}")
-        for key, known, what in (("wall", wall_names, "wall"), ("group", groups, "group")):
-            for ref in ([r[key]] if key in needs and r[key] is not None else []) + \
-                       (r[key + "s"] if key + "s" in needs and r[key + "s"] is not None else []):
-                if ref not in known:
-                    raise SceneError(f"{label}.{key if key in needs else key + 's'}", ref,
-                                     f"names no {what} (known: {', '.join(sorted(known)) or 'none'})")
+        references = {"wall": wall_names, "walls": wall_names, "group": groups, "groups": groups}
+        for key in needs:  # every name a record needs exists (the required keys are set by now)
+            if key in references:
+                for ref in (r[key] if key.endswith("s") else [r[key]]):
+                    if ref not in references[key]:
+                        raise SceneError(f"{label}.{key}", ref, f"names no {key.rstrip('s')} (known: "
+                                         f"{', '.join(sorted(references[key])) or 'none'})")
         if "walls" in needs:
             a, b = (next(w for w in walls if w["name"] == nm) for nm in r["walls"])
             if r["walls"][0] == r["walls"][1] or a["axis"] != b["axis"] or a["sense"] == b["sense"]:

@@ -481,8 +481,11 @@ def run_uniaxial(case=48, size="tiny", engine: str = "yade", threads: int = 1, o
                                                  if overrides.get("record_strain") else {}))
     scene_path = run_dir / f"case{float(case):g}-{size if not packing else 'custom'}.toml"
     scene_path.write_text(text)
-    if not quiet and not packing:
-        get_packing(size, seed=1, quiet=False)  # says so when the packing has to be generated
+    if not quiet and not packing:  # a packing to generate (paper size: ~1.5 min) is announced, with progress
+        from . import packing as pk
+
+        if not pk.cached_packing_path(*specimen_size(size), R_MIN, R_MAX).exists():
+            get_packing(size, quiet=False)
     scene = load_scene(scene_path)
     eng = get_engine(engine)
     prepared = eng.prepare(scene)

@@ -58,7 +58,7 @@ import numpy as np
 
 _here = os.path.dirname(os.path.abspath(globals().get('__file__', sys.argv[0])))
 sys.path.insert(0, os.path.normpath(os.path.join(_here, '..', '..', 'python')))
-from tbbm.harness.records import StopWatch, sample, summary_entries  # noqa: E402
+from tbbm.harness.records import FAILURE_CODES, StopWatch, sample, summary_entries  # noqa: E402
 from tbbm.output import TimeSeries, rotation_vector, write_summary  # noqa: E402
 
 from yade import utils  # noqa: E402
@@ -432,7 +432,7 @@ if plan and bond_engine is not None:
 records_file = None
 watch = StopWatch(plan) if plan else None
 stop_reason = None
-_FAILURE_CODES = {'none': 0, 'tensile': 1, 'compressive': 2, 'shear': 3}
+particle_ids = list(range(n))  # the bodies records read, built once
 
 
 def update_failures():
@@ -443,7 +443,7 @@ def update_failures():
 			failure[harness_of[int(idx)]] = int(mode)
 		failure_state['seen'] += len(log['index'])
 	else:
-		failure[:] = [_FAILURE_CODES[m or 'none'] for m in bond_table()['mode']]
+		failure[:] = [FAILURE_CODES.get(m, 0) for m in bond_table()['mode']]  # 'none': intact
 
 
 def wall_state():
@@ -460,7 +460,7 @@ def record(it):
 	counts = list(plane_engine.nContacts) if plane_engine is not None else []
 	if len(counts) != len(walls):
 		counts = [0] * len(walls)  # before the first step
-	values = sample(plan, it, it * dt, np.asarray(TbbmBondEngine.bodyPositions(list(range(n)))), points, forces, counts,
+	values = sample(plan, it, it * dt, np.asarray(TbbmBondEngine.bodyPositions(particle_ids)), points, forces, counts,
 	                failure)
 	if not all(math.isfinite(v) for v in values):
 		raise FloatingPointError('non-finite record at step %d (time %.6g s)' % (it, it * dt))

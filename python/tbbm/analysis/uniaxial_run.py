@@ -18,19 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..harness.records import FAILURE_CODES, zero_strength_bonds
+from ..harness.records import FAILURE_CODES, wall_closing, zero_strength_bonds
 from ..scene import load_scene
 
 ANALYSIS_FILE = "uniaxial.json"
-
-
-def _closing(scene) -> tuple[float, float]:
-    """Initial gap (m) of the two platens and their closing speed (m/s)."""
-    rec = next(r for r in scene.records if r["kind"] == "wall_strain")
-    a, b = (next(w for w in scene.walls if w["name"] == nm) for nm in rec["walls"])
-    gap0 = float(np.dot(b["point"] - a["point"], a["normal"]))
-    closing = -float(np.dot(b["velocity"] - a["velocity"], a["normal"]))
-    return gap0, closing
 
 
 def target_strength(scene, given=None) -> float:
@@ -46,7 +37,7 @@ def target_strength(scene, given=None) -> float:
 def write_uniaxial_files(run_dir: Path, out: Path, scene, summary: dict, target: float) -> dict:
     """curves.csv, broken_bonds.csv, bonds_final.csv and run.json (in out) of a scene run (in run_dir);
     returns run.json's dict."""
-    gap0, closing = _closing(scene)
+    gap0, closing = wall_closing(next(r for r in scene.records if r["kind"] == "wall_strain"), scene.walls)
     dt = float(summary["dt"])
     with open(run_dir / "records.csv") as f:
         rows = list(csv.reader(f))

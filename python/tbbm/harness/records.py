@@ -32,6 +32,14 @@ def zero_strength_bonds(strength: np.ndarray) -> np.ndarray:
     return np.flatnonzero(np.any(strength <= 0.0, axis=1))
 
 
+def wall_closing(record: dict, walls: list) -> tuple[float, float]:
+    """Initial gap (m) of a wall_gap / wall_strain record's two walls and the speed (m/s) at which
+    their prescribed motion closes it (its strain is closing t / gap)."""
+    a, b = (next(w for w in walls if w["name"] == nm) for nm in record["walls"])
+    gap0 = wall_gap(a["point"], a["normal"], b["point"])
+    return gap0, -float(np.dot(np.asarray(b["velocity"]) - np.asarray(a["velocity"]), a["normal"]))
+
+
 def record_every_steps(output: dict, records: list, walls: list, dt: float) -> int:
     """Steps between record rows: record_every, or a time or a strain of a wall_strain record turned into
     steps (that strain is linear in time: the walls move at prescribed velocities), else output.every."""
@@ -41,9 +49,7 @@ def record_every_steps(output: dict, records: list, walls: list, dt: float) -> i
         return max(1, int(round(output["record_every_time"] / dt)))
     if output.get("record_every_strain") is not None:
         rec = next(r for r in records if r["name"] == output["record_strain"])
-        a, b = (next(w for w in walls if w["name"] == nm) for nm in rec["walls"])
-        gap0 = wall_gap(a["point"], a["normal"], b["point"])
-        closing = -float(np.dot(np.asarray(b["velocity"]) - np.asarray(a["velocity"]), a["normal"]))
+        gap0, closing = wall_closing(rec, walls)
         if closing <= 0:
             raise ValueError(f"output.record_every_strain: the walls of {rec['name']} do not close")
         return max(1, int(round(output["record_every_strain"] * gap0 / (closing * dt))))
