@@ -89,6 +89,8 @@ def test_uniaxial_case48_tiny_matches_the_stored_reference(engine, tmp_path):
     # Before any failure the run is elastic and damped: differences stay at the round-off of
     # summation order (YADE: 5e-16 measured in stress, 7e-13 in the lateral strains); 1e-9 leaves
     # room for another host's operation order, and a wrong law or wall motion misses it by far.
+    print(f"MEASURED {engine}: platen stress vs reference {rel[1:first].max():.3g} before the first failure, "
+          f"{rel[1:upto + 1].max():.3g} up to 0.4 fc'")
     assert rel[1:first].max() <= 1e-9, f"{engine}: {rel[1:first].max():.3g} before the first failure"
     # After failures the chaotic part starts: which bond fails first can flip at round-off. Up to
     # 0.4 fc' (Ec's point) the curves must stay within 1 % (YADE: 4.3e-4 measured).
