@@ -1402,6 +1402,160 @@ static void testPropertiesAndLifeCycle() {
     CHECK_CLOSE(pr[TimoshenkoBeamBond::kSection], 0.4e-3, 1e-15, 0);
 }
 
+
+// ------------------------------------------------------------------ harness (section 4)
+
+// A free sphere under a constant force and gravity: leap-frog positions are the exact parabola
+// x0 + u0 t + a t^2 / 2 when v starts at u0 - a dt / 2 (the n-1/2 value), at every step (1e-12
+// relative: ~1e-15 rounding per step over 1000 steps); v_N = v_-1/2 + N a dt; the accumulated work
+// equals the kinetic energy gained (1e-12), and leapfrogWork from the end states equals both.
+static void testLeapfrogFreeSphere() {
+    const double m = 2.5, I = 0.1, dt = 1e-3;
+    const double F[3] = {3.0, -1.0, 0.5}, M[3] = {0, 0, 0}, g[3] = {0.0, 0.0, -9.81};
+    const double u0[3] = {0.2, 0.0, 1.0};
+    double a[3], x[3] = {1.0, 2.0, 3.0}, v[3], w[3] = {0, 0, 0}, x0[3], v0[3];
+    for (int c = 0; c < 3; c++) {
+        a[c] = F[c] / m + g[c];
+        v[c] = u0[c] - 0.5 * a[c] * dt;
+        x0[c] = x[c];
+        v0[c] = v[c];
+    }
+    const double K0 = kineticEnergy(m, I, v, w);
+    StepPower power;
+    const int N = 1000;
+    double worst = 0.0;
+    for (int n = 1; n <= N; n++) {
+        leapfrogSphere(x, v, w, nullptr, F, M, F, M, m, I, 0, g, 0.0, dt, power);
+        const double t = n * dt;
+        for (int c = 0; c < 3; c++) {
+            const double exact = x0[c] + u0[c] * t + 0.5 * a[c] * t * t;
+            worst = std::max(worst, std::abs(x[c] - exact) / std::max(1.0, std::abs(exact)));
+        }
+    }
+    CHECK(worst <= 1e-12);
+    for (int c = 0; c < 3; c++) CHECK_CLOSE(v[c], v0[c] + N * a[c] * dt, 1e-12, 1e-15);
+    const double dK = kineticEnergy(m, I, v, w) - K0;
+    CHECK_CLOSE(power.work, dK, 1e-12, 0.0);
+    CHECK(power.dissipated == 0.0);
+    double load[3], dx[3], dv[3];
+    for (int c = 0; c < 3; c++) {
+        load[c] = F[c] + m * g[c];
+        dx[c] = x[c] - x0[c];
+        dv[c] = v[c] - v0[c];
+    }
+    CHECK_CLOSE(leapfrogWork(1, load, dx, dv, dt), power.work, 1e-12, 0.0);
+    EnergyBalance balance;
+    balance.kinetic0 = K0;
+    balance.addStep(power.work, power.dissipated);
+    CHECK_CLOSE(balance.remainder(balance.external_work, kineticEnergy(m, I, v, w), 0.0, 0.0), 0.0, 0.0, 1e-12 * power.work);
+}
+
+// Non-viscous damping: a load along the motion is scaled by (1 - alpha), against it by (1 + alpha),
+// exactly (alpha = 0.5: halved / 1.5 times); gravity is not damped; blocked components keep their
+// velocity (translation and rotation bits separately); dampingAt switches off at `until`. With
+// damping on, the measured dissipation closes the balance W + K0 - K to 1e-12 of the work.
+static void testLeapfrogDamping() {
+    CHECK(nonViscousDamping(4.0, 1.0, 0.5) == 2.0);
+    CHECK(nonViscousDamping(4.0, -1.0, 0.5) == 6.0);
+    CHECK(nonViscousDamping(-4.0, -1.0, 0.5) == -2.0);
+    CHECK(nonViscousDamping(4.0, 0.0, 0.5) == 4.0);
+    CHECK(dampingAt(0.5, 0.1, 0.2) == 0.5 && dampingAt(0.5, 0.2, 0.2) == 0.0 && dampingAt(0.0, 0.0, 1.0) == 0.0);
+    const double m = 2.0, I = 0.5, dt = 0.01, g0[3] = {0, 0, 0};
+    {   // sphere at rest, force along x: accelerates at F (1 - alpha) / m
+        double x[3] = {0, 0, 0}, v[3] = {0, 0, 0}, w[3] = {0, 0, 0};
+        const double F[3] = {4.0, 0, 0}, M[3] = {0, 0, 1.0}, Z[3] = {0, 0, 0};
+        StepPower p;
+        leapfrogSphere(x, v, w, nullptr, F, M, Z, Z, m, I, 0, g0, 0.5, dt, p);
+        CHECK(v[0] == 2.0 / m * dt);
+        CHECK(w[2] == 0.5 / I * dt);
+        CHECK(x[0] == v[0] * dt);
+        // loss of the damped half on the mid-step velocity: (F - F_d) v_mid dt + (M - M_d) w_mid dt
+        CHECK_CLOSE(p.dissipated, 2.0 * 0.5 * v[0] * dt + 0.5 * 0.5 * w[2] * dt, 1e-15, 0.0);
+        CHECK(p.work == 0.0);
+    }
+    {   // moving against the force: 1.5 F; gravity undamped
+        double x[3] = {0, 0, 0}, v[3] = {-1.0, 0, 0}, w[3] = {0, 0, 0};
+        const double F[3] = {4.0, 0, 0}, Z[3] = {0, 0, 0}, g[3] = {0, 0, -10.0};
+        StepPower p;
+        leapfrogSphere(x, v, w, nullptr, F, Z, Z, Z, m, I, 0, g, 0.5, dt, p);
+        CHECK(v[0] == -1.0 + (6.0 / m) * dt);
+        CHECK(v[2] == -10.0 * dt);
+    }
+    {   // blocked x and rotation about z: they keep their velocities; x still moves with v
+        double x[3] = {0, 0, 0}, v[3] = {0.3, 0, 0}, w[3] = {0, 0, 2.0}, q[4] = {1, 0, 0, 0};
+        const double F[3] = {4.0, 4.0, 0}, M[3] = {1.0, 0, 1.0}, Z[3] = {0, 0, 0};
+        StepPower p;
+        leapfrogSphere(x, v, w, q, F, M, Z, Z, m, I, 0x01 | 0x20, g0, 0.0, dt, p);
+        CHECK(v[0] == 0.3 && w[2] == 2.0);
+        CHECK(v[1] == 4.0 / m * dt && w[0] == 1.0 / I * dt);
+        CHECK(x[0] == 0.3 * dt);
+    }
+    {   // a damped sphere driven by a constant external force: measured loss closes the balance
+        double x[3] = {0, 0, 0}, v[3] = {0.5, -0.2, 0}, w[3] = {0.1, 0, 0};
+        const double F[3] = {-1.0, 2.0, 0.5}, M[3] = {0.3, 0, -0.2}, g[3] = {0, 0, -9.81};
+        const double K0 = kineticEnergy(m, I, v, w);
+        StepPower p;
+        for (int n = 0; n < 500; n++) leapfrogSphere(x, v, w, nullptr, F, M, F, M, m, I, 0, g, 0.7, dt, p);
+        CHECK(p.dissipated > 0.0);
+        CHECK_CLOSE(p.work + K0 - kineticEnergy(m, I, v, w) - p.dissipated, 0.0, 0.0, 1e-12 * std::abs(p.work));
+    }
+}
+
+// Orientation: a constant spin w about z turns q by |w| dt per step about z (1e-12 after 1000
+// steps), stays a unit quaternion; no spin leaves q untouched.
+static void testLeapfrogOrientation() {
+    const double m = 1.0, I = 0.4, dt = 1e-3, Z[3] = {0, 0, 0};
+    double x[3] = {0, 0, 0}, v[3] = {0, 0, 0}, w[3] = {0, 0, 3.0}, q[4] = {1, 0, 0, 0};
+    StepPower p;
+    for (int n = 0; n < 1000; n++) leapfrogSphere(x, v, w, q, Z, Z, Z, Z, m, I, 0, Z, 0.0, dt, p);
+    const double half = 0.5 * 3.0 * 1000 * dt;
+    CHECK_CLOSE(q[0], std::cos(half), 1e-12, 1e-12);
+    CHECK_CLOSE(q[3], std::sin(half), 1e-12, 1e-12);
+    CHECK(q[1] == 0.0 && q[2] == 0.0);
+    double x2[3] = {0, 0, 0}, v2[3] = {1, 0, 0}, w2[3] = {0, 0, 0}, q2[4] = {0.5, 0.5, 0.5, 0.5};
+    leapfrogSphere(x2, v2, w2, q2, Z, Z, Z, Z, m, I, 0, Z, 0.0, dt, p);
+    CHECK(q2[0] == 0.5 && q2[1] == 0.5 && q2[2] == 0.5 && q2[3] == 0.5);
+}
+
+// Kinetic energy of known states (exact in binary): m = 2, v = (1, 2, 3): 14 J; I = 0.5,
+// w = (0, 0, 2): 1 J; the array form sums in index order.
+static void testKineticEnergy() {
+    const double v[6] = {1, 2, 3, 0, 0, -4}, w[6] = {0, 0, 2, 1, 0, 0};
+    const double mass[2] = {2.0, 0.25}, inertia[2] = {0.5, 8.0};
+    CHECK(kineticEnergy(2.0, 0.5, v, w) == 15.0);
+    CHECK(kineticEnergy(0.25, 8.0, v + 3, w + 3) == 2.0 + 4.0);
+    CHECK(kineticEnergy(2, mass, inertia, v, w) == 21.0);
+    CHECK(kineticEnergy(0, mass, inertia, v, w) == 0.0);
+}
+
+// Unbalanced-force ratio, hand-built: interactions 3 N and 5 N (mean 4 N); particle A net
+// (3, 4, 0) = force (3, 4, 20) + m g with m = 2, g = (0, 0, -10): |net| 5 N; B blocked in x, y, z:
+// not movable; C blocked in z only: its z force does not count, net (0, 0, .) -> 0. Ratio
+// (5 + 0) / 2 / 4 = 0.625, exact. No interaction or nothing movable: 0.
+static void testUnbalancedForce() {
+    const double g[3] = {0, 0, -10.0};
+    UnbalancedForce u;
+    const double fa[3] = {3, 4, 20}, fb[3] = {100, 100, 100}, fc[3] = {0, 0, 7};
+    u.addParticle(fa, 2.0, g, 0);
+    u.addParticle(fb, 1.0, g, kBlockedTranslation);
+    u.addParticle(fc, 1.0, g, 0x04 | kBlockedRotation);
+    CHECK(u.movable == 2.0 && u.residual_sum == 5.0);
+    CHECK(u.ratio() == 0.0);
+    u.addInteraction(3.0);
+    u.addInteraction(5.0);
+    CHECK(u.ratio() == 0.625);
+    UnbalancedForce none;
+    none.addParticle(fb, 1.0, g, kBlockedTranslation);
+    none.addInteraction(1.0);
+    CHECK(none.ratio() == 0.0);
+    UnbalancedForce tiny;  // a zero force scale is floored, not divided by
+    tiny.addParticle(fa, 2.0, g, 0);
+    tiny.addInteraction(0.0);
+    CHECK(std::isfinite(tiny.ratio()) && tiny.ratio() > 0);
+    // energy balance store loss: 3 J in, store grew from 1 to 2.5 J: 1.5 J lost
+    CHECK(EnergyBalance::storeLoss(3.0, 2.5, 1.0) == 1.5);
+}
+
 int main() {
     struct Case {
         const char* name;
@@ -1427,6 +1581,11 @@ int main() {
         {"Hertz-Mindlin no-slip contact", testHertzMindlin},
         {"particle-platen contact (Hertz on a plane, incremental tangential force)", testPlaneContact},
         {"property table and life cycle", testPropertiesAndLifeCycle},
+        {"harness: leap-frog free sphere under constant load (parabola, work = dK)", testLeapfrogFreeSphere},
+        {"harness: non-viscous damping, gravity undamped, blocked DOFs, balance", testLeapfrogDamping},
+        {"harness: orientation quaternion under constant spin", testLeapfrogOrientation},
+        {"harness: kinetic energy of known states", testKineticEnergy},
+        {"harness: unbalanced-force ratio, hand-built", testUnbalancedForce},
     };
     int passed = 0, failed = 0;
     for (const Case& c : cases) {

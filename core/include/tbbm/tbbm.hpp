@@ -2,6 +2,7 @@
 #pragma once
 
 #include "tbbm/common.hpp"
+#include "tbbm/harness.hpp"
 #include "tbbm/hertz_mindlin.hpp"
 #include "tbbm/plane_contact.hpp"
 #include "tbbm/strengths.hpp"
