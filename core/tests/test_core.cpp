@@ -1552,6 +1552,15 @@ static void testUnbalancedForce() {
     tiny.addParticle(fa, 2.0, g, 0);
     tiny.addInteraction(0.0);
     CHECK(std::isfinite(tiny.ratio()) && tiny.ratio() > 0);
+    // parts added in: the particles on one, the interactions on another, the same ratio
+    UnbalancedForce particles, bonds, loads;
+    particles.addParticle(fa, 2.0, g, 0);
+    particles.addParticle(fc, 1.0, g, 0x04 | kBlockedRotation);
+    bonds.addInteraction(3.0);
+    loads.addInteraction(5.0);
+    bonds.add(loads);
+    particles.add(bonds);
+    CHECK(particles.scale_count == 2.0 && particles.scale_sum == 8.0 && particles.ratio() == 0.625);
     // energy balance store loss: 3 J in, store grew from 1 to 2.5 J: 1.5 J lost
     CHECK(EnergyBalance::storeLoss(3.0, 2.5, 1.0) == 1.5);
 }

@@ -69,6 +69,14 @@ struct UnbalancedForce {
         scale_sum += magnitude;
         scale_count += 1.0;
     }
+    // Another part's sums (one kind of interaction, one rank) added in, member by member: a host
+    // that sums each kind on its own and then the kinds in a fixed order keeps its own bits.
+    void add(const UnbalancedForce& part) noexcept {
+        residual_sum += part.residual_sum;
+        movable += part.movable;
+        scale_sum += part.scale_sum;
+        scale_count += part.scale_count;
+    }
     // 0 when nothing is movable or there is no interaction force; the scale is floored at 1e-300.
     double ratio() const noexcept;
 };
