@@ -30,14 +30,12 @@ namespace {
 
 using tbbm_parse::to_int;
 using tbbm_parse::to_number;
-inline double sgn(double v) { return (v > 0) - (v < 0); }
 }  // namespace
 
 FixTbbmLeapfrog::FixTbbmLeapfrog(LAMMPS *lmp, int narg, char **arg)
     : Fix(lmp, narg, arg), alpha_(0.0), damping_until_(INFINITY), tolerance_(0.0), every_(100), stop_every_(0),
-      steps_(-1), bonds_(NULL), pa_(NULL), started_(0), restarted_(0), halted_(0), dissipated_(0.0),
-      external_work_(0.0), unbalanced_(NAN), contact_energy_(0.0), plane_stored_(0.0), unbalanced_step_(-1),
-      row_step_(-1), dt0_(0.0), ext_sum_(0.0), ext_count_(0), ts_(NULL) {
+      steps_(-1), bonds_(NULL), pa_(NULL), started_(0), restarted_(0), halted_(0), unbalanced_(NAN),
+      contact_energy_(0.0), plane_stored_(0.0), unbalanced_step_(-1), row_step_(-1), dt0_(0.0), ts_(NULL) {
   gravity_[0] = gravity_[1] = gravity_[2] = 0.0;
   parse(narg, arg);
   time_integrate = 1;
@@ -243,28 +241,26 @@ void FixTbbmLeapfrog::post_run() {
 }
 
 /* ----------------------------------------------------------------------
-   section 4: damping, blocked components, gravity after damping, v then x, then q
+   section 4: the core's harness (tbbm/harness.hpp) steps each particle (damping, blocked
+   components, gravity after damping, v then x, then q) and keeps the energy and force sums
 ------------------------------------------------------------------------- */
 
 void FixTbbmLeapfrog::final_integrate() {
   if (halted_) return;  // a static or diverged run does not move any more
   const double dt = update->dt;
   const double t = (update->ntimestep - 1) * dt;  // constant dt (checked by tbbm/leapfrog)
-  const bool damp = alpha_ > 0 && t < damping_until_;
+  const double alpha = tbbm::dampingAt(alpha_, t, damping_until_);
   double **x = atom->x, **v = atom->v, **w = atom->omega, **f = atom->f, **tq = atom->torque;
   const int nlocal = atom->nlocal;
-  double work = 0.0, diss = 0.0;
-  double res_sum = 0.0;
-  int movable = 0;
-  ext_sum_ = 0.0;
-  ext_count_ = 0;
+  tbbm::StepPower power;          // this rank, this step
+  tbbm::UnbalancedForce particles;  // this rank: the net forces of the movable particles
+  tbbm::UnbalancedForce loads;      // this rank: |f_ext| of the loaded particles (a force scale)
   for (int i = 0; i < nlocal; i++) {
     if (!(atom->mask[i] & groupbit)) continue;
     double *p = pa_[i];
     const bool loaded = t < p[LOAD_UNTIL];
     const int bits = static_cast<int>(p[BLOCKED]);
-    const double im = 1.0 / p[MASS], iI = 1.0 / p[INERTIA];
-    double F[3], M[3], Fe[3], Me[3], Fd[3], Md[3];
+    double F[3], M[3], Fe[3], Me[3];
     bool any_ext = false;
     for (int c = 0; c < 3; c++) {
       Fe[c] = loaded ? p[FEXT + c] : 0.0;
@@ -275,64 +271,13 @@ void FixTbbmLeapfrog::final_integrate() {
       p[FORCE + c] = F[c];
       p[MOMENT + c] = M[c];
     }
-    if (any_ext) {
-      ext_sum_ += std::sqrt(Fe[0] * Fe[0] + Fe[1] * Fe[1] + Fe[2] * Fe[2]);
-      ext_count_++;
-    }
-    for (int c = 0; c < 3; c++) {
-      if (damp) {
-        Fd[c] = F[c] * (1.0 - alpha_ * sgn(F[c] * (v[i][c] + 0.5 * dt * F[c] * im)));
-        Md[c] = M[c] * (1.0 - alpha_ * sgn(M[c] * (w[i][c] + 0.5 * dt * M[c] * iI)));
-      } else {
-        Fd[c] = F[c];
-        Md[c] = M[c];
-      }
-    }
-    // unbalanced force: movable translation components of force + m g
-    bool any_free = false;
-    double r2 = 0.0;
-    for (int c = 0; c < 3; c++) {
-      if (bits & (1 << c)) continue;
-      any_free = true;
-      const double net = F[c] + p[MASS] * gravity_[c];
-      r2 += net * net;
-    }
-    if (any_free) { movable++; res_sum += std::sqrt(r2); }
-    double vn[3], wn[3];
-    for (int c = 0; c < 3; c++) {
-      const double freet = (bits & (1 << c)) ? 0.0 : 1.0;
-      const double freer = (bits & (1 << (3 + c))) ? 0.0 : 1.0;
-      const double a = (Fd[c] * im + gravity_[c]) * freet;
-      const double b = Md[c] * iI * freer;
-      vn[c] = v[i][c] + a * dt;
-      wn[c] = w[i][c] + b * dt;
-      const double vm = 0.5 * (v[i][c] + vn[c]), wm = 0.5 * (w[i][c] + wn[c]);
-      work += (Fe[c] * vm + Me[c] * wm + p[MASS] * gravity_[c] * vm) * dt;
-      diss -= ((Fd[c] - F[c]) * vm + (Md[c] - M[c]) * wm) * dt;
-    }
-    for (int c = 0; c < 3; c++) {
-      v[i][c] = vn[c];
-      w[i][c] = wn[c];
-      x[i][c] = x[i][c] + v[i][c] * dt;
-    }
-    // q <- quat(|w| dt about w) q
-    const double angle = std::sqrt(wn[0] * wn[0] + wn[1] * wn[1] + wn[2] * wn[2]) * dt;
-    if (angle > 0) {
-      double dv[3];
-      const double s = std::sin(0.5 * angle), dw = std::cos(0.5 * angle);
-      for (int c = 0; c < 3; c++) dv[c] = wn[c] * dt / angle * s;
-      const double q0 = p[Q], q1 = p[Q + 1], q2 = p[Q + 2], q3 = p[Q + 3];
-      double n0 = dw * q0 - (dv[0] * q1 + dv[1] * q2 + dv[2] * q3);
-      double n1 = dw * q1 + q0 * dv[0] + (dv[1] * q3 - dv[2] * q2);
-      double n2 = dw * q2 + q0 * dv[1] + (dv[2] * q1 - dv[0] * q3);
-      double n3 = dw * q3 + q0 * dv[2] + (dv[0] * q2 - dv[1] * q1);
-      const double nn = std::sqrt(n0 * n0 + n1 * n1 + n2 * n2 + n3 * n3);
-      p[Q] = n0 / nn; p[Q + 1] = n1 / nn; p[Q + 2] = n2 / nn; p[Q + 3] = n3 / nn;
-    }
+    if (any_ext) loads.addInteraction(std::sqrt(Fe[0] * Fe[0] + Fe[1] * Fe[1] + Fe[2] * Fe[2]));
+    particles.addParticle(F, p[MASS], gravity_, bits);
+    tbbm::leapfrogSphere(x[i], v[i], w[i], p + Q, F, M, Fe, Me, p[MASS], p[INERTIA], bits, gravity_, alpha, dt, power);
   }
   // the planes' and the contacts' energies of this step (the reference's bookkeeping): the walls' push on
   // their prescribed paths is external work; what went into a contact and is not stored now was dissipated
-  double loc[7] = {work, diss, 0.0, 0.0, 0.0, 0.0, 0.0}, glob[7];
+  double loc[7] = {power.work, power.dissipated, 0.0, 0.0, 0.0, 0.0, 0.0}, glob[7];
   for (FixTbbmPlane *p : planes_) {
     double pw, pin, pst;
     p->step_energy(pw, pin, pst);
@@ -347,37 +292,47 @@ void FixTbbmLeapfrog::final_integrate() {
     loc[6] += cst;
   }
   MPI_Allreduce(loc, glob, 7, MPI_DOUBLE, MPI_SUM, world);
-  external_work_ += glob[0] + glob[2];
-  dissipated_ += glob[1] + (glob[3] - (glob[4] - plane_stored_)) + (glob[5] - (glob[6] - contact_energy_));
+  balance_.addStep(glob[0] + glob[2], glob[1] + tbbm::EnergyBalance::storeLoss(glob[3], glob[4], plane_stored_) +
+                                          tbbm::EnergyBalance::storeLoss(glob[5], glob[6], contact_energy_));
   plane_stored_ = glob[4];
   contact_energy_ = glob[6];
   if (bonds_) {
     double rel = bonds_->released_energy(), relsum;
     MPI_Allreduce(&rel, &relsum, 1, MPI_DOUBLE, MPI_SUM, world);
-    dissipated_ += relsum;
+    balance_.dissipated += relsum;  // the strain energy of the bonds broken this step
   }
   const bigint step = update->ntimestep;
   const bool row_step = step % every_ == 0 || step == steps_;
   if (row_step || (stop_every_ > 0 && step % stop_every_ == 0)) {
     // interaction force scale: bonds, contacts, planes, external loads (the reference's order)
-    double bsum = 0.0, ssum = 0.0;
-    int bcount = 0, scount = 0;
-    if (bonds_) bonds_->step_scale(bsum, bcount);
+    tbbm::UnbalancedForce scale;
+    double ssum = 0.0;
+    int scount = 0;
+    if (bonds_) {
+      bonds_->step_scale(ssum, scount);
+      scale.scale_sum += ssum;
+      scale.scale_count += scount;
+    }
     for (FixTbbmContacts *c : contacts_) {
       c->step_scale(ssum, scount);
-      bsum += ssum;
-      bcount += scount;
+      scale.scale_sum += ssum;
+      scale.scale_count += scount;
     }
     for (FixTbbmPlane *p : planes_) {
       p->step_scale(ssum, scount);
-      bsum += ssum;
-      bcount += scount;
+      scale.scale_sum += ssum;
+      scale.scale_count += scount;
     }
-    double l[4] = {res_sum, static_cast<double>(movable), bsum + ext_sum_, static_cast<double>(bcount + ext_count_)};
-    double g[4];
+    scale.add(loads);
+    particles.add(scale);
+    double l[4] = {particles.residual_sum, particles.movable, particles.scale_sum, particles.scale_count}, g[4];
     MPI_Allreduce(l, g, 4, MPI_DOUBLE, MPI_SUM, world);
-    if (g[3] == 0 || g[1] == 0) unbalanced_ = 0.0;
-    else unbalanced_ = (g[0] / g[1]) / std::max(g[2] / g[3], 1e-300);
+    tbbm::UnbalancedForce all;
+    all.residual_sum = g[0];
+    all.movable = g[1];
+    all.scale_sum = g[2];
+    all.scale_count = g[3];
+    unbalanced_ = all.ratio();
     unbalanced_step_ = step;
   }
   if (row_step) {
@@ -390,9 +345,7 @@ void FixTbbmLeapfrog::row(bool first) {
   double ke_loc = 0.0;
   for (int i = 0; i < atom->nlocal; i++) {
     if (!(atom->mask[i] & groupbit)) continue;
-    const double *v = atom->v[i], *w = atom->omega[i];
-    ke_loc += pa_[i][MASS] * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) +
-              pa_[i][INERTIA] * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+    ke_loc += tbbm::kineticEnergy(pa_[i][MASS], pa_[i][INERTIA], atom->v[i], atom->omega[i]);
   }
   const int nt = static_cast<int>(track_.size());
   std::vector<double> loc(1 + 3 * nt, 0.0), glob(1 + 3 * nt, 0.0);
@@ -403,20 +356,21 @@ void FixTbbmLeapfrog::row(bool first) {
       for (int c = 0; c < 3; c++) loc[1 + 3 * k + c] = atom->x[i][c];
   }
   MPI_Allreduce(loc.data(), glob.data(), 1 + 3 * nt, MPI_DOUBLE, MPI_SUM, world);
-  const double kinetic = 0.5 * glob[0];
+  const double kinetic = glob[0];  // the sum of halves is half the sum, exactly
   const double benergy = bonds_ ? bonds_->energy_total() : 0.0;
   const int broken = bonds_ ? bonds_->broken_total() : 0;
   const bigint step = update->ntimestep;
   const double time = step * update->dt;
   const double stored = contact_energy_ + plane_stored_;  // particle and platen contacts, as the reference
-  const double vals[7] = {time, kinetic, benergy, stored, dissipated_, external_work_, static_cast<double>(broken)};
+  const double vals[7] = {time, kinetic, benergy, stored, balance_.dissipated, balance_.external_work,
+                          static_cast<double>(broken)};
   for (int c = 0; c < 7; c++)
     if (!std::isfinite(vals[c])) halted_ = 2;
   if (halted_ == 2) return;  // non-finite: the run is reported as diverged, the row is not written
   row_step_ = step;
   if (ts_) {
     fprintf(ts_, "%lld,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d,", static_cast<long long>(step), time, kinetic, benergy,
-            stored, dissipated_, external_work_, broken);
+            stored, balance_.dissipated, balance_.external_work, broken);
     if (std::isnan(unbalanced_)) fprintf(ts_, "nan"); else fprintf(ts_, "%.17g", unbalanced_);
     for (int k = 0; k < nt; k++)
       for (int c = 0; c < 3; c++) fprintf(ts_, ",%.17g", glob[1 + 3 * k + c]);
@@ -428,8 +382,8 @@ void FixTbbmLeapfrog::row(bool first) {
 double FixTbbmLeapfrog::compute_vector(int n) {
   switch (n) {
     case 0: return halted_;
-    case 1: return dissipated_;
-    case 2: return external_work_;
+    case 1: return balance_.dissipated;
+    case 2: return balance_.external_work;
     case 3: return unbalanced_;
   }
   return 0.0;
@@ -467,8 +421,8 @@ void FixTbbmLeapfrog::write_state(const char *path) {
     else {
       const char *status = halted_ == 1 ? "static" : (halted_ == 2 ? "diverged" : "completed");
       fprintf(fp, "# step %lld time %.17g status %s dissipated %.17g external_work %.17g unbalanced %.17g atoms %d\n",
-              static_cast<long long>(update->ntimestep), update->ntimestep * update->dt, status, dissipated_, external_work_,
-              unbalanced_, rows);
+              static_cast<long long>(update->ntimestep), update->ntimestep * update->dt, status, balance_.dissipated,
+              balance_.external_work, unbalanced_, rows);
       fprintf(fp, "# tag x y z vx vy vz wx wy wz qw qx qy qz fx fy fz mx my mz\n");
       for (int r : order) {
         const double *row = &all[r * W];
@@ -539,8 +493,8 @@ int FixTbbmLeapfrog::maxsize_restart() { return PA + 1; }
 
 void FixTbbmLeapfrog::write_restart(FILE *fp) {
   if (comm->me == 0) {
-    double list[8] = {static_cast<double>(started_), static_cast<double>(halted_), dissipated_, external_work_,
-                      unbalanced_, dt0_, contact_energy_, plane_stored_};
+    double list[8] = {static_cast<double>(started_), static_cast<double>(halted_), balance_.dissipated,
+                      balance_.external_work, unbalanced_, dt0_, contact_energy_, plane_stored_};
     int size = sizeof(list);
     fwrite(&size, sizeof(int), 1, fp);
     fwrite(list, sizeof(double), 8, fp);
@@ -551,8 +505,8 @@ void FixTbbmLeapfrog::restart(char *buf) {
   const double *list = reinterpret_cast<const double *>(buf);
   started_ = static_cast<int>(list[0]);
   halted_ = static_cast<int>(list[1]);
-  dissipated_ = list[2];
-  external_work_ = list[3];
+  balance_.dissipated = list[2];
+  balance_.external_work = list[3];
   unbalanced_ = list[4];
   dt0_ = list[5];
   contact_energy_ = list[6];

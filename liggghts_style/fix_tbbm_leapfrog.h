@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "fix.h"
+#include "tbbm/harness.hpp"
 
 namespace LAMMPS_NS {
 
@@ -62,14 +63,13 @@ class FixTbbmLeapfrog : public Fix {
   std::vector<FixTbbmContacts *> contacts_;  // every fix tbbm/contacts: likewise
   double **pa_;
   int started_, restarted_, halted_;
-  double dissipated_, external_work_, unbalanced_;
+  tbbm::EnergyBalance balance_;  // external work and measured dissipation, accumulated (all ranks)
+  double unbalanced_;
   double contact_energy_;        // J, stored in the particle contacts after the last step (all ranks)
   double plane_stored_;          // J, stored in the plane contacts after the last step (all ranks)
   long long unbalanced_step_;    // step of unbalanced_
   long long row_step_;           // step of the last time-series row
   double dt0_;                   // timestep of the first run
-  double ext_sum_;               // this rank, this step: sum |f_ext| of loaded particles
-  int ext_count_;
   FILE *ts_;
 
   void parse(int, char **);
