@@ -717,10 +717,9 @@ void FixBondTimoshenko::post_force(int) {
 
 // this step's loads: bonds acting in the step, each once, from the rank of its smaller-tag atom,
 // summed in atom and record order
-void FixBondTimoshenko::step_scale(double &sum, int &count) const {
-  sum = 0.0;
-  count = 0;
-  if (!list_valid_) return;
+tbbm::UnbalancedForce FixBondTimoshenko::step_scale() const {
+  tbbm::UnbalancedForce scale;
+  if (!list_valid_) return scale;
   const int P = TimoshenkoBeamBond::kPropertySize;
   const int nlocal = std::min(atom->nlocal, list_nlocal_);
   for (int i = 0; i < nlocal; i++)
@@ -729,9 +728,9 @@ void FixBondTimoshenko::step_scale(double &sum, int &count) const {
       const int k = inc_[m] >> 1;
       if (props_[static_cast<size_t>(k) * P + TimoshenkoBeamBond::kFailure] != 0.0) continue;
       const double *fa = loads_[k].force_a;
-      sum += std::sqrt(fa[0] * fa[0] + fa[1] * fa[1] + fa[2] * fa[2]);
-      count++;
+      scale.addInteraction(std::sqrt(fa[0] * fa[0] + fa[1] * fa[1] + fa[2] * fa[2]));
     }
+  return scale;
 }
 
 void FixBondTimoshenko::end_of_step() {

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "fix.h"
+#include "tbbm/harness.hpp"
 #include "tbbm/timoshenko_bond.hpp"
 
 namespace LAMMPS_NS {
@@ -53,7 +54,8 @@ class FixBondTimoshenko : public Fix {
   // for fix tbbm/leapfrog (same-step bookkeeping, all collective)
   double energy_total();               // J, intact bonds, each bond once
   int broken_total();                  // broken bonds so far, each bond once
-  void step_scale(double &sum, int &count) const;  // sum |end force| and count of acting bonds (this rank, smaller-tag side), this step
+  // the force scale of the unbalanced-force ratio: |end force| of the acting bonds (this rank, smaller-tag side), this step
+  tbbm::UnbalancedForce step_scale() const;
   double released_energy() const { return released_; }  // J, this rank: strain energy of bonds broken this step
   bool created() const { return created_ != 0; }
   void write_bond_file(const char *path);

@@ -60,7 +60,7 @@ std::string keyword_of(const std::string &key) {
 
 FixTbbmContacts::FixTbbmContacts(LAMMPS *lmp, int narg, char **arg)
     : Fix(lmp, narg, arg), bonds_(NULL), maxc_(16), width_(0), tab_(NULL), local_every_(0), rmax_(0.0),
-      valid_(0), scale_sum_(0.0), work_(0.0), stored_(0.0), scale_count_(0), eval_step_(-1), total_step_(-2),
+      valid_(0), work_(0.0), stored_(0.0), eval_step_(-1), total_step_(-2),
       nrows_(0), maxrows_(0) {
   for (int k = 0; k < 4; k++) counts_[k] = totals_[k] = 0.0;
   // the masses are the atoms' rmass: the core's density (used only for a zero mass) is a placeholder
@@ -317,8 +317,8 @@ void FixTbbmContacts::evaluate(bool stepping) {
   const double estar = 1.0 / (2.0 * (1.0 - nu * nu) / E);
   const double gstar = 1.0 / (2.0 * 2.0 * (2.0 - nu) * (1.0 + nu) / E);
   if (stepping) {
-    scale_sum_ = work_ = stored_ = 0.0;
-    scale_count_ = 0;
+    scale_ = tbbm::UnbalancedForce();
+    work_ = stored_ = 0.0;
   }
 
   for (size_t k = 0; k < nc; k++) {
@@ -382,8 +382,7 @@ void FixTbbmContacts::evaluate(bool stepping) {
       counts_[3] += r.sliding;
       if (stepping) {
         const double *lj = r.load_j, *li = r.load_i;
-        scale_sum_ += std::sqrt(lj[0] * lj[0] + lj[1] * lj[1] + lj[2] * lj[2]);
-        scale_count_++;
+        scale_.addInteraction(std::sqrt(lj[0] * lj[0] + lj[1] * lj[1] + lj[2] * lj[2]));
         double power = 0.0;
         for (int q = 0; q < 3; q++)
           power += li[q] * v[i][q] + li[3 + q] * omega[i][q] + lj[q] * v[j][q] + lj[3 + q] * omega[j][q];
@@ -472,11 +471,6 @@ void FixTbbmContacts::evaluate(bool stepping) {
 }
 
 void FixTbbmContacts::setup_pre_force(int) { evaluate(false); }
-
-void FixTbbmContacts::step_scale(double &sum, int &count) const {
-  sum = scale_sum_;
-  count = scale_count_;
-}
 
 void FixTbbmContacts::step_energy(double &work, double &stored) const {
   work = work_;

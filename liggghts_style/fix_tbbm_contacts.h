@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "fix.h"
+#include "tbbm/harness.hpp"
 #include "tbbm/hertz_mindlin.hpp"
 
 namespace LAMMPS_NS {
@@ -37,8 +38,8 @@ class FixTbbmContacts : public Fix {
 
   // for fix tbbm/leapfrog (energies and the unbalanced-force scale of the project's time series),
   // this rank, the last stepping evaluation, each contact once over all ranks:
-  // sum of |force on j| and the number of contacts
-  void step_scale(double &sum, int &count) const;
+  // the force scale: |force on j| of each contact
+  tbbm::UnbalancedForce step_scale() const { return scale_; }
   // the energy the particles gave the contacts in that step (J; -power of the contact loads at the
   // velocities they were computed from, x dt) and the elastic energy the contacts store now (J)
   void step_energy(double &work, double &stored) const;
@@ -85,8 +86,8 @@ class FixTbbmContacts : public Fix {
   struct Share { int partner, k, side; };  // a contact's load on one local atom
   std::vector<int> share_start_;
   std::vector<Share> share_;
-  double scale_sum_, work_, stored_;  // this rank, last stepping evaluation (see step_scale, step_energy)
-  int scale_count_;
+  tbbm::UnbalancedForce scale_;  // this rank, last stepping evaluation (see step_scale, step_energy)
+  double work_, stored_;
   double counts_[4];   // this rank, last evaluation: contacts, of broken bonds, skipped intact overlapping, sliding
   double totals_[4];
   long long eval_step_, total_step_;

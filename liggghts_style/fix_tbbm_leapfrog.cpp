@@ -306,23 +306,9 @@ void FixTbbmLeapfrog::final_integrate() {
   if (row_step || (stop_every_ > 0 && step % stop_every_ == 0)) {
     // interaction force scale: bonds, contacts, planes, external loads (the reference's order)
     tbbm::UnbalancedForce scale;
-    double ssum = 0.0;
-    int scount = 0;
-    if (bonds_) {
-      bonds_->step_scale(ssum, scount);
-      scale.scale_sum += ssum;
-      scale.scale_count += scount;
-    }
-    for (FixTbbmContacts *c : contacts_) {
-      c->step_scale(ssum, scount);
-      scale.scale_sum += ssum;
-      scale.scale_count += scount;
-    }
-    for (FixTbbmPlane *p : planes_) {
-      p->step_scale(ssum, scount);
-      scale.scale_sum += ssum;
-      scale.scale_count += scount;
-    }
+    if (bonds_) scale.add(bonds_->step_scale());
+    for (FixTbbmContacts *c : contacts_) scale.add(c->step_scale());
+    for (FixTbbmPlane *p : planes_) scale.add(p->step_scale());
     scale.add(loads);
     particles.add(scale);
     double l[4] = {particles.residual_sum, particles.movable, particles.scale_sum, particles.scale_count}, g[4];

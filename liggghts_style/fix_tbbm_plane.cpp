@@ -252,10 +252,11 @@ void FixTbbmPlane::end_of_step() {
   if (every_ > 0 && update->ntimestep % every_ == 0) write_row();
 }
 
-void FixTbbmPlane::step_scale(double &sum, int &count) const {
-  sum = 0.0;
-  for (const Touch &t : touch_) sum += std::sqrt(t.load[0] * t.load[0] + t.load[1] * t.load[1] + t.load[2] * t.load[2]);
-  count = static_cast<int>(touch_.size());
+tbbm::UnbalancedForce FixTbbmPlane::step_scale() const {
+  tbbm::UnbalancedForce scale;
+  for (const Touch &t : touch_)
+    scale.addInteraction(std::sqrt(t.load[0] * t.load[0] + t.load[1] * t.load[1] + t.load[2] * t.load[2]));
+  return scale;
 }
 
 void FixTbbmPlane::step_energy(double &work, double &into, double &stored) {

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "fix.h"
+#include "tbbm/harness.hpp"
 #include "tbbm/plane_contact.hpp"
 
 namespace LAMMPS_NS {
@@ -31,8 +32,8 @@ class FixTbbmPlane : public Fix {
 
   // for fix tbbm/leapfrog (energies and the unbalanced-force scale of the project's time series),
   // this rank, the last stepping evaluation:
-  // sum of |load| on the touching particles and their number
-  void step_scale(double &sum, int &count) const;
+  // the force scale: |load| on each touching particle
+  tbbm::UnbalancedForce step_scale() const;
   // called after the particles have been moved (v, omega at n + 1/2): the wall's work on its
   // prescribed path, the energy particles and wall put into the contacts (at the mid-step
   // velocities), the elastic energy the contacts store now (J)
