@@ -11,7 +11,9 @@ BUILD    := build
 
 CXX      := mpicxx
 CXXFLAGS ?= -O2
-CXXFLAGS += -std=c++17 -fPIC -Wall -Wextra -Wno-unused-parameter
+# No fused multiply-add in the fixes' own energy and force sums either (the core builds its harness,
+# the leap-frog step and energies, so): a CXXFLAGS with -march=... does not change their bits.
+CXXFLAGS += -std=c++17 -fPIC -Wall -Wextra -Wno-unused-parameter -ffp-contract=off
 CPPFLAGS += -DOMPI_SKIP_MPICXX -DMPICH_SKIP_MPICXX -I. -I/usr/include/liggghts -I$(CORE)/include
 
 STYLE_SRCS := fix_bond_timoshenko.cpp fix_tbbm_leapfrog.cpp fix_tbbm_contacts.cpp fix_tbbm_plane.cpp tbbm_register.cpp
@@ -38,6 +40,7 @@ $(BUILD)/obj/liggghts_tbbm.o: liggghts_tbbm.cpp $(HDRS)
 	@mkdir -p $(dir $@)
 	$(CXX) $(CPPFLAGS) $(CXXFLAGS) -c $< -o $@
 
+# the core library holds the laws and the harness (harness.o: tbbm::leapfrogSphere, the energies)
 # -rdynamic: the executable exports its LAMMPS::create so libliggghts' PLT call binds to it
 $(BUILD)/liggghts-tbbm: $(BUILD)/obj/liggghts_tbbm.o $(STYLE_OBJS) $(CORE_LIB)
 	$(CXX) -rdynamic $^ -o $@ -lliggghts -ldl
