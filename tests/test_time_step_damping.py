@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from tbbm.reference.engine import nonviscous_damping
+from tbbm.harness.dynamics import nonviscous_damping
 from tbbm.reference.timestep import critical_time_step, damping_time_step_factor
 from tbbm.scene import SceneError
 

@@ -19,6 +19,14 @@ def effective_moduli(young: float, poisson: float) -> tuple[float, float]:
     return e_star, g_star
 
 
+def hertz_mindlin_energy(e_star: float, g_star: float, r_star, delta, shear) -> float:
+    """Elastic energy (J) stored in particle-particle contacts: Hertz's (8/15) E* sqrt(R*) delta^2.5
+    plus the tangential spring's k_t |s|^2 / 2 with k_t = 8 G* sqrt(R* delta) (s: the shear
+    displacement, (k, 3) m; delta: the overlap, m)."""
+    s_t = 8.0 * g_star * np.sqrt(r_star * delta)
+    return float(np.sum((8.0 / 15.0) * e_star * np.sqrt(r_star) * delta ** 2.5 + 0.5 * s_t * dot(shear, shear)))
+
+
 def restitution_beta(restitution: float) -> float:
     """beta = ln e / sqrt(ln^2 e + pi^2) (<= 0), the damping ratio term of EDEM's Hertz-Mindlin."""
     log_e = np.log(restitution)
@@ -112,8 +120,7 @@ def contact_step(state: ContactState, pairs: np.ndarray, overlap0: np.ndarray, p
             tau[spin] = -(material["rolling_friction"] * f_n[spin] * radius[end][spin] / w_len[spin])[:, None] * w[spin]
             scatter_add(moment, end, tau)
     state.keys, state.shear = keys, shear
-    state.energy = float(np.sum((8.0 / 15.0) * e_star * np.sqrt(r_star) * delta ** 2.5
-                                + 0.5 * s_t * dot(shear, shear)))
+    state.energy = hertz_mindlin_energy(e_star, g_star, r_star, delta, shear)
     return force, moment, float(np.sum(np.sqrt(dot(f_j, f_j)))), len(keys)
 
 

@@ -14,8 +14,9 @@ from ..output import NumericalError, TimeSeries, rotation_vector, write_summary
 from ..scene import Scene, SceneError
 from .bond import FAILURE_MODES, BondState, bond_energy, bond_energy_modes, bond_step, bond_stresses, create_bonds
 from .contacts import ContactState, PlaneState, candidate_pairs, contact_step, plane_contact_step
+from ..harness.dynamics import kinetic_energy, nonviscous_damping, turn_orientation, unbalanced_force_ratio
 from ..harness.records import StopWatch, check_expectations, record_plan, sample, summary_entries
-from .bond import cross, dot
+from .bond import dot
 from .timestep import (critical_time_step, damping_time_step_factor, network_bond_time_step, paper_bond_time_step,
                        rayleigh_time_step)
 
@@ -78,24 +79,6 @@ def prepare(scene: Scene) -> Prepared:
     return Prepared(scene, bonds, effects, time_steps, dt, steps, plan)
 
 
-def nonviscous_damping(force: np.ndarray, vel: np.ndarray, inv_mass: np.ndarray, dt: float, alpha: float) -> np.ndarray:
-    """Non-viscous damping per component, sign taken at the mid-step velocity estimate (YADE's form)."""
-    predicted = vel + 0.5 * dt * force * inv_mass[:, None]
-    return force * (1.0 - alpha * np.sign(force * predicted))
-
-
-def _turn(quat: np.ndarray, angvel: np.ndarray, dt: float) -> np.ndarray:
-    """q <- quat(angle |w| dt about w) q, renormalised."""
-    angle = np.linalg.norm(angvel, axis=1) * dt
-    with np.errstate(invalid="ignore", divide="ignore"):
-        axis = np.where(angle[:, None] > 0, angvel * dt / np.where(angle > 0, angle, 1.0)[:, None], 0.0)
-    dw, dv = np.cos(0.5 * angle), axis * np.sin(0.5 * angle)[:, None]
-    w, v = quat[:, :1], quat[:, 1:]
-    new = np.concatenate([dw[:, None] * w - dot(dv, v)[:, None],
-                          dw[:, None] * v + w * dv + cross(dv, v)], axis=1)
-    return new / np.linalg.norm(new, axis=1, keepdims=True)
-
-
 def bond_records(bonds: BondState) -> list[dict]:
     """Per-bond result records of summary.json (same keys for every engine)."""
     if len(bonds.a) == 0:
@@ -113,16 +96,6 @@ def bond_records(bonds: BondState) -> list[dict]:
             "strength": bonds.strength[k].tolist(), "energy": float(energy[k]) if f == 0 else 0.0,
             "length0": float(bonds.length0[k])})
     return records
-
-
-def _unbalanced_force(net: np.ndarray, free: np.ndarray, scale_sum: float, scale_count: int) -> float:
-    """YADE's unbalanced-force ratio: mean |net force| over movable particles / mean interaction force."""
-    movable = free.any(axis=1)
-    if scale_count == 0 or not movable.any():
-        return 0.0
-    residual = net * free
-    mean_net = float(np.mean(np.sqrt(dot(residual, residual))[movable]))
-    return mean_net / max(scale_sum / scale_count, 1e-300)
 
 
 def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None, progress=None) -> dict:
@@ -165,8 +138,7 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
     force = moment = np.zeros((n, 3))
 
     def row(step_no, unbalanced):
-        kinetic = 0.5 * float(np.sum(scene.mass * dot(vel, vel))
-                              + np.sum(scene.inertia * dot(angvel, angvel)))
+        kinetic = kinetic_energy(scene.mass, scene.inertia, vel, angvel)
         stored = contacts.energy + sum(p.energy for p in planes)  # particle and platen contacts
         values = [step_no, step_no * dt, kinetic, bond_energy(bonds), stored, dissipated, external_work,
                   int(np.sum(~bonds.intact)), unbalanced]
@@ -267,18 +239,18 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
                 dissipated += into - stored
             vel, angvel = vel_new, angvel_new
             pos = pos + vel * dt
-            quat = _turn(quat, angvel, dt)
+            quat = turn_orientation(quat, angvel, dt)
             for wall in walls:  # prescribed motion, integrated as the particles are
                 wall["point"] = wall["point"] + wall["velocity"] * dt
             if plan is not None and step % plan["every"] == 0:
                 stop_reason = record(step)
                 if stop_reason is not None:
-                    unbalanced = _unbalanced_force(force + scene.mass[:, None] * gravity, free_t, scale_sum, scale_count)
+                    unbalanced = unbalanced_force_ratio(force + scene.mass[:, None] * gravity, free_t, scale_sum, scale_count)
                     row(step, unbalanced)
                     status = "stopped"
                     break
             if step % scene.output["every"] == 0 or step == prep.steps:
-                unbalanced = _unbalanced_force(force + scene.mass[:, None] * gravity, free_t, scale_sum, scale_count)
+                unbalanced = unbalanced_force_ratio(force + scene.mass[:, None] * gravity, free_t, scale_sum, scale_count)
                 row(step, unbalanced)
                 if progress is not None:
                     progress(step, prep.steps)

@@ -1,0 +1,69 @@
+"""The NumPy harness around the laws: non-viscous damping, the orientation update, kinetic energy, the
+unbalanced-force ratio and the energy balance (docs/bond-algorithm.md section 4).
+
+Written once for the two Python engines: the reference integrates with it, and the YADE scene runner
+(which has YADE's NewtonIntegrator) takes its energies and force ratio from it. Its C++ twin, for the
+LIGGGHTS fixes, is core/include/tbbm/harness.hpp; the two are written apart and compared by the
+cross-engine tests. Arrays are (n, 3) row-major per particle; SI units.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def row_dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Row-wise dot product of (n, 3) arrays, summed x + y + z in that order."""
+    return u[..., 0] * v[..., 0] + u[..., 1] * v[..., 1] + u[..., 2] * v[..., 2]
+
+
+def nonviscous_damping(force: np.ndarray, vel: np.ndarray, inv_mass: np.ndarray, dt: float, alpha: float) -> np.ndarray:
+    """Cundall's non-viscous damping per component, f (1 - alpha sign(f v')) [N or N m], with v' = v +
+    dt f / (2 m) the mid-step velocity the undamped load would give (YADE's form). inv_mass: 1/m or 1/I."""
+    predicted = vel + 0.5 * dt * force * inv_mass[:, None]
+    return force * (1.0 - alpha * np.sign(force * predicted))
+
+
+def turn_orientation(quat: np.ndarray, angvel: np.ndarray, dt: float) -> np.ndarray:
+    """Leap-frog orientation update q <- quat(angle |w| dt about w) q, renormalised (quat: w, x, y, z)."""
+    angle = np.linalg.norm(angvel, axis=1) * dt
+    with np.errstate(invalid="ignore", divide="ignore"):
+        axis = np.where(angle[:, None] > 0, angvel * dt / np.where(angle > 0, angle, 1.0)[:, None], 0.0)
+    dw, dv = np.cos(0.5 * angle), axis * np.sin(0.5 * angle)[:, None]
+    w, v = quat[:, :1], quat[:, 1:]
+    cross = np.stack([dv[:, 1] * v[:, 2] - dv[:, 2] * v[:, 1], dv[:, 2] * v[:, 0] - dv[:, 0] * v[:, 2],
+                      dv[:, 0] * v[:, 1] - dv[:, 1] * v[:, 0]], axis=-1)
+    new = np.concatenate([dw[:, None] * w - row_dot(dv, v)[:, None], dw[:, None] * v + w * dv + cross], axis=1)
+    return new / np.linalg.norm(new, axis=1, keepdims=True)
+
+
+def kinetic_energy(mass: np.ndarray, inertia: np.ndarray, vel: np.ndarray, angvel: np.ndarray) -> float:
+    """Translational plus rotational kinetic energy (m |v|^2 + I |w|^2) / 2 of all particles [J]."""
+    return 0.5 * float(np.sum(mass * row_dot(vel, vel)) + np.sum(inertia * row_dot(angvel, angvel)))
+
+
+def unbalanced_force_ratio(net: np.ndarray, free: np.ndarray, scale_sum: float, scale_count: int) -> float:
+    """YADE's unbalanced-force ratio (the static criterion): mean |net force| over the movable particles
+    (some translation free) / mean interaction force magnitude scale_sum / scale_count [-]; 0 when
+    nothing moves or nothing pushes. net: force + m g [N]; free: 1 where a translation is free."""
+    movable = free.any(axis=1)
+    if scale_count == 0 or not movable.any():
+        return 0.0
+    residual = net * free
+    mean_net = float(np.mean(np.sqrt(row_dot(residual, residual))[movable]))
+    return mean_net / max(scale_sum / scale_count, 1e-300)
+
+
+def leapfrog_work(load: np.ndarray, dx: np.ndarray, dv: np.ndarray, dt: float) -> float:
+    """Work of constant loads over leap-frog steps from the end states alone [J]: the sum over steps of
+    v_mid dt is dx - dt dv / 2, so W = sum load . (dx - dt dv / 2). Exact for forces and gravity; for a
+    moment pass the rotation vector as dx (exact about a fixed axis). For hosts that do not see each
+    step's mid-step velocities (YADE)."""
+    return float(np.sum(load * (dx - 0.5 * dt * dv)))
+
+
+def dissipated_remainder(external_work: float, kinetic0: float, kinetic: float, bond_energy: float,
+                         contact_energy: float) -> float:
+    """The dissipated energy as the balance's remainder W_ext + K_0 - K - U_bond - U_contact [J], for a host
+    that cannot measure its damping and contact losses step by step; it also holds the integrator's
+    energy error."""
+    return external_work + kinetic0 - kinetic - bond_energy - contact_energy
