@@ -100,4 +100,5 @@ def test_dynamic_chain_matches_reference(engine):
     if engine == "yade":  # contacts are off: no collider is built
         assert "InsertionSortCollider" not in got["yade_engines"]
         assert set(ref) <= set(got) and set(got) - set(ref) <= {"yade_engines", "yade_threads", "yade_route",
-                                                             "process_seconds", "yade_critical_time_step"}
+                                                             "yade_geometry", "yade_time_split", "process_seconds",
+                                                             "yade_critical_time_step"}

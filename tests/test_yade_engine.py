@@ -300,7 +300,8 @@ def test_output_files_have_the_reference_layout(tmp_path):
     yade_engine.run(scene, out=tmp_path / "yade")
     ref = json.loads((tmp_path / "ref" / "summary.json").read_text())
     yade = json.loads((tmp_path / "yade" / "summary.json").read_text())
-    assert set(yade) - set(ref) == {"yade_engines", "yade_threads", "yade_route", "yade_critical_time_step"} and set(ref) <= set(yade)
+    assert set(yade) - set(ref) == {"yade_engines", "yade_threads", "yade_route", "yade_geometry", "yade_time_split",
+                                    "yade_critical_time_step"} and set(ref) <= set(yade)
     assert set(yade["particles"][0]) == set(ref["particles"][0])
     assert set(yade["bonds"][0]) == set(ref["bonds"][0])
     assert set(yade["energy"]) == set(ref["energy"])
@@ -334,3 +335,58 @@ def test_missing_plugin_is_engine_unavailable(monkeypatch, tmp_path):
     monkeypatch.setattr(yade_engine, "PLUGIN_LIB", tmp_path / "libtbbm_yade.so")
     with pytest.raises(EngineUnavailable, match=r"make -C yade_plugin"):
         yade_engine.prepare(scene_from_dict(chain_data()))
+
+
+# -------------------------------------------------------------- the compression scene, two ways
+
+def _uniaxial_records(tmp_path, tag, steps, **kw):
+    import csv
+    import tomllib
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scenes" / "uniaxial" / "case48-tiny.toml"
+    data = tomllib.loads(path.read_text())
+    data["simulation"].pop("duration", None)
+    data["simulation"]["steps"] = steps
+    scene = scene_from_dict(data, source=str(path), name=path.stem)
+    summary = yade_engine.run(scene, out=tmp_path / tag, **kw)
+    with open(tmp_path / tag / "records.csv") as f:
+        rows = list(csv.reader(f))
+    return summary, {c: np.array([float(r[k]) for r in rows[1:]]) for k, c in enumerate(rows[0])}
+
+
+def test_engine_and_law2_routes_give_the_same_compression_curve(tmp_path):
+    # The bond engine (flat bond array) and the Law2 route (one interaction per bond) on the tiny
+    # cylinder's scene, 1 thread, 12,000 steps (about 0.17 fc', 8 bonds broken). The core gives both
+    # routes the same bits; the routes add a body's bond and contact loads in another order, so they
+    # differ by round-off, which the non-viscous damping amplifies once failures leave loosely held
+    # particles (as between the engines, tests/test_liggghts_scenes.py). Measured: 1.2e-14 up to the
+    # first failure (record 15), then 5e-11 at record 24, 8e-9 at 27, at most 1.1e-5 up to record 97,
+    # the same broken bonds at every record. Tolerances: 1e-12 before the first failure (round-off of
+    # a sum of ~900 bond forces), 1e-4 after it (9x the measured drift, 100x below the 1 % that
+    # separates the engines' curves up to 0.4 fc').
+    runs = {r: _uniaxial_records(tmp_path, r, 12000, route=r) for r in ("engine", "law2")}
+    (sa, a), (sb, b) = runs["engine"], runs["law2"]
+    assert sa["yade_route"] == "engine" and "TbbmBondEngine" in sa["yade_engines"]
+    assert sb["yade_route"] == "law2" and "TbbmBondEngine" not in sb["yade_engines"]
+    assert set(sa["yade_time_split"]) == {"bonds", "contacts", "walls", "collider", "integration", "recording"}
+    assert len(a["stress"]) == len(b["stress"]) > 50 and b["broken"][-1] > 0
+    rel = np.abs(a["stress"] - b["stress"]) / np.maximum(np.abs(b["stress"]), 1.0)
+    intact = b["broken"] == 0
+    print(f"MEASURED engine vs law2 route: stress {rel[intact].max():.3g} before the first failure, "
+          f"{rel.max():.3g} over {len(rel)} records, {int(b['broken'][-1])} broken bonds")
+    assert intact.sum() > 10
+    assert rel[intact].max() <= 1e-12
+    assert rel.max() <= 1e-4
+    assert np.array_equal(a["broken"], b["broken"])
+
+
+def test_lean_geometry_gives_the_same_compression_curve_as_scgeom(tmp_path):
+    # the lean functor only skips ScGeom's shear/rotation update, which neither the TBBM law nor the
+    # walls read: the records must agree bit for bit (1 thread, same order), through failures
+    runs = {g: _uniaxial_records(tmp_path, g, 8000, geometry=g) for g in ("lean", "scgeom")}
+    (sa, a), (sb, b) = runs["lean"], runs["scgeom"]
+    assert "Ig2_Sphere_Sphere_TbbmGeom" in sa["yade_engines"] and "Ig2_Sphere_Sphere_ScGeom" in sb["yade_engines"]
+    assert b["broken"][-1] > 0
+    for col in a:
+        assert np.array_equal(a[col], b[col]), col

@@ -147,16 +147,20 @@ def run_job(job: dict, out: Path, threads: int = 1, timeout: float | None = None
 
 
 def run(scene: Scene, out: Path | None = None, prepared: _reference.Prepared | None = None, progress=None,
-        threads: int = 1, save_at: int | None = None, route: str = "engine") -> dict:
+        threads: int = 1, save_at: int | None = None, route: str = "engine", geometry: str = "lean") -> dict:
     """Run the scene in YADE; write OUT/summary.json and OUT/timeseries.csv (a temporary folder
     when out is None). Returns the summary dict with "_timeseries". Raises NumericalError when
     the run diverged, RuntimeError when yade failed (with the tail of its stderr).
 
     save_at (tests only): at that iteration the runner does O.save, O.load and continues in the
     loaded scene. route: "engine" (TbbmBondEngine, default) or "law2" (one interaction per bond).
+    geometry (tests only): "lean" (Ig2_Sphere_Sphere_TbbmGeom, default) or "scgeom" (YADE's ScGeom)
+    for the sphere-sphere contacts; the summary's ``yade_time_split`` gives seconds per step by part.
     """
     if route not in ("engine", "law2"):
         raise ValueError(f"route = {route!r}: must be 'engine' or 'law2'")
+    if geometry not in ("lean", "scgeom"):
+        raise ValueError(f"geometry = {geometry!r}: must be 'lean' or 'scgeom'")
     if prepared is None:
         prep = prepare(scene)
     else:  # the same decisions as the reference: only check that this engine is built
@@ -166,6 +170,7 @@ def run(scene: Scene, out: Path | None = None, prepared: _reference.Prepared | N
         prep = prepared
     job = _job(scene, prep, save_at)
     job["route"] = route
+    job["geometry"] = geometry
     start = wallclock.perf_counter()
     if out is None:
         with tempfile.TemporaryDirectory(prefix="tbbm-yade-") as tmp:

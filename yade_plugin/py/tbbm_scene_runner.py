@@ -60,6 +60,9 @@ _here = os.path.dirname(os.path.abspath(globals().get('__file__', sys.argv[0])))
 sys.path.insert(0, os.path.normpath(os.path.join(_here, '..', '..', 'python')))
 from tbbm.harness.records import FAILURE_CODES, StopWatch, sample, summary_entries  # noqa: E402
 from tbbm.output import TimeSeries, rotation_vector, write_summary  # noqa: E402
+from tbbm.harness.dynamics import dissipated_remainder, kinetic_energy, leapfrog_work, unbalanced_force_ratio  # noqa: E402
+from tbbm.reference.bond import bond_energy_modes  # noqa: E402
+from tbbm.reference.contacts import effective_moduli, hertz_mindlin_energy  # noqa: E402
 
 from yade import utils  # noqa: E402
 
@@ -170,6 +173,12 @@ if walls:
 route = str(job.get('route', 'engine'))
 if route not in ('engine', 'law2'):
 	fail("job route = %r: must be 'engine' or 'law2'" % route, status=2)
+# sphere-sphere geometry: the lean functor updates only what the TBBM law reads (bit for bit the
+# same as YADE's ScGeom for this law, tests/test_uniaxial.py); 'scgeom' (tests only) is YADE's own
+geometry = str(job.get('geometry', 'lean'))
+if geometry not in ('lean', 'scgeom'):
+	fail("job geometry = %r: must be 'lean' or 'scgeom'" % geometry, status=2)
+ig2 = Ig2_Sphere_Sphere_TbbmGeom if geometry == 'lean' else Ig2_Sphere_Sphere_ScGeom
 ip2 = Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys(label='ip2', setBonds=(route == 'law2'))
 law = Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam(label='law', contacts=bool(effects['contacts']))
 alpha = float(sim['damping']) if effects['damping'] else 0.0
@@ -190,12 +199,12 @@ if walls:
 if route == 'engine':
 	bond_engine = TbbmBondEngine(contacts=bool(effects['contacts']), label='bonds')
 	if effects['contacts']:
-		engines.append(InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [ip2], [law]))
+		engines.append(InteractionLoop([ig2()], [ip2], [law]))
 	if plane_engine is not None:
 		engines.append(plane_engine)
 	engines.append(bond_engine)  # right before the integrator: loads straight into the summed forces
 else:
-	engines.append(InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [ip2], [law]))
+	engines.append(InteractionLoop([ig2()], [ip2], [law]))
 	if plane_engine is not None:
 		engines.append(plane_engine)
 engines.append(newton)
@@ -246,21 +255,9 @@ for k in range(n):
 
 # ------------------------------------------------------------------ bookkeeping
 bond_ids = [(min(i, j), max(i, j)) for (i, j) in pairs]
-e_star = 1.0 / (2.0 * (1.0 - mat['poisson']**2) / mat['young'])
-g_star = 1.0 / (2.0 * 2.0 * (2.0 - mat['poisson']) * (1.0 + mat['poisson']) / mat['young'])
-kinetic0 = 0.5 * float(np.sum(mass * np.sum(vel0 * vel0, axis=1)) + np.sum(inertia * np.sum(angvel0 * angvel0, axis=1)))
+e_star, g_star = effective_moduli(mat['young'], mat['poisson'])
+kinetic0 = kinetic_energy(mass, inertia, vel0, angvel0)
 state = {'break_energy': 0.0, 'broken_seen': set()}
-
-
-def bond_energy_of(F, K):
-	"""Elastic energy of a bond from its local end forces (docs/bond-algorithm.md 2.7)."""
-	K1, K4, K5, K6 = K[0], K[3], K[4], K[5]
-	det = K5**2 - K6**2
-
-	def plane(ma, mb):
-		return (K5 * (ma**2 + mb**2) - 2.0 * K6 * ma * mb) / (2.0 * det)
-
-	return F[6]**2 / (2.0 * K1) + F[9]**2 / (2.0 * K4) + plane(F[4], F[10]) + plane(F[5], F[11])
 
 
 def bodies_state():
@@ -309,16 +306,13 @@ def interactions_scan():
 		key = bond_ids[k]
 		if key not in state['broken_seen']:
 			state['broken_seen'].add(key)
-			state['break_energy'] += bond_energy_of(F[k], bonds['stiffness'][k])
-	def contact_energy(i, j, delta, s):
-		r_star = radius[i] * radius[j] / (radius[i] + radius[j])
-		s_t = 8.0 * g_star * math.sqrt(r_star * delta)
-		return (8.0 / 15.0) * e_star * math.sqrt(r_star) * delta**2.5 + 0.5 * s_t * (s[0]**2 + s[1]**2 + s[2]**2)
+			state['break_energy'] += float(bond_energy_modes(F[k:k + 1], bonds['stiffness'][k:k + 1]).sum())
+	touching = []  # (id1, id2, overlap, shear displacement) of the particle contacts, energy summed once
 
 	if bond_engine is not None and effects['contacts']:  # the engine computes the contacts of broken bonds
 		log = bond_engine.failureLog(0)
 		for k in np.flatnonzero(log['overlap'] > 0):
-			u_contact += contact_energy(int(log['id1'][k]), int(log['id2'][k]), float(log['overlap'][k]), log['shear'][k])
+			touching.append((int(log['id1'][k]), int(log['id2'][k]), float(log['overlap'][k]), tuple(log['shear'][k])[:3]))
 			scale_sum += float(np.linalg.norm(log['force'][k]))
 			scale_count += 1
 	for I in O.interactions:
@@ -328,10 +322,16 @@ def interactions_scan():
 		if ph.heldByEngine or (ph.isBonded and ph.intact):
 			continue
 		if ph.inContact:
-			u_contact += contact_energy(I.id1, I.id2, ph.contactOverlap, ph.contactState)
+			touching.append((I.id1, I.id2, ph.contactOverlap, tuple(ph.contactState)[:3]))  # shear x3 (then delta0)
 			fc = ph.normalForce + ph.shearForce
 			scale_sum += fc.norm()
 			scale_count += 1
+	if touching:
+		i = np.array([c[0] for c in touching])
+		j = np.array([c[1] for c in touching])
+		r_star = radius[i] * radius[j] / (radius[i] + radius[j])
+		u_contact += hertz_mindlin_energy(e_star, g_star, r_star, np.array([c[2] for c in touching]),
+		                                  np.array([c[3] for c in touching], dtype=float).reshape(-1, 3))
 	if plane_engine is not None:  # the platens' contacts: stored energy and force scale from the engine
 		u_contact += float(plane_engine.energy())
 		for k in range(len(walls)):
@@ -342,6 +342,7 @@ def interactions_scan():
 
 
 def external_work(it, p, v, w, q):
+	"""Work of the walls (from the plane engine) and of the constant loads and gravity (from the end states)."""
 	work = float(plane_engine.work) if plane_engine is not None else 0.0  # the walls' push on their paths
 	for k in range(n):
 		if not (f_ext[k].any() or m_ext[k].any()):
@@ -350,23 +351,23 @@ def external_work(it, p, v, w, q):
 			x1, v1, th1, w1 = load_end[k]
 		else:
 			x1, v1, th1, w1 = p[k], v[k], rotation_vector(q[k:k + 1])[0], w[k]
-		work += float(np.dot(f_ext[k], (x1 - pos0[k]) - 0.5 * dt * (v1 - vel0[k])))
-		work += float(np.dot(m_ext[k], th1 - 0.5 * dt * (w1 - angvel0[k])))
+		work += leapfrog_work(f_ext[k], x1 - pos0[k], v1 - vel0[k], dt)
+		work += leapfrog_work(m_ext[k], th1, w1 - angvel0[k], dt)
 	if effects['gravity']:
-		work += float(np.sum(mass[:, None] * gravity * ((p - pos0) - 0.5 * dt * (v - vel0))))
+		work += leapfrog_work(mass[:, None] * gravity, p - pos0, v - vel0, dt)
 	return work
 
 
 def energies(it):
 	p, v, w, q = bodies_state()
 	u_bond, u_contact, scale_sum, scale_count, broken = interactions_scan()
-	kinetic = 0.5 * float(np.sum(mass * np.sum(v * v, axis=1)) + np.sum(inertia * np.sum(w * w, axis=1)))
+	kinetic = kinetic_energy(mass, inertia, v, w)
 	w_ext = external_work(it, p, v, w, q)
 	# damping, contact dissipation and released bond energy from the energy balance (it also holds
 	# the leap-frog energy error, ~1e-6 of the work here); YADE's own damping tracker counts blocked
 	# components too, which never feel their damped force
 	if effects['contacts'] or alpha > 0:
-		dissipated = w_ext + kinetic0 - kinetic - u_bond - u_contact
+		dissipated = dissipated_remainder(w_ext, kinetic0, kinetic, u_bond, u_contact)
 	else:  # nothing dissipates but breakage: its energy exactly, no integrator error
 		dissipated = state['break_energy']
 	return dict(p=p, v=v, w=w, q=q, kinetic=kinetic, u_bond=u_bond, u_contact=u_contact, scale_sum=scale_sum,
@@ -374,9 +375,6 @@ def energies(it):
 
 
 def unbalanced(scale_sum, scale_count, it):
-	movable = free_t.any(axis=1)
-	if scale_count == 0 or not movable.any():
-		return 0.0
 	# the external loads of the last step (it - 1) count in the scale
 	t_last = (it - 1) * dt
 	for k in range(n):
@@ -384,9 +382,7 @@ def unbalanced(scale_sum, scale_count, it):
 			scale_sum += float(np.linalg.norm(f_ext[k]))
 			scale_count += 1
 	net = np.array([tuple(O.forces.f(k)) for k in range(n)], dtype=float).reshape(-1, 3) + mass[:, None] * gravity
-	residual = net * free_t
-	mean_net = float(np.mean(np.sqrt(np.sum(residual * residual, axis=1))[movable]))
-	return mean_net / max(scale_sum / scale_count, 1e-300)
+	return unbalanced_force_ratio(net, free_t, scale_sum, scale_count)
 
 
 series = TimeSeries(Path(outdir) / 'timeseries.csv', tracked)
@@ -470,6 +466,19 @@ def record(it):
 	return watch.check(values)
 
 
+def time_split(steps_run):
+	"""Seconds per step by part, from O.timingEnabled: bonds (TbbmBondEngine), contacts (InteractionLoop:
+	particle contacts, on the Law2 route the bonds too), walls (TbbmPlaneEngine), collider, integration
+	(NewtonIntegrator, ForceResetter); the rest of the wall time is this script's rows and records."""
+	per = {'bonds': 0.0, 'contacts': 0.0, 'walls': 0.0, 'collider': 0.0, 'integration': 0.0}
+	for e in O.engines:
+		part = ('bonds' if isinstance(e, TbbmBondEngine) else 'contacts' if isinstance(e, InteractionLoop)
+		        else 'walls' if isinstance(e, TbbmPlaneEngine) else 'collider' if isinstance(e, Collider) else 'integration')
+		per[part] += e.execTime * 1e-9 / max(steps_run, 1)
+	return per
+
+
+O.timingEnabled = True  # a clock read per engine and step, for the time split in the summary
 start = wallclock.perf_counter()
 try:
 	row(0, first=True)
@@ -578,6 +587,8 @@ summary = {
         'yade_engines': class_names(O.engines),
         'yade_route': route,
         'yade_threads': int(O.numThreads),
+        'yade_geometry': geometry,
+        'yade_time_split': dict(time_split(it), recording=max(wall / max(it, 1) - sum(time_split(it).values()), 0.0)),
 }
 if plan:
 	points, forces = wall_state()
