@@ -177,7 +177,7 @@ def write(rows, tab, m, outdir):
         L.append("Critical step of the bonded random packing (plugin, E_b 40 GPa, nu_b 0.2, 2700 kg/m^3): dtBond %.3g s, "
                  "dtNetwork %.3g s, dtRayleigh %.3g s, dtCrit %.3g s." % (ts["dtBond"], ts["dtNetwork"], ts["dtRayleigh"], dtc))
         L.append("")
-        L.append("dt = xi x dtCrit as scripts/uniaxial_compression.py sets it (its damping 0.5 is not divided out; "
+        L.append("dt = xi x dtCrit as the compression scene sets it (simulation.dt_safety; its damping 0.5 is not divided out; "
                  "stability.py below: with damping 0.5 stable up to xi = 1.0, diverging at 1.2). Wall time of the bond "
                  "pipeline alone at the steps/s measured here (the real run adds platens, collider, recording: see "
                  "the measured probe below).")
@@ -201,7 +201,7 @@ def write(rows, tab, m, outdir):
             L.append("| %g | %g | %s |" % (r.get("damping", 0.0), r["xi"], "yes" if r["stable"] else "no (diverged)"))
         L.append("")
     if (outdir / "full_scale.md").exists():  # the whole compression runs are measured there
-        L += ["The whole paper-size compression run (scripts/uniaxial_compression.py, case 48, 2 threads) is measured in "
+        L += ["The whole paper-size compression run (the scene of case 48, 2 threads) is measured in "
               "full_scale.md, with the time per step split into bonds, contacts, collider, integration and recording.", ""]
     (outdir / "results.md").write_text("\n".join(L) + "\n")
     print("\n".join(L))

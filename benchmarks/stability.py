@@ -33,7 +33,7 @@ with open(out, 'a') as f:
         made = tbbm_yade.bondedAssembly([tuple(p) for p in pos.tolist()], rad.tolist(), mat, damping=damping, safety=1.0)
         O.engines = [e for e in O.engines if not isinstance(e, Collider)]
         dtc = made['timeSteps']['dtCrit']
-        O.dt = xi * dtc  # dtCrit without the damping factor (as scripts/uniaxial_compression.py)
+        O.dt = xi * dtc  # dtCrit without the damping factor (as a scene's dt_safety x critical step)
         rng = random.Random(7)
         for i, r in zip(made['ids'], rad):
             O.bodies[i].state.vel = Vector3(*[0.01 * rng.uniform(-1, 1) for _ in range(3)])

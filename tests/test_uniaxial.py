@@ -219,61 +219,6 @@ def test_tiny_specimen_end_to_end(tmp_path):
 @pytest.mark.yade
 @pytest.mark.skipif(not u.plugin_built(), reason="TBBM YADE plugin not built (make -C yade_plugin)")
 @pytest.mark.skipif(not HAVE_PACKING, reason="tbbm.packing (cached_cylinder_packing) not available")
-def test_engine_and_law2_routes_give_the_same_curve(tmp_path):
-    # The bond engine (flat bond array) and the Law2 route (one interaction per bond) on the tiny
-    # cylinder, 1 thread. The core gives both routes the same bits; the routes add a body's bond
-    # and contact loads in another order, so they differ by round-off, which the contact dynamics
-    # amplify. Measured: identical to the CSV's 10 digits up to 0.32 fc', first difference 2.6e-10
-    # at 0.35 fc' (the record where the 8th bond breaks), 3.8e-7 at 0.40 fc', then x10 per ~50
-    # steps (before the bond step read its increments in the mean frame, issue #12, the onset was
-    # ~0.45 fc': another trajectory, the same mechanism). Up to 0.3 fc' the stress agrees to 1e-8
-    # relative (100x the CSV's precision) with the same broken bonds at every record (measured the
-    # same up to the peak); the peak to 2 % (measured 4e-5).
-    curves = {}
-    for r in ("engine", "law2"):
-        out = tmp_path / r
-        u.run_uniaxial_script(48, size="tiny", threads=1, out=out, packing=PACKING_FILE, quiet=True, plots=False, xi=0.8,
-                              strain_rate=4.0, max_strain=0.0015, bond_route=r, timeout=300)
-        curves[r] = np.genfromtxt(out / "curves.csv", delimiter=",", names=True)
-        run = json.loads((out / "run.json").read_text())
-        assert run["bond_route"] == r and ("TbbmBondEngine" in run["yade_engines"]) == (r == "engine")
-        assert set(run["time_split"]) >= {"bonds", "contacts", "collider", "integration", "recording"}
-    a, b = curves["engine"], curves["law2"]
-    assert len(a) == len(b) > 50
-    peak = float(np.max(b["stress"]))
-    pre = b["stress"] <= 0.3 * peak
-    pre[np.argmax(b["stress"]):] = False  # the ascending branch only
-    assert pre.sum() > 20
-    rel = np.abs(a["stress"][pre] - b["stress"][pre]) / np.maximum(np.abs(b["stress"][pre]), 1.0)
-    assert rel.max() <= 1e-8
-    assert np.array_equal(a["broken"][pre], b["broken"][pre])
-    assert float(np.max(a["stress"])) == pytest.approx(peak, rel=0.02)
-
-
-@pytest.mark.yade
-@pytest.mark.skipif(not u.plugin_built(), reason="TBBM YADE plugin not built (make -C yade_plugin)")
-@pytest.mark.skipif(not HAVE_PACKING, reason="tbbm.packing (cached_cylinder_packing) not available")
-def test_lean_geometry_gives_the_same_curve_as_scgeom6d(tmp_path):
-    # the lean functor only skips ScGeom's shear/rotation update, which neither the TBBM law nor the
-    # platens' (Wall) geometry reads: the curves must agree bit for bit (1 thread, same order)
-    curves = {}
-    for g in ("lean", "scgeom6d"):
-        out = tmp_path / g
-        u.run_uniaxial_script(48, size="tiny", threads=1, out=out, packing=PACKING_FILE, quiet=True, plots=False, xi=0.8,
-                              strain_rate=4.0, max_strain=0.0015, sphere_geometry=g, timeout=300)
-        curves[g] = np.genfromtxt(out / "curves.csv", delimiter=",", names=True)
-        run = json.loads((out / "run.json").read_text())
-        want = "Ig2_Sphere_Sphere_TbbmGeom" if g == "lean" else "Ig2_Sphere_Sphere_ScGeom6D"
-        assert want in run["yade_engines"]
-    a, b = curves["lean"], curves["scgeom6d"]
-    assert len(a) == len(b) > 10 and np.max(a["broken"]) > 0
-    for col in ("stress", "eps_lat", "broken"):
-        assert np.array_equal(a[col], b[col]), col
-
-
-@pytest.mark.yade
-@pytest.mark.skipif(not u.plugin_built(), reason="TBBM YADE plugin not built (make -C yade_plugin)")
-@pytest.mark.skipif(not HAVE_PACKING, reason="tbbm.packing (cached_cylinder_packing) not available")
 def test_share_of_bonds_broken_at_start_by_strength_reading(tmp_path):
     # Table 3's cov 0.8 (tensile, shear): the default truncated normal has no zero strength, so no
     # bond is broken before any load; the clipped reading gives P(N < -1.25) = 10.56 % zero

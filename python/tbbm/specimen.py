@@ -1,6 +1,6 @@
-"""Specimen preparation shared by the YADE script (scripts/uniaxial_compression.py, run by Debian's
-yade interpreter) and the LIGGGHTS deck writer (tbbm.liggghts_uniaxial): NumPy only, so that both
-interpreters import the same function and both engines load the same particles.
+"""Seating of a packing between two platens (the compression test's specimen): NumPy only; the scene
+loader applies it to a packing's particles before any engine sees them, so every engine loads the same
+particles.
 """
 from __future__ import annotations
 

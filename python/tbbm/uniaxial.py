@@ -1,9 +1,9 @@
 """Uniaxial compression of the bonded concrete cylinder (Brown, Chen & Ooi 2014, section 4).
 
-Host side of ``scripts/uniaxial_compression.py`` (run in YADE through ``yade_plugin/tbbm-yade``):
+The compression test's driver and analysis:
 
-* :func:`run_uniaxial` -- one test: packing (``tbbm.packing``), parameters JSON, the YADE run with
-  progress, then :func:`analyse`, the Eurocode comparison and the plots; returns a summary dict
+* :func:`run_uniaxial` -- one test: writes its scene (``tbbm.cases.uniaxial``), runs it on an engine
+  (``tbbm run``), then :func:`analyse`, the Eurocode comparison and the plots; returns a summary dict
   (also written to ``<out>/summary.json``);
 * :func:`analyse` -- f_c' (peak stress), eps_c (strain at the peak), E_c(0.4) (secant from the origin
   to the point of the ascending branch where the stress first reaches 0.4 f_c'), nu_c(0.4)
@@ -24,8 +24,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -36,7 +34,6 @@ from . import eurocode as ec
 
 ROOT = Path(__file__).resolve().parents[2]
 WRAPPER = ROOT / "yade_plugin" / "tbbm-yade"
-SCRIPT = ROOT / "scripts" / "uniaxial_compression.py"
 PLUGIN_SO = ROOT / "yade_plugin" / "build" / "prefix" / "lib" / "x86_64-linux-gnu" / "yade-double" / "libtbbm_yade.so"
 
 R_MIN, R_MAX = 1.15e-3, 2.71e-3
@@ -112,62 +109,6 @@ def case_parameters(case) -> dict:
         Eb = TABLE3[a]["E_b"] + f * (TABLE3[b]["E_b"] - TABLE3[a]["E_b"])
         St = TABLE3[a]["S_T"] + f * (TABLE3[b]["S_T"] - TABLE3[a]["S_T"])
     return {"E_b": float(Eb), "S_T": float(St)}
-
-
-def make_params(case, packing_path, out, **overrides) -> dict:
-    """Parameters JSON of the YADE script: Table 2, Table 3 (case), loading, VTK strains, overrides."""
-    p = {"case": str(case), "packing": str(packing_path), "out": str(out)}
-    p.update(TABLE2)
-    p.update(case_parameters(case))
-    p.update(LOADING)
-    e1 = ec.eps_c1(float(case))
-    # VTK: start, 0.4, peak-ish and the paper's Fig. 9 point (0.0027 / 0.00232 = 1.16 eps_c)
-    p["vtk_strains"] = [0.0, round(0.4 * e1, 7), round(e1, 7), round(1.16 * e1, 7)]
-    for k, v in overrides.items():
-        if v is not None:
-            p[k] = v
-    return p
-
-
-# ------------------------------------------------------------------ running
-
-def _progress_line(d: dict) -> str:
-    return (f"  strain {d['strain']:.5f}  stress {d['stress_mpa']:7.2f} MPa  peak {d['peak_mpa']:7.2f}  "
-            f"broken {d['broken']:7d}  steps {d['steps']:8d}  {d['wall']:7.1f} s")
-
-
-def run_yade(params: dict, threads: int = 1, quiet: bool = False, timeout: float | None = None) -> dict:
-    """Run the YADE script on a params dict; returns run.json. Log in <out>/yade.log."""
-    if not plugin_built():
-        raise UniaxialError(f"TBBM YADE plugin not built ({PLUGIN_SO}); run: make -C {ROOT / 'yade_plugin'}")
-    out = Path(params["out"])
-    out.mkdir(parents=True, exist_ok=True)
-    pfile = out / "params.json"
-    pfile.write_text(json.dumps(params, indent=1))
-    cmd = [str(WRAPPER), f"-j{int(threads)}", str(SCRIPT), str(pfile)]
-    t0 = time.time()
-    with open(out / "yade.log", "w") as log:
-        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
-        assert proc.stdout is not None
-        for line in proc.stdout:
-            log.write(line)
-            if quiet:
-                continue
-            if line.startswith("PROGRESS "):
-                try:
-                    print(_progress_line(json.loads(line[9:])), file=sys.stderr, flush=True)
-                except (ValueError, KeyError):
-                    pass
-            elif line.startswith("uniaxial_compression:") or "Error" in line or "TBBM:" in line:
-                print("  " + line.rstrip(), file=sys.stderr, flush=True)
-            if timeout and time.time() - t0 > timeout:
-                proc.kill()
-                raise UniaxialError(f"YADE run exceeded {timeout} s; log in {out / 'yade.log'}")
-        rc = proc.wait()
-    if rc != 0 or not (out / "run.json").is_file():
-        tail = "".join((out / "yade.log").read_text().splitlines(True)[-15:])
-        raise UniaxialError(f"YADE exited with status {rc}; log {out / 'yade.log'}:\n{tail}")
-    return json.loads((out / "run.json").read_text())
 
 
 def load_results(out) -> dict:
@@ -498,40 +439,6 @@ def run_uniaxial(case=48, size="tiny", engine: str = "yade", threads: int = 1, o
     eng.run(scene, out=run_dir, prepared=prepared, **kwargs)
     summary = analyse_run(run_dir, target=float(case), plots=plots, dest=out, name="summary.json")
     summary["wall_seconds_total"] = time.time() - t0
-    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=float))
-    return summary
-
-
-def run_uniaxial_script(case=48, size="tiny", engine: str = "yade", threads: int = 1, out=None, packing=None, seed: int = 1,
-                 quiet: bool = False, plots: bool = True, timeout: float | None = None, **overrides) -> dict:
-    """The compression test through the YADE script (scripts/uniaxial_compression.py) or the LIGGGHTS
-    deck writer (tbbm.liggghts_uniaxial): the path before the test became a scene, kept for the
-    benchmarks and experiments that measure the script's own routes (bond_route, sphere_geometry,
-    post_bonding_hook) until the scene runners replace them. Returns :func:`summarise`'s dict.
-
-    case: 28, 48, 68 (Table 3) or any target strength (E_b, S_T interpolated) -- override with E_b=, S_T=;
-    size: a ``tbbm.packing.SPECIMEN_SIZES`` name or (D, H) in m; packing: a packing CSV instead;
-    overrides: any key of the YADE script's parameters (xi, strain_rate, stop_drop, max_strain, ...).
-    """
-    if engine == "liggghts":  # the same test as a LIGGGHTS deck, analysed by the same functions
-        from .liggghts_uniaxial import run_uniaxial_liggghts
-
-        return run_uniaxial_liggghts(case, size, np=threads, out=out, packing=packing, seed=seed, quiet=quiet,
-                                     plots=plots, timeout=timeout, **overrides)
-    if engine != "yade":
-        raise ValueError(f"engine {engine!r}: the uniaxial test runs on 'yade' or 'liggghts'")
-    out = Path(out) if out else default_out(case, size)
-    t0 = time.time()
-    pack_path = Path(packing) if packing else get_packing(size, seed=seed, quiet=quiet)
-    params = make_params(case, pack_path, out, **overrides)
-    if not quiet:
-        print(f"tbbm uniaxial: case {case}, size {size}, packing {pack_path}, E_b = {params['E_b']/1e9:g} GPa, "
-              f"S_T = {params['S_T']/1e6:g} MPa, xi = {params['xi']}, {threads} thread(s) -> {out}", file=sys.stderr, flush=True)
-    run_yade(params, threads=threads, quiet=quiet, timeout=timeout)
-    summary = summarise(out, target=float(case))
-    summary["wall_seconds_total"] = time.time() - t0
-    if plots:
-        summary["plots"] = plot_all(out, summary)
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=float))
     return summary
 

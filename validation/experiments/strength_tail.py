@@ -6,8 +6,9 @@
   10.6 % of bonds get S = 0 and fail in the bonding step;
 - truncate (bond.strength_limit = "truncate", TimoshenkoBondMat.strengthLimit): a truncated
   normal instead (N redrawn from the bond's hash chain): no zero-strength bond;
-- strict (keep_zero_strength_bonds.py, a post_bonding_hook): clipped, but zero-strength bonds
-  fail only once a stress exceeds 0 (the paper's word "exceeds").
+- strict (results.csv only): clipped, but zero-strength bonds fail only once a stress exceeds 0
+  (the paper's word "exceeds"); measured once by a post-bonding hook of the YADE script the
+  compression scene replaced. The scene format has no hooks, so the row is kept, not rerun.
 
 Writes results.csv next to this file (fc', Ec(0.4) on the platen gap and on the particle gauge,
 eps_c, nu_c, broken bonds in the bonding step).
@@ -22,8 +23,7 @@ from pathlib import Path
 from tbbm import uniaxial as u
 
 HERE = Path(__file__).resolve().parent
-VARIANTS = {"clip": {}, "truncate": {"strength_limit": "truncate"},
-            "strict": {"post_bonding_hook": str(HERE / "keep_zero_strength_bonds.py")}}
+VARIANTS = {"clip": {"strength_limit": "clip"}, "truncate": {"strength_limit": "truncate"}}
 COLUMNS = ["variant", "size", "fc_mpa", "Ec_gpa", "Ec_gauge_gpa", "eps_c", "nu_c", "nu_c_gauge", "broken_at_start",
            "broken_end", "tensile", "shear", "compressive", "wall_seconds"]
 

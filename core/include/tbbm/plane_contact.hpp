@@ -1,9 +1,8 @@
 // Hertz-Mindlin contact of a sphere on a moving plane (a platen), with an incremental tangential
-// force: the particle-platen law of the uniaxial compression test, the law YADE applies there
-// (scripts/uniaxial_compression.py: a YADE Wall, Ig2_Wall_Sphere_ScGeom(hertzian=True),
-// Ip2_FrictMat_FrictMat_MindlinPhys with betan = betas = sqrt(5/6)|beta(e)|,
-// Law2_ScGeom_MindlinPhys_Mindlin(includeMoment=False)), so that other hosts (LIGGGHTS) run the
-// same platens. Formulas: docs/bond-algorithm.md section 7. Same life cycle as HertzMindlinContact.
+// force: the particle-platen law of the uniaxial compression test, the law YADE's own functors give a
+// Wall (Ig2_Wall_Sphere_ScGeom(hertzian=True), Ip2_FrictMat_FrictMat_MindlinPhys with
+// betan = betas = sqrt(5/6)|beta(e)|, Law2_ScGeom_MindlinPhys_Mindlin(includeMoment=False)), written
+// once so that every host (YADE's TbbmPlaneEngine, LIGGGHTS's fix tbbm/plane) runs the same platens. Formulas: docs/bond-algorithm.md section 7. Same life cycle as HertzMindlinContact.
 #pragma once
 
 #include <string>
