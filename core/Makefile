@@ -3,9 +3,12 @@
 
 CXX      ?= g++
 CXXFLAGS ?= -O3
-# Tuned for the processor that builds it (FMA and AVX where it has them, ~15 % on the bond kernel):
-# the host plugins link this library on the machine they run on. `make CORE_ARCH=` is portable.
-CORE_ARCH ?= -march=native
+# FMA and AVX2 where the processor has them (~15 % on the bond kernel), as one fixed instruction set
+# with generic tuning (x86-64-v3: Haswell, Zen and later), not -march=native: GCC's per-processor
+# tuning moves the rounding of the bond law, which the non-viscous damping amplifies after the first
+# failures (the tiny compression scene stopped at step 70500 built native on one server, 74875 on
+# another; x86-64-v3 gives 74875 on both). Without AVX2 or FMA: baseline x86-64. `make CORE_ARCH=` too.
+CORE_ARCH ?= $(shell grep -qw avx2 /proc/cpuinfo && grep -qw fma /proc/cpuinfo && echo -march=x86-64-v3)
 CXXFLAGS += -std=c++17 -fPIC -Wall -Wextra -Wpedantic $(CORE_ARCH)
 CPPFLAGS += -Iinclude
 AR       ?= ar
