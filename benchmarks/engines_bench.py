@@ -11,7 +11,7 @@ the YADE run when given, else 0.1 x the reference's critical step).
 Reference: direct calls of tbbm.reference.bond.bond_step on all bonds plus a plain leap-frog
 update of the particles (docs/bond-algorithm.md section 4 without damping), for a fixed number
 of steps chosen after a warm-up so that a segment takes >= S s. LIGGGHTS: the deck of
-tbbm.liggghts_engine (fix bond/timoshenko with the explicit pairs, fix tbbm/leapfrog, pair_style
+tbbm.hosts.liggghts (fix bond/timoshenko with the explicit pairs, fix tbbm/leapfrog, pair_style
 none), `mpirun -np N`; the time is LIGGGHTS's own "Loop time" (bond creation excluded).
 """
 import json
@@ -29,7 +29,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent / "python"))
 import packings  # noqa: E402
-from tbbm import liggghts_engine  # noqa: E402
+from tbbm.hosts import liggghts as liggghts_engine
 from tbbm.reference import bond as rbond  # noqa: E402
 from tbbm.reference import engine as rengine  # noqa: E402
 from tbbm.scene import scene_from_dict  # noqa: E402
@@ -72,7 +72,7 @@ def make_scene(pos, rad, pairs, steps, dt):
 
 
 def write_deck(sc, lp, work, max_bonds):
-    """tbbm.liggghts_engine's deck, with max_bonds raised to the packing's largest bond count
+    """tbbm.hosts.liggghts's deck, with max_bonds raised to the packing's largest bond count
     (the engine leaves the fix's default 16; the random paper packing has atoms with 18 bonds)."""
     deck = liggghts_engine.write_inputs(sc, lp, work)
     lines = deck.read_text().splitlines()

@@ -357,7 +357,7 @@ def main():
     opts = parse(sys.argv[1:])
     name = opts["packing"]
     if name == "random" and not os.path.isfile(packings.RANDOM_FILE):
-        print("random packing file missing (%s): run  python -m tbbm.packing --size paper  first; skipped"
+        print("random packing file missing (%s): run  python -m tbbm.scene.packing --size paper  first; skipped"
               % packings.RANDOM_FILE)
         return 0
     paths = ensure_lammps()

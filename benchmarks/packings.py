@@ -5,7 +5,7 @@
   and the end planes). HCP_RADIUS = 2.2 mm: that is the reading of the issue's "2.2 mm spheres,
   about 23,600 spheres and 134,000 bonds" that gives those counts (radius 1.1 mm, i.e. diameter
   2.2 mm, gives about 190,000 spheres; see benchmarks/README.md).
-* ``random``: the compression issue's paper-size random packing (python/tbbm/packing.py cache file,
+* ``random``: the compression issue's paper-size random packing (python/tbbm/scene/packing.py cache file,
   ~/.cache/tbbm/packings/cyl_D100000um_H200000um_r1150-2710um_n0.3700_s1_fire-growth-1.csv).
 
 Units: m.
@@ -52,7 +52,7 @@ def hcp_cylinder(radius=HCP_RADIUS, diameter=DIAMETER, height=HEIGHT, gap=1e-9):
 
 
 def load_random(path=RANDOM_FILE):
-    """The paper-size random packing: (pos, radius, meta) as tbbm.packing.load_packing."""
+    """The paper-size random packing: (pos, radius, meta) as tbbm.scene.packing.load_packing."""
     with open(path) as f:
         meta = json.loads(f.readline()[2:])
         f.readline()

@@ -34,7 +34,7 @@ RAW=$RES/raw.jsonl
 "$PY" "$HERE/report.py" --machine "$RES/machine.json" --when start
 for p in $PACKINGS; do
   if [ "$p" = random ] && [ ! -f "$(/usr/bin/python3 -c "import sys; sys.path.insert(0, '$HERE'); import packings; print(packings.RANDOM_FILE)")" ]; then
-    echo "random packing file missing: run  tbbm packing --size paper  (python/tbbm/packing.py) first"; exit 2
+    echo "random packing file missing: run  tbbm packing --size paper  (python/tbbm/scene/packing.py) first"; exit 2
   fi
   for j in $THREADS; do
     echo "== yade -j$j, packing $p (laws $LAWS interleaved, $REPS x ${SEG}s segments)"

@@ -1,5 +1,5 @@
 """Cost per step of the real compression run (the scene of case 48 on the paper-size random packing,
-run in YADE by tbbm.yade_engine) over a few hundred steps, and the time to strain 0.003 extrapolated.
+run in YADE by tbbm.hosts.yade) over a few hundred steps, and the time to strain 0.003 extrapolated.
 
     .venv/bin/python benchmarks/uniaxial_probe.py [--threads 2] [--xi 0.8] [--steps 500] [--out results/uniaxial_probe.json]
 
@@ -20,7 +20,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 import packings  # noqa: E402
 
-from tbbm import yade_engine  # noqa: E402
+from tbbm.hosts import yade as yade_engine
 from tbbm.cases.uniaxial import uniaxial_scene_text  # noqa: E402
 from tbbm.scene import scene_from_dict  # noqa: E402
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tbbm.engines import EngineUnavailable, get_engine
+from tbbm.hosts import EngineUnavailable, get_engine
 from tbbm.scene import scene_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]

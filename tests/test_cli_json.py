@@ -7,10 +7,11 @@ import json
 import numpy as np
 import pytest
 
-from tbbm import cli, yade_engine
-from tbbm.output import json_text
-from tbbm import uniaxial as u
+from tbbm.cli import main as cli
 
+from tbbm.hosts import yade as yade_engine
+from tbbm.harness.output import json_text
+from tbbm.studies import uniaxial as u
 _yade, _why = yade_engine.plugin_available()
 
 

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from tbbm.reference.bond import bond_energy_modes, bond_step, create_bonds
-from tbbm.verify import bond_directions
+from tbbm.cases.verify import bond_directions
 
 DRIVER = Path(__file__).resolve().parents[1] / "core" / "build" / "bond_driver"
 pytestmark = pytest.mark.skipif(not DRIVER.exists(), reason="core not built (make -C core)")

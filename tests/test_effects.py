@@ -4,9 +4,9 @@ from __future__ import annotations
 import numpy as np
 
 import tbbm.reference.engine as reference
-from tbbm.effects import active_effects, bond_pairs
+from tbbm.scene.effects import active_effects, bond_pairs
 from tbbm.scene import scene_from_dict
-from tbbm.verify import beam_scene
+from tbbm.cases.verify import beam_scene
 
 
 def two_spheres(**bond):

@@ -8,11 +8,15 @@ import numpy as np
 import pytest
 
 import tbbm.reference.engine as reference
-from tbbm import verify
-from tbbm.engines import EngineUnavailable, get_engine
+from tbbm.cases import verify
+from tbbm.hosts import EngineUnavailable, get_engine
 from tbbm.scene import scene_from_dict
 
 HOSTS = ("yade", "liggghts")
+#: a host and the run options that make a variant of it: YADE's two bond routes (TbbmBondEngine, one
+#: Law2 interaction per bond); LIGGGHTS bonding by its own eta search (the fix draws the strengths)
+VARIANTS = {"yade": ("yade", {}), "yade-law2": ("yade", {"route": "law2"}),
+            "liggghts": ("liggghts", {"bond_by": "eta"})}
 
 
 def host(name: str):
@@ -27,19 +31,41 @@ def host(name: str):
     return engine
 
 
-def chain_data(n=8, steps=400):
+def chain_data(n=8, steps=400, **sections):
     """An n-particle bonded chain along x (slightly zig-zag so all bond modes act) with initial
-    velocities and spins, no damping, no loads."""
+    velocities and spins, no damping, no loads; sections: tables merged into the scene's."""
     particles = [{"pos": [0.02 * k, 0.001 * k * k, 0.0005 * k], "radius": 0.01,
                   "velocity": [0.01 * math.sin(k), 0.02 * math.cos(2 * k), -0.015 * k],
                   "angular_velocity": [0.5 * k, -0.3, 0.2 * k * k]} for k in range(n)]
-    return {"simulation": {"steps": steps, "damping": 0.0},
+    data = {"simulation": {"steps": steps, "damping": 0.0},
             "bond": {"young": 1e9, "poisson": 0.3, "pairs": [[k, k + 1] for k in range(n - 1)]},
             "particle_material": {"density": 2500.0}, "particles": particles,
             "output": {"every": 50, "track": [0, n - 1]}}
+    for name, table in sections.items():
+        data[name].update(table)
+    return data
 
 
-def _array(summary, part, key):
+def breaking_cluster_data(steps=2000, contacts="auto"):
+    """18 touching particles (3x3x2) bonded by eta = 1.1, flying apart and spinning; finite strengths
+    with cov 0.8 (tensile, shear): most bonds break, some in the first step (zero strength), the
+    rest spread over the run. contacts "auto" (breakage calls for them) or "off" (bonds only)."""
+    particles, r = [], 0.01
+    for i in range(3):
+        for j in range(3):
+            for k in range(2):
+                c = np.array([i, j, k], dtype=float) - [1.0, 1.0, 0.5]
+                particles.append({"pos": (c * 2.02 * r).tolist(), "radius": r, "velocity": (c * 0.3).tolist(),
+                                  "angular_velocity": [0.0, 0.0, 5.0 * (i - 1)]})
+    return {"simulation": {"steps": steps, "seed": 7, "contacts": contacts},
+            "bond": {"young": 5e9, "poisson": 0.2, "contact_radius_multiplier": 1.1, "tensile_strength": 2e6,
+                     "compressive_strength": 1e7, "shear_strength": 2e6, "strength_cov": [0.0, 0.8, 0.8]},
+            "particle_material": {"density": 2600.0, "young": 5e9, "poisson": 0.2, "restitution": 0.5},
+            "particles": particles, "output": {"every": 100, "track": [0]}}
+
+
+def array_of(summary, part, key):
+    """One key of every particle (or bond) of a summary, as an array."""
     return np.array([p[key] for p in summary[part]], dtype=float)
 
 
@@ -81,13 +107,13 @@ def test_dynamic_chain_matches_reference(engine):
     scene = scene_from_dict(chain_data())
     ref, got = reference.run(scene), eng.run(scene)
     assert got["steps"] == ref["steps"] == 400
-    pos_ref = _array(ref, "particles", "pos")
+    pos_ref = array_of(ref, "particles", "pos")
     extent = np.abs(pos_ref - pos_ref.mean(axis=0)).max()
-    assert np.abs(_array(got, "particles", "pos") - pos_ref).max() <= 1e-12 * extent
+    assert np.abs(array_of(got, "particles", "pos") - pos_ref).max() <= 1e-12 * extent
     for key in ("velocity", "angular_velocity", "rotation", "force", "moment"):
-        a, b = _array(ref, "particles", key), _array(got, "particles", key)
+        a, b = array_of(ref, "particles", key), array_of(got, "particles", key)
         assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max(), key
-    f_ref, f_got = _array(ref, "bonds", "force_local"), _array(got, "bonds", "force_local")
+    f_ref, f_got = array_of(ref, "bonds", "force_local"), array_of(got, "bonds", "force_local")
     assert np.abs(f_got - f_ref).max() <= 1e-10 * np.abs(f_ref).max()
     rows_ref, rows_got = ref["_timeseries"], got["_timeseries"]
     assert rows_got.columns == rows_ref.columns
@@ -102,3 +128,54 @@ def test_dynamic_chain_matches_reference(engine):
         assert set(ref) <= set(got) and set(got) - set(ref) <= {"yade_engines", "yade_threads", "yade_route",
                                                              "yade_geometry", "yade_time_split", "process_seconds",
                                                              "yade_critical_time_step"}
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_single_bonds_match_reference_and_closed_forms(variant):
+    """28 directions x 5 load cases + 12 stiffness probes in one step: every bond's 12 local end
+    forces and every particle's force and moment equal the reference's within 1e-9 of the largest
+    component of that bond (both evaluate the same linear element once: measured ~1e-15), and
+    verify_single_bond's closed forms, balance and K symmetry hold to its 1e-9."""
+    name, options = VARIANTS[variant]
+    eng = host(name)
+    options = {k: v for k, v in options.items() if k != "bond_by"}  # explicit pairs here
+    scene, cases = verify.single_bond_scene()
+    ref = reference.run(scene)
+    got = eng.run(scene, **options)
+    assert got["engine"] == name and got["status"] == "completed" and got["steps"] == 1
+    assert len(got["bonds"]) == len(ref["bonds"]) == len(cases)
+    for k, (rb, gb) in enumerate(zip(ref["bonds"], got["bonds"])):
+        assert (gb["i"], gb["j"]) == (rb["i"], rb["j"])
+        f_ref, f_got = np.array(rb["force_local"]), np.array(gb["force_local"])
+        scale = np.abs(f_ref).max()
+        assert np.abs(f_got - f_ref).max() <= 1e-9 * scale, (k, cases[k])
+        for end in (2 * k, 2 * k + 1):
+            for key in ("force", "moment"):
+                diff = np.abs(np.array(got["particles"][end][key]) - np.array(ref["particles"][end][key])).max()
+                assert diff <= 1e-9 * scale, (k, end, key, cases[k])
+    assert set(ref) <= set(got)
+    result = verify.verify_single_bond(eng)
+    assert result["engine"] == name
+    for key in ("max_rel_error_closed_form", "max_rel_net_force", "max_rel_net_moment", "K_asymmetry"):
+        assert result[key] < result["tolerance"], (key, result[key])
+    assert result["K_zero_eigenvalues"] == 6  # rigid-body modes of a free beam element
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_truncated_strengths_match_reference(variant):
+    """bond.strength_limit = "truncate" (eq 34 as a truncated normal): the host draws the reference's
+    strengths (the same hash chain of seed and ids; to 1e-14: numpy's and libm's log/cos may differ in
+    the last bit, measured 3e-15), none is 0 nor above the mean's 2x bound, and the same bonds break
+    in the same step with the same mode (bonds only: any contact would be round-off dependent)."""
+    name, options = VARIANTS[variant]
+    eng = host(name)
+    data = breaking_cluster_data(steps=600, contacts="off")
+    data["bond"]["strength_limit"] = "truncate"
+    scene = scene_from_dict(data)
+    ref, got = reference.run(scene), eng.run(scene, **options)
+    s_ref = array_of(ref, "bonds", "strength")
+    np.testing.assert_allclose(array_of(got, "bonds", "strength"), s_ref, rtol=1e-14)
+    assert np.all(s_ref[:, [0, 2]] > 0) and np.all(s_ref[:, [0, 2]] < 4e6)
+    keys = ("intact", "failure", "failure_time")
+    assert [{k: b[k] for k in keys} for b in got["bonds"]] == [{k: b[k] for k in keys} for b in ref["bonds"]]
+    assert 0 < sum(not b["intact"] for b in ref["bonds"]) < len(ref["bonds"])

@@ -1,12 +1,10 @@
-"""EN 1992-1-1 eqs 41-44 (tbbm.eurocode) against the numbers of tbbm-equations.md and Table 4."""
+"""EN 1992-1-1 eqs 41-44 (tbbm.analysis.eurocode) against the numbers of tbbm-equations.md and Table 4."""
 import math
 
 import numpy as np
 import pytest
 
-from tbbm import eurocode as ec
-
-
+from tbbm.analysis import eurocode as ec
 @pytest.mark.parametrize("f_cm, per_mille", [(28, 1.967), (48, 2.324), (68, 2.589)])
 def test_eps_c1_targets_use_the_target_strength(f_cm, per_mille):
     # Table 4's strain targets come out with f_cm = the case's target strength (28/48/68 MPa)

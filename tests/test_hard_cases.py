@@ -1,6 +1,6 @@
 """Hard-case stability suite: the same scenes on every engine that is built (reference always;
 yade and liggghts skipped with the reason when not built). Scene builders and checks are in
-python/tbbm/hard_cases.py; the cases, bounds and measured values are in docs/hard-cases.md.
+python/tbbm/cases/hard_cases.py; the cases, bounds and measured values are in docs/hard-cases.md.
 
 Run: .venv/bin/python -m pytest tests/test_hard_cases.py -q   (about 1 minute on 2 cores;
 -s prints the measured values; -m "not yade and not liggghts" for the reference alone)
@@ -14,8 +14,11 @@ import numpy as np
 import pytest
 
 import tbbm.reference.engine as reference
-from tbbm import cli, hard_cases as hc, liggghts_engine, yade_engine
-from tbbm.output import NumericalError
+from tbbm.cli import main as cli
+from tbbm.cases import hard_cases as hc
+from tbbm.hosts import liggghts as liggghts_engine
+from tbbm.hosts import yade as yade_engine
+from tbbm.harness.output import NumericalError
 from tbbm.scene import SceneError, scene_from_dict
 
 _yade_ok, _yade_why = yade_engine.plugin_available()

@@ -1,6 +1,7 @@
-"""The LIGGGHTS engine (tbbm.liggghts_engine + liggghts_style/: fix bond/timoshenko on the C++
-core, fix tbbm/leapfrog, launcher liggghts-tbbm) against the reference engine and the paper's
-verification cases. Skipped when the launcher is not built (make -C liggghts_style).
+"""What only the LIGGGHTS engine has (tbbm.hosts.liggghts + liggghts_style/: fix bond/timoshenko on
+the C++ core, fix tbbm/leapfrog, the contact and plane fixes, launcher liggghts-tbbm): MPI ranks,
+restarts, the fixes' keyword errors, the preload library. The checks every engine shares are per case
+in test_engines_agree.py and test_cases.py. Skipped when the launcher is not built.
 
 Run: /usr/bin/python3 -m pytest tests/test_liggghts_engine.py -q   (about 1 minute on 2 cores)
 """
@@ -12,9 +13,9 @@ import numpy as np
 import pytest
 
 import tbbm.reference.engine as reference
-from tbbm import liggghts_engine, verify
+from tbbm.hosts import liggghts as liggghts_engine
 from tbbm.scene import SceneError, scene_from_dict
-from test_engines_agree import chain_data  # the 8-particle chain of the shared engine tests
+from test_engines_agree import array_of, breaking_cluster_data, chain_data  # the shared engine tests' scenes
 
 _available, _why = liggghts_engine.launcher_available()
 pytestmark = [pytest.mark.liggghts,
@@ -23,62 +24,15 @@ pytestmark = [pytest.mark.liggghts,
 
 # ------------------------------------------------------------------------------------------ scenes
 
-def breaking_data(steps=600):
-    """A 3x3x2 cluster bonded by eta = 1.1 flying apart: finite strengths with cov 0.8, some bonds
-    break (zero strengths in the first step, the rest later). No touching pairs after the start
-    matter for the comparison: contacts are forced off so both engines see bonds only."""
-    particles, r = [], 0.01
-    for i in range(3):
-        for j in range(3):
-            for k in range(2):
-                c = np.array([i, j, k], dtype=float) - [1.0, 1.0, 0.5]
-                particles.append({"pos": (c * 2.02 * r).tolist(), "radius": r, "velocity": (c * 0.3).tolist(),
-                                  "angular_velocity": [0.0, 0.0, 5.0 * (i - 1)]})
-    return {"simulation": {"steps": steps, "seed": 7, "contacts": "off"},
-            "bond": {"young": 5e9, "poisson": 0.2, "contact_radius_multiplier": 1.1, "tensile_strength": 2e6,
-                     "compressive_strength": 1e7, "shear_strength": 2e6, "strength_cov": [0.0, 0.8, 0.8]},
-            "particle_material": {"density": 2600.0}, "particles": particles, "output": {"every": 100, "track": [0]}}
-
-
-def _array(summary, part, key):
-    return np.array([p[key] for p in summary[part]], dtype=float)
-
-
 def _assert_same_state(a, b, atol=0.0):
     for key in ("pos", "velocity", "angular_velocity", "rotation", "force", "moment"):
-        assert np.abs(_array(a, "particles", key) - _array(b, "particles", key)).max() <= atol, key
-    fa, fb = _array(a, "bonds", "force_local"), _array(b, "bonds", "force_local")
+        assert np.abs(array_of(a, "particles", key) - array_of(b, "particles", key)).max() <= atol, key
+    fa, fb = array_of(a, "bonds", "force_local"), array_of(b, "bonds", "force_local")
     assert np.abs(fa - fb).max() <= atol
     assert [x["intact"] for x in a["bonds"]] == [x["intact"] for x in b["bonds"]]
 
 
 # ------------------------------------------------------------------------------------------ tests
-
-def test_single_bonds_match_reference_and_closed_forms():
-    """28 directions x 5 load cases + 12 stiffness probes in one step: every bond's 12 local end
-    forces and every particle's force and moment equal the reference's within 1e-9 of the largest
-    component of that bond (measured 8e-16); verify_single_bond's checks hold to its 1e-9."""
-    scene, cases = verify.single_bond_scene()
-    ref = reference.run(scene)
-    lig = liggghts_engine.run(scene)
-    assert lig["engine"] == "liggghts" and lig["status"] == "completed" and lig["steps"] == 1
-    assert len(lig["bonds"]) == len(ref["bonds"]) == len(cases)
-    for k, (rb, lb) in enumerate(zip(ref["bonds"], lig["bonds"])):
-        assert (lb["i"], lb["j"]) == (rb["i"], rb["j"])
-        f_ref, f_lig = np.array(rb["force_local"]), np.array(lb["force_local"])
-        scale = np.abs(f_ref).max()
-        assert np.abs(f_lig - f_ref).max() <= 1e-9 * scale, (k, cases[k])
-        for end in (2 * k, 2 * k + 1):
-            for key in ("force", "moment"):
-                diff = np.abs(np.array(lig["particles"][end][key]) - np.array(ref["particles"][end][key])).max()
-                assert diff <= 1e-9 * scale, (k, end, key, cases[k])
-    assert set(ref) <= set(lig)
-    result = verify.verify_single_bond(liggghts_engine)
-    assert result["engine"] == "liggghts"
-    for key in ("max_rel_error_closed_form", "max_rel_net_force", "max_rel_net_moment", "K_asymmetry"):
-        assert result[key] < result["tolerance"], (key, result[key])
-    assert result["K_zero_eigenvalues"] == 6
-
 
 def test_mpi_two_ranks_equal_serial(tmp_path):
     """np=2 with the chain split along x (processors 2 1 1): bonds cross the processor boundary
@@ -98,36 +52,20 @@ def test_breakage_matches_reference_and_mpi():
     """Bonds by eta (the fix's own search, bond_by="eta"), strengths drawn from (seed, ids) as the
     reference does (id_offset -1), bonds breaking over the run: the same bonds break in the same
     step with the same mode, serially and on 2 ranks."""
-    scene = scene_from_dict(breaking_data())
+    scene = scene_from_dict(breaking_cluster_data(steps=600, contacts="off"))
     ref = reference.run(scene)
     lig = liggghts_engine.run(scene, bond_by="eta")
     par = liggghts_engine.run(scene, np=2, bond_by="eta")
     assert [(b["i"], b["j"]) for b in lig["bonds"]] == [(b["i"], b["j"]) for b in ref["bonds"]]
     keys = ("intact", "failure", "failure_time")
     assert [{k: b[k] for k in keys} for b in lig["bonds"]] == [{k: b[k] for k in keys} for b in ref["bonds"]]
-    assert np.allclose(_array(lig, "bonds", "strength"), _array(ref, "bonds", "strength"), rtol=1e-15)
+    assert np.allclose(array_of(lig, "bonds", "strength"), array_of(ref, "bonds", "strength"), rtol=1e-15)
     broken = sum(not b["intact"] for b in ref["bonds"])
     assert 0 < broken < len(ref["bonds"])
     assert lig["_timeseries"].column("broken_bonds")[-1] == broken
     _assert_same_state(lig, par)
-    pos_ref = _array(ref, "particles", "pos")
-    assert np.abs(_array(lig, "particles", "pos") - pos_ref).max() <= 1e-12 * np.abs(pos_ref).max()
-
-
-def test_truncated_strengths_match_reference():
-    """bond.strength_limit = "truncate" (eq 34 as a truncated normal): the fix draws the reference's
-    strengths (the same hash chain; to 1e-14: numpy's and libm's log/cos may differ in the last bit,
-    measured 3e-15), none is 0, and the same bonds break in the same step."""
-    data = breaking_data()
-    data["bond"]["strength_limit"] = "truncate"
-    scene = scene_from_dict(data)
-    ref = reference.run(scene)
-    lig = liggghts_engine.run(scene, bond_by="eta")
-    s_ref = _array(ref, "bonds", "strength")
-    np.testing.assert_allclose(_array(lig, "bonds", "strength"), s_ref, rtol=1e-14)
-    assert np.all(s_ref[:, [0, 2]] > 0) and np.all(s_ref[:, [0, 2]] < 4e6)
-    keys = ("intact", "failure", "failure_time")
-    assert [{k: b[k] for k in keys} for b in lig["bonds"]] == [{k: b[k] for k in keys} for b in ref["bonds"]]
+    pos_ref = array_of(ref, "particles", "pos")
+    assert np.abs(array_of(lig, "particles", "pos") - pos_ref).max() <= 1e-12 * np.abs(pos_ref).max()
 
 
 def test_restart_round_trip_equals_uninterrupted_run():

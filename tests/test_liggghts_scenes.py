@@ -31,7 +31,8 @@ import numpy as np
 import pytest
 
 import tbbm.reference.engine as reference
-from tbbm import cli, liggghts_engine
+from tbbm.cli import main as cli
+from tbbm.hosts import liggghts as liggghts_engine
 from tbbm.scene import scene_from_dict
 
 _available, _why = liggghts_engine.launcher_available()

@@ -1,4 +1,4 @@
-"""The bond network's linear modulus (tbbm.network) on a lattice with a closed form."""
+"""The bond network's linear modulus (tbbm.analysis.network) on a lattice with a closed form."""
 from __future__ import annotations
 
 import math
@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from tbbm.network import network_modulus
+from tbbm.analysis.network import network_modulus
 
 BOND = {"young": 40e9, "poisson": 0.2, "shear_form_factor": 10.0 / 9.0, "radius": 0.0, "radius_multiplier": 1.0,
         "tensile_strength": math.inf, "compressive_strength": math.inf, "shear_strength": math.inf,

@@ -1,4 +1,4 @@
-"""Tests of tbbm.packing (dense random cylinder packings).  Whole file: well under a minute.
+"""Tests of tbbm.scene.packing (dense random cylinder packings).  Whole file: well under a minute.
 
 Sizes: the named 'tiny' specimen (D = 22 mm, H = 44 mm, paper radii 1.15-2.71 mm, ~300
 spheres) and a custom short wide cylinder (D = 30 mm, H = 15 mm).  Such small cylinders are
@@ -12,8 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from tbbm import packing as P
-
+from tbbm.scene import packing as P
 R_MIN, R_MAX = P.PAPER_RADII
 TINY = P.SPECIMEN_SIZES["tiny"]
 CUSTOM = (0.030, 0.015)

@@ -1,6 +1,6 @@
-"""The fast relaxation kernel of tbbm.packing gives the same bits as the plain one.
+"""The fast relaxation kernel of tbbm.scene.packing gives the same bits as the plain one.
 
-tbbm.packing's _Overlaps / _fire_relax were sped up (buffers, an inner pair list, wall
+tbbm.scene.packing's _Overlaps / _fire_relax were sped up (buffers, an inner pair list, wall
 candidates, energy on demand) on the condition that every packing stays byte-identical to the
 files generated before (cache files are named by GENERATOR_VERSION, not by a hash of the
 code).  The reference here is the plain formulation they replaced: every pair of the Verlet
@@ -15,11 +15,9 @@ import pytest
 import scipy.sparse as sparse
 from scipy.spatial import cKDTree
 
-from tbbm import packing as P
-
-
+from tbbm.scene import packing as P
 class PlainOverlaps:
-    """The original (pre-speed-up) formulation of tbbm.packing._Overlaps."""
+    """The original (pre-speed-up) formulation of tbbm.scene.packing._Overlaps."""
 
     def __init__(self, radius, R, H, skin=0.3):
         self.r, self.R, self.H, self.skin = radius, R, H, skin
@@ -193,10 +191,9 @@ def test_incidence_is_the_sorted_csr(state):
 
 def test_uniaxial_generates_a_missing_packing_with_progress(tmp_path, monkeypatch, capsys):
     # tbbm uniaxial on a fresh machine: the packing is generated into the cache, saying so, and it
-    # is the same packing as a cached one made by `python -m tbbm.packing` (positions bit for bit)
-    from tbbm import packing as pk
-    from tbbm import uniaxial as u
-
+    # is the same packing as a cached one made by `python -m tbbm.scene.packing` (positions bit for bit)
+    from tbbm.scene import packing as pk
+    from tbbm.cases import uniaxial as u
     monkeypatch.setattr(pk, "default_cache_dir", lambda: tmp_path)
     path = u.get_packing("tiny", quiet=False)
     out = capsys.readouterr().out

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from tbbm.cli import main
+from tbbm.cli.main import main
 from tbbm.scene import SceneError, load_scene, scene_format_markdown
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from tbbm.cases.uniaxial import uniaxial_scene_text
-from tbbm.cli import main
+from tbbm.cli.main import main
 from tbbm.harness.records import StopWatch, check_expectations, record_plan, sample
 from tbbm.reference import engine as reference
 from tbbm.reference.contacts import PlaneState, plane_contact_step, plane_moduli
@@ -194,7 +194,7 @@ def test_bad_second_edition_keys_are_named(extra, key):
 
 
 def test_packing_file_is_read_and_trimmed(tmp_path):
-    from tbbm.packing import save_packing
+    from tbbm.scene.packing import save_packing
 
     pos = np.array([[0.0, 0.0, 0.005], [0.0, 0.0, 0.0148], [0.0, 0.0, 0.025]])
     save_packing(tmp_path / "p.csv", pos, np.array([0.005, 0.004, 0.005]), {"diameter": 0.01, "height": 0.03})

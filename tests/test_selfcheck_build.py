@@ -20,8 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from tbbm import yade_engine
-
+from tbbm.hosts import yade as yade_engine
 _available, _why = yade_engine.plugin_available()
 pytestmark = [pytest.mark.yade, pytest.mark.slow,
               pytest.mark.skipif(not _available, reason=_why or "YADE plugin not built (make -C yade_plugin)")]

@@ -1,4 +1,4 @@
-"""tbbm.study: the quick accuracy-cost sweep (reference engine, beam only), its cache, and the
+"""tbbm.studies.study: the quick accuracy-cost sweep (reference engine, beam only), its cache, and the
 effects benchmark's committed result files (docs/accuracy-cost.md)."""
 import csv
 import math
@@ -6,8 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from tbbm import study
-
+from tbbm.studies import study
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -105,8 +104,7 @@ def test_no_cache_reruns(quick, monkeypatch):
 def test_cli_registers_study():
     import argparse
 
-    from tbbm import study_cli
-
+    from tbbm.cli import study as study_cli
     parser = argparse.ArgumentParser()
     study_cli.add_subcommands(parser.add_subparsers(dest="command"))
     a = parser.parse_args(["study", "accuracy-cost", "--engines", "reference", "yade", "--quick", "--no-cache",
@@ -153,7 +151,7 @@ def test_vibration_integrator_error_is_quadratic_in_xi():
     what theory fixes is the xi^2 law of the difference. Measured on LIGGGHTS (same numbers on YADE and
     the reference): f(0.9) - f(0.2) = 1.08e-6 Hz, f(0.5) - f(0.2) = 0.29e-6 Hz, ratio 3.7 against
     (0.81 - 0.04) / (0.25 - 0.04) = 3.67; asserted within 15 %, and the xi = 0.9 change below 1e-6 relative."""
-    from tbbm.engines import EngineUnavailable
+    from tbbm.hosts import EngineUnavailable
 
     try:
         f = {xi: study.execute("liggghts", "beam-vibration", {"xi": xi, "free_time": 0.3})["value"] for xi in (0.2, 0.5, 0.9)}
@@ -191,9 +189,8 @@ def test_paper_size_points_are_planned_and_measured_against_their_own_finest_run
 
 def test_third_parameter_study_reports_each_variant_against_eurocode(tmp_path, monkeypatch):
     # the driver only: each variant's overrides reach the calibration, and Ec is compared with E_cm
-    from tbbm import eurocode as ec
-    from tbbm import uniaxial
-
+    from tbbm.analysis import eurocode as ec
+    from tbbm.studies import uniaxial
     seen = []
 
     def fake_calibrate(target, size, threads, out, max_iter, quiet, **kw):

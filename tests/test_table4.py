@@ -1,14 +1,12 @@
-"""tbbm.table4: band inclination of a point cloud (analytic planes) and a Table 4 from run folders."""
+"""tbbm.studies.table4: band inclination of a point cloud (analytic planes) and a Table 4 from run folders."""
 import csv
 import json
 
 import numpy as np
 import pytest
 
-from tbbm import eurocode as ec
-from tbbm import table4
-
-
+from tbbm.analysis import eurocode as ec
+from tbbm.studies import table4
 @pytest.mark.parametrize("angle", [0.0, 30.0, 55.0, 90.0])
 def test_band_inclination_of_a_noisy_plane(angle):
     # points spread 50 mm in the plane and 1 mm across it: the fit must find the plane within 1 degree
@@ -92,6 +90,6 @@ def test_collect_writes_the_issue_columns_and_deviations(tmp_path):
 def test_committed_json_has_no_machine_paths():
     from pathlib import Path
 
-    root = Path(table4.__file__).resolve().parents[2]
+    root = Path(table4.__file__).resolve().parents[3]
     text = f'{{"out": "{root}/out/full/case48", "packing": "{Path.home()}/.cache/tbbm/p.csv", "root": "{root}"}}'
     assert table4.portable_paths(text) == '{"out": "out/full/case48", "packing": "~/.cache/tbbm/p.csv", "root": "."}'

@@ -1,5 +1,5 @@
-"""Uniaxial compression (tbbm.uniaxial): analysis on synthetic curves (fast) and the tiny specimen
-end to end in YADE (marked yade; skipped when the plugin is not built or tbbm.packing is missing)."""
+"""Uniaxial compression (tbbm.analysis, tbbm.cases and tbbm.studies .uniaxial): analysis on synthetic curves (fast) and the tiny specimen
+end to end in YADE (marked yade; skipped when the plugin is not built or tbbm.scene.packing is missing)."""
 import importlib.util
 import json
 import math
@@ -8,10 +8,10 @@ import os
 import numpy as np
 import pytest
 
-from tbbm import eurocode as ec
-from tbbm import uniaxial as u
-
-
+from tbbm.analysis import eurocode as ec
+from tbbm.analysis import uniaxial as ua
+from tbbm.cases import uniaxial as uc
+from tbbm.studies import uniaxial as u
 def exact_secant(f_cm, exponent, level=0.4):
     """Secant modulus (GPa) of eq 41 at level f_cm: smaller root of eta^2 + (level (k-2) - k) eta + level = 0."""
     k = ec.k_factor(f_cm, exponent=exponent)
@@ -25,7 +25,7 @@ def exact_secant(f_cm, exponent, level=0.4):
 def test_analysis_recovers_the_eurocode_curve(f_cm, exponent):
     e, s = ec.curve(f_cm, exponent, n=20001)
     nu = 0.2
-    a = u.analyse(e, s, eps_lat=nu * e)
+    a = ua.analyse(e, s, eps_lat=nu * e)
     assert a["fc"] == pytest.approx(f_cm, rel=1e-6)
     assert a["eps_c"] == pytest.approx(ec.eps_c1(f_cm), rel=1e-4)
     Ec, e04 = exact_secant(f_cm, exponent)
@@ -41,7 +41,7 @@ def test_analysis_linear_curve_and_coarse_peak():
     e = np.linspace(0, 3e-3, 301)
     E = 30e3  # MPa
     s = np.where(e <= 2e-3, E * e, E * 2e-3 - 60e3 * (e - 2e-3))
-    a = u.analyse(e, s, eps_lat=-0.0 * e + 0.15 * e)
+    a = ua.analyse(e, s, eps_lat=-0.0 * e + 0.15 * e)
     assert a["fc"] == pytest.approx(60.0, rel=1e-9)
     assert a["eps_c"] == pytest.approx(2e-3, rel=1e-9)
     assert a["Ec04"] == pytest.approx(E, rel=1e-9)
@@ -80,8 +80,8 @@ def write_synthetic_run(folder, compliance=0.3, nu_gauge=0.2, nu_platen=0.15, ze
 def test_each_strain_with_the_lateral_strain_of_its_region(tmp_path):
     # issue 12 item 3: nu_c over one region each; the gauge values are the compared ones
     write_synthetic_run(tmp_path, compliance=0.3, nu_gauge=0.2, nu_platen=0.15)
-    s = u.summarise(tmp_path)
-    assert s["strain_basis"] == "gauge" == u.COMPARED_STRAIN
+    s = ua.summarise(tmp_path)
+    assert s["strain_basis"] == "gauge" == ua.COMPARED_STRAIN
     assert s["Ec_gpa"] == pytest.approx(30.0, rel=1e-9) and s["Ec_gauge_gpa"] == s["Ec_gpa"]
     assert s["eps_c"] == pytest.approx(2e-3, rel=1e-9) and s["fc_mpa"] == pytest.approx(60.0, rel=1e-9)
     assert s["nu_c"] == pytest.approx(0.2, rel=1e-9) and s["nu_c_gauge"] == s["nu_c"]
@@ -93,24 +93,24 @@ def test_each_strain_with_the_lateral_strain_of_its_region(tmp_path):
 def test_zero_strength_bonds_are_counted_apart(tmp_path):
     # issue 12 item 2: 7 bonds of zero strength break unloaded; 3 of the 100 loaded bonds fail later
     write_synthetic_run(tmp_path, zero=7)
-    s = u.summarise(tmp_path)
+    s = ua.summarise(tmp_path)
     assert s["zero_strength_bonds"] == 7 and s["broken"] == 3
     assert s["broken_fraction"] == pytest.approx(3 / 100, rel=1e-12)
-    broken = u.load_results(tmp_path)["broken"]
-    at_end = u.broken_by_mode_vs_strain(broken, [1.0])
+    broken = ua.load_results(tmp_path)["broken"]
+    at_end = ua.broken_by_mode_vs_strain(broken, [1.0])
     assert {m: int(v[0]) for m, v in at_end.items()} == {"tensile": 2, "compressive": 0, "shear": 1}
 
 
 def test_analysis_rejects_empty_curve():
-    with pytest.raises(u.UniaxialError):
-        u.analyse([0, 1e-4], [0, 0])
+    with pytest.raises(ua.UniaxialError):
+        ua.analyse([0, 1e-4], [0, 0])
 
 
 def test_case_parameters_and_toml():
-    assert u.case_parameters(48) == {"E_b": 40e9, "S_T": 105e6}
-    p = u.case_parameters(38)
+    assert uc.case_parameters(48) == {"E_b": 40e9, "S_T": 105e6}
+    p = uc.case_parameters(38)
     assert p["E_b"] == pytest.approx(34e9) and p["S_T"] == pytest.approx(82.5e6)
-    p = u.case_parameters(88)  # extrapolated from 48 and 68
+    p = uc.case_parameters(88)  # extrapolated from 48 and 68
     assert p["E_b"] == pytest.approx(60e9) and p["S_T"] == pytest.approx(195e6)
     t = u.calibration_toml(40e9, 105e6, 48)
     import tomllib
@@ -123,15 +123,14 @@ def test_case_parameters_and_toml():
 
 def test_broken_by_mode_vs_strain():
     br = {"strain": np.array([1e-4, 2e-4, 3e-4, 3e-4]), "mode_name": np.array(["tensile", "shear", "tensile", "compressive"])}
-    m = u.broken_by_mode_vs_strain(br, [0, 1.5e-4, 3e-4])
+    m = ua.broken_by_mode_vs_strain(br, [0, 1.5e-4, 3e-4])
     assert list(m["tensile"]) == [0, 1, 2] and list(m["shear"]) == [0, 0, 1] and list(m["compressive"]) == [0, 0, 1]
 
 
 def test_cli_registers_subcommands():
     import argparse
 
-    from tbbm import uniaxial_cli
-
+    from tbbm.cli import uniaxial as uniaxial_cli
     p = argparse.ArgumentParser()
     sub = p.add_subparsers(dest="command")
     uniaxial_cli.add_subcommands(sub)
@@ -153,7 +152,7 @@ def test_calibration_converges_on_a_proportional_model_and_is_collected(tmp_path
     def fake_run(case, size, threads, out, packing, quiet, plots, E_b, S_T, **kw):
         eps = 0.06 * S_T / E_b
         write_synthetic_run(out)  # the folder a real run leaves (curves, records, run.json, summary.json)
-        u.summarise(out, target=case)
+        ua.summarise(out, target=case)
         return {"fc_mpa": 0.5 * S_T / 1e6, "eps_c": eps, "Ec_gpa": 20.0, "nu_c": 0.2, "wall_seconds": 1.5}
     monkeypatch.setattr(u, "run_uniaxial", fake_run)
     results = []
@@ -163,7 +162,7 @@ def test_calibration_converges_on_a_proportional_model_and_is_collected(tmp_path
         assert r["S_T"] == pytest.approx(2e6 * target, rel=1e-12)
         assert 0.06 * r["S_T"] / r["E_b"] == pytest.approx(ec.eps_c1(target), rel=1e-12)
         results.append(r)
-    from tbbm import table4
+    from tbbm.studies import table4
     cal = table4.collect_calibrated(results, tmp_path / "calibrated", wall_seconds=12.0)
     assert [c["case"] for c in cal] == [28, 48] and all(c["runs"] == 2 for c in cal)
     assert cal[1]["table3_E_b_gpa"] == 40.0 and cal[1]["wall_seconds"] == pytest.approx(3.0)
@@ -172,15 +171,15 @@ def test_calibration_converges_on_a_proportional_model_and_is_collected(tmp_path
     assert "0.2 min" in (tmp_path / "calibrated" / "calibration.md").read_text()
 
 
-# TBBM_UNIAXIAL_PACKING=file.csv runs the end-to-end test on that packing instead of tbbm.packing's "tiny"
+# TBBM_UNIAXIAL_PACKING=file.csv runs the end-to-end test on that packing instead of tbbm.scene.packing's "tiny"
 PACKING_FILE = os.environ.get("TBBM_UNIAXIAL_PACKING")
-HAVE_PACKING = bool(PACKING_FILE) or importlib.util.find_spec("tbbm.packing") is not None
+HAVE_PACKING = bool(PACKING_FILE) or importlib.util.find_spec("tbbm.scene.packing") is not None
 
 
 @pytest.mark.yade
 @pytest.mark.slow
 @pytest.mark.skipif(not u.plugin_built(), reason="TBBM YADE plugin not built (make -C yade_plugin)")
-@pytest.mark.skipif(not HAVE_PACKING, reason="tbbm.packing (cached_cylinder_packing) not available")
+@pytest.mark.skipif(not HAVE_PACKING, reason="tbbm.scene.packing (cached_cylinder_packing) not available")
 def test_tiny_specimen_end_to_end(tmp_path):
     out = tmp_path / "tiny48"
     # xi 0.3 (dt about the paper's 1e-7 s): the same curve as xi 0.05 within 0.3 % (docs/uniaxial.md),
@@ -218,7 +217,7 @@ def test_tiny_specimen_end_to_end(tmp_path):
 
 @pytest.mark.yade
 @pytest.mark.skipif(not u.plugin_built(), reason="TBBM YADE plugin not built (make -C yade_plugin)")
-@pytest.mark.skipif(not HAVE_PACKING, reason="tbbm.packing (cached_cylinder_packing) not available")
+@pytest.mark.skipif(not HAVE_PACKING, reason="tbbm.scene.packing (cached_cylinder_packing) not available")
 def test_share_of_bonds_broken_at_start_by_strength_reading(tmp_path):
     # Table 3's cov 0.8 (tensile, shear): the default truncated normal has no zero strength, so no
     # bond is broken before any load; the clipped reading gives P(N < -1.25) = 10.56 % zero
@@ -231,7 +230,7 @@ def test_share_of_bonds_broken_at_start_by_strength_reading(tmp_path):
         s = u.run_uniaxial(48, size="tiny", threads=1, out=out, packing=PACKING_FILE, quiet=True, plots=False, xi=0.8,
                            max_strain=2e-5, timeout=300, **kw)
         curves = np.genfromtxt(out / "curves.csv", delimiter=",", names=True)
-        records = u.load_results(out)["broken"]
+        records = ua.load_results(out)["broken"]
         zero_records = int(np.sum(records["zero_strength"])) if records is not None else 0
         # counted apart: not in the broken columns, nor among the tensile failures (issue 12, item 2)
         assert int(curves["broken"][0]) == 0 and int(curves["broken_tensile"][0]) == 0

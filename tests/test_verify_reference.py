@@ -4,9 +4,7 @@ from __future__ import annotations
 import pytest
 
 import tbbm.reference.engine as reference
-from tbbm import verify
-
-
+from tbbm.cases import verify
 @pytest.mark.parametrize("n", [3, 5, 17, 31])
 def test_beam_static_reproduces_table_1(n):
     """Table 1 within 1e-4 mm. The DEM values sit below linear theory (28.7169 mm) because the bond

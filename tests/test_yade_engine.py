@@ -1,11 +1,12 @@
-"""The YADE engine (tbbm.yade_engine + yade_plugin/py/tbbm_scene_runner.py) against the reference
-engine and the paper's verification cases. Skipped when the plugin is not built.
+"""What only the YADE engine has (tbbm.hosts.yade + yade_plugin/py/tbbm_scene_runner.py): its two
+bond routes and sphere geometries, threads, save/load, its own errors, against the reference engine.
+The checks every engine shares are per case in test_engines_agree.py and test_cases.py. Skipped when
+the plugin is not built.
 
 Run: /usr/bin/python3 -m pytest tests/test_yade_engine.py -q   (about 2 minutes on 2 cores)
 """
 from __future__ import annotations
 
-import copy
 import json
 import math
 
@@ -13,9 +14,11 @@ import numpy as np
 import pytest
 
 import tbbm.reference.engine as reference
-from tbbm import verify, yade_engine
-from tbbm.output import NumericalError
+from tbbm.hosts import yade as yade_engine
+from tbbm.harness.output import NumericalError
 from tbbm.scene import SceneError, scene_from_dict
+from test_engines_agree import array_of, breaking_cluster_data
+from test_engines_agree import chain_data as shared_chain_data
 
 _available, _why = yade_engine.plugin_available()
 pytestmark = [pytest.mark.yade,
@@ -25,40 +28,8 @@ pytestmark = [pytest.mark.yade,
 # ------------------------------------------------------------------------------------------ scenes
 
 def chain_data(steps=400, **sections):
-    """A 5-particle bonded chain (explicit pairs, slightly zig-zag so all bond modes act) with
-    initial velocities and spins, no damping, no loads."""
-    particles = [{"pos": [0.02 * k, 0.001 * k * k, 0.0005 * k], "radius": 0.01,
-                  "velocity": [0.01 * math.sin(k), 0.02 * math.cos(2 * k), -0.015 * k],
-                  "angular_velocity": [0.5 * k, -0.3, 0.2 * k * k]} for k in range(5)]
-    data = {"simulation": {"steps": steps, "damping": 0.0},
-            "bond": {"young": 1e9, "poisson": 0.3, "pairs": [[k, k + 1] for k in range(4)]},
-            "particle_material": {"density": 2500.0}, "particles": particles,
-            "output": {"every": 50, "track": [0, 4]}}
-    for name, table in sections.items():
-        data[name].update(table)
-    return data
-
-
-def breaking_cluster_data(steps=2000):
-    """18 touching particles bonded by eta = 1.1, flying apart and spinning; finite strengths with
-    cov 0.8 (tensile, shear): 22 of 33 bonds break, some in the first step (zero strength), the
-    rest spread over the run; contacts on (auto: breakage)."""
-    particles, r = [], 0.01
-    for i in range(3):
-        for j in range(3):
-            for k in range(2):
-                c = np.array([i, j, k], dtype=float) - [1.0, 1.0, 0.5]
-                particles.append({"pos": (c * 2.02 * r).tolist(), "radius": r, "velocity": (c * 0.3).tolist(),
-                                  "angular_velocity": [0.0, 0.0, 5.0 * (i - 1)]})
-    return {"simulation": {"steps": steps, "seed": 7},
-            "bond": {"young": 5e9, "poisson": 0.2, "contact_radius_multiplier": 1.1, "tensile_strength": 2e6,
-                     "compressive_strength": 1e7, "shear_strength": 2e6, "strength_cov": [0.0, 0.8, 0.8]},
-            "particle_material": {"density": 2600.0, "young": 5e9, "poisson": 0.2, "restitution": 0.5},
-            "particles": particles, "output": {"every": 100, "track": [0]}}
-
-
-def _array(summary, part, key):
-    return np.array([p[key] for p in summary[part]], dtype=float)
+    """The shared chain of 5 particles (test_engines_agree.chain_data)."""
+    return shared_chain_data(n=5, steps=steps, **sections)
 
 
 def _same_bond_records(a, b):
@@ -69,34 +40,6 @@ def _same_bond_records(a, b):
 # ------------------------------------------------------------------------------------------ tests
 
 ROUTES = ["engine", "law2"]  # TbbmBondEngine (flat bond array, default) and one interaction per bond
-
-
-@pytest.mark.parametrize("route", ROUTES)
-def test_single_bonds_match_reference_and_closed_forms(route):
-    """On both routes: all 28 directions x 5 load cases + 12 stiffness probes in one step: every bond's 12 local end
-    forces and every particle's force and moment equal the reference's within 1e-9 of the largest
-    component of that bond (both evaluate the same linear element once: measured ~1e-15), and
-    verify_single_bond's closed forms, balance and K symmetry hold to its 1e-9."""
-    scene, cases = verify.single_bond_scene()
-    ref = reference.run(scene)
-    yade = yade_engine.run(scene, route=route)
-    assert yade["engine"] == "yade" and yade["status"] == "completed" and yade["steps"] == 1
-    assert yade["yade_route"] == route
-    assert len(yade["bonds"]) == len(ref["bonds"]) == len(cases)
-    for k, (rb, yb) in enumerate(zip(ref["bonds"], yade["bonds"])):
-        assert (yb["i"], yb["j"]) == (rb["i"], rb["j"])
-        f_ref, f_yade = np.array(rb["force_local"]), np.array(yb["force_local"])
-        scale = np.abs(f_ref).max()
-        assert np.abs(f_yade - f_ref).max() <= 1e-9 * scale, (k, cases[k])
-        for end in (2 * k, 2 * k + 1):
-            for key in ("force", "moment"):
-                diff = np.abs(np.array(yade["particles"][end][key]) - np.array(ref["particles"][end][key])).max()
-                assert diff <= 1e-9 * scale, (k, end, key, cases[k])
-    result = verify.verify_single_bond(yade_engine)
-    assert result["engine"] == "yade"
-    for key in ("max_rel_error_closed_form", "max_rel_net_force", "max_rel_net_moment", "K_asymmetry"):
-        assert result[key] < result["tolerance"], (key, result[key])
-    assert result["K_zero_eigenvalues"] == 6  # rigid-body modes of a free beam element
 
 
 def test_loads_gravity_damping_match_reference():
@@ -112,7 +55,7 @@ def test_loads_gravity_damping_match_reference():
     scene = scene_from_dict(data)
     ref, yade = reference.run(scene), yade_engine.run(scene)
     for key in ("pos", "velocity", "angular_velocity", "force", "moment"):
-        a, b = _array(ref, "particles", key), _array(yade, "particles", key)
+        a, b = array_of(ref, "particles", key), array_of(yade, "particles", key)
         assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max(), key
     assert yade["energy"]["external_work"] == pytest.approx(ref["energy"]["external_work"], rel=1e-6)
     assert abs(yade["energy"]["dissipated"] - ref["energy"]["dissipated"]) <= 2e-3 * ref["energy"]["kinetic"]
@@ -145,10 +88,10 @@ def test_one_and_two_threads_agree():
     one, two = yade_engine.run(scene, threads=1), yade_engine.run(scene, threads=2)
     assert (one["yade_threads"], two["yade_threads"]) == (1, 2)
     for key in ("pos", "velocity", "angular_velocity", "force", "moment"):
-        a, b = _array(one, "particles", key), _array(two, "particles", key)
+        a, b = array_of(one, "particles", key), array_of(two, "particles", key)
         assert np.abs(a - b).max() <= 1e-12 * np.abs(a).max(), key
     assert _same_bond_records(one, two)
-    print("1 vs 2 threads bit-identical:", _array(one, "particles", "pos").tolist() == _array(two, "particles", "pos").tolist())
+    print("1 vs 2 threads bit-identical:", array_of(one, "particles", "pos").tolist() == array_of(two, "particles", "pos").tolist())
 
 
 @pytest.mark.parametrize("route,contacts", [("law2", "auto"), ("engine", "auto"), ("engine", "off")])
@@ -168,8 +111,8 @@ def test_save_load_continues_the_same_run(route, contacts):
     assert any(b["intact"] for b in plain["bonds"])
     assert _same_bond_records(plain, resumed)
     for key in ("pos", "velocity", "angular_velocity", "rotation", "force", "moment"):
-        assert _array(plain, "particles", key).tolist() == _array(resumed, "particles", key).tolist(), key
-    assert _array(plain, "bonds", "force_local").tolist() == _array(resumed, "bonds", "force_local").tolist()
+        assert array_of(plain, "particles", key).tolist() == array_of(resumed, "particles", key).tolist(), key
+    assert array_of(plain, "bonds", "force_local").tolist() == array_of(resumed, "bonds", "force_local").tolist()
     assert np.array_equal(np.array(plain["_timeseries"].rows, dtype=float),
                           np.array(resumed["_timeseries"].rows, dtype=float), equal_nan=True)  # row 0: nan
 
@@ -182,11 +125,11 @@ def test_breaking_cluster_matches_reference(route):
     scene = scene_from_dict(breaking_cluster_data())
     ref, yade = reference.run(scene), yade_engine.run(scene, route=route)
     # strengths: the same generator; numpy's and libm's log/cos may differ in the last bit
-    np.testing.assert_allclose(_array(yade, "bonds", "strength"), _array(ref, "bonds", "strength"), rtol=1e-14)
+    np.testing.assert_allclose(array_of(yade, "bonds", "strength"), array_of(ref, "bonds", "strength"), rtol=1e-14)
     assert [(b["intact"], b["failure"], b["failure_time"]) for b in ref["bonds"]] == \
            [(b["intact"], b["failure"], b["failure_time"]) for b in yade["bonds"]]
     for key in ("pos", "velocity"):
-        a, b = _array(ref, "particles", key), _array(yade, "particles", key)
+        a, b = array_of(ref, "particles", key), array_of(yade, "particles", key)
         assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max(), key
     assert yade["energy"]["contact"] == pytest.approx(ref["energy"]["contact"], rel=1e-8)
     assert yade["energy"]["dissipated"] == pytest.approx(ref["energy"]["dissipated"], rel=5e-2)
@@ -209,7 +152,7 @@ def test_engine_and_law2_routes_agree_on_the_breaking_cluster():
             assert np.allclose(x["failure_pos"], y["failure_pos"], rtol=0, atol=1e-15)
     assert sum(not b["intact"] for b in eng["bonds"]) > 10
     for key in ("pos", "velocity", "angular_velocity"):
-        a, b = _array(eng, "particles", key), _array(law2, "particles", key)
+        a, b = array_of(eng, "particles", key), array_of(law2, "particles", key)
         assert np.abs(a - b).max() <= 1e-12 * np.abs(a).max(), key
 
 
@@ -224,23 +167,9 @@ def test_engine_route_is_bit_identical_on_one_and_two_threads():
     assert (one["yade_threads"], two["yade_threads"]) == (1, 2)
     assert sum(not b["intact"] for b in one["bonds"]) > 10
     for key in ("pos", "velocity", "angular_velocity", "force", "moment"):
-        assert _array(one, "particles", key).tolist() == _array(two, "particles", key).tolist(), key
-    assert _array(one, "bonds", "force_local").tolist() == _array(two, "bonds", "force_local").tolist()
+        assert array_of(one, "particles", key).tolist() == array_of(two, "particles", key).tolist(), key
+    assert array_of(one, "bonds", "force_local").tolist() == array_of(two, "bonds", "force_local").tolist()
     assert _same_bond_records(one, two)
-
-
-def test_truncated_strengths_match_reference():
-    """bond.strength_limit = "truncate": the plugin draws the reference's strengths (same hash chain,
-    to 1e-14), no bond has zero strength, and the same bonds fail in the same steps."""
-    data = breaking_cluster_data(steps=600)
-    data["bond"]["strength_limit"] = "truncate"
-    scene = scene_from_dict(data)
-    ref, yade = reference.run(scene), yade_engine.run(scene)
-    s_ref = _array(ref, "bonds", "strength")
-    np.testing.assert_allclose(_array(yade, "bonds", "strength"), s_ref, rtol=1e-14)
-    assert np.all(s_ref[:, [0, 2]] > 0)
-    assert [(b["intact"], b["failure"], b["failure_time"]) for b in ref["bonds"]] == \
-           [(b["intact"], b["failure"], b["failure_time"]) for b in yade["bonds"]]
 
 
 def test_bad_parameters_fail_before_the_first_step(tmp_path):
@@ -321,7 +250,7 @@ def test_contacts_off_means_no_contact_forces_after_breakage():
     scene = scene_from_dict(data)
     ref, yade = reference.run(scene), yade_engine.run(scene)
     assert not yade["active_effects"]["contacts"] and "InsertionSortCollider" not in yade["yade_engines"]
-    a, b = _array(ref, "particles", "pos"), _array(yade, "particles", "pos")
+    a, b = array_of(ref, "particles", "pos"), array_of(yade, "particles", "pos")
     assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max()
     assert sum(not x["intact"] for x in yade["bonds"]) == sum(not x["intact"] for x in ref["bonds"]) > 0
     assert yade["energy"]["dissipated"] == pytest.approx(ref["energy"]["dissipated"], rel=1e-12)
@@ -330,7 +259,7 @@ def test_contacts_off_means_no_contact_forces_after_breakage():
 
 def test_missing_plugin_is_engine_unavailable(monkeypatch, tmp_path):
     """Without the installed plugin library prepare() raises EngineUnavailable saying how to build."""
-    from tbbm.engines import EngineUnavailable
+    from tbbm.hosts import EngineUnavailable
 
     monkeypatch.setattr(yade_engine, "PLUGIN_LIB", tmp_path / "libtbbm_yade.so")
     with pytest.raises(EngineUnavailable, match=r"make -C yade_plugin"):
@@ -360,9 +289,10 @@ def test_engine_and_law2_routes_give_the_same_compression_curve(tmp_path):
     # cylinder's scene, 1 thread, 12,000 steps (about 0.17 fc', 8 bonds broken). The core gives both
     # routes the same bits; the routes add a body's bond and contact loads in another order, so they
     # differ by round-off, which the non-viscous damping amplifies once failures leave loosely held
-    # particles (as between the engines, tests/test_liggghts_scenes.py). Measured: 1.2e-14 up to the
-    # first failure (record 15), then 5e-11 at record 24, 8e-9 at 27, at most 1.1e-5 up to record 97,
-    # the same broken bonds at every record. Tolerances: 1e-12 before the first failure (round-off of
+    # particles (as between the engines, tests/test_liggghts_scenes.py). Measured with the core built
+    # for x86-64-v3 (core/Makefile): bit-identical over the 97 records; with the core built -march=native
+    # on an AVX-512 server: 1.2e-14 up to the first failure (record 15), then 5e-11 at record 24, 8e-9
+    # at 27, at most 1.1e-5 up to record 97, the same broken bonds at every record. Tolerances: 1e-12 before the first failure (round-off of
     # a sum of ~900 bond forces), 1e-4 after it (9x the measured drift, 100x below the 1 % that
     # separates the engines' curves up to 0.4 fc').
     runs = {r: _uniaxial_records(tmp_path, r, 12000, route=r) for r in ("engine", "law2")}

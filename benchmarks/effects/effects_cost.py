@@ -2,15 +2,14 @@
 
     .venv/bin/python benchmarks/effects/effects_cost.py [--engines reference yade] [--particles 31]
 
-Same as `tbbm study effects-cost` (tbbm.study.effects_cost; see docs/accuracy-cost.md).
+Same as `tbbm study effects-cost` (tbbm.studies.study.effects_cost; see docs/accuracy-cost.md).
 """
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "python"))
 
-from tbbm import study_cli  # noqa: E402
-
+from tbbm.cli import study as study_cli
 if __name__ == "__main__":
     import argparse
 

@@ -20,8 +20,8 @@ import csv
 import json
 from pathlib import Path
 
-from tbbm import uniaxial as u
-
+from tbbm.analysis.uniaxial import load_results
+from tbbm.studies import uniaxial as u
 HERE = Path(__file__).resolve().parent
 VARIANTS = {"clip": {"strength_limit": "clip"}, "truncate": {"strength_limit": "truncate"}}
 COLUMNS = ["variant", "size", "fc_mpa", "Ec_gpa", "Ec_gauge_gpa", "eps_c", "nu_c", "nu_c_gauge", "broken_at_start",
@@ -39,7 +39,7 @@ def main(argv=None) -> int:
     for name in a.variants:
         out = Path(a.out) / f"{name}_{a.size}"
         s = u.run_uniaxial(48, a.size, threads=a.threads, out=out, quiet=True, plots=False, xi=0.8, **VARIANTS[name])
-        cv = u.load_results(out)["curves"]
+        cv = load_results(out)["curves"]
         bm = s["broken_by_mode"]
         rows.append({"variant": name, "size": a.size, "fc_mpa": s["fc_mpa"], "Ec_gpa": s["Ec_gpa"],
                      "Ec_gauge_gpa": s["Ec_gauge_gpa"], "eps_c": s["eps_c"], "nu_c": s["nu_c"],

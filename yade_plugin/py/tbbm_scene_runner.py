@@ -1,9 +1,9 @@
 # encoding: utf-8
-"""Run a harness scene (python/tbbm) in YADE with the TBBM plugin; started by tbbm.yade_engine as
+"""Run a harness scene (python/tbbm) in YADE with the TBBM plugin; started by tbbm.hosts.yade as
 
     yade_plugin/tbbm-yade [-jN] yade_plugin/py/tbbm_scene_runner.py JOB.json OUTDIR
 
-JOB.json is written by tbbm.yade_engine.run: the scene's arrays (pos, radius, mass, inertia,
+JOB.json is written by tbbm.hosts.yade.run: the scene's arrays (pos, radius, mass, inertia,
 blocked 'xyzXYZ' strings, velocity, angular_velocity, force, moment, load_until), its tables
 (simulation, bond, material, output) and what the harness decided before the run: the bonded
 pairs (explicit or by eta, i < j), dt, steps, active effects and critical time steps. This script
@@ -59,7 +59,7 @@ import numpy as np
 _here = os.path.dirname(os.path.abspath(globals().get('__file__', sys.argv[0])))
 sys.path.insert(0, os.path.normpath(os.path.join(_here, '..', '..', 'python')))
 from tbbm.harness.records import FAILURE_CODES, StopWatch, sample, summary_entries  # noqa: E402
-from tbbm.output import TimeSeries, rotation_vector, write_summary  # noqa: E402
+from tbbm.harness.output import TimeSeries, rotation_vector, write_summary  # noqa: E402
 from tbbm.harness.dynamics import dissipated_remainder, kinetic_energy, leapfrog_work, unbalanced_force_ratio  # noqa: E402
 from tbbm.reference.bond import bond_energy_modes  # noqa: E402
 from tbbm.reference.contacts import effective_moduli, hertz_mindlin_energy  # noqa: E402

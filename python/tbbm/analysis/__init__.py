@@ -1,1 +1,2 @@
-"""Analysis of run folders: what a case's records mean (fc', Ec, eps_c, nu_c, plots)."""
+"""Analysis: Eurocode 2 relations, the network modulus of a packing, and what a compression run's
+records mean (fc', Ec, eps_c, nu_c, plots)."""

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from .reference.bond import create_bonds
+from tbbm.reference.bond import create_bonds
 
 
 def assembled_bond_stiffness(pos: np.ndarray, radius: np.ndarray, pairs: np.ndarray, bond: dict, seed: int = 1):
@@ -66,7 +66,7 @@ def cylinder_network_modulus(pos, radius, diameter: float, bond: dict, eta: floa
                              drop_zero_strength: bool = False) -> dict:
     """network_modulus of a cylinder specimen bonded by eta; with drop_zero_strength the bonds whose
     drawn strength is zero (about 10 % at cov 0.8: they break at the first loading) are left out."""
-    from .reference.bond import bond_pairs_by_distance
+    from tbbm.reference.bond import bond_pairs_by_distance
 
     pairs = bond_pairs_by_distance(pos, radius, eta)
     if drop_zero_strength:
@@ -77,14 +77,14 @@ def cylinder_network_modulus(pos, radius, diameter: float, bond: dict, eta: floa
 
 
 def main(argv=None) -> int:
-    """`python -m tbbm.network --size medium`: the modulus of a cached specimen, with and without
+    """`python -m tbbm.analysis.network --size medium`: the modulus of a cached specimen, with and without
     the zero-strength bonds (case 48 bond parameters unless given)."""
     import argparse
     import json
 
-    from .packing import SPECIMEN_SIZES, cached_cylinder_packing
+    from tbbm.scene.packing import SPECIMEN_SIZES, cached_cylinder_packing
 
-    parser = argparse.ArgumentParser(prog="python -m tbbm.network")
+    parser = argparse.ArgumentParser(prog="python -m tbbm.analysis.network")
     parser.add_argument("--size", default="small", choices=sorted(SPECIMEN_SIZES))
     parser.add_argument("--E-b", type=float, default=40e9, help="bond Young's modulus, Pa")
     args = parser.parse_args(argv)

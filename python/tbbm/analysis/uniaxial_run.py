@@ -5,7 +5,7 @@ engine's), records.csv and timeseries.csv. :func:`analyse_run` writes beside the
 folder: ``tbbm uniaxial`` puts the run in OUT/run and the analysis in OUT) the files the
 compression analysis reads (curves.csv: the records with ``iter``; broken_bonds.csv: every failure
 with its strain, mode and the zero-strength flag; bonds_final.csv; run.json), then runs
-tbbm.uniaxial's analysis (the one analysis of the test) into uniaxial.json and the PNGs, and VTK
+tbbm.analysis.uniaxial (the one analysis of the test) into uniaxial.json and the PNGs, and VTK
 files of the start and the final state (vtk/; the scene path has no snapshots in between yet).
 """
 from __future__ import annotations
@@ -18,8 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..harness.records import FAILURE_CODES, wall_closing, zero_strength_bonds
-from ..scene import load_scene
+from tbbm.analysis import uniaxial
+from tbbm.harness.records import FAILURE_CODES, wall_closing, zero_strength_bonds
+from tbbm.scene import load_scene
 
 ANALYSIS_FILE = "uniaxial.json"
 
@@ -130,8 +131,6 @@ def write_vtk(folder: Path, tag: str, pos: np.ndarray, pos0: np.ndarray, radius:
 def analyse_run(run_dir, target=None, plots: bool = True, dest=None, name: str = ANALYSIS_FILE) -> dict:
     """The compression analysis of a scene run folder: the analysis files, then DEST/name (default: the
     run folder's uniaxial.json) and the PNGs."""
-    from .. import uniaxial
-
     run_dir = Path(run_dir)
     out = Path(dest) if dest is not None else run_dir
     out.mkdir(parents=True, exist_ok=True)

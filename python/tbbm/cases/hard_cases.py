@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from .scene import Scene, scene_from_dict
+from tbbm.scene import Scene, scene_from_dict
 
 Z = np.array([0.0, 0.0, 1.0])
 
@@ -31,7 +31,7 @@ def frame_eq21(axis) -> np.ndarray:
 
 def critical_step(data: dict) -> float:
     """The critical time step (s) the harness decides for a scene dict (reference prepare)."""
-    from .reference import engine as reference
+    from tbbm.reference import engine as reference
 
     probe = copy.deepcopy(data)
     probe["simulation"]["dt"] = "auto"
@@ -308,8 +308,8 @@ def small_chain_data(n: int = 3, steps: int = 2000, dt="auto", every: int = 20) 
 def linear_stability_limit(scene_: Scene) -> float:
     """2 / omega_max of the assembled linear system (bonds at creation, free DOFs): the exact
     stability limit of undamped leap-frog for small motions (s)."""
-    from .reference.bond import create_bonds
-    from .effects import bond_pairs
+    from tbbm.reference.bond import create_bonds
+    from tbbm.scene.effects import bond_pairs
 
     pairs = bond_pairs(scene_)
     bonds = create_bonds(pairs, scene_.pos, scene_.radius, scene_.bond, scene_.simulation["seed"])

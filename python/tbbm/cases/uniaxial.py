@@ -9,10 +9,75 @@ its stop rule. tbbm.analysis of the records gives fc', Ec(0.4), eps_c and nu_c.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
-from .. import uniaxial as _params  # Table 2, Table 3 and the loading defaults
+import numpy as np
 
-#: The test's stop rule and recording (as the YADE script had them): stop 0.7 below the peak, or at
+from tbbm.analysis import eurocode as ec
+from tbbm.scene import packing as pk
+
+#: the paper's particle radii (m), uniform in [R_MIN, R_MAX]
+R_MIN, R_MAX = 1.15e-3, 2.71e-3
+
+
+#: Table 2 of the paper (SI units), the keys the scene writer below reads.
+TABLE2 = {
+    "rho": 2700.0, "E_p": 70e9, "nu_p": 0.25, "mu_pp": 0.5, "mu_pg": 1.0, "mu_r_pp": 0.5, "mu_r_pg": 0.0,
+    "e_pp": 0.5, "e_pg": 1e-4, "nu_b": 0.2, "S_C_factor": 5.0, "S_S_factor": 1.0, "cov_C": 0.0, "cov_T": 0.8,
+    "cov_S": 0.8, "eta": 1.1, "lambda": 1.0,
+    # eq 34's limits: "truncate" (default, docs/bond-algorithm.md section 5) or "clip"
+    "strength_limit": "truncate",
+}
+
+#: Table 3: target f_c' (MPa) -> E_b, S_T (Pa).
+TABLE3 = {t: {"E_b": c["E_b"], "S_T": c["S_T"]} for t, c in ec.PAPER_CASES.items()}
+
+LOADING = {"strain_rate": 1.0, "damping": 0.5, "xi": 0.05}
+
+
+def specimen_size(size) -> tuple[float, float]:
+    """(D, H) in m for a size name of ``tbbm.scene.packing.SPECIMEN_SIZES`` or a (D, H) pair."""
+    if isinstance(size, (tuple, list)):
+        return float(size[0]), float(size[1])
+    try:
+        return pk.SPECIMEN_SIZES[size]
+    except KeyError:
+        raise ValueError(f"size {size!r}: one of {sorted(pk.SPECIMEN_SIZES)} or (D, H)") from None
+
+
+def get_packing(size="tiny", seed: int = 1, porosity: float = 0.37, quiet: bool = True):
+    """Path of the cached packing CSV of a specimen size (``tbbm.scene.packing.cached_cylinder_packing``);
+    unless quiet, says so when it has to be generated (the paper size takes about 1.5 min) and shows
+    the generator's progress."""
+    D, H = specimen_size(size)
+    target = pk.cached_packing_path(D, H, R_MIN, R_MAX, porosity, seed)
+    if not quiet and not target.exists():
+        print(f"tbbm uniaxial: generating the {size} packing (seed {seed}, porosity {porosity}; cached in {target.parent})",
+              flush=True)
+    progress = None if quiet else (lambda m: print("  packing: " + m, flush=True))
+    _pos, _rad, _meta, path = pk.cached_cylinder_packing(D, H, R_MIN, R_MAX, porosity=porosity, seed=seed,
+                                                              progress=progress)
+    return Path(path)
+
+
+def case_parameters(case) -> dict:
+    """E_b, S_T of a Table 3 case (28, 48, 68), or of an interpolated/extrapolated target strength."""
+    t = float(case)
+    if int(t) in TABLE3 and t == int(t):
+        return dict(TABLE3[int(t)])
+    xs = sorted(TABLE3)
+    Eb = np.interp(t, xs, [TABLE3[x]["E_b"] for x in xs], left=None, right=None)
+    St = np.interp(t, xs, [TABLE3[x]["S_T"] for x in xs])
+    if t < xs[0] or t > xs[-1]:  # linear extrapolation from the nearest two cases
+        a, b = (xs[0], xs[1]) if t < xs[0] else (xs[-2], xs[-1])
+        f = (t - a) / (b - a)
+        Eb = TABLE3[a]["E_b"] + f * (TABLE3[b]["E_b"] - TABLE3[a]["E_b"])
+        St = TABLE3[a]["S_T"] + f * (TABLE3[b]["S_T"] - TABLE3[a]["S_T"])
+    return {"E_b": float(Eb), "S_T": float(St)}
+
+
+
+#: The test's stop rule and recording: stop 0.7 below the peak, or at
 #: 1.5x the strain at peak once 5 % below it, beyond 3e-4 of strain; at most 2 % strain; a row every
 #: 1e-5 of strain.
 STOP = {"drop": 0.7, "strain_factor": 1.5, "min_strain": 3e-4, "max_strain": 0.02}
@@ -44,22 +109,20 @@ def uniaxial_scene_text(case=48, size: str = "tiny", packing_file: str | None = 
     (E_b, S_T interpolated); size: a generated cylinder ("tiny" ... "paper") unless packing_file (then
     diameter, m, is needed for the stress area); table2: Table 2 keys (cov_T, S_C_factor, lambda, ...);
     the other keys override Table 3 and the loading."""
-    from ..packing import SPECIMEN_SIZES
-
-    p = dict(_params.TABLE2)
+    p = dict(TABLE2)
     for key, value in (table2 or {}).items():
         if key not in p:
             raise ValueError(f"{key} = {value!r}: not a Table 2 parameter (known: {', '.join(p)})")
         p[key] = value
-    p.update(_params.LOADING)
-    p.update(_params.case_parameters(case))
+    p.update(LOADING)
+    p.update(case_parameters(case))
     for key, value in (("xi", xi), ("strain_rate", strain_rate), ("damping", damping),
                        ("strength_limit", strength_limit), ("E_b", E_b), ("S_T", S_T)):
         if value is not None:
             p[key] = value
     rules = dict(STOP, **(stop or {}))
     if packing_file is None:
-        diameter = SPECIMEN_SIZES[size][0]
+        diameter = pk.SPECIMEN_SIZES[size][0]
         packing = {"cylinder": size, "seed": packing_seed, "porosity": 0.37, "seating": "trim"}
     else:
         if diameter is None:

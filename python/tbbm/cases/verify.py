@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from .scene import Scene, scene_from_dict
+from tbbm.scene import Scene, scene_from_dict
 
 BEAM = {"young": 200e9, "poisson": 0.3, "radius": 0.1, "length": 6.0, "load": 1e5, "shear_form_factor": 10.0 / 9.0}
 PAPER_TABLE1_MM = {3: 28.7151, 5: 28.7144, 17: 28.7142, 31: 28.7142}

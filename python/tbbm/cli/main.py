@@ -9,9 +9,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from .engines import EngineUnavailable, get_engine
-from .output import NumericalError, json_text
-from .scene import SceneError, load_scene, scene_format_markdown
+from tbbm.hosts import EngineUnavailable, get_engine
+from tbbm.harness.output import NumericalError, json_text
+from tbbm.scene import SceneError, load_scene, scene_format_markdown
 
 
 def _active_list(effects: dict) -> str:
@@ -43,8 +43,8 @@ def cmd_run(args) -> int:
 
 
 def cmd_analyse(args) -> int:
-    from .analysis.uniaxial_run import ANALYSIS_FILE, analyse_run
-    from .uniaxial import format_summary
+    from tbbm.analysis.uniaxial_run import ANALYSIS_FILE, analyse_run
+    from tbbm.analysis.uniaxial import format_summary
 
     result = analyse_run(args.out, target=args.target, plots=not args.no_plots)
     print(json_text(result, indent=1) if args.json else format_summary(result))
@@ -69,8 +69,7 @@ def _check(result: dict) -> bool:
 
 
 def cmd_verify(args) -> int:
-    from . import verify
-
+    from tbbm.cases import verify
     engine = get_engine(args.engine)
     if args.case == "beam-static":
         sizes = [args.particles] if args.particles else [3, 5, 17, 31]
@@ -92,8 +91,7 @@ def cmd_verify(args) -> int:
 
 def cmd_demo(args) -> int:
     """The verification suite on every available engine, as one table of result, theory and paper."""
-    from . import verify
-
+    from tbbm.cases import verify
     rows = []
     for name in args.engines:
         try:
@@ -147,10 +145,10 @@ def main(argv=None) -> int:
     ana.set_defaults(func=cmd_analyse)
     doc = sub.add_parser("scene-doc", help="print the scene key table (docs/scene-format.md)")
     doc.set_defaults(func=lambda a: print(scene_format_markdown()) or 0)
-    from .uniaxial_cli import add_subcommands as add_uniaxial_subcommands
+    from tbbm.cli.uniaxial import add_subcommands as add_uniaxial_subcommands
 
     add_uniaxial_subcommands(sub)  # tbbm uniaxial, tbbm calibrate
-    from .study_cli import add_subcommands as add_study_subcommands
+    from tbbm.cli.study import add_subcommands as add_study_subcommands
 
     add_study_subcommands(sub)  # tbbm study accuracy-cost, tbbm study effects-cost
     args = parser.parse_args(argv)

@@ -1,4 +1,4 @@
-"""`tbbm study accuracy-cost` and `tbbm study effects-cost` (wired into tbbm.cli by ``add_subcommands``).
+"""`tbbm study accuracy-cost` and `tbbm study effects-cost` (wired into tbbm.cli.main by ``add_subcommands``).
 
     tbbm study accuracy-cost [--engines reference yade liggghts] [--quick] [--no-cache] [--out DIR]
                              [--parts static vibration cylinder cylinder-paper] [--threads 1] [--slow] [--cached-only]
@@ -17,8 +17,7 @@ def _log(msg: str) -> None:
 
 
 def cmd_accuracy_cost(args) -> int:
-    from . import study
-
+    from tbbm.studies import study
     r = study.accuracy_cost(engines=args.engines, quick=args.quick, use_cache=not args.no_cache, out=args.out,
                             parts=tuple(args.parts), threads=args.threads, slow=args.slow, log=_log,
                             cached_only=args.cached_only)
@@ -29,8 +28,7 @@ def cmd_accuracy_cost(args) -> int:
 
 
 def cmd_effects_cost(args) -> int:
-    from . import study
-
+    from tbbm.studies import study
     r = study.effects_cost(engines=args.engines, n=args.particles, out=args.out, log=_log)
     print(r["md"].read_text())
     print(f"wrote {r['csv']} and {r['md']}")
@@ -38,8 +36,7 @@ def cmd_effects_cost(args) -> int:
 
 
 def cmd_third_parameter(args) -> int:
-    from . import study
-
+    from tbbm.studies import study
     settings = {k: v for k, v in (("xi", args.xi), ("stop_drop", args.stop_drop),
                                   ("stop_strain_factor", args.stop_strain_factor)) if v is not None}
     rows = study.third_parameter(target=args.target_fc, size=args.size, threads=args.threads, out=args.out,

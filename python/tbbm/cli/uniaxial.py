@@ -1,4 +1,4 @@
-"""`tbbm uniaxial` and `tbbm calibrate` subcommands (wired into tbbm.cli by ``add_subcommands``).
+"""`tbbm uniaxial` and `tbbm calibrate` subcommands (wired into tbbm.cli.main by ``add_subcommands``).
 
     tbbm uniaxial --case 48 --size small --engine yade --threads 2 [--out DIR] [--xi 0.3] [--json]
     tbbm calibrate --target-fc 48 [--target-eps-c 0.00232] [--size tiny] [--threads 2]
@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import sys
 
-from .output import json_text
+from tbbm.analysis.uniaxial import UniaxialError, format_summary
+from tbbm.harness.output import json_text
 
 SIZES = ("tiny", "small", "medium", "paper")
 
@@ -27,7 +28,7 @@ def _overrides(args) -> dict:
 
 
 def _common(p):
-    p.add_argument("--size", default="tiny", choices=SIZES, help="specimen size (tbbm.packing.SPECIMEN_SIZES)")
+    p.add_argument("--size", default="tiny", choices=SIZES, help="specimen size (tbbm.scene.packing.SPECIMEN_SIZES)")
     p.add_argument("--engine", default="yade", choices=["yade", "liggghts", "reference"],
                    help="yade (--threads = OpenMP threads), liggghts (--threads = MPI ranks) or the NumPy reference "
                         "(tiny and small sizes: ~2 ms per step on 300 particles)")
@@ -45,10 +46,9 @@ def _common(p):
 
 
 def cmd_uniaxial(args) -> int:
-    from . import uniaxial
-
+    from tbbm.studies import uniaxial
     if args.engine == "liggghts":
-        from .liggghts_engine import launcher_available
+        from tbbm.hosts.liggghts import launcher_available
 
         ok, why = launcher_available()
         if not ok:
@@ -60,10 +60,10 @@ def cmd_uniaxial(args) -> int:
     try:
         s = uniaxial.run_uniaxial(args.case, size=args.size, engine=args.engine, threads=args.threads, out=args.out,
                                   packing=args.packing, quiet=False, **_overrides(args))
-    except uniaxial.UniaxialError as err:
+    except UniaxialError as err:
         print(f"tbbm uniaxial: {err}", file=sys.stderr)
         return 3
-    print(uniaxial.format_summary(s))
+    print(format_summary(s))
     print(f"results, plots and VTK in {s['out']}")
     if args.json:
         print(json_text(s))
@@ -71,8 +71,7 @@ def cmd_uniaxial(args) -> int:
 
 
 def cmd_calibrate(args) -> int:
-    from . import uniaxial
-
+    from tbbm.studies import uniaxial
     if not uniaxial.plugin_built():
         print(f"tbbm calibrate: the YADE plugin is not built; run: make -C {uniaxial.ROOT / 'yade_plugin'}", file=sys.stderr)
         return 4
@@ -91,7 +90,7 @@ def cmd_calibrate(args) -> int:
             r = uniaxial.calibrate(fc, args.target_eps_c, size=args.size, threads=args.threads, out=out,
                                    max_iter=args.max_iter, packing=args.packing, tol_fc=args.tol, tol_eps=args.tol,
                                    **_overrides(args))
-        except uniaxial.UniaxialError as err:
+        except UniaxialError as err:
             print(f"tbbm calibrate: {err}", file=sys.stderr)
             return 3
         print(f"target {fc:g} MPa: {'converged' if r['converged'] else 'NOT converged'} after {len(r['history'])} run(s); "
@@ -101,8 +100,7 @@ def cmd_calibrate(args) -> int:
     wall = time.perf_counter() - t0
     print(f"calibration wall time: {wall / 60:.1f} min for {sum(len(r['history']) for r in results)} run(s)")
     if args.dest:
-        from . import table4
-
+        from tbbm.studies import table4
         table4.collect_calibrated(results, Path(args.dest), wall_seconds=wall)
         print(f"written: {Path(args.dest)}/table4.csv, table4.md, calibration.csv, calibration.md and the case plots")
     if args.json:
@@ -114,8 +112,9 @@ def cmd_calibrate(args) -> int:
 def cmd_table4(args) -> int:
     from pathlib import Path
 
-    from . import table4, uniaxial
+    from tbbm.studies import table4
 
+    from tbbm.studies import uniaxial
     if args.run:
         if not uniaxial.plugin_built():
             print(f"tbbm table4: the YADE plugin is not built; run: make -C {uniaxial.ROOT / 'yade_plugin'}", file=sys.stderr)
@@ -125,7 +124,7 @@ def cmd_table4(args) -> int:
         try:
             table4.run_missing(Path(args.runs), size=args.size, threads=args.threads,
                                **({"strength_limit": args.strength_limit} if args.strength_limit else {}))
-        except uniaxial.UniaxialError as err:
+        except UniaxialError as err:
             print(f"tbbm table4: {err}", file=sys.stderr)
             return 3
     rows = table4.collect(Path(args.runs), Path(args.dest))

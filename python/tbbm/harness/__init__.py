@@ -1,1 +1,2 @@
-"""The harness: what every engine shares around the laws (records, stop rules, expectations); NumPy only."""
+"""The harness: what every engine shares around the laws, in NumPy: the leap-frog's damping and
+energies (dynamics), records, stop rules and expectations (records), result files (output)."""

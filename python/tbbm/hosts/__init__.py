@@ -1,18 +1,32 @@
-"""Engines that run a Scene: each has prepare(scene) (validates, may raise SceneError) and
-run(scene, out, prepared) (returns the summary dict and writes the result files)."""
+"""Hosts: the engines that run a Scene (the NumPy reference, YADE, LIGGGHTS), found by name.
+
+Each engine module has prepare(scene) (validates, may raise SceneError) and run(scene, out, prepared)
+(returns the summary dict and writes the result files)."""
 from __future__ import annotations
 
 import importlib
 
 ENGINES = {
     "reference": "tbbm.reference.engine",
-    "yade": "tbbm.yade_engine",
-    "liggghts": "tbbm.liggghts_engine",
+    "yade": "tbbm.hosts.yade",
+    "liggghts": "tbbm.hosts.liggghts",
 }
 
 
 class EngineUnavailable(RuntimeError):
     """The engine is not built or not installed on this machine."""
+
+
+def prepared_for(scene, prepared, available):
+    """A host's prepared run: the reference's decisions (its prepare: the same validation, SceneError,
+    bonds and dt) unless given, after checking that the host is built (available() -> (ok, why))."""
+    from tbbm.reference import engine as reference
+
+    ok, why = available()
+    prep = reference.prepare(scene) if prepared is None else prepared
+    if not ok:
+        raise EngineUnavailable(why)
+    return prep
 
 
 def get_engine(name: str):

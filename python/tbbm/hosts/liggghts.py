@@ -60,13 +60,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .engines import EngineUnavailable
-from .output import NumericalError, TimeSeries, rotation_vector, write_summary
-from .reference import engine as _reference
-from .harness.records import FAILURE_CODES, StopWatch, check_expectations, sample, summary_entries
-from .scene import Scene
+from tbbm.hosts import EngineUnavailable, prepared_for
+from tbbm.harness.output import NumericalError, TimeSeries, rotation_vector, write_summary
+from tbbm.reference import engine as _reference
+from tbbm.harness.records import FAILURE_CODES, StopWatch, check_expectations, sample, summary_entries
+from tbbm.scene import Scene
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 STYLE_DIR = ROOT / "liggghts_style"
 LAUNCHER = STYLE_DIR / "build" / "liggghts-tbbm"
 PRELOAD = STYLE_DIR / "build" / "libtbbm_liggghts_preload.so"
@@ -84,11 +84,7 @@ def launcher_available() -> tuple[bool, str]:
 
 def prepare(scene: Scene) -> _reference.Prepared:
     """Validate the scene exactly as the reference does (same SceneError), then the launcher."""
-    prep = _reference.prepare(scene)
-    ok, why = launcher_available()
-    if not ok:
-        raise EngineUnavailable(why)
-    return prep
+    return prepared_for(scene, None, launcher_available)
 
 
 # ------------------------------------------------------------------------------------ input files
@@ -241,7 +237,7 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
     span = float(radius.max())
     lo = pos.min(axis=0) - 2 * span
     hi = pos.max(axis=0) + 2 * span
-    lines = ["LIGGGHTS data file written by tbbm.liggghts_engine", "", f"{n} atoms", "1 atom types"]
+    lines = ["LIGGGHTS data file written by tbbm.hosts.liggghts", "", f"{n} atoms", "1 atom types"]
     for c, name in enumerate("xyz"):
         lines.append(f"{_g(lo[c])} {_g(hi[c])} {name}lo {name}hi")
     lines += ["", "Atoms", ""]
@@ -445,13 +441,7 @@ def run(scene: Scene, out: Path | None = None, prepared: _reference.Prepared | N
     Raises NumericalError when the run diverged, RuntimeError when LIGGGHTS stopped with an error.
     processors: LIGGGHTS `processors` argument (e.g. "2 1 1"); restart_at, bond_by: see write_inputs.
     """
-    if prepared is None:
-        prep = prepare(scene)
-    else:  # the same decisions as the reference: only check that this engine is built
-        ok, why = launcher_available()
-        if not ok:
-            raise EngineUnavailable(why)
-        prep = prepared
+    prep = prepared_for(scene, prepared, launcher_available)
     start = wallclock.perf_counter()
     if out is None:
         with tempfile.TemporaryDirectory(prefix="tbbm-liggghts-") as tmp:

@@ -24,13 +24,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .engines import EngineUnavailable
-from .harness.records import check_expectations
-from .output import NumericalError, TimeSeries, write_summary
-from .reference import engine as _reference
-from .scene import Scene
+from tbbm.hosts import prepared_for
+from tbbm.harness.records import check_expectations
+from tbbm.harness.output import NumericalError, TimeSeries, write_summary
+from tbbm.reference import engine as _reference
+from tbbm.scene import Scene
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 PLUGIN_DIR = ROOT / "yade_plugin"
 WRAPPER = PLUGIN_DIR / "tbbm-yade"
 RUNNER = PLUGIN_DIR / "py" / "tbbm_scene_runner.py"
@@ -63,11 +63,7 @@ def plugin_available() -> tuple[bool, str]:
 
 def prepare(scene: Scene) -> _reference.Prepared:
     """Validate the scene exactly as the reference does (same SceneError), then the plugin."""
-    prep = _reference.prepare(scene)
-    ok, why = plugin_available()
-    if not ok:
-        raise EngineUnavailable(why)
-    return prep
+    return prepared_for(scene, None, plugin_available)
 
 
 def _job(scene: Scene, prep: _reference.Prepared, save_at: int | None = None) -> dict:
@@ -161,13 +157,7 @@ def run(scene: Scene, out: Path | None = None, prepared: _reference.Prepared | N
         raise ValueError(f"route = {route!r}: must be 'engine' or 'law2'")
     if geometry not in ("lean", "scgeom"):
         raise ValueError(f"geometry = {geometry!r}: must be 'lean' or 'scgeom'")
-    if prepared is None:
-        prep = prepare(scene)
-    else:  # the same decisions as the reference: only check that this engine is built
-        ok, why = plugin_available()
-        if not ok:
-            raise EngineUnavailable(why)
-        prep = prepared
+    prep = prepared_for(scene, prepared, plugin_available)
     job = _job(scene, prep, save_at)
     job["route"] = route
     job["geometry"] = geometry

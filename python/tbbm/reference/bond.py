@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .strengths import bond_standard_normal, bond_strengths, truncation_bound
+from tbbm.reference.strengths import bond_standard_normal, bond_strengths, truncation_bound
 
 FAILURE_MODES = (None, "tensile", "compressive", "shear")
 Z_AXIS = np.array([0.0, 0.0, 1.0])

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .bond import cross, dot, scatter_add
+from tbbm.reference.bond import cross, dot, scatter_add
 
 
 def effective_moduli(young: float, poisson: float) -> tuple[float, float]:

@@ -9,15 +9,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ..effects import active_effects, bond_pairs
-from ..output import NumericalError, TimeSeries, rotation_vector, write_summary
-from ..scene import Scene, SceneError
-from .bond import FAILURE_MODES, BondState, bond_energy, bond_energy_modes, bond_step, bond_stresses, create_bonds
-from .contacts import ContactState, PlaneState, candidate_pairs, contact_step, plane_contact_step
-from ..harness.dynamics import kinetic_energy, nonviscous_damping, turn_orientation, unbalanced_force_ratio
-from ..harness.records import StopWatch, check_expectations, record_plan, sample, summary_entries
-from .bond import dot
-from .timestep import (critical_time_step, damping_time_step_factor, network_bond_time_step, paper_bond_time_step,
+from tbbm.scene.effects import active_effects, bond_pairs
+from tbbm.harness.output import NumericalError, TimeSeries, rotation_vector, write_summary
+from tbbm.scene import Scene, SceneError
+from tbbm.reference.bond import (FAILURE_MODES, BondState, bond_energy, bond_energy_modes, bond_step, bond_stresses,
+                                 create_bonds, dot)
+from tbbm.reference.contacts import ContactState, PlaneState, candidate_pairs, contact_step, plane_contact_step
+from tbbm.harness.dynamics import kinetic_energy, nonviscous_damping, turn_orientation, unbalanced_force_ratio
+from tbbm.harness.records import StopWatch, check_expectations, record_plan, sample, summary_entries
+from tbbm.reference.timestep import (critical_time_step, damping_time_step_factor, network_bond_time_step, paper_bond_time_step,
                        rayleigh_time_step)
 
 

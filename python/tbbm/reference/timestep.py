@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from ..scene import SceneError
+from tbbm.scene import SceneError
 
 
 def rayleigh_time_step(radius_min: float, density: float, young: float, poisson: float) -> float:

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from .scene import Scene
+from tbbm.scene.schema import Scene
 
 EFFECTS = ("bonds", "breakage", "contacts", "rolling_friction", "damping", "gravity", "external_loads", "walls")
 
@@ -14,14 +14,14 @@ def bond_pairs(scene: Scene) -> np.ndarray:
     """The scene's bonds as (nb, 2) index pairs i < j: explicit, or by the radius multiplier eta."""
     if scene.pairs is not None:
         return scene.pairs
-    from .reference.bond import bond_pairs_by_distance
+    from tbbm.reference.bond import bond_pairs_by_distance
 
     return bond_pairs_by_distance(scene.pos, scene.radius, scene.bond["contact_radius_multiplier"])
 
 
 def touching_unbonded(scene: Scene, pairs: np.ndarray) -> bool:
     """True when two particles without a bond between them overlap at the start."""
-    from .reference.contacts import candidate_pairs
+    from tbbm.reference.contacts import candidate_pairs
 
     touching = candidate_pairs(scene.pos, scene.radius)
     if len(touching) == 0:

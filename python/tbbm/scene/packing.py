@@ -468,7 +468,7 @@ def cylinder_packing(diameter: float, height: float, r_min: float, r_max: float,
     pos = project_inside(x * unit, r * unit, diameter, height)
     radius = r * unit
     meta = {
-        "generator": "tbbm.packing.cylinder_packing", "generator_version": GENERATOR_VERSION,
+        "generator": "tbbm.scene.packing.cylinder_packing", "generator_version": GENERATOR_VERSION,
         "diameter": diameter, "height": height, "r_min": r_min, "r_max": r_max,
         "porosity_target": porosity, "seed": seed, "spheres": int(len(radius)),
         "spheres_drawn": int(n_drawn), "spheres_removed": int(removed),

@@ -14,7 +14,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .harness.records import radial_distance
+from tbbm.harness.records import radial_distance
 
 
 class SceneError(ValueError):
@@ -165,11 +165,11 @@ SCHEMA: dict[str, list[Key]] = {
     ],
     "packing": [
         Key("file", "str", None, "-",
-            "particles from a packing CSV (tbbm.packing: a '# {json meta}' line, then x,y,z,r in m), "
+            "particles from a packing CSV (tbbm.scene.packing: a '# {json meta}' line, then x,y,z,r in m), "
             "relative to the scene file; give this or `cylinder`"),
         Key("cylinder", "str", None, "-",
             'particles of a generated cylinder (axis z) of a named size: "tiny", "small", "medium" or "paper" '
-            "(tbbm.packing, cached under ~/.cache/tbbm/packings)", _one_of(*PACKING_SIZES)),
+            "(tbbm.scene.packing, cached under ~/.cache/tbbm/packings)", _one_of(*PACKING_SIZES)),
         Key("seed", "int", 1, "-", "seed of the generated cylinder", lambda v: None if v >= 0 else "must be >= 0"),
         Key("porosity", "float", 0.37, "-", "porosity of the generated cylinder",
             lambda v: None if 0 < v < 1 else "must be in (0, 1)"),
@@ -376,8 +376,8 @@ class Scene:
 
 def _particles_from_packing(table: dict, source: str):
     """(pos, radius, info) of the [packing] section: a file or a generated cylinder, seated."""
-    from . import packing as pk
-    from .specimen import seat_packing
+    from tbbm.scene import packing as pk
+    from tbbm.scene.specimen import seat_packing
 
     if (table["file"] is None) == (table["cylinder"] is None):
         raise SceneError("packing.file", table["file"], "give exactly one of file and cylinder")

@@ -19,8 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import eurocode as ec
-
+from tbbm.analysis import eurocode as ec
 CASES = (28, 48, 68)
 #: The columns the issue fixes first, then the comparison columns.
 COLUMNS = ["case", "fc_mpa", "Ec_gpa", "eps_c", "nu_c", "particles", "bonds", "strain_basis",
@@ -224,7 +223,7 @@ def plot_cases(run_dirs: dict[int, Path], dest: Path) -> list[str]:
 
 def portable_paths(text: str) -> str:
     """Text with this checkout's absolute path made relative and the home folder written ~."""
-    root = str(Path(__file__).resolve().parents[2])
+    root = str(Path(__file__).resolve().parents[3])
     return text.replace(root + "/", "").replace(root, ".").replace(str(Path.home()), "~")
 
 
@@ -306,7 +305,7 @@ def collect_folders(found: dict, dest: Path) -> list[dict]:
 def run_missing(runs: Path, size: str = "paper", threads: int = 2, cases=CASES, quiet: bool = False,
                 **overrides) -> None:
     """Run `tbbm uniaxial` with RUN_SETTINGS (and overrides) for each case that has no summary.json yet."""
-    from .uniaxial import run_uniaxial
+    from tbbm.studies.uniaxial import run_uniaxial
 
     for c in cases:
         out = Path(runs) / f"case{c}"

@@ -1,377 +1,39 @@
-"""Uniaxial compression of the bonded concrete cylinder (Brown, Chen & Ooi 2014, section 4).
-
-The compression test's driver and analysis:
+"""The compression test as a study: one test run end to end, and the paper's calibration.
 
 * :func:`run_uniaxial` -- one test: writes its scene (``tbbm.cases.uniaxial``), runs it on an engine
-  (``tbbm run``), then :func:`analyse`, the Eurocode comparison and the plots; returns a summary dict
-  (also written to ``<out>/summary.json``);
-* :func:`analyse` -- f_c' (peak stress), eps_c (strain at the peak), E_c(0.4) (secant from the origin
-  to the point of the ascending branch where the stress first reaches 0.4 f_c'), nu_c(0.4)
-  (lateral over axial strain at that point), from arrays: works on any curve;
-* :func:`plot_all` -- PNGs as the paper's Figs 7-10 (stress-strain against Eurocode, broken bonds,
-  failure modes, slice with broken bonds by mode);
+  (``tbbm run``), analyses the records (``tbbm.analysis.uniaxial_run``, ``tbbm.analysis.uniaxial``:
+  fc', Ec, eps_c, nu_c against Eurocode 2, the plots); returns the summary dict (also written to
+  ``<out>/summary.json``);
 * :func:`calibrate` -- E_b and S_T for a target strength (and strain at peak) in a few runs, as the
-  paper did: f_c' ~ S_T at fixed E_b, eps_c ~ S_T / E_b.
-
-Units in results: MPa, GPa, strains dimensionless (compression positive, lateral expansion positive).
-
-Two axial strains, each with the lateral strain of the same region: the platen gap (whole height,
-outer shell over the whole height; carries the particle-platen compliance) and the particle gauge
-(middle half, outer shell of the middle half). The summary's ``Ec_gpa``, ``eps_c``, ``nu_c`` are the
-gauge values (:data:`COMPARED_STRAIN`, why: docs/uniaxial.md), the ``*_platen`` keys the others.
+  paper did: f_c' ~ S_T at fixed E_b, eps_c ~ S_T / E_b; :func:`calibration_toml` -- the scene snippet.
 """
 from __future__ import annotations
 
 import json
-import math
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
+from tbbm.analysis import eurocode as ec
+from tbbm.analysis.uniaxial import UniaxialError
+from tbbm.analysis.uniaxial_run import analyse_run
+from tbbm.cases.uniaxial import R_MAX, R_MIN, TABLE2, case_parameters, get_packing, specimen_size, uniaxial_scene_text
+from tbbm.hosts import get_engine
+from tbbm.scene import load_scene
+from tbbm.scene import packing as pk
 
-from . import eurocode as ec
-
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 WRAPPER = ROOT / "yade_plugin" / "tbbm-yade"
 PLUGIN_SO = ROOT / "yade_plugin" / "build" / "prefix" / "lib" / "x86_64-linux-gnu" / "yade-double" / "libtbbm_yade.so"
-
-R_MIN, R_MAX = 1.15e-3, 2.71e-3
-MODES = ("tensile", "compressive", "shear")
-#: the strain compared with the paper and Eurocode: "gauge" (docs/uniaxial.md, "Which strain")
-COMPARED_STRAIN = "gauge"
-
-#: Table 2 of the paper (SI units), as keys of the YADE script's parameters.
-TABLE2 = {
-    "rho": 2700.0, "E_p": 70e9, "nu_p": 0.25, "mu_pp": 0.5, "mu_pg": 1.0, "mu_r_pp": 0.5, "mu_r_pg": 0.0,
-    "e_pp": 0.5, "e_pg": 1e-4, "nu_b": 0.2, "S_C_factor": 5.0, "S_S_factor": 1.0, "cov_C": 0.0, "cov_T": 0.8,
-    "cov_S": 0.8, "eta": 1.1, "lambda": 1.0,
-    # eq 34's limits: "truncate" (default, docs/bond-algorithm.md section 5) or "clip"
-    "strength_limit": "truncate",
-}
-#: Table 3: target f_c' (MPa) -> E_b, S_T (Pa).
-TABLE3 = {t: {"E_b": c["E_b"], "S_T": c["S_T"]} for t, c in ec.PAPER_CASES.items()}
-LOADING = {"strain_rate": 1.0, "damping": 0.5, "xi": 0.05}
-
-
-class UniaxialError(RuntimeError):
-    """The YADE run failed or produced no usable curve."""
 
 
 def plugin_built() -> bool:
     return PLUGIN_SO.is_file() and WRAPPER.is_file()
 
 
-# ------------------------------------------------------------------ packing
-
-def specimen_size(size) -> tuple[float, float]:
-    """(D, H) in m for a size name of ``tbbm.packing.SPECIMEN_SIZES`` or a (D, H) pair."""
-    if isinstance(size, (tuple, list)):
-        return float(size[0]), float(size[1])
-    from . import packing
-
-    try:
-        return packing.SPECIMEN_SIZES[size]
-    except KeyError:
-        raise ValueError(f"size {size!r}: one of {sorted(packing.SPECIMEN_SIZES)} or (D, H)") from None
-
-
-def get_packing(size="tiny", seed: int = 1, porosity: float = 0.37, quiet: bool = True):
-    """Path of the cached packing CSV of a specimen size (``tbbm.packing.cached_cylinder_packing``);
-    unless quiet, says so when it has to be generated (the paper size takes about 1.5 min) and shows
-    the generator's progress."""
-    from . import packing
-
-    D, H = specimen_size(size)
-    target = packing.cached_packing_path(D, H, R_MIN, R_MAX, porosity, seed)
-    if not quiet and not target.exists():
-        print(f"tbbm uniaxial: generating the {size} packing (seed {seed}, porosity {porosity}; cached in {target.parent})",
-              flush=True)
-    progress = None if quiet else (lambda m: print("  packing: " + m, flush=True))
-    _pos, _rad, _meta, path = packing.cached_cylinder_packing(D, H, R_MIN, R_MAX, porosity=porosity, seed=seed,
-                                                              progress=progress)
-    return Path(path)
-
-
-# ------------------------------------------------------------------ parameters
-
-def case_parameters(case) -> dict:
-    """E_b, S_T of a Table 3 case (28, 48, 68), or of an interpolated/extrapolated target strength."""
-    t = float(case)
-    if int(t) in TABLE3 and t == int(t):
-        return dict(TABLE3[int(t)])
-    xs = sorted(TABLE3)
-    Eb = np.interp(t, xs, [TABLE3[x]["E_b"] for x in xs], left=None, right=None)
-    St = np.interp(t, xs, [TABLE3[x]["S_T"] for x in xs])
-    if t < xs[0] or t > xs[-1]:  # linear extrapolation from the nearest two cases
-        a, b = (xs[0], xs[1]) if t < xs[0] else (xs[-2], xs[-1])
-        f = (t - a) / (b - a)
-        Eb = TABLE3[a]["E_b"] + f * (TABLE3[b]["E_b"] - TABLE3[a]["E_b"])
-        St = TABLE3[a]["S_T"] + f * (TABLE3[b]["S_T"] - TABLE3[a]["S_T"])
-    return {"E_b": float(Eb), "S_T": float(St)}
-
-
-def load_results(out) -> dict:
-    """curves (dict of arrays), broken (dict of arrays), bonds_final (dict of arrays) and run.json of a run folder."""
-    out = Path(out)
-
-    def csv(name):
-        path = out / name
-        if not path.is_file():
-            return None
-        a = np.genfromtxt(path, delimiter=",", names=True, dtype=None, encoding="utf-8")
-        a = np.atleast_1d(a)
-        return {k: np.asarray(a[k]) for k in a.dtype.names}
-
-    return {"curves": csv("curves.csv"), "broken": csv("broken_bonds.csv"), "bonds_final": csv("bonds_final.csv"),
-            "run": json.loads((out / "run.json").read_text()) if (out / "run.json").is_file() else {}}
-
-
-# ------------------------------------------------------------------ analysis
-
-def _first_crossing(x, y, level):
-    """x where y first reaches level (linear interpolation between samples), and the index after it."""
-    idx = np.nonzero(y >= level)[0]
-    if len(idx) == 0:
-        return float("nan"), None
-    k = int(idx[0])
-    if k == 0:
-        return float(x[0]), 0
-    x0, x1, y0, y1 = x[k - 1], x[k], y[k - 1], y[k]
-    return float(x0 + (level - y0) * (x1 - x0) / (y1 - y0)), k
-
-
-def analyse(strain, stress, eps_lat=None, level: float = 0.4) -> dict:
-    """Bulk properties of a stress-strain curve (stress in Pa or MPa -- returned in the same unit).
-
-    * ``fc``: the largest sampled stress; ``eps_c``: the strain of that sample (the script samples
-      every 1e-5 of strain, 0.4 % of eps_c; no smoothing or peak fitting);
-    * ``eps_04``: strain where the stress first reaches ``level`` x fc (linear interpolation);
-    * ``Ec04`` = level fc / eps_04 (secant from the origin);
-    * ``nu_c04`` = eps_lat(eps_04) / eps_04 (interpolated lateral strain, expansion positive);
-    * ``E_initial``: least-squares slope through the origin of the points below 0.2 fc (the
-      initial tangent, to compare with Ec04); ``peak_index``.
-    """
-    e = np.asarray(strain, dtype=float)
-    s = np.asarray(stress, dtype=float)
-    ok = np.isfinite(e) & np.isfinite(s)
-    e, s = e[ok], s[ok]
-    if len(s) < 3 or not np.nanmax(s) > 0:
-        raise UniaxialError("no usable stress-strain curve (fewer than 3 samples or no positive stress)")
-    k = int(np.argmax(s))
-    fc, eps_c = float(s[k]), float(e[k])
-    eps_04, j = _first_crossing(e[:k + 1], s[:k + 1], level * fc)
-    Ec = level * fc / eps_04 if eps_04 > 0 else float("nan")
-    nu = float("nan")
-    if eps_lat is not None and j is not None and eps_04 > 0:
-        lat = np.asarray(eps_lat, dtype=float)[ok]
-        nu = float(np.interp(eps_04, e[:k + 1], lat[:k + 1]) / eps_04)
-    low = (s <= 0.2 * fc) & (np.arange(len(s)) <= k) & (e > 0)
-    E0 = float(np.sum(e[low] * s[low]) / np.sum(e[low] ** 2)) if np.count_nonzero(low) >= 2 else float("nan")
-    return {"fc": fc, "eps_c": eps_c, "eps_04": eps_04, "Ec04": Ec, "nu_c04": nu, "E_initial": E0, "peak_index": k,
-            "level": level}
-
-
-def loaded_failures(broken: dict | None) -> np.ndarray | None:
-    """Mask of the failure records of bonds with a non-zero strength (a zero-strength bond breaks
-    unloaded in the bonding step and is counted apart); all records when the column is absent."""
-    if broken is None:
-        return None
-    n = len(np.atleast_1d(broken.get("strain", [])))
-    if "zero_strength" not in broken:
-        return np.ones(n, dtype=bool)
-    return np.atleast_1d(broken["zero_strength"]) == 0
-
-
-def broken_by_mode_vs_strain(broken: dict | None, strains) -> dict:
-    """Cumulative broken bonds (non-zero strength) per mode at the given strains, from the failure records."""
-    strains = np.asarray(strains, dtype=float)
-    res = {m: np.zeros(len(strains), dtype=int) for m in MODES}
-    if broken is None or len(broken.get("strain", [])) == 0:
-        return res
-    loaded = loaded_failures(broken)
-    for m in MODES:
-        es = np.sort(broken["strain"][(broken["mode_name"] == m) & loaded])
-        res[m] = np.searchsorted(es, strains, side="right")
-    return res
-
-
-def summarise(out, target=None, name: str = "summary.json") -> dict:
-    """Analysis of a run folder: bulk properties, Eurocode comparison, counts; written to OUT/name."""
-    out = Path(out)
-    r = load_results(out)
-    cv, run = r["curves"], r["run"]
-    if cv is None:
-        raise UniaxialError(f"{out}: no curves.csv")
-    stress = cv["stress"] / 1e6
-    # each axial strain with the lateral strain of the same region: the platen gap spans the height
-    # (outer shell over the whole height), the gauge the middle half (outer shell of the middle half)
-    a_p = analyse(cv["strain"], stress, cv["eps_lat_full"] if "eps_lat_full" in cv else None)
-    a_g = a_fit = None
-    if "strain_gauge" in cv and np.any(np.isfinite(cv["strain_gauge"])):
-        a_g = analyse(cv["strain_gauge"], stress, cv["eps_lat"])
-        a_fit = analyse(cv["strain_gauge"], stress, cv["eps_lat_fit"])
-    basis = COMPARED_STRAIN if a_g is not None else "platen"
-    a = a_g if basis == "gauge" else a_p
-    target = float(target if target is not None else run.get("case") or 48)
-    cmp_ = ec.compare(a["fc"], a["Ec04"] / 1e3, a["eps_c"], target)
-    broken_modes = run.get("broken_by_mode", {})
-    zero = int(run.get("zero_strength_bonds") or 0)
-    nb = max(int(run.get("bonds", 0)) - zero, 1)
-    bmode_peak = broken_by_mode_vs_strain(r["broken"], [a["eps_c"]])
-    summary = {
-        "case": run.get("case"),
-        "engine": run.get("engine", "yade"),
-        "target_fc_mpa": target,
-        "fc_mpa": a["fc"],
-        "Ec_gpa": a["Ec04"] / 1e3,
-        "E_initial_gpa": a["E_initial"] / 1e3,
-        "eps_c": a["eps_c"],
-        "eps_04": a["eps_04"],
-        "nu_c": a["nu_c04"],
-        "strain_basis": basis,
-        "nu_c_fit": a_fit["nu_c04"] if a_fit else None,
-        "Ec_gauge_gpa": a_g["Ec04"] / 1e3 if a_g else None,
-        "eps_c_gauge": a_g["eps_c"] if a_g else None,
-        "eps_04_gauge": a_g["eps_04"] if a_g else None,
-        "nu_c_gauge": a_g["nu_c04"] if a_g else None,
-        "Ec_platen_gpa": a_p["Ec04"] / 1e3,
-        "eps_c_platen": a_p["eps_c"],
-        "eps_04_platen": a_p["eps_04"],
-        "nu_c_platen": a_p["nu_c04"] if math.isfinite(a_p["nu_c04"]) else None,
-        "particles": run.get("particles"),
-        "bonds": run.get("bonds"),
-        "bonds_per_particle": run.get("bonds_per_particle"),
-        "porosity": run.get("porosity"),
-        "porosity_packing_meta": run.get("porosity_meta"),
-        "diameter_m": run.get("diameter"),
-        "height_m": run.get("height"),
-        "broken": run.get("broken"),
-        "broken_fraction": (run.get("broken") or 0) / nb,
-        "zero_strength_bonds": zero,
-        "broken_by_mode": broken_modes,
-        "broken_by_mode_at_peak": {m: int(v[0]) for m, v in bmode_peak.items()},
-        "E_b_gpa": run.get("params", {}).get("E_b", float("nan")) / 1e9,
-        "S_T_mpa": run.get("params", {}).get("S_T", float("nan")) / 1e6,
-        "dt": run.get("dt"),
-        "xi": run.get("xi_effective"),
-        "dt_crit": run.get("timestep", {}).get("dtCrit"),
-        "steps": run.get("steps"),
-        "stop_reason": run.get("stop_reason"),
-        "threads": run.get("threads"),
-        "wall_seconds": run.get("wall_seconds"),
-        "seconds_per_step": run.get("seconds_per_step"),
-        "eurocode": cmp_,
-        "paper": ec.PAPER_CASES.get(int(target)) if target == int(target) else None,
-        "out": str(out),
-    }
-    (out / name).write_text(json.dumps(summary, indent=1, default=float))
-    return summary
-
-
-# ------------------------------------------------------------------ plots
-
-def plot_all(out, summary: dict | None = None) -> list[str]:
-    """PNG figures in <out>: stress_strain.png (Figs 7/10), broken_bonds.png (Figs 7/11),
-    failure_modes.png (Fig 8), slice.png (Fig 9). Returns the file names."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = Path(out)
-    r = load_results(out)
-    cv, br, bf, run = r["curves"], r["broken"], r["bonds_final"], r["run"]
-    s = summary or summarise(out)
-    target = s["target_fc_mpa"]
-    files = []
-    eps = cv["strain"]
-    sig = cv["stress"] / 1e6
-    gauge_basis = s.get("strain_basis") == "gauge"
-    eps_cmp = cv["strain_gauge"] if gauge_basis else eps
-
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    engine_name = {"yade": "YADE", "liggghts": "LIGGGHTS"}.get(run.get("engine", "yade"), run.get("engine"))
-    ax.plot(eps_cmp * 1e3, sig, "k-", lw=1.5, label=f"DEM (TBBM, {engine_name}), {s.get('strain_basis', 'platen')} strain")
-    ax.plot(-cv["eps_lat"] * 1e3, sig, "k--", lw=1, label="DEM lateral strain, middle half (expansion)")
-    if gauge_basis:
-        ax.plot(eps * 1e3, sig, color="0.5", lw=1, label="DEM, platen-gap strain")
-    for expo, st, lab in ((ec.EXPONENT_CODE, "b-", "Eurocode 2, E_cm exp 0.3"), (ec.EXPONENT_PAPER, "c:", "Eurocode 2, E_cm exp 1/3")):
-        e, sc = ec.curve(target, expo)
-        ax.plot(e * 1e3, sc, st, lw=1.2, label=f"{lab} (f_cm = {target:g} MPa)")
-    ax.plot([s["eps_c"] * 1e3], [s["fc_mpa"]], "ro", ms=5, label=f"peak {s['fc_mpa']:.1f} MPa at {s['eps_c']*1e3:.3f}‰")
-    ax.plot([0, s["eps_04"] * 1e3], [0, 0.4 * s["fc_mpa"]], "r-", lw=0.8, label=f"E_c(0.4) = {s['Ec_gpa']:.1f} GPa")
-    p = s.get("paper")
-    if p:
-        ax.plot([p["eps_c"] * 1e3], [p["fc_mpa"]], "gs", ms=6, mfc="none", label="paper Table 4 peak")
-    ax.axvline(0, color="0.7", lw=0.5)
-    ax.set_xlabel("strain (‰): axial (right), lateral (left)")
-    ax.set_ylabel("axial stress (MPa)")
-    ax.set_title(f"Uniaxial compression, case {run.get('case')}: {run.get('particles')} particles, {run.get('bonds')} bonds")
-    ax.legend(fontsize=7, loc="lower right")
-    ax.set_ylim(bottom=0)
-    fig.tight_layout()
-    fig.savefig(out / "stress_strain.png", dpi=130)
-    plt.close(fig)
-    files.append("stress_strain.png")
-
-    nb = max(int(run.get("bonds", 1)) - int(run.get("zero_strength_bonds") or 0), 1)
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    ax.plot(eps * 1e3, sig, "k-", label="stress")
-    ax.set_xlabel("axial strain, platen gap (‰)")
-    ax.set_ylabel("axial stress (MPa)")
-    ax2 = ax.twinx()
-    ax2.plot(eps * 1e3, 100.0 * cv["broken"] / nb, "r-", label="broken bonds (non-zero strength)")
-    ax2.set_ylabel("broken bonds (% of initial bonds)", color="r")
-    ax.set_title("Stress and broken bonds (cf. Figs 7, 11)")
-    fig.tight_layout()
-    fig.savefig(out / "broken_bonds.png", dpi=130)
-    plt.close(fig)
-    files.append("broken_bonds.png")
-
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    grid = np.linspace(0, float(np.max(eps)), 400)
-    modes = broken_by_mode_vs_strain(br, grid)
-    for m, c in zip(MODES, ("r", "k", "b")):
-        ax.plot(grid * 1e3, modes[m], c, label=m)
-    ax.set_xlabel("axial strain, platen gap (‰)")
-    ax.set_ylabel("broken bonds (cumulative)")
-    ax.set_title("Bond failure mode against axial strain (cf. Fig. 8)")
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(out / "failure_modes.png", dpi=130)
-    plt.close(fig)
-    files.append("failure_modes.png")
-
-    if bf is not None and len(bf.get("x", [])):
-        cy = float(np.mean(bf["y"]))
-        half = 1.5 * R_MAX
-        sel = np.abs(bf["y"] - cy) < half
-        fig, ax = plt.subplots(figsize=(4.2, 7))
-        it = sel & (bf["intact"] == 1)
-        ax.scatter(bf["x"][it] * 1e3, bf["z"][it] * 1e3, s=3, c="gold", label="intact")
-        for mval, m, c in ((1, "tensile", "k"), (3, "shear", "b"), (2, "compressive", "m")):
-            b = sel & (bf["intact"] == 0) & (bf["mode"] == mval)
-            ax.scatter(bf["x"][b] * 1e3, bf["z"][b] * 1e3, s=5, c=c, label=f"broken, {m}")
-        ax.set_aspect("equal")
-        ax.set_xlabel("x (mm)")
-        ax.set_ylabel("z (mm)")
-        ax.set_title(f"slice |y| < {half*1e3:.1f} mm, final state\n(strain {float(eps[-1])*1e3:.2f}‰; cf. Fig. 9)", fontsize=9)
-        ax.legend(fontsize=7, loc="upper right", markerscale=2)
-        fig.tight_layout()
-        fig.savefig(out / "slice.png", dpi=130)
-        plt.close(fig)
-        files.append("slice.png")
-    return files
-
-
-# ------------------------------------------------------------------ one test
-
 def default_out(case, size) -> Path:
     name = size if isinstance(size, str) else f"{size[0]}x{size[1]}"
     return ROOT / "out" / f"uniaxial_{case}_{name}"
-
-
 #: run_uniaxial's keyword names of the stop rule -> the scene's [stop] keys
 STOP_KEYS = {"stop_drop": "drop", "stop_strain_factor": "strain_factor", "max_strain": "max_strain",
              "min_peak_strain": "min_strain"}
@@ -385,19 +47,14 @@ def run_uniaxial(case=48, size="tiny", engine: str = "yade", threads: int = 1, o
                  quiet: bool = False, plots: bool = True, timeout: float | None = None, **overrides) -> dict:
     """One uniaxial compression test: writes its scene (tbbm.cases.uniaxial), runs it on an engine into
     OUT/run/ (``tbbm run``), analyses it into OUT (curves.csv, broken_bonds.csv, run.json, summary.json
-    and the plots) and returns the analysis (:func:`summarise`'s dict).
+    and the plots) and returns the analysis (``tbbm.analysis.uniaxial.summarise``'s dict).
 
     case: 28, 48, 68 (Table 3) or any target strength (E_b, S_T interpolated) -- override with E_b=, S_T=;
-    size: a ``tbbm.packing.SPECIMEN_SIZES`` name; packing: a packing CSV instead; engine: reference, yade
+    size: a ``tbbm.scene.packing.SPECIMEN_SIZES`` name; packing: a packing CSV instead; engine: reference, yade
     (threads = OpenMP threads) or liggghts (threads = MPI ranks); overrides: xi, strain_rate, damping,
     strength_limit, seed, the stop rule (stop_drop, stop_strain_factor, max_strain, min_peak_strain) and
     Table 2's keys (cov_T, S_C_factor, lambda, ...).
     """
-    from .cases.uniaxial import uniaxial_scene_text
-    from .analysis.uniaxial_run import analyse_run
-    from .engines import get_engine
-    from .scene import load_scene
-
     unknown = sorted(set(overrides) - set(STOP_KEYS) - set(TABLE2_KEYS) - set(IGNORED_KEYS)
                      - {"xi", "strain_rate", "damping", "E_b", "S_T", "record_strain"})
     if unknown:
@@ -410,8 +67,6 @@ def run_uniaxial(case=48, size="tiny", engine: str = "yade", threads: int = 1, o
     table2 = {k: v for k, v in overrides.items() if k in TABLE2_KEYS and v is not None}
     packing_file, diameter = None, None
     if packing:
-        from . import packing as pk
-
         packing_file = str(Path(packing).resolve())
         diameter = float(pk.load_packing(packing_file)[2].get("diameter"))
     text = uniaxial_scene_text(case, size if not packing else "custom", packing_file=packing_file, diameter=diameter,
@@ -423,8 +78,6 @@ def run_uniaxial(case=48, size="tiny", engine: str = "yade", threads: int = 1, o
     scene_path = run_dir / f"case{float(case):g}-{size if not packing else 'custom'}.toml"
     scene_path.write_text(text)
     if not quiet and not packing:  # a packing to generate (paper size: ~1.5 min) is announced, with progress
-        from . import packing as pk
-
         if not pk.cached_packing_path(*specimen_size(size), R_MIN, R_MAX).exists():
             get_packing(size, quiet=False)
     scene = load_scene(scene_path)
@@ -442,35 +95,6 @@ def run_uniaxial(case=48, size="tiny", engine: str = "yade", threads: int = 1, o
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=float))
     return summary
 
-
-def format_summary(s: dict) -> str:
-    c = s["eurocode"]
-    t = c["target"]
-    lines = [
-        f"case {s['case']}: {s['particles']} particles, {s['bonds']} bonds ({s['bonds_per_particle']:.2f} per particle), "
-        f"porosity {s['porosity']:.3f}; E_b = {s['E_b_gpa']:g} GPa, S_T = {s['S_T_mpa']:g} MPa",
-        f"  fc'      = {s['fc_mpa']:8.2f} MPa   (Eurocode target {t['f_cm']:g}: {c['dev_fc_pct']:+.1f} %)",
-        f"  Ec(0.4)  = {s['Ec_gpa']:8.2f} GPa   (E_cm {t['E_cm_gpa_0.3']:.1f} [exp 0.3]: {c['dev_Ec_pct_0.3']:+.1f} %, "
-        f"{t['E_cm_gpa_1/3']:.1f} [exp 1/3]: {c['dev_Ec_pct_1/3']:+.1f} %); initial slope {s['E_initial_gpa']:.2f} GPa",
-        f"  eps_c    = {s['eps_c']:.6f}    (eps_c1 {t['eps_c1']:.6f}: {c['dev_eps_c_pct']:+.1f} %)",
-        f"  nu_c(0.4)= {s['nu_c']:.3f}" + (f"       (slab fit {s['nu_c_fit']:.3f})" if s.get("nu_c_fit") is not None else ""),
-        f"  (strain: {s['strain_basis']}; platen gap, whole height: Ec(0.4) = {s['Ec_platen_gpa']:.2f} GPa, "
-        f"eps_c = {s['eps_c_platen']:.6f}, nu_c = " + (f"{s['nu_c_platen']:.3f})" if s.get("nu_c_platen") is not None else "n/a)"),
-        f"  broken bonds {s['broken']} ({100*s['broken_fraction']:.1f} % of the loaded bonds): " +
-        ", ".join(f"{m} {n}" for m, n in s["broken_by_mode"].items()),
-        (f"  zero-strength bonds (broken unloaded in the bonding step, counted apart): {s['zero_strength_bonds']}"
-         if s.get("zero_strength_bonds") else ""),
-        f"  {s['steps']} steps, dt = {s['dt']:.3g} s (xi = {s['xi']:.3g}), stop: {s['stop_reason']}, "
-        f"{s['wall_seconds']:.1f} s in {s.get('engine', 'yade')} ({1e3*s['seconds_per_step']:.3f} ms/step, {s['threads']} thread(s))",
-    ]
-    lines = [x for x in lines if x]
-    p = s.get("paper")
-    if p:
-        lines.append(f"  paper Table 4: fc' {p['fc_mpa']} MPa, Ec {p['Ec_gpa']} GPa, eps_c {p['eps_c']}, nu_c {p['nu_c']}")
-    return "\n".join(lines)
-
-
-# ------------------------------------------------------------------ calibration
 
 def calibrate(target_fc: float, target_eps_c: float | None = None, size="tiny", threads: int = 1, out=None,
               E_b: float | None = None, S_T: float | None = None, max_iter: int = 4, tol_fc: float = 0.02,
@@ -557,3 +181,4 @@ def calibration_toml(E_b: float, S_T: float, target_fc: float, info: dict | None
         f"restitution = {t2['e_pp']}",
         "",
     ])
+
