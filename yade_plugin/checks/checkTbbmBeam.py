@@ -8,16 +8,10 @@
 # Run:  yade_plugin/tbbm-yade yade_plugin/checks/checkTbbmBeam.py   (or make -C yade_plugin check)
 from __future__ import print_function
 import math
+import tbbm_yade
 from yade import utils
 
-try:
-	YadeCheckError  # defined by yade --check
-except NameError:
-
-	class YadeCheckError(Exception):
-		pass
-
-
+check = tbbm_yade.checker('TBBM beam', globals())
 E, nu, rb, L, W = 200e9, 0.3, 0.1, 6.0, 1.0e5
 expected_mm, tol_mm = 28.7151, 1e-4
 I = math.pi * rb**4 / 4
@@ -46,7 +40,7 @@ for a, b in ((0, 1), (1, 2)):
 	utils.createInteraction(ids[a], ids[b])
 bonds = [i for i in O.interactions if i.phys.isBonded]
 if len(bonds) != 2:
-	raise YadeCheckError('TBBM beam: expected 2 bonds, got %d' % len(bonds))
+	check(False, 'expected 2 bonds, got %d' % len(bonds))
 O.forces.setPermF(ids[1], (0, -W, 0))
 ts = Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam.criticalTimeStep(contacts=False)
 O.dt = 0.5 * ts['dtCrit']
@@ -66,9 +60,9 @@ print('mid-span deflection %.6f mm after %d steps (paper 28.7151, linear theory 
       (d_mm, O.iter, linear_mm, residual))
 print('support slopes: %s rad' % [round(O.bodies[i].state.rot()[2], 6) for i in (ids[0], ids[2])])
 if not abs(d_mm - expected_mm) <= tol_mm:
-	raise YadeCheckError('TBBM beam: mid-span deflection %.6f mm, expected %.4f +- %g mm' % (d_mm, expected_mm, tol_mm))
+	check(False, 'mid-span deflection %.6f mm, expected %.4f +- %g mm' % (d_mm, expected_mm, tol_mm))
 if not residual < 1e-6 * W:
-	raise YadeCheckError('TBBM beam: no static equilibrium after %d steps (residual force %g N)' % (O.iter, residual))
+	check(False, 'no static equilibrium after %d steps (residual force %g N)' % (O.iter, residual))
 if any(not i.phys.intact for i in O.interactions):
-	raise YadeCheckError('TBBM beam: a bond failed although strengths are infinite')
+	check(False, 'a bond failed although strengths are infinite')
 print('checkTbbmBeam: OK')

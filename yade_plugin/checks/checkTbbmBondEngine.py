@@ -23,17 +23,7 @@ import numpy as np
 import tbbm_yade
 from yade import utils
 
-try:
-	YadeCheckError  # defined by yade --check
-except NameError:
-
-	class YadeCheckError(Exception):
-		pass
-
-
-def check(cond, msg):
-	if not cond:
-		raise YadeCheckError('TBBM bond engine: ' + msg)
+check = tbbm_yade.checker('TBBM bond engine', globals())
 
 
 R = 1e-3  # m, mean radius
@@ -172,7 +162,7 @@ def raises(what, fn, *words):
 		msg = str(err)
 		check(all(w in msg for w in words), '%s: message %r does not name %s' % (what, msg, words))
 		return msg
-	raise YadeCheckError('TBBM bond engine: %s was accepted' % what)
+	check(False, '%s was accepted' % what)
 
 
 

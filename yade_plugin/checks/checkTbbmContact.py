@@ -9,19 +9,10 @@ from __future__ import print_function
 import math
 import os
 import tempfile
+import tbbm_yade
 from yade import utils
 
-try:
-	YadeCheckError  # defined by yade --check
-except NameError:
-
-	class YadeCheckError(Exception):
-		pass
-
-
-def check(cond, msg):
-	if not cond:
-		raise YadeCheckError('TBBM contact: ' + msg)
+check = tbbm_yade.checker('TBBM contact', globals())
 
 
 E, nu, R = 1e8, 0.3, 0.01

@@ -22,17 +22,7 @@ from __future__ import print_function
 import numpy as np
 import tbbm_yade
 
-try:
-	YadeCheckError  # defined by yade --check
-except NameError:
-
-	class YadeCheckError(Exception):
-		pass
-
-
-def check(cond, msg):
-	if not cond:
-		raise YadeCheckError('TBBM far pairs: ' + msg)
+check = tbbm_yade.checker('TBBM far pairs', globals())
 
 
 R = 1e-3  # m
@@ -131,5 +121,5 @@ for bad in (0.0, -0.1):
 	except ValueError as err:
 		check('farPairGap' in str(err), 'message %r does not name farPairGap' % str(err))
 	else:
-		raise YadeCheckError('TBBM far pairs: farPairGap = %g was accepted' % bad)
+		check(False, 'farPairGap = %g was accepted' % bad)
 print('checkTbbmFarPairs: passed')

@@ -43,19 +43,10 @@ import sys
 import tempfile
 
 import numpy as np
+import tbbm_yade
 from yade import utils
 
-try:
-	YadeCheckError  # defined by yade --check
-except NameError:
-
-	class YadeCheckError(Exception):
-		pass
-
-
-def check(cond, msg):
-	if not cond:
-		raise YadeCheckError('TBBM plane engine: ' + msg)
+check = tbbm_yade.checker('TBBM plane engine', globals())
 
 
 Ep, nup, rho = 70e9, 0.25, 2700.0  # particles [Pa, -, kg/m^3]
@@ -278,7 +269,7 @@ def raises(what, fn, *words):
 		msg = str(err)
 		check(all(w in msg for w in words), '%s: message %r does not name %s' % (what, msg, words))
 		return msg
-	raise YadeCheckError('TBBM plane engine: %s was accepted' % what)
+	check(False, '%s was accepted' % what)
 
 
 def badInput():
@@ -309,7 +300,6 @@ def badInput():
 
 # ---------------------------------------------------------------- e. tbbm_yade.planeEngine
 def helper():
-	import tbbm_yade
 	O.reset()
 	pm = O.materials.append(FrictMat(young=Ep, poisson=nup, density=rho))
 	r, d = 5e-3, 1e-6

@@ -7,19 +7,10 @@
 # Run:  yade_plugin/tbbm-yade yade_plugin/checks/checkTbbmTension.py
 from __future__ import print_function
 import math
+import tbbm_yade
 from yade import utils
 
-try:
-	YadeCheckError  # defined by yade --check
-except NameError:
-
-	class YadeCheckError(Exception):
-		pass
-
-
-def check(cond, msg):
-	if not cond:
-		raise YadeCheckError('TBBM tension: ' + msg)
+check = tbbm_yade.checker('TBBM tension', globals())
 
 
 E, nu, R, r = 70e9, 0.25, 0.01, 0.02  # bond modulus, Poisson, particle radius, bond radius lambda*R... (lambda = 1: r_b = R)

@@ -10,6 +10,7 @@
   engines a bonded DEM run needs (collider, bond law, Hertz-Mindlin after breakage).
 * :func:`planeEngine` -- platens (Wall bodies) and their ``TbbmPlaneEngine`` from plain
   descriptions (point, normal along an axis, velocity, material).
+* :func:`checker` -- the ``check(cond, msg)`` of a shipped check script (yade_plugin/checks/).
 """
 from __future__ import print_function
 import math
@@ -20,10 +21,25 @@ from yade import O  # noqa: F401  (the Omega instance)
 import yade.wrapper as _w
 
 __all__ = ['LayoutMismatch', 'selfcheck', 'selfcheckPassed', 'criticalTimeStep', 'bondedAssembly', 'nBroken', 'bondEnergy',
-           'exportBondsVtk', 'planeEngine']
+           'exportBondsVtk', 'planeEngine', 'checker', 'TbbmCheckFailed']
 
 _state = {'passed': False, 'report': None}
 _py_records = []
+
+
+class TbbmCheckFailed(Exception):
+	"""A check of a shipped check script failed (run outside ``yade --check``, which has its own YadeCheckError)."""
+
+
+def checker(name, script_globals):
+	"""check(cond, msg) for a check script: raises the script's YadeCheckError when ``yade --check``
+	defined one in its globals, else TbbmCheckFailed; the message starts with the check's name."""
+	error = script_globals.get('YadeCheckError', TbbmCheckFailed)
+
+	def check(cond, msg):
+		if not cond:
+			raise error(name + ': ' + msg)
+	return check
 
 
 class LayoutMismatch(RuntimeError):
