@@ -240,3 +240,10 @@ def test_share_of_bonds_broken_at_start_by_strength_reading(tmp_path):
     k, n = broken["clip"]
     p = 0.10565
     assert abs(k / n - p) <= 5 * math.sqrt(p * (1 - p) / n), (k, n)
+
+
+def test_unknown_parameter_is_refused_before_anything_runs(tmp_path):
+    # the old script's vtk_strains has no meaning on the scene path: refused by name, nothing written
+    with pytest.raises(ValueError, match=r"vtk_strains = \[0\.001\]: unknown uniaxial parameter"):
+        u.run_uniaxial(48, size="tiny", engine="reference", out=tmp_path / "x", vtk_strains=[0.001])
+    assert not (tmp_path / "x").exists()

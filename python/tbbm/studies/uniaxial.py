@@ -39,8 +39,6 @@ STOP_KEYS = {"stop_drop": "drop", "stop_strain_factor": "strain_factor", "max_st
              "min_peak_strain": "min_strain"}
 #: Table 2 keys run_uniaxial accepts as overrides (the third-parameter study varies them)
 TABLE2_KEYS = tuple(TABLE2)
-#: Older keywords that have no meaning in the scene path; accepted and ignored (VTK comes from the final state)
-IGNORED_KEYS = ("vtk_strains", "vtk_final")
 
 
 def run_uniaxial(case=48, size="tiny", engine: str = "yade", threads: int = 1, out=None, packing=None, seed: int = 1,
@@ -55,7 +53,7 @@ def run_uniaxial(case=48, size="tiny", engine: str = "yade", threads: int = 1, o
     strength_limit, seed, the stop rule (stop_drop, stop_strain_factor, max_strain, min_peak_strain) and
     Table 2's keys (cov_T, S_C_factor, lambda, ...).
     """
-    unknown = sorted(set(overrides) - set(STOP_KEYS) - set(TABLE2_KEYS) - set(IGNORED_KEYS)
+    unknown = sorted(set(overrides) - set(STOP_KEYS) - set(TABLE2_KEYS)
                      - {"xi", "strain_rate", "damping", "E_b", "S_T", "record_strain"})
     if unknown:
         raise ValueError(f"{unknown[0]} = {overrides[unknown[0]]!r}: unknown uniaxial parameter")
