@@ -179,3 +179,25 @@ def test_truncated_strengths_match_reference(variant):
     keys = ("intact", "failure", "failure_time")
     assert [{k: b[k] for k in keys} for b in got["bonds"]] == [{k: b[k] for k in keys} for b in ref["bonds"]]
     assert 0 < sum(not b["intact"] for b in ref["bonds"]) < len(ref["bonds"])
+
+
+@pytest.mark.parametrize("engine", HOSTS)
+def test_snapshots_are_the_reference_positions(engine, tmp_path):
+    """output.snapshots: every engine writes every particle's position at the step nearest each time
+    (1e-9 s -> step 1, 5e-6 s -> step 8, a time past the end -> the last step) in the same files;
+    positions equal the reference's to 1e-12 of the cluster's size (bonds only, as the breakage test;
+    measured 1e-17 relative)."""
+    from tbbm.harness.output import read_snapshots
+
+    eng = host(engine)
+    data = breaking_cluster_data(steps=600, contacts="off")
+    data["output"]["snapshots"] = [1e-9, 5e-6, 1.0]
+    scene = scene_from_dict(data)
+    reference.run(scene, out=tmp_path / "reference")
+    eng.run(scene, out=tmp_path / engine)
+    ref, got = read_snapshots(tmp_path / "reference"), read_snapshots(tmp_path / engine)
+    assert [s for s, _, _ in ref] == [s for s, _, _ in got] == [1, 8, 600]
+    extent = np.abs(scene.pos).max()
+    for (_, t_ref, p_ref), (_, t_got, p_got) in zip(ref, got):
+        assert t_got == t_ref and p_got.shape == (scene.n_particles, 3)
+        assert np.abs(p_got - p_ref).max() <= 1e-12 * extent

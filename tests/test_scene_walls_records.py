@@ -178,6 +178,8 @@ BASE = {"simulation": {"steps": 1, "dt": 1e-6}, "particles": [{"pos": [0.0, 0.0,
     ({"stop": {"drop": 0.5}}, "stop.stress"),
     ({"expect": [{"quantity": "records.nothing.max", "value": 1.0}]}, "expect[0].quantity"),
     ({"output": {"record_every_strain": 1e-5}}, "output.record_strain"),
+    ({"output": {"snapshots": [1e-3, 0.0]}}, "output.snapshots"),
+    ({"output": {"snapshots": 1e-3}}, "output.snapshots"),
     ({"packing": {"cylinder": "tiny"}}, "particles"),
     ({"packing": {"cylinder": "huge"}, "particles": None}, "packing.cylinder"),
 ])

@@ -205,7 +205,18 @@ def test_tiny_specimen_end_to_end(tmp_path):
     for f in ("curves.csv", "broken_bonds.csv", "bonds_final.csv", "run.json", "summary.json", "stress_strain.png",
               "broken_bonds.png", "failure_modes.png", "slice.png"):
         assert (out / f).is_file(), f
-    assert list((out / "vtk").glob("particles_*.vtk")) and list((out / "vtk").glob("bonds_*.vtk"))
+    # VTK of the start, of the default snapshots the run reached (0.4, 1, 1.16 x eps_c1) and of the end;
+    # broken bonds can only accumulate from one to the next
+    tags = s["vtk"]
+    assert tags[0] == "strain_0" and tags[-1] == "final" and len(tags) >= 3, tags
+    strains = [float(t.split("_")[1]) for t in tags[1:-1]]
+    assert strains == sorted(strains) and strains[0] == pytest.approx(0.4 * ec.eps_c1(48), abs=2e-6)
+    intact = []
+    for tag in tags:
+        assert (out / "vtk" / f"particles_{tag}.vtk").is_file()
+        text = (out / "vtk" / f"bonds_{tag}.vtk").read_text().split("SCALARS intact int 1\nLOOKUP_TABLE default\n")[1]
+        intact.append(sum(int(v) for v in text.split("SCALARS")[0].split()))
+    assert intact == sorted(intact, reverse=True) and intact[0] > intact[-1], intact
     run = json.loads((out / "run.json").read_text())
     assert run["bonds"] == s["bonds"] and run["broken"] == sum(bm.values())
     # the cylinder calls for every effect, and the run builds them: collider, bond law with its
@@ -243,7 +254,7 @@ def test_share_of_bonds_broken_at_start_by_strength_reading(tmp_path):
 
 
 def test_unknown_parameter_is_refused_before_anything_runs(tmp_path):
-    # the old script's vtk_strains has no meaning on the scene path: refused by name, nothing written
-    with pytest.raises(ValueError, match=r"vtk_strains = \[0\.001\]: unknown uniaxial parameter"):
-        u.run_uniaxial(48, size="tiny", engine="reference", out=tmp_path / "x", vtk_strains=[0.001])
+    # the old script's vtk_final has no meaning on the scene path (the end is always written): refused by name
+    with pytest.raises(ValueError, match=r"vtk_final = False: unknown uniaxial parameter"):
+        u.run_uniaxial(48, size="tiny", engine="reference", out=tmp_path / "x", vtk_final=False)
     assert not (tmp_path / "x").exists()

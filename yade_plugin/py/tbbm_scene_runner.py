@@ -59,7 +59,7 @@ import numpy as np
 _here = os.path.dirname(os.path.abspath(globals().get('__file__', sys.argv[0])))
 sys.path.insert(0, os.path.normpath(os.path.join(_here, '..', '..', 'python')))
 from tbbm.harness.records import FAILURE_CODES, StopWatch, sample, summary_entries  # noqa: E402
-from tbbm.harness.output import TimeSeries, rotation_vector, write_summary  # noqa: E402
+from tbbm.harness.output import TimeSeries, rotation_vector, write_snapshot, write_summary  # noqa: E402
 from tbbm.harness.dynamics import dissipated_remainder, kinetic_energy, leapfrog_work, unbalanced_force_ratio  # noqa: E402
 from tbbm.reference.bond import bond_energy_modes  # noqa: E402
 from tbbm.reference.contacts import effective_moduli, hertz_mindlin_energy  # noqa: E402
@@ -78,6 +78,7 @@ os.makedirs(outdir, exist_ok=True)
 sim, bondp, mat, output = job['simulation'], job['bond'], job['material'], job['output']
 effects = job['effects']
 dt, steps = float(job['dt']), int(job['steps'])
+snapshot_steps = set(int(s) for s in job.get('snapshot_steps', []))
 n = len(job['radius'])
 pos0 = np.array(job['pos'], dtype=float).reshape(-1, 3)
 vel0 = np.array(job['velocity'], dtype=float).reshape(-1, 3)
@@ -491,11 +492,14 @@ try:
 		events.add(damping_off_iter)
 	if save_at is not None and 0 < int(save_at) < steps:
 		events.add(int(save_at))
+	events |= snapshot_steps
 	while O.iter < steps:
 		nxt = min([steps, (O.iter // every + 1) * every] + [e for e in events if e > O.iter]
 		          + ([(O.iter // record_every + 1) * record_every] if record_every else []))
 		run_to(nxt)
 		it = O.iter
+		if it in snapshot_steps:
+			write_snapshot(outdir, it, it * dt, bodies_state()[0])
 		if record_every and it % record_every == 0:
 			stop_reason = record(it)
 			if stop_reason is not None:

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from tbbm.analysis import uniaxial
+from tbbm.harness.output import read_snapshots
 from tbbm.harness.records import FAILURE_CODES, wall_closing, zero_strength_bonds
 from tbbm.scene import load_scene
 
@@ -95,14 +96,14 @@ def write_uniaxial_files(run_dir: Path, out: Path, scene, summary: dict, target:
 
 
 def write_vtk(folder: Path, tag: str, pos: np.ndarray, pos0: np.ndarray, radius: np.ndarray, bonds: list,
-              broken: bool = True) -> None:
+              until: float = math.inf) -> None:
     """Legacy-VTK (ASCII) particles and bonds for ParaView: folder/particles_TAG.vtk (radius, broken
-    bonds per particle, displacement) and folder/bonds_TAG.vtk (intact, failure mode). broken False:
-    every bond drawn intact (the start)."""
+    bonds per particle, displacement) and folder/bonds_TAG.vtk (intact, failure mode). until: the
+    time (s) up to which failures count (-inf: every bond drawn intact, the start)."""
     folder.mkdir(parents=True, exist_ok=True)
     n, m = len(radius), len(bonds)
     lines = np.array([(b["i"], b["j"]) for b in bonds], dtype=int).reshape(-1, 2)
-    intact = np.array([1 if (b["intact"] or not broken) else 0 for b in bonds], dtype=int)
+    intact = np.array([1 if (b["intact"] or b["failure_time"] > until) else 0 for b in bonds], dtype=int)
     mode = np.array([0 if i else FAILURE_CODES[b["failure"]] for b, i in zip(bonds, intact)], dtype=int)
     per_particle = np.zeros(n, dtype=int)
     np.add.at(per_particle, lines[intact == 0].ravel(), 1)
@@ -141,10 +142,19 @@ def analyse_run(run_dir, target=None, plots: bool = True, dest=None, name: str =
     fc_target = target_strength(scene, target)
     write_uniaxial_files(run_dir, out, scene, summary, fc_target)
     final = np.array([p["pos"] for p in summary["particles"]], dtype=float)
-    write_vtk(out / "vtk", "strain_0", scene.pos, scene.pos, scene.radius, summary["bonds"], broken=False)
+    write_vtk(out / "vtk", "strain_0", scene.pos, scene.pos, scene.radius, summary["bonds"], until=-math.inf)
+    tags = ["strain_0"]
+    with open(run_dir / "records.csv") as f:  # the platen strain at each snapshot, for its name
+        head = f.readline().strip().split(",")
+    rec = np.loadtxt(run_dir / "records.csv", delimiter=",", skiprows=1, ndmin=2)
+    for step, time, pos in read_snapshots(run_dir):
+        strain = float(np.interp(step, rec[:, head.index("step")], rec[:, head.index("strain")]))
+        tags.append(f"strain_{strain:.6f}")
+        write_vtk(out / "vtk", tags[-1], pos, scene.pos, scene.radius, summary["bonds"], until=time)
     write_vtk(out / "vtk", "final", final, scene.pos, scene.radius, summary["bonds"])
+    tags.append("final")
     result = uniaxial.summarise(out, target=fc_target, name=name)
-    result["vtk"] = ["strain_0", "final"]
+    result["vtk"] = tags
     if plots:
         result["plots"] = uniaxial.plot_all(out, result)
         (out / name).write_text(json.dumps(result, indent=1, default=float))

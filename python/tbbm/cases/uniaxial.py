@@ -104,11 +104,13 @@ def uniaxial_scene_text(case=48, size: str = "tiny", packing_file: str | None = 
                         xi: float | None = None, strain_rate: float | None = None, damping: float | None = None,
                         seed: int = 1, packing_seed: int = 1, strength_limit: str | None = None, stop: dict | None = None,
                         record_strain: float = RECORD_STRAIN, E_b: float | None = None, S_T: float | None = None,
-                        expect: list | None = None, table2: dict | None = None) -> str:
+                        expect: list | None = None, table2: dict | None = None,
+                        snapshot_strains: list | None = None) -> str:
     """The TOML text of one compression test. case: a Table 3 target strength (28, 48, 68) or any target
     (E_b, S_T interpolated); size: a generated cylinder ("tiny" ... "paper") unless packing_file (then
     diameter, m, is needed for the stress area); table2: Table 2 keys (cov_T, S_C_factor, lambda, ...);
-    the other keys override Table 3 and the loading."""
+    snapshot_strains: platen strains at which every particle's position is written (VTK; the start is
+    always written); the other keys override Table 3 and the loading."""
     p = dict(TABLE2)
     for key, value in (table2 or {}).items():
         if key not in p:
@@ -174,7 +176,10 @@ def uniaxial_scene_text(case=48, size: str = "tiny", packing_file: str | None = 
     ]
     for r in records:
         lines += _table("[[records]]", r)
-    lines += _table("[output]", {"every": 100000, "record_every_strain": record_strain, "record_strain": "strain"})
+    output = {"every": 100000, "record_every_strain": record_strain, "record_strain": "strain"}
+    if snapshot_strains:  # the platens close at a constant rate: the strain is rate x time from the start
+        output["snapshots"] = [float(s) / rate for s in snapshot_strains if s > 0]
+    lines += _table("[output]", output)
     lines += _table("[stop]", {"stress": "stress", "strain": "strain", **rules})
     for e in expect or []:
         lines += _table("[[expect]]", e)

@@ -1,4 +1,4 @@
-"""Result files shared by every engine: DIR/summary.json and DIR/timeseries.csv."""
+"""Result files shared by every engine: DIR/summary.json, DIR/timeseries.csv and DIR/snapshots/."""
 from __future__ import annotations
 
 import csv
@@ -93,3 +93,33 @@ def json_text(value, **kwargs) -> str:
 
 def write_summary(path: Path, summary: dict) -> None:
     path.write_text(json_text(summary, indent=1) + "\n")
+
+
+SNAPSHOT_DIR = "snapshots"
+
+
+def snapshot_steps(times, dt: float, steps: int) -> list[int]:
+    """The steps of the scene's output.snapshots times (s): the step nearest each, within 1..steps."""
+    return sorted({min(max(int(round(t / dt)), 1), steps) for t in times}) if steps > 0 else []
+
+
+def write_snapshot(out: Path, step: int, time: float, pos: np.ndarray) -> Path:
+    """OUT/snapshots/step_<step>.csv: every particle's position (m) at that step, in scene order."""
+    folder = Path(out) / SNAPSHOT_DIR
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"step_{int(step):09d}.csv"
+    with open(path, "w") as f:
+        f.write(f"# step {int(step)} time {float(time)!r}\nx,y,z\n")
+        np.savetxt(f, np.asarray(pos, dtype=float).reshape(-1, 3), fmt="%.17g", delimiter=",")
+    return path
+
+
+def read_snapshots(out: Path) -> list[tuple[int, float, np.ndarray]]:
+    """(step, time, positions (n, 3)) of every snapshot in OUT/snapshots/, by step."""
+    result = []
+    for path in sorted((Path(out) / SNAPSHOT_DIR).glob("step_*.csv")):
+        with open(path) as f:
+            words = f.readline().lstrip("# ").split()
+        result.append((int(words[1]), float(words[3]),
+                       np.loadtxt(path, delimiter=",", skiprows=2, ndmin=2).reshape(-1, 3)))
+    return result

@@ -61,7 +61,7 @@ from pathlib import Path
 import numpy as np
 
 from tbbm.hosts import EngineUnavailable, prepared_for
-from tbbm.harness.output import NumericalError, TimeSeries, rotation_vector, write_summary
+from tbbm.harness.output import SNAPSHOT_DIR, NumericalError, TimeSeries, rotation_vector, write_snapshot, write_summary
 from tbbm.reference import engine as _reference
 from tbbm.harness.records import FAILURE_CODES, StopWatch, check_expectations, sample, summary_entries
 from tbbm.scene import Scene
@@ -353,6 +353,7 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
         ends |= set(range(rec_every, prep.steps + 1, rec_every))
     if restart_at is not None and 0 < restart_at < prep.steps:
         ends.add(restart_at)
+    ends |= set(prep.snapshots)  # every particle's state at these steps: fix tbbm/leapfrog's write
     done, first = 0, True
     for end in sorted(e for e in ends if e > 0):
         deck.append(f"run {end - done} pre {'yes' if first else 'no'} post no")
@@ -360,6 +361,8 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
         done = end
         if end % every == 0 or end == prep.steps:
             deck.append('if "${halted} > 0" then "jump SELF finish"')
+        if end in prep.snapshots:
+            deck.append(f"fix_modify lf write {SNAPSHOT_DIR}/state_{end}.txt")
         if stop_check and end % rec_every == 0:
             deck += stop_check
         if restart_at is not None and done == restart_at and done < prep.steps:
@@ -542,8 +545,9 @@ def _run_in(scene, prep, work, out, progress, np_, processors, restart_at, bond_
     work.mkdir(parents=True, exist_ok=True)
     for name in ("state.txt", "bonds.txt", "timeseries.csv", "restart.tbbm", "positions.dump"):
         (work / name).unlink(missing_ok=True)
-    for old in work.glob("wall*.txt"):
+    for old in list(work.glob("wall*.txt")) + list(work.glob(f"{SNAPSHOT_DIR}/state_*.txt")):
         old.unlink()
+    (work / SNAPSHOT_DIR).mkdir(exist_ok=True)
     deck = write_inputs(scene, prep, work, processors, restart_at, bond_by)
     run_deck(deck, np_, timeout)
     series = _read_timeseries(work / "timeseries.csv", scene.output["track"])
@@ -576,6 +580,11 @@ def _run_in(scene, prep, work, out, progress, np_, processors, restart_at, bond_
             stop_reason = "stop rule (deck)"  # the deck's rule at the rounding edge of the harness's
         if status != "stopped":
             stop_reason = None
+    if out is not None:  # the snapshots the run reached, in the engines' common layout
+        for step in prep.snapshots:
+            path = work / SNAPSHOT_DIR / f"state_{step}.txt"
+            if path.exists():
+                write_snapshot(out, step, step * prep.dt, _read_state(path)[1][:, 1:4])
     rotation = rotation_vector(state[:, 10:14])
     last = series.rows[-1]
     summary = {

@@ -78,7 +78,7 @@ def _job(scene: Scene, prep: _reference.Prepared, save_at: int | None = None) ->
         "simulation": scene.simulation, "bond": {k: v for k, v in scene.bond.items() if k != "pairs"},
         "material": scene.material, "output": scene.output,
         "pairs": np.stack([bonds.a, bonds.b], axis=1).tolist() if len(bonds.a) else [],
-        "dt": prep.dt, "steps": prep.steps, "effects": prep.effects,
+        "dt": prep.dt, "steps": prep.steps, "snapshot_steps": prep.snapshots, "effects": prep.effects,
         "critical_time_steps": prep.time_steps,
         "walls": [{"name": w["name"], "axis": int(w["axis"]), "sense": int(w["sense"]),
                    "point": [float(c) for c in w["point"]], "velocity": [float(c) for c in w["velocity"]],

@@ -4,13 +4,13 @@ from __future__ import annotations
 import copy
 import math
 import time as wallclock
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from tbbm.scene.effects import active_effects, bond_pairs
-from tbbm.harness.output import NumericalError, TimeSeries, rotation_vector, write_summary
+from tbbm.harness.output import NumericalError, TimeSeries, rotation_vector, snapshot_steps, write_snapshot, write_summary
 from tbbm.scene import Scene, SceneError
 from tbbm.reference.bond import (FAILURE_MODES, BondState, bond_energy, bond_energy_modes, bond_step, bond_stresses,
                                  create_bonds, dot)
@@ -31,6 +31,7 @@ class Prepared:
     dt: float
     steps: int
     records: dict | None = None  # harness.records.record_plan, when the scene has walls or records
+    snapshots: list = field(default_factory=list)  # steps of output.snapshots (harness.output.snapshot_steps)
 
 
 def critical_time_steps(scene: Scene, bonds: BondState, effects: dict) -> dict:
@@ -76,7 +77,8 @@ def prepare(scene: Scene) -> Prepared:
     sim = scene.simulation
     steps = sim["steps"] if sim["steps"] is not None else int(math.ceil(sim["duration"] / dt - 1e-9))
     plan = record_plan(scene, dt, bonds.strength) if (scene.records or scene.walls) else None
-    return Prepared(scene, bonds, effects, time_steps, dt, steps, plan)
+    return Prepared(scene, bonds, effects, time_steps, dt, steps, plan,
+                    snapshot_steps(scene.output["snapshots"], dt, steps))
 
 
 def bond_records(bonds: BondState) -> list[dict]:
@@ -135,6 +137,7 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
     stop_reason = None
     start = wallclock.perf_counter()
     status, step = "completed", 0
+    snapshots = set(prep.snapshots) if out is not None else set()
     force = moment = np.zeros((n, 3))
 
     def row(step_no, unbalanced):
@@ -242,6 +245,8 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
             quat = turn_orientation(quat, angvel, dt)
             for wall in walls:  # prescribed motion, integrated as the particles are
                 wall["point"] = wall["point"] + wall["velocity"] * dt
+            if step in snapshots:
+                write_snapshot(out, step, step * dt, pos)
             if plan is not None and step % plan["every"] == 0:
                 stop_reason = record(step)
                 if stop_reason is not None:

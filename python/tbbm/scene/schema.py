@@ -43,6 +43,10 @@ def _non_negative(v):
     return None if v >= 0 else "must be >= 0"
 
 
+def _all_positive(values):
+    return None if all(v > 0 for v in values) else "must all be > 0"
+
+
 def _poisson(v):
     return None if 0 <= v < 0.5 else "must be in [0, 0.5)"
 
@@ -162,6 +166,9 @@ SCHEMA: dict[str, list[Key]] = {
             "strain between rows of records.csv, of the wall_strain record `record_strain` (its walls' "
             "prescribed motion makes it linear in time)", _positive),
         Key("record_strain", "str", None, "-", "the wall_strain record that `record_every_strain` counts"),
+        Key("snapshots", "floats", [], "s",
+            "times at which every particle's position is written to OUT/snapshots/ (the step nearest each; "
+            "the start is the scene itself), for VTK", _all_positive),
     ],
     "packing": [
         Key("file", "str", None, "-",
@@ -305,6 +312,10 @@ def _coerce(section: str, key: Key, raw: Any) -> Any:
         if not isinstance(raw, list) or len(raw) != 2 or not all(isinstance(v, str) for v in raw):
             raise SceneError(name, raw, "must be a list of two names")
         value = list(raw)
+    elif kind == "floats":
+        if not isinstance(raw, list):
+            raise SceneError(name, raw, "must be a list of numbers")
+        value = [number(v) for v in raw]
     elif kind == "ints":
         if not isinstance(raw, list) or any(isinstance(v, bool) or not isinstance(v, int) for v in raw):
             raise SceneError(name, raw, "must be a list of whole numbers")

@@ -135,7 +135,7 @@ def _cylinder(size: str, xi: float, rate: float, threads: int = 1, **stop) -> di
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="tbbm-study-") as tmp:
         s = uniaxial.run_uniaxial(48, size=size, threads=threads, out=tmp, quiet=True, plots=False, xi=xi,
-                                  strain_rate=rate, **stop)
+                                  strain_rate=rate, vtk_strains=[], **stop)
     process = time.perf_counter() - t0
     return {"value": s["fc_mpa"], "unit": "MPa", "fc_mpa": s["fc_mpa"], "Ec_gpa": s["Ec_gpa"], "eps_c": s["eps_c"],
             "particles": s["particles"], "steps": s["steps"], "status": s.get("stop_reason", ""),

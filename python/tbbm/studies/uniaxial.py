@@ -41,6 +41,13 @@ STOP_KEYS = {"stop_drop": "drop", "stop_strain_factor": "strain_factor", "max_st
 TABLE2_KEYS = tuple(TABLE2)
 
 
+def vtk_strains(case) -> list[float]:
+    """The default VTK snapshots: 0.4, 1 and 1.16 x Eurocode's eps_c1 of the case (1.16 x 0.00232 is
+    the strain of the paper's Fig. 9)."""
+    e1 = ec.eps_c1(float(case))
+    return [round(0.4 * e1, 7), round(e1, 7), round(1.16 * e1, 7)]
+
+
 def run_uniaxial(case=48, size="tiny", engine: str = "yade", threads: int = 1, out=None, packing=None, seed: int = 1,
                  quiet: bool = False, plots: bool = True, timeout: float | None = None, **overrides) -> dict:
     """One uniaxial compression test: writes its scene (tbbm.cases.uniaxial), runs it on an engine into
@@ -50,11 +57,12 @@ def run_uniaxial(case=48, size="tiny", engine: str = "yade", threads: int = 1, o
     case: 28, 48, 68 (Table 3) or any target strength (E_b, S_T interpolated) -- override with E_b=, S_T=;
     size: a ``tbbm.scene.packing.SPECIMEN_SIZES`` name; packing: a packing CSV instead; engine: reference, yade
     (threads = OpenMP threads) or liggghts (threads = MPI ranks); overrides: xi, strain_rate, damping,
-    strength_limit, seed, the stop rule (stop_drop, stop_strain_factor, max_strain, min_peak_strain) and
+    strength_limit, seed, vtk_strains (platen strains of VTK snapshots beside the start and the end;
+    default :func:`vtk_strains`, [] for none), the stop rule (stop_drop, stop_strain_factor, max_strain, min_peak_strain) and
     Table 2's keys (cov_T, S_C_factor, lambda, ...).
     """
     unknown = sorted(set(overrides) - set(STOP_KEYS) - set(TABLE2_KEYS)
-                     - {"xi", "strain_rate", "damping", "E_b", "S_T", "record_strain"})
+                     - {"xi", "strain_rate", "damping", "E_b", "S_T", "record_strain", "vtk_strains"})
     if unknown:
         raise ValueError(f"{unknown[0]} = {overrides[unknown[0]]!r}: unknown uniaxial parameter")
     out = Path(out) if out else default_out(case, size)
@@ -71,7 +79,8 @@ def run_uniaxial(case=48, size="tiny", engine: str = "yade", threads: int = 1, o
                                xi=overrides.get("xi"), strain_rate=overrides.get("strain_rate"),
                                damping=overrides.get("damping"), strength_limit=overrides.get("strength_limit"),
                                E_b=overrides.get("E_b"), S_T=overrides.get("S_T"), seed=seed, stop=stop,
-                               table2=table2, **({"record_strain": overrides["record_strain"]}
+                               table2=table2, snapshot_strains=overrides.get("vtk_strains", vtk_strains(case)),
+                               **({"record_strain": overrides["record_strain"]}
                                                  if overrides.get("record_strain") else {}))
     scene_path = run_dir / f"case{float(case):g}-{size if not packing else 'custom'}.toml"
     scene_path.write_text(text)
