@@ -132,6 +132,19 @@ def test_save_load_round_trip_exact(tiny, tmp_path):
     assert meta2 == meta
 
 
+def test_gzipped_packing_loads_the_same_numbers(tiny, tmp_path):
+    """The committed paper packing is a .csv.gz: load_packing reads it bit for bit like the CSV."""
+    import gzip
+
+    D, H, pos, radius, meta = tiny
+    path = tmp_path / "p.csv"
+    P.save_packing(path, pos, radius, meta)
+    with open(path, "rb") as src, gzip.open(tmp_path / "p.csv.gz", "wb") as dst:
+        dst.write(src.read())
+    pos2, radius2, meta2 = P.load_packing(tmp_path / "p.csv.gz")
+    assert np.array_equal(pos, pos2) and np.array_equal(radius, radius2) and meta2 == meta
+
+
 def test_cache_hit_returns_same_file_without_regenerating(tmp_path, monkeypatch):
     D, H = TINY
     pos, radius, meta, path = P.cached_cylinder_packing(D, H, R_MIN, R_MAX, 0.45, 1, cache_dir=tmp_path)
@@ -195,3 +208,24 @@ def test_clipped_sphere_volumes_exact():
     frac = np.mean(np.hypot(pts[:, 0], pts[:, 1]) <= 2e-3)
     exact = P.sphere_volume_in_cylinder(np.array([[1.5e-3, 0, 0.0]]), np.array([r]), 2e-3, -1, 1)[0]
     assert exact / v == pytest.approx(frac, abs=3e-3)   # MC standard error ~4e-4
+
+
+def test_scene_from_a_gzipped_packing_file_is_the_generated_cylinder(tmp_path):
+    """`tbbm uniaxial --packing F.csv.gz` (make demo, tbbm table4 --run) builds the very specimen of
+    `--size`: same positions and radii bit for bit after seating, so its runs are the same runs."""
+    import gzip
+    import shutil
+
+    from tbbm.cases.uniaxial import get_packing, uniaxial_scene_text
+    from tbbm.scene import load_scene
+
+    gz = tmp_path / "tiny.csv.gz"
+    with open(get_packing("tiny"), "rb") as src, gzip.open(gz, "wb") as dst:
+        shutil.copyfileobj(src, dst)
+    scenes = []
+    for name, text in (("generated", uniaxial_scene_text(48, "tiny")),
+                       ("file", uniaxial_scene_text(48, "custom", packing_file=str(gz), diameter=TINY[0]))):
+        (tmp_path / f"{name}.toml").write_text(text)
+        scenes.append(load_scene(tmp_path / f"{name}.toml"))
+    a, b = scenes
+    assert a.n_particles > 200 and np.array_equal(a.pos, b.pos) and np.array_equal(a.radius, b.radius)

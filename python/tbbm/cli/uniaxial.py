@@ -119,10 +119,15 @@ def cmd_table4(args) -> int:
         if not uniaxial.plugin_built():
             print(f"tbbm table4: the YADE plugin is not built; run: make -C {uniaxial.ROOT / 'yade_plugin'}", file=sys.stderr)
             return 4
+        packing = Path(args.packing) if args.packing else table4.default_packing(args.size)
+        if packing is not None and not packing.is_file():
+            print(f"tbbm table4: --packing {args.packing}: file not found", file=sys.stderr)
+            return 2
         print(f"tbbm table4: running the missing cases at size {args.size} with {table4.RUN_SETTINGS}, "
-              f"{args.threads} thread(s), into {args.runs}", file=sys.stderr, flush=True)
+              f"{args.threads} thread(s), packing {packing or 'generated (cached)'}, into {args.runs}",
+              file=sys.stderr, flush=True)
         try:
-            table4.run_missing(Path(args.runs), size=args.size, threads=args.threads,
+            table4.run_missing(Path(args.runs), size=args.size, threads=args.threads, packing=packing,
                                **({"strength_limit": args.strength_limit} if args.strength_limit else {}))
         except UniaxialError as err:
             print(f"tbbm table4: {err}", file=sys.stderr)
@@ -167,6 +172,8 @@ def add_subcommands(subparsers) -> None:
     t.add_argument("--run", action="store_true", help="run the cases that have no summary.json first")
     t.add_argument("--size", default="paper", choices=SIZES, help="specimen size for --run")
     t.add_argument("--threads", type=int, default=2, help="OpenMP threads of yade for --run")
+    t.add_argument("--packing", help="for --run: packing file (CSV or .csv.gz); default at size paper: "
+                   "the committed validation/results/packing_paper.csv.gz, else the generated one")
     t.add_argument("--strength-limit", dest="strength_limit", choices=["clip", "truncate"],
                    help="for --run: eq 34 read as truncate (default) or clip")
     t.set_defaults(func=cmd_table4)

@@ -33,6 +33,7 @@ Algorithm (collective rearrangement by soft-sphere energy minimisation with grow
 from __future__ import annotations
 
 import argparse
+import gzip
 import json
 import math
 import os
@@ -627,8 +628,8 @@ def save_packing(path, pos, radius, meta: dict) -> None:
 
 
 def load_packing(path):
-    """Read a file written by save_packing: (pos (n,3) m, radius (n,) m, meta dict)."""
-    with open(path) as f:
+    """Read a file written by save_packing, or its gzip (``.gz``): (pos (n,3) m, radius (n,) m, meta dict)."""
+    with (gzip.open(path, "rt") if str(path).endswith(".gz") else open(path)) as f:
         first = f.readline()
         if not first.startswith("# "):
             raise ValueError(f"{path}: first line is not a '# ' JSON comment")
@@ -703,17 +704,25 @@ def main(argv=None):
     parser.add_argument("--cache-dir", default=None)
     parser.add_argument("--quiet", action="store_true")
     parser.add_argument("--plot", help="PNG of the bonds-per-particle histogram (cf. the paper's Fig. 6)")
+    parser.add_argument("--file", help="report this packing file (CSV or .csv.gz) instead of generating --size")
     args = parser.parse_args(argv)
-    diameter, height = SPECIMEN_SIZES[args.size]
-    r_min, r_max = PAPER_RADII
-    progress = None if args.quiet else (lambda m: print("  " + m, flush=True))
-    pos, radius, meta, path = cached_cylinder_packing(diameter, height, r_min, r_max, args.porosity,
-                                                      args.seed, args.cache_dir, progress)
+    if args.file:  # a given packing: its own container and radii, from its meta line
+        pos, radius, meta = load_packing(args.file)
+        diameter, height, path = meta["diameter"], meta["height"], args.file
+        r_min, r_max = meta["r_min"], meta["r_max"]
+        args.size = next((k for k, v in SPECIMEN_SIZES.items() if v == (diameter, height)), "custom")
+        args.seed, args.porosity = meta.get("seed"), meta.get("porosity_target")
+    else:
+        diameter, height = SPECIMEN_SIZES[args.size]
+        r_min, r_max = PAPER_RADII
+        progress = None if args.quiet else (lambda m: print("  " + m, flush=True))
+        pos, radius, meta, path = cached_cylinder_packing(diameter, height, r_min, r_max, args.porosity,
+                                                          args.seed, args.cache_dir, progress)
     rep = packing_report(pos, radius, diameter, height)
     scale = cylinder_volume(diameter, height) / cylinder_volume(*SPECIMEN_SIZES["paper"])
     print(f"packing {args.size}: D = {diameter * 1e3:g} mm, H = {height * 1e3:g} mm, "
           f"r in [{r_min * 1e3:g}, {r_max * 1e3:g}] mm, seed {args.seed}")
-    print(f"file {path} ({'cache hit' if meta['cache_hit'] else 'generated'})")
+    print(f"file {path} ({'given' if args.file else 'cache hit' if meta['cache_hit'] else 'generated'})")
     print(f"{'':28s}{'this':>12s}{'paper':>12s}")
     print(f"{'spheres':28s}{rep['spheres']:12d}{PAPER_VALUES['spheres']:12d}"
           + (f"   (paper x volume ratio {PAPER_VALUES['spheres'] * scale:.0f})" if args.size != "paper" else ""))

@@ -172,8 +172,8 @@ SCHEMA: dict[str, list[Key]] = {
     ],
     "packing": [
         Key("file", "str", None, "-",
-            "particles from a packing CSV (tbbm.scene.packing: a '# {json meta}' line, then x,y,z,r in m), "
-            "relative to the scene file; give this or `cylinder`"),
+            "particles from a packing CSV (tbbm.scene.packing: a '# {json meta}' line, then x,y,z,r in m; "
+            "gzipped if the name ends in .gz), relative to the scene file; give this or `cylinder`"),
         Key("cylinder", "str", None, "-",
             'particles of a generated cylinder (axis z) of a named size: "tiny", "small", "medium" or "paper" '
             "(tbbm.scene.packing, cached under ~/.cache/tbbm/packings)", _one_of(*PACKING_SIZES)),
@@ -400,7 +400,7 @@ def _particles_from_packing(table: dict, source: str):
             raise SceneError("packing.file", table["file"], f"file not found ({path})")
         try:
             pos, rad, meta = pk.load_packing(path)
-        except ValueError as err:
+        except (ValueError, OSError) as err:  # OSError: a .gz that is not gzip
             raise SceneError("packing.file", table["file"], str(err)) from None
     else:
         diameter, height = pk.SPECIMEN_SIZES[table["cylinder"]]

@@ -33,6 +33,8 @@ COLUMNS = ["case", "fc_mpa", "Ec_gpa", "eps_c", "nu_c", "particles", "bonds", "s
 #: softening branch is clear, at 0.8 x peak or 1.3 x the strain at peak).
 RUN_SETTINGS = {"xi": 0.8, "stop_drop": 0.8, "stop_strain_factor": 1.3}
 #: Light files of a run folder that are committed (VTK and the full bond list stay in the run folder).
+#: The packing of the committed paper-size runs (gzipped CSV of tbbm.scene.packing), see default_packing.
+PAPER_PACKING = Path(__file__).resolve().parents[3] / "validation" / "results" / "packing_paper.csv.gz"
 LIGHT_FILES = ("summary.json", "run.json", "curves.csv", "broken_bonds.csv", "stress_strain.png",
                "broken_bonds.png", "failure_modes.png", "slice.png")
 
@@ -302,13 +304,27 @@ def collect_folders(found: dict, dest: Path) -> list[dict]:
     return rows
 
 
+def default_packing(size: str) -> Path | None:
+    """The committed packing of the committed runs for the paper size (None for other sizes or if absent).
+
+    The packing generator relaxes 28k spheres over ~20k FIRE iterations in NumPy, whose SIMD kernels
+    differ in the last bit between processors: two machines grow different (equally valid) packings,
+    115,769 and 115,745 bonds. Running on the committed file makes Table 4 the same on every machine.
+    """
+    return PAPER_PACKING if size == "paper" and PAPER_PACKING.is_file() else None
+
+
 def run_missing(runs: Path, size: str = "paper", threads: int = 2, cases=CASES, quiet: bool = False,
-                **overrides) -> None:
-    """Run `tbbm uniaxial` with RUN_SETTINGS (and overrides) for each case that has no summary.json yet."""
+                packing: Path | None = None, **overrides) -> None:
+    """Run `tbbm uniaxial` with RUN_SETTINGS (and overrides) for each case that has no summary.json yet.
+
+    packing: a packing file (CSV or .csv.gz) instead of the cached generated packing of ``size``.
+    """
     from tbbm.studies.uniaxial import run_uniaxial
 
     for c in cases:
         out = Path(runs) / f"case{c}"
         if (out / "summary.json").is_file():
             continue
-        run_uniaxial(c, size=size, threads=threads, out=out, quiet=quiet, **{**RUN_SETTINGS, **overrides})
+        run_uniaxial(c, size=size, threads=threads, out=out, quiet=quiet, packing=packing,
+                     **{**RUN_SETTINGS, **overrides})
