@@ -39,9 +39,9 @@ liggghts: core
 demo: setup yade liggghts
 	@echo "== demo: verification cases (beam static and vibration, single bonds) on each engine"
 	@$(VENV)/bin/tbbm demo --engines reference yade liggghts
-	@echo "== demo: uniaxial compression of the paper-size bonded cylinder in YADE (case 48: 28,279 spheres, 115,769 bonds; a few minutes)"
+	@echo "== demo: uniaxial compression of the paper-size bonded cylinder in YADE (case 48: 28,279 spheres, 115,745 bonds, the committed packing; 6-10 minutes)"
 	@$(VENV)/bin/tbbm uniaxial --case 48 --size paper --engine yade --xi 0.8 --threads 2 --stop-drop 0.8 --stop-strain-factor 1.3 \
-	    --out out/demo-uniaxial-48-paper
+	    --packing validation/results/packing_paper.csv.gz --out out/demo-uniaxial-48-paper
 
 test: setup yade liggghts
 	@echo "== test: C++ core"

@@ -93,3 +93,25 @@ def test_committed_json_has_no_machine_paths():
     root = Path(table4.__file__).resolve().parents[3]
     text = f'{{"out": "{root}/out/full/case48", "packing": "{Path.home()}/.cache/tbbm/p.csv", "root": "{root}"}}'
     assert table4.portable_paths(text) == '{"out": "out/full/case48", "packing": "~/.cache/tbbm/p.csv", "root": "."}'
+
+
+def test_committed_runs_are_on_the_committed_packing():
+    """validation/results holds the packing its runs used: same sphere count and bond count (eta 1.1)
+    in the packing, in packing_paper.txt and in every case's summary.json, and --run defaults to it.
+    Exact integers: one different packing would change the bond count (115,769 against 115,745 for
+    the two machines' packings of the same seed)."""
+    from pathlib import Path
+
+    from tbbm.scene import packing as P
+
+    path = table4.default_packing("paper")
+    assert path == table4.PAPER_PACKING and path.is_file() and table4.default_packing("tiny") is None
+    pos, radius, meta = P.load_packing(path)
+    bonds = len(P.bond_pairs_within(pos, radius, 1.1))
+    report = (path.parent / "packing_paper.txt").read_text()
+    stated = {line.split()[0]: line.split()[-2] for line in report.splitlines()
+              if line.startswith(("spheres ", "bonds, eta = 1.1 "))}
+    assert stated == {"spheres": str(len(radius)), "bonds,": str(bonds)}, stated
+    for case in table4.CASES:
+        s = json.loads((Path(path.parent) / f"case{case}" / "summary.json").read_text())
+        assert (s["particles"], s["bonds"]) == (len(radius), bonds), case
