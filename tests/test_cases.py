@@ -21,8 +21,8 @@ from tbbm.scene import scene_from_dict
 ROOT = Path(__file__).resolve().parents[1]
 EXPECTED = ROOT / "tests" / "expected"
 ENGINES = ("reference", "yade", "liggghts")
-#: The compression test cut at 24,000 steps, past 0.4 fc' (step 23,750 on the reference), so that
-#: the check covers the elastic start and the first failures (step 1,750) at about a minute.
+#: The compression test cut at 24,000 steps, past 0.4 fc' (step 22,663 on the reference), so that
+#: the check covers the elastic start and the first failures (step 655) at about a minute.
 UNIAXIAL_STEPS = 24000
 
 
@@ -78,7 +78,7 @@ def test_uniaxial_case48_tiny_matches_the_stored_reference(engine, tmp_path):
     k = columns.index("stress")
     broken = expected[:, columns.index("broken")]
     first = int(np.argmax(broken > 0))  # the row of the first failure of a bond of non-zero strength
-    fc_low = 0.4 * 36.19e6  # 0.4 fc' of the full reference curve (fc' 36.19 MPa, tbbm analyse uniaxial)
+    fc_low = 0.4 * 30.38e6  # 0.4 fc' of the full reference curve (fc' 30.38 MPa, tbbm analyse uniaxial)
     upto = int(np.argmax(expected[:, k] > fc_low))
     rel = np.abs(got[:, k] - expected[:, k]) / np.maximum(np.abs(expected[:, k]), 1e-300)
     if engine == "reference":

@@ -215,7 +215,8 @@ def test_packing_file_is_read_and_trimmed(tmp_path):
 @pytest.mark.parametrize("case", [28, 48, 68])
 def test_committed_uniaxial_scenes_are_the_generator_output(case):
     path = ROOT / "scenes" / "uniaxial" / f"case{case}-tiny.toml"
-    assert path.read_text() == uniaxial_scene_text(case, "tiny", xi=0.3), \
+    # on the committed packing (scenes/uniaxial/packing-tiny.csv): the generator's bits differ between processors
+    assert path.read_text() == uniaxial_scene_text(case, "tiny", packing_file="packing-tiny.csv", diameter=0.022, xi=0.3), \
         "regenerate scenes/uniaxial with tbbm.cases.uniaxial.uniaxial_scene_text"
     scene = load_scene(path)
     assert [w["name"] for w in scene.walls] == ["bottom", "top"]

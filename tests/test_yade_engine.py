@@ -286,12 +286,12 @@ def _uniaxial_records(tmp_path, tag, steps, **kw):
 
 def test_engine_and_law2_routes_give_the_same_compression_curve(tmp_path):
     # The bond engine (flat bond array) and the Law2 route (one interaction per bond) on the tiny
-    # cylinder's scene, 1 thread, 12,000 steps (about 0.17 fc', 8 bonds broken). The core gives both
+    # cylinder's scene, 1 thread, 12,000 steps (93 records, 13 bonds broken on the committed packing). The core gives both
     # routes the same bits; the routes add a body's bond and contact loads in another order, so they
     # differ by round-off, which the non-viscous damping amplifies once failures leave loosely held
     # particles (as between the engines, tests/test_liggghts_scenes.py). Measured with the core built
-    # for x86-64-v3 (core/Makefile): bit-identical over the 97 records; with the core built -march=native
-    # on an AVX-512 server: 1.2e-14 up to the first failure (record 15), then 5e-11 at record 24, 8e-9
+    # for x86-64-v3 (core/Makefile): bit-identical over the 93 records (97 on session 7's packing); with the
+    # core built -march=native on an AVX-512 server (session 7's packing): 1.2e-14 up to the first failure (record 15), then 5e-11 at record 24, 8e-9
     # at 27, at most 1.1e-5 up to record 97, the same broken bonds at every record. Tolerances: 1e-12 before the first failure (round-off of
     # a sum of ~900 bond forces), 1e-4 after it (9x the measured drift, 100x below the 1 % that
     # separates the engines' curves up to 0.4 fc').
@@ -305,7 +305,7 @@ def test_engine_and_law2_routes_give_the_same_compression_curve(tmp_path):
     intact = b["broken"] == 0
     print(f"MEASURED engine vs law2 route: stress {rel[intact].max():.3g} before the first failure, "
           f"{rel.max():.3g} over {len(rel)} records, {int(b['broken'][-1])} broken bonds")
-    assert intact.sum() > 10
+    assert intact.sum() >= 4  # the elastic records before the first failure (5 on the committed packing)
     assert rel[intact].max() <= 1e-12
     assert rel.max() <= 1e-4
     assert np.array_equal(a["broken"], b["broken"])

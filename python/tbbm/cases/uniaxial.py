@@ -135,7 +135,7 @@ def uniaxial_scene_text(case=48, size: str = "tiny", packing_file: str | None = 
     # the paper gives the platens no elastic constants: the particles' (as the YADE script did)
     platen = {"young": p["E_p"], "poisson": p["nu_p"], "friction": p["mu_pg"], "restitution": p["e_pg"]}
     lines = [f"# Uniaxial compression of the bonded concrete cylinder, case {case} (Brown, Chen & Ooi 2014, section 4):",
-             f"# Table 2 with Table 3's E_b, S_T; {size if packing_file is None else packing_file} specimen, D = {diameter} m.",
+             f"# Table 2 with Table 3's E_b, S_T; {size} specimen{'' if packing_file is None else f' ({packing_file})'}, D = {diameter} m.",
              "# Written by tbbm.cases.uniaxial.uniaxial_scene_text; run: tbbm run THIS.toml --engine reference|yade|liggghts",
              ""]
     lines += _table("[simulation]", {"duration": rules["max_strain"] / rate, "dt": "auto", "dt_safety": p["xi"],
