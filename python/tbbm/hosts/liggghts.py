@@ -38,7 +38,7 @@ Records ([[records]], walls): the deck writes what the records read at every rec
 (wall<k>.txt, fix tbbm/plane), and at the end each bond's failure step (bonds.txt) and every
 position (state.txt); the rows are then computed by tbbm.harness.records.sample, the reference's
 formulas. The [stop] rule is evaluated in the deck at each record row (its stress and strain
-records as LIGGGHTS variables, StopWatch's rules as in liggghts_style/examples/in.uniaxial), so
+records as LIGGGHTS variables, StopWatch's rules as equal-style conditions), so
 a run ends at the row where it fires; the harness's StopWatch on the sampled rows then gives
 stop_reason (and must agree on the row).
 
@@ -186,9 +186,9 @@ def _record_variable(plan: dict, name: str, tag: str, zero_strength: int, bonds:
 
 
 def _stop_deck(plan: dict, bonds: bool) -> tuple[list[str], list[str], list[str]]:
-    """The [stop] rule in the deck (tbbm.harness.records.StopWatch's rules on equal-style variables, as
-    liggghts_style/examples/in.uniaxial): definitions, the rule's state (the peak so far: defined once,
-    variables outlive `clear`), and the lines checked at each record row."""
+    """The [stop] rule in the deck (tbbm.harness.records.StopWatch's rules on equal-style variables):
+    definitions, the rule's state (the peak so far: defined once, variables outlive `clear`), and the
+    lines checked at each record row."""
     stop = {k: (math.inf if v == "inf" else v) for k, v in plan["stop"].items()}
     zero = len(plan["zero_strength"])
     defs, rules = [], []
