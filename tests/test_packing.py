@@ -143,6 +143,8 @@ def test_gzipped_packing_loads_the_same_numbers(tiny, tmp_path):
         dst.write(src.read())
     pos2, radius2, meta2 = P.load_packing(tmp_path / "p.csv.gz")
     assert np.array_equal(pos, pos2) and np.array_equal(radius, radius2) and meta2 == meta
+    # the meta line alone (run_uniaxial's specimen diameter), from either file
+    assert P.packing_meta(path) == P.packing_meta(tmp_path / "p.csv.gz") == meta
 
 
 def test_cache_hit_returns_same_file_without_regenerating(tmp_path, monkeypatch):

@@ -76,7 +76,6 @@ def case_parameters(case) -> dict:
     return {"E_b": float(Eb), "S_T": float(St)}
 
 
-
 #: The test's stop rule and recording: stop 0.7 below the peak, or at
 #: 1.5x the strain at peak once 5 % below it, beyond 3e-4 of strain; at most 2 % strain; a row every
 #: 1e-5 of strain.

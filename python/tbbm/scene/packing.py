@@ -627,13 +627,27 @@ def save_packing(path, pos, radius, meta: dict) -> None:
     os.replace(tmp, path)
 
 
+def _open_packing(path):
+    return gzip.open(path, "rt") if str(path).endswith(".gz") else open(path)
+
+
+def _read_meta(f, path) -> dict:
+    first = f.readline()
+    if not first.startswith("# "):
+        raise ValueError(f"{path}: first line is not a '# ' JSON comment")
+    return json.loads(first[2:])
+
+
+def packing_meta(path) -> dict:
+    """The meta dict of a packing file (its first line) without reading the spheres."""
+    with _open_packing(path) as f:
+        return _read_meta(f, path)
+
+
 def load_packing(path):
     """Read a file written by save_packing, or its gzip (``.gz``): (pos (n,3) m, radius (n,) m, meta dict)."""
-    with (gzip.open(path, "rt") if str(path).endswith(".gz") else open(path)) as f:
-        first = f.readline()
-        if not first.startswith("# "):
-            raise ValueError(f"{path}: first line is not a '# ' JSON comment")
-        meta = json.loads(first[2:])
+    with _open_packing(path) as f:
+        meta = _read_meta(f, path)
         header = f.readline().strip()
         if header != "x,y,z,r":
             raise ValueError(f"{path}: header {header!r}, expected 'x,y,z,r'")

@@ -34,6 +34,8 @@ def plugin_built() -> bool:
 def default_out(case, size) -> Path:
     name = size if isinstance(size, str) else f"{size[0]}x{size[1]}"
     return ROOT / "out" / f"uniaxial_{case}_{name}"
+
+
 #: run_uniaxial's keyword names of the stop rule -> the scene's [stop] keys
 STOP_KEYS = {"stop_drop": "drop", "stop_strain_factor": "strain_factor", "max_strain": "max_strain",
              "min_peak_strain": "min_strain"}
@@ -74,7 +76,7 @@ def run_uniaxial(case=48, size="tiny", engine: str = "yade", threads: int = 1, o
     packing_file, diameter = None, None
     if packing:
         packing_file = str(Path(packing).resolve())
-        diameter = float(pk.load_packing(packing_file)[2].get("diameter"))
+        diameter = float(pk.packing_meta(packing_file).get("diameter"))
     text = uniaxial_scene_text(case, size if not packing else "custom", packing_file=packing_file, diameter=diameter,
                                xi=overrides.get("xi"), strain_rate=overrides.get("strain_rate"),
                                damping=overrides.get("damping"), strength_limit=overrides.get("strength_limit"),
