@@ -175,7 +175,7 @@ def test_compression_stops_in_the_deck(full):
 
     out, seconds = full
     summary = json.loads((out / "summary.json").read_text())
-    prep = liggghts_engine.prepare(_case48(10))
+    prep = liggghts_engine.prepare(load_scene(CASE48))  # the whole scene: its records and its duration / dt
     cols, rows = _records(out)
     assert cols == prep.records["columns"]
     assert rows[-1, 0] == summary["steps"] and summary["steps"] % prep.records["every"] == 0
@@ -184,8 +184,7 @@ def test_compression_stops_in_the_deck(full):
     assert fired and fired[0][0] == len(rows) - 1, fired[:3]  # the deck stopped at the first firing row
     assert summary["status"] == "stopped" and summary["stop_reason"] == fired[0][1]
     assert summary["stop_reason"] in ("stress < 0.7 peak", "strain > 1.5 strain at peak")
-    full_steps = liggghts_engine.prepare(load_scene(CASE48)).steps  # the scene's duration / dt
-    assert summary["steps"] < 0.4 * full_steps  # max_strain 0.02 is never run
+    assert summary["steps"] < 0.4 * prep.steps  # max_strain 0.02 is never run
     assert summary["steps"] == pytest.approx(REFERENCE_STOP_STEP, rel=STOP_STEP_TOL)
     assert summary["records"]["stress"]["max"] == pytest.approx(REFERENCE_FC, rel=0.03)
     ts = np.genfromtxt(out / "timeseries.csv", delimiter=",", skip_header=1)
