@@ -16,6 +16,13 @@ def row_dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return u[..., 0] * v[..., 0] + u[..., 1] * v[..., 1] + u[..., 2] * v[..., 2]
 
 
+def row_cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (n, 3) arrays (np.cross costs ten times more on small arrays)."""
+    return np.stack([u[..., 1] * v[..., 2] - u[..., 2] * v[..., 1],
+                     u[..., 2] * v[..., 0] - u[..., 0] * v[..., 2],
+                     u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]], axis=-1)
+
+
 def nonviscous_damping(force: np.ndarray, vel: np.ndarray, inv_mass: np.ndarray, dt: float, alpha: float) -> np.ndarray:
     """Cundall's non-viscous damping per component, f (1 - alpha sign(f v')) [N or N m], with v' = v +
     dt f / (2 m) the mid-step velocity the undamped load would give (YADE's form). inv_mass: 1/m or 1/I."""
@@ -30,9 +37,8 @@ def turn_orientation(quat: np.ndarray, angvel: np.ndarray, dt: float) -> np.ndar
         axis = np.where(angle[:, None] > 0, angvel * dt / np.where(angle > 0, angle, 1.0)[:, None], 0.0)
     dw, dv = np.cos(0.5 * angle), axis * np.sin(0.5 * angle)[:, None]
     w, v = quat[:, :1], quat[:, 1:]
-    cross = np.stack([dv[:, 1] * v[:, 2] - dv[:, 2] * v[:, 1], dv[:, 2] * v[:, 0] - dv[:, 0] * v[:, 2],
-                      dv[:, 0] * v[:, 1] - dv[:, 1] * v[:, 0]], axis=-1)
-    new = np.concatenate([dw[:, None] * w - row_dot(dv, v)[:, None], dw[:, None] * v + w * dv + cross], axis=1)
+    new = np.concatenate([dw[:, None] * w - row_dot(dv, v)[:, None], dw[:, None] * v + w * dv + row_cross(dv, v)],
+                         axis=1)
     return new / np.linalg.norm(new, axis=1, keepdims=True)
 
 

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tbbm.harness.dynamics import row_cross as cross, row_dot as dot  # the bond law's vector algebra, shared
 from tbbm.reference.strengths import bond_standard_normal, bond_strengths, truncation_bound
 
 FAILURE_MODES = (None, "tensile", "compressive", "shear")
@@ -69,18 +70,6 @@ def bond_stiffness_local(terms: np.ndarray) -> np.ndarray:
     for row, col, value in entries:
         K[..., row, col] = value
     return K
-
-
-def cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (k, 3) arrays (np.cross costs ten times more on small arrays)."""
-    return np.stack([u[..., 1] * v[..., 2] - u[..., 2] * v[..., 1],
-                     u[..., 2] * v[..., 0] - u[..., 0] * v[..., 2],
-                     u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]], axis=-1)
-
-
-def dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Row-wise dot product of (k, 3) arrays."""
-    return u[..., 0] * v[..., 0] + u[..., 1] * v[..., 1] + u[..., 2] * v[..., 2]
 
 
 def scatter_add(target: np.ndarray, index: np.ndarray, values: np.ndarray) -> None:

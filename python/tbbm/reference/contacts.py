@@ -9,7 +9,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tbbm.reference.bond import cross, dot, scatter_add
+from tbbm.harness.dynamics import row_cross as cross, row_dot as dot
+from tbbm.reference.bond import scatter_add
 
 
 def effective_moduli(young: float, poisson: float) -> tuple[float, float]:

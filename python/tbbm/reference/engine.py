@@ -13,9 +13,9 @@ from tbbm.scene.effects import active_effects, bond_pairs
 from tbbm.harness.output import NumericalError, TimeSeries, rotation_vector, snapshot_steps, write_snapshot, write_summary
 from tbbm.scene import Scene, SceneError
 from tbbm.reference.bond import (FAILURE_MODES, BondState, bond_energy, bond_energy_modes, bond_step, bond_stresses,
-                                 create_bonds, dot)
+                                 create_bonds)
 from tbbm.reference.contacts import ContactState, PlaneState, candidate_pairs, contact_step, plane_contact_step
-from tbbm.harness.dynamics import kinetic_energy, nonviscous_damping, turn_orientation, unbalanced_force_ratio
+from tbbm.harness.dynamics import kinetic_energy, nonviscous_damping, row_dot as dot, turn_orientation, unbalanced_force_ratio
 from tbbm.harness.records import StopWatch, check_expectations, record_plan, sample, summary_entries
 from tbbm.reference.timestep import (critical_time_step, damping_time_step_factor, network_bond_time_step, paper_bond_time_step,
                        rayleigh_time_step)
