@@ -573,6 +573,7 @@ def class_names(engs):
 	return names
 
 
+split = time_split(it)
 summary = {
         'engine': 'yade',
         'scene': job.get('source', ''),
@@ -592,7 +593,7 @@ summary = {
         'yade_route': route,
         'yade_threads': int(O.numThreads),
         'yade_geometry': geometry,
-        'yade_time_split': dict(time_split(it), recording=max(wall / max(it, 1) - sum(time_split(it).values()), 0.0)),
+        'yade_time_split': dict(split, recording=max(wall / max(it, 1) - sum(split.values()), 0.0)),
 }
 if plan:
 	points, forces = wall_state()
