@@ -15,7 +15,7 @@ AR       ?= ar
 
 BUILD := build
 LIB   := $(BUILD)/libtbbm_core.a
-SRCS  := src/common.cpp src/strengths.cpp src/timoshenko_bond.cpp src/hertz_mindlin.cpp src/plane_contact.cpp src/time_step.cpp \
+SRCS  := src/common.cpp src/strengths.cpp src/timoshenko_bond.cpp src/hertz_mindlin.cpp src/plane_contact.cpp src/time_step.cpp src/structural_loads.cpp \
          src/harness.cpp
 OBJS  := $(SRCS:src/%.cpp=$(BUILD)/obj/%.o)
 HDRS  := $(wildcard include/tbbm/*.hpp) src/vec3.hpp
@@ -28,9 +28,10 @@ $(BUILD)/obj/%.o: src/%.cpp $(HDRS)
 	@mkdir -p $(dir $@)
 	$(CXX) $(CPPFLAGS) $(CXXFLAGS) -c $< -o $@
 
-# The harness (leap-frog step, energies) without fused multiply-add: its results are those of the
+# The harness (leap-frog step, energies) and the structural loads without fused multiply-add: its results are those of the
 # same expressions in NumPy and in the hosts' own code, whatever processor built the library.
 $(BUILD)/obj/harness.o: CXXFLAGS += -ffp-contract=off
+$(BUILD)/obj/structural_loads.o: CXXFLAGS += -ffp-contract=off
 
 $(LIB): $(OBJS)
 	@mkdir -p $(dir $@)

@@ -1664,6 +1664,53 @@ static void testSpatialOrder() {
     for (int k = 0; k < n; k += 7) CHECK(i1.find(eb[k], ea[k], sa.data(), sb.data()) == slot[k]);
 }
 
+// Follower loads on a regular N-gon and on a closed and an open surface: the resultants are exact in
+// closed form (1e-12 relative: a few operations per node, ~1e-15 rounding).
+static void testFollowerLoads() {
+    const int N = 12;
+    const double R = 0.7, q = 3.0, axis[3] = {0, 0, 1};
+    std::vector<double> x(3 * N), f(3 * N, 0.0);
+    std::vector<std::int32_t> seg;
+    for (int k = 0; k < N; ++k) {
+        const double a = 2 * M_PI * k / N;
+        x[3 * k] = R * std::cos(a);
+        x[3 * k + 1] = R * std::sin(a);
+        x[3 * k + 2] = 0.25;
+        seg.push_back(k);
+        seg.push_back((k + 1) % N);
+    }
+    addFollowerLineLoad(x.data(), seg.data(), std::size_t(N), q, axis, f.data());
+    // anticlockwise ring: each node pushed inwards by q l cos(pi/N) = q R sin(2 pi/N)
+    const double inward = q * R * std::sin(2 * M_PI / N);
+    double sum[3] = {0, 0, 0};
+    for (int k = 0; k < N; ++k) {
+        const double a = 2 * M_PI * k / N;
+        CHECK_CLOSE(f[3 * k], -inward * std::cos(a), 1e-12, 1e-14);
+        CHECK_CLOSE(f[3 * k + 1], -inward * std::sin(a), 1e-12, 1e-14);
+        CHECK(f[3 * k + 2] == 0.0);
+        for (int c = 0; c < 3; ++c) sum[c] += f[3 * k + c];
+    }
+    for (int c = 0; c < 3; ++c) CHECK(std::abs(sum[c]) < 1e-13);
+    // a unit square in z = 0 as two right-handed triangles: p A along +z, a third per triangle node
+    const double sq[12] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
+    const std::int32_t tri[6] = {0, 1, 2, 0, 2, 3};
+    double g[12] = {0};
+    addFollowerPressure(sq, tri, 2, 6.0, g);
+    CHECK_CLOSE(g[2], 2.0, 1e-12, 0.0);   // node 0 in both triangles: 2 x p (1/2) / 3
+    CHECK_CLOSE(g[5], 1.0, 1e-12, 0.0);
+    CHECK_CLOSE(g[8], 2.0, 1e-12, 0.0);
+    CHECK_CLOSE(g[11], 1.0, 1e-12, 0.0);
+    CHECK(g[0] == 0.0 && g[1] == 0.0);
+    // a closed, outward-oriented tetrahedron: zero resultant under any pressure
+    const double te[12] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1};
+    const std::int32_t faces[12] = {0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3};
+    double h[12] = {0};
+    addFollowerPressure(te, faces, 4, 5.0, h);
+    for (int c = 0; c < 3; ++c) CHECK(std::abs(h[c] + h[3 + c] + h[6 + c] + h[9 + c]) < 1e-14);
+    CHECK(rampFactor(0.5, 2.0) == 0.25 && rampFactor(3.0, 2.0) == 1.0 && rampFactor(-1.0, 2.0) == 0.0);
+    CHECK(rampFactor(0.0, 0.0) == 1.0);
+}
+
 int main() {
     struct Case {
         const char* name;
@@ -1695,6 +1742,7 @@ int main() {
         {"harness: orientation quaternion under constant spin", testLeapfrogOrientation},
         {"harness: kinetic energy of known states", testKineticEnergy},
         {"harness: unbalanced-force ratio, hand-built", testUnbalancedForce},
+        {"follower line load on a ring, pressure on surfaces, ramp", testFollowerLoads},
     };
     int passed = 0, failed = 0;
     for (const Case& c : cases) {
