@@ -38,7 +38,7 @@ SYMSTAMP   := $(BUILD)/symbols.ok
 LAYOUT_OK  := $(PLUGIN_DIR)/.tbbm-selfcheck.ok
 
 # Few translation units: each one with YADE headers takes ~75 s.
-SRCS ?= TbbmSelfCheck.cpp TimoshenkoBond.cpp TbbmBondEngine.cpp TbbmPlaneEngine.cpp
+SRCS ?= TbbmSelfCheck.cpp TimoshenkoBond.cpp TbbmBondEngine.cpp TbbmPlaneEngine.cpp TbbmStructuralLoad.cpp
 OBJS := $(addprefix $(OBJDIR)/,$(SRCS:.cpp=.o))
 
 PY_INC ?= $(shell /usr/bin/python3 -c 'import sysconfig; print(sysconfig.get_paths()["include"])' 2>/dev/null || echo /usr/include/python3.11)

@@ -148,11 +148,12 @@ const TimoshenkoBondMat* TbbmBondEngine::sphereMaterial(Body::id_t id, const cha
 
 // ================================================================ creation
 
-void TbbmBondEngine::appendBond(const Body& b1, const Body& b2)
+void TbbmBondEngine::appendBond(const Body& b1, const Body& b2, const TimoshenkoBondMat* section)
 {
 	const Body&                                     lo    = b1.id < b2.id ? b1 : b2;
 	const Body&                                     hi    = b1.id < b2.id ? b2 : b1;
-	const auto*                                     mat   = static_cast<const TimoshenkoBondMat*>(lo.material.get()); // the smaller id's, as the Ip2
+	// the bond's own section when given, else the smaller id's material, as the Ip2
+	const auto*                                     mat   = section ? section : static_cast<const TimoshenkoBondMat*>(lo.material.get());
 	std::shared_ptr<const tbbm::TimoshenkoBeamBond> model = mat->bondModel();
 	const std::size_t                               k     = size();
 	state.resize((k + 1) * P, Real(0)); // stored at the end until storeSpatially
@@ -163,6 +164,10 @@ void TbbmBondEngine::appendBond(const Body& b1, const Body& b2)
 	        state.data() + k * P);
 	id1.push_back(int(lo.id));
 	id2.push_back(int(hi.id));
+	if (section || !bondMaterial.empty()) {
+		bondMaterial.resize(k, -1);
+		bondMaterial.push_back(section ? int(section->id) : -1);
+	}
 	failureTime.push_back(std::numeric_limits<Real>::quiet_NaN());
 	failureIter.push_back(-1);
 	failurePosition.push_back(Vector3r::Constant(std::numeric_limits<Real>::quiet_NaN()));
@@ -214,7 +219,7 @@ void TbbmBondEngine::checkAttributes() const
 		throw std::invalid_argument("TbbmBondEngine.farPairGap = " + tbbm::formatNumber(double(farPairGap)) + ": must be > 0");
 }
 
-long TbbmBondEngine::pyCreateBonds(const boost::python::object& pairs)
+long TbbmBondEngine::pyCreateBonds(const boost::python::object& pairs, const boost::python::object& materials)
 {
 	namespace py = boost::python;
 	if (scene->isPeriodic) refuse("createBonds: periodic scenes are not supported (use the Law2 route)");
@@ -226,6 +231,32 @@ long TbbmBondEngine::pyCreateBonds(const boost::python::object& pairs)
 		if (py::len(p) != 2) refuse("createBonds: pairs[" + std::to_string(k) + "] must be (id1, id2)");
 		const Body::id_t a = py::extract<Body::id_t>(p[0]), b = py::extract<Body::id_t>(p[1]);
 		todo.emplace_back(std::min(a, b), std::max(a, b));
+	}
+	// the bonds' sections: a TimoshenkoBondMat of O.materials per pair (or its index there)
+	std::vector<const TimoshenkoBondMat*> sections;
+	if (!materials.is_none()) {
+		if (py::len(materials) != n)
+			refuse("createBonds: materials has " + std::to_string(py::len(materials)) + " entries for " + std::to_string(n)
+			       + " pairs (one per pair, or None)");
+		for (long k = 0; k < n; ++k) {
+			py::object                      m = materials[k];
+			shared_ptr<Material>            mat;
+			py::extract<int>                asId(m);
+			py::extract<shared_ptr<Material>> asMat(m);
+			if (asId.check()) {
+				const int id = asId();
+				if (id < 0 || std::size_t(id) >= scene->materials.size())
+					refuse("createBonds: materials[" + std::to_string(k) + "] = " + std::to_string(id) + ": no such index in O.materials");
+				mat = scene->materials[std::size_t(id)];
+			} else if (asMat.check())
+				mat = asMat();
+			const auto* tm = dynamic_cast<const TimoshenkoBondMat*>(mat.get());
+			if (!tm) refuse("createBonds: materials[" + std::to_string(k) + "]: not a TimoshenkoBondMat (an instance or an index in O.materials)");
+			if (tm->id < 0 || std::size_t(tm->id) >= scene->materials.size() || scene->materials[std::size_t(tm->id)].get() != tm)
+				refuse("createBonds: materials[" + std::to_string(k) + "] ('" + tm->label + "') is not in O.materials (append it first)");
+			tm->bondModel(); // throws naming the attribute
+			sections.push_back(tm);
+		}
 	}
 	// everything is checked before anything is created
 	std::vector<std::pair<Body::id_t, Body::id_t>> sorted = todo;
@@ -241,8 +272,8 @@ long TbbmBondEngine::pyCreateBonds(const boost::python::object& pairs)
 		const Vector3r d = (*scene->bodies)[pr.second]->state->pos - (*scene->bodies)[pr.first]->state->pos;
 		if (!(d.norm() > 0)) refuse(name + ": the centres coincide (L0 = 0)");
 	}
-	for (const auto& pr : todo)
-		appendBond(*(*scene->bodies)[pr.first], *(*scene->bodies)[pr.second]);
+	for (std::size_t k = 0; k < todo.size(); ++k)
+		appendBond(*(*scene->bodies)[todo[k].first], *(*scene->bodies)[todo[k].second], sections.empty() ? nullptr : sections[k]);
 	if (!todo.empty()) {
 		storeSpatially();
 		bondingIter = scene->iter;
@@ -321,7 +352,7 @@ long TbbmBondEngine::pyBondInRange()
 		if (before && bonded(pr.first) && bonded(pr.second)
 		    && rt.incidence.find(rt.rank[std::size_t(pr.first)], rt.rank[std::size_t(pr.second)], rt.endA.data(), rt.endB.data()) >= 0)
 			continue; // the runtime of the bonds before this call: indexOf would rebuild it after each new bond
-		appendBond(*bodies[pr.first], *bodies[pr.second]);
+		appendBond(*bodies[pr.first], *bodies[pr.second], nullptr);
 		++made;
 	}
 	if (made) {
@@ -350,6 +381,8 @@ void TbbmBondEngine::postLoad(TbbmBondEngine&)
 		}
 		if (!ok) refuse("stateSlot: not a permutation of the " + std::to_string(n) + " bonds");
 	}
+	if (!bondMaterial.empty() && bondMaterial.size() != n)
+		refuse("bondMaterial: " + std::to_string(bondMaterial.size()) + " entries for " + std::to_string(n) + " bonds");
 	if (parkedPairs.size() % 2) refuse("parkedPairs: odd number of ids (" + std::to_string(parkedPairs.size()) + ")");
 	rt.ready     = false;
 	lastScanIter = -1;
@@ -427,8 +460,13 @@ void TbbmBondEngine::ensureRuntime()
 	rt.contactOverlap.assign(failureOrder.size(), std::numeric_limits<double>::quiet_NaN());
 	rt.materials.clear();
 	for (std::size_t k = 0; k < n; ++k) {
-		const auto& b = (*scene->bodies)[id1[k]];
-		const auto* m = b ? dynamic_cast<const TimoshenkoBondMat*>(b->material.get()) : nullptr;
+		const auto&    b  = (*scene->bodies)[id1[k]];
+		const int      mk = bondMaterial.empty() ? -1 : bondMaterial[k];
+		const Material* bm = mk >= 0 ? (std::size_t(mk) < scene->materials.size() ? scene->materials[std::size_t(mk)].get() : nullptr)
+		                             : (b ? b->material.get() : nullptr);
+		if (mk >= 0 && !dynamic_cast<const TimoshenkoBondMat*>(bm))
+			refuse("bondMaterial[" + std::to_string(k) + "] = " + std::to_string(mk) + ": not a TimoshenkoBondMat in O.materials");
+		const auto* m = dynamic_cast<const TimoshenkoBondMat*>(bm);
 		if (m && (rt.materials.empty() || rt.materials.back() != m) && std::find(rt.materials.begin(), rt.materials.end(), m) == rt.materials.end())
 			rt.materials.push_back(m);
 	}

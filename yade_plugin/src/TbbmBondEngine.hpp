@@ -59,7 +59,7 @@ class TbbmBondEngine : public GlobalEngine {
 
 	void                     ensureRuntime();
 	void                     buildModel();
-	void                     appendBond(const Body& b1, const Body& b2);
+	void                     appendBond(const Body& b1, const Body& b2, const TimoshenkoBondMat* section);
 	void                     storeSpatially(); // state in the spatial order of the bodies now (tbbm::spatialBondOrder)
 	void                     recordFailures(const std::vector<std::size_t>& failed);
 	void                     brokenBondContacts(std::size_t first, std::size_t last, double dt);
@@ -96,7 +96,7 @@ public:
 	void action() override;
 	void postLoad(TbbmBondEngine&);
 
-	long                 pyCreateBonds(const boost::python::object& pairs);
+	long                 pyCreateBonds(const boost::python::object& pairs, const boost::python::object& materials);
 	long                 pyBondInRange();
 	long                 pyIndex(Body::id_t a, Body::id_t b) const { return indexOf(a, b); }
 	boost::python::dict  pyBond(long k) const;
@@ -141,6 +141,7 @@ public:
 		((vector<int>, id1, , Attr::hidden, "Smaller body id of each bond (read with arrays())."))
 		((vector<int>, id2, , Attr::hidden, "Larger body id of each bond."))
 		((vector<Real>, state, , Attr::hidden, "Per-bond properties as the core lays them out (TimoshenkoBeamBond::contactProperties), bond after bond in storage order (stateSlot)."))
+		((vector<int>, bondMaterial, , Attr::hidden, "Index in O.materials of the TimoshenkoBondMat that made each bond's section (createBonds' materials); empty, or -1 for a bond: the material of its smaller id's body."))
 		((vector<int>, stateSlot, , Attr::hidden, "Storage position in state of each bond (bond k at stateSlot[k]; empty: at k). Bonds are numbered in the order they were made and stored in the spatial order of their bodies at bonding, for locality."))
 		((vector<Real>, failureTime, , Attr::hidden, "Time of the step in which each bond failed [s]; NaN if intact."))
 		((vector<int>, failureIter, , Attr::hidden, "Iteration in which each bond failed [-]; -1 if intact."))
@@ -152,10 +153,13 @@ public:
 		((vector<int>, parkedPairs, , Attr::hidden, "The far pairs held out of the interaction container (see holdFarPairs), id1 and id2 after each other, in the order they are checked.")),
 		/*ctor*/,
 		/*py*/
-		.def("createBonds", &TbbmBondEngine::pyCreateBonds, (boost::python::arg("pairs")),
+		.def("createBonds", &TbbmBondEngine::pyCreateBonds, (boost::python::arg("pairs"), boost::python::arg("materials") = boost::python::object()),
 		     "Bond the given pairs of body ids [(i, j), ...] (spheres of :yref:`TimoshenkoBondMat`, any distance), stress-free, in the current "
-		     "configuration. Returns the number of bonds created. Raises ValueError (naming the pair or body) for a body that is missing, not a "
-		     "Sphere or not of TimoshenkoBondMat, a repeated pair, a pair already bonded or equal ids; nothing is created then.")
+		     "configuration. materials: None (each bond takes the material of its smaller id's body) or, per pair, the :yref:`TimoshenkoBondMat` "
+		     "(an instance in O.materials or its index there) whose bond attributes make that bond's section (members of several sections in one "
+		     "structure; the frame rule and the contact attributes must be those of the bodies' materials). Returns the number of bonds created. "
+		     "Raises ValueError (naming the pair, body or entry) for a body that is missing, not a Sphere or not of TimoshenkoBondMat, a repeated "
+		     "pair, a pair already bonded, equal ids or a material that is not a TimoshenkoBondMat of O.materials; nothing is created then.")
 		.def("bondInRange", &TbbmBondEngine::pyBondInRange,
 		     "Bond every pair of TimoshenkoBondMat spheres within $\\eta(r_1+r_2)$ (eqs 1-2; $\\eta$ of the body with the smaller id), "
 		     "found by a cell list. Returns the number of bonds created. Raises ValueError if $\\eta<1$ (the bonding range starts at touching "
