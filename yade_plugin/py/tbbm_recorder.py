@@ -36,7 +36,8 @@ if _python not in sys.path:
 	sys.path.insert(0, _python)
 from tbbm.harness.records import FAILURE_CODES, StopWatch, sample, summary_entries  # noqa: E402
 from tbbm.harness.output import TimeSeries, rotation_vector, write_snapshot, write_summary  # noqa: E402
-from tbbm.harness.dynamics import dissipated_remainder, kinetic_energy, leapfrog_work, unbalanced_force_ratio  # noqa: E402
+from tbbm.harness.dynamics import (dissipated_remainder, kinetic_energy, leapfrog_work, unbalanced_force_ratio,  # noqa: E402
+                                   unbalanced_load_ratio)
 from tbbm.harness.progress import Progress, default_period, watched_columns  # noqa: E402
 from tbbm.harness.vtk import write_vtk_series  # noqa: E402
 from tbbm.reference.bond import bond_energy_modes  # noqa: E402
@@ -78,6 +79,18 @@ def readPairs(path):
 		return [tuple(int(x) for x in line.split()) for line in f if line.strip() and not line.startswith('#')]
 
 
+def readPairSections(path):
+	"""Bonded pairs and their section indices (i j section per line) of a bonds file with sections."""
+	pairs, sections = [], []
+	with open(path) as f:
+		for line in f:
+			if line.strip() and not line.startswith('#'):
+				i, j, k = (int(x) for x in line.split()[:3])
+				pairs.append((i, j))
+				sections.append(k)
+	return pairs, sections
+
+
 class SceneRecorder(object):
 	"""Writes the project's result files for the scene built in O.
 
@@ -86,10 +99,15 @@ class SceneRecorder(object):
 	scene's order; loads: (particle, force N, moment N m, until s); tracked: particles whose position
 	each timeseries row holds; steps: the run's step count; recordPlan: the harness's record plan
 	(tbbm.harness.records.record_plan as JSON) or None; activeEffects and criticalTimeSteps: what the
-	harness decided (reported); damping: the damping coefficient alpha of the scene (0 when off)."""
+	harness decided (reported); damping: the damping coefficient alpha of the scene (0 when off).
+	Structures (structure=True): the unbalanced ratio counts moments over meanLength (m, the mean bond
+	length; tbbm.harness.dynamics.unbalanced_load_ratio), the TbbmStructuralLoad engines' loads and work
+	enter the ratio and the balance, and memberBonds (member, bond, i, j, section, s of each member's
+	bonds) lays out OUTDIR/member_forces.csv."""
 
 	def __init__(self, outdir, scene, nParticles, pairs, steps, tracked=(), loads=(), wallIds=(), wallNames=(),
-	             recordPlan=None, activeEffects=None, criticalTimeSteps=None, damping=0.0, engineName='yade'):
+	             recordPlan=None, activeEffects=None, criticalTimeSteps=None, damping=0.0, engineName='yade',
+	             structure=False, meanLength=1.0, memberBonds=None):
 		self.outdir = outdir
 		if not os.path.isdir(outdir):
 			os.makedirs(outdir)
@@ -110,6 +128,9 @@ class SceneRecorder(object):
 		self.vel0 = np.array([tuple(b.state.vel) for b in bodies], dtype=float).reshape(-1, 3)
 		self.angvel0 = np.array([tuple(b.state.angVel) for b in bodies], dtype=float).reshape(-1, 3)
 		self.freeT = np.array([[c not in b.state.blockedDOFs for c in 'xyz'] for b in bodies], dtype=bool).reshape(-1, 3)
+		self.freeR = np.array([[c not in b.state.blockedDOFs for c in 'XYZ'] for b in bodies], dtype=bool).reshape(-1, 3)
+		self.structure, self.meanLength = bool(structure), float(meanLength)
+		self.memberBonds = list(memberBonds or [])
 		self.fExt = np.zeros((n, 3))
 		self.mExt = np.zeros((n, 3))
 		self.loadUntil = np.full(n, math.inf)
@@ -162,6 +183,10 @@ class SceneRecorder(object):
 
 	def _planes(self):
 		return self._engine(_w.TbbmPlaneEngine)
+
+	@staticmethod
+	def _structuralLoads():
+		return [e for e in O.engines if isinstance(e, _w.TbbmStructuralLoad)]
 
 	# ------------------------------------------------------------------ loads
 	def applyLoads(self, it=None):
@@ -218,6 +243,7 @@ class SceneRecorder(object):
 		u_contact = scale_sum = 0.0
 		scale_count = 0
 		bonds = self.bondTable()
+		self.lastTable = bonds
 		intact = bonds['intact']
 		u_bond = float(np.sum(bonds['energy'][intact]))
 		F = bonds['localForces']
@@ -277,6 +303,8 @@ class SceneRecorder(object):
 			work += leapfrog_work(self.mExt[k], th1, w1 - self.angvel0[k], self.dt)
 		if self.effects.get('gravity'):
 			work += leapfrog_work(self.mass[:, None] * self.gravity, p - self.pos0, v - self.vel0, self.dt)
+		for e in self._structuralLoads():  # ramped and follower loads: booked step by step by the engine
+			work += float(e.externalWork())
 		return work
 
 	def _energies(self):
@@ -293,7 +321,35 @@ class SceneRecorder(object):
 		return dict(p=p, v=v, w=w, q=q, kinetic=kinetic, u_bond=u_bond, u_contact=u_contact, scale_sum=scale_sum,
 		            scale_count=scale_count, broken=broken, w_ext=w_ext, dissipated=dissipated)
 
+	def _appliedLoads(self, it):
+		"""Force and moment (n, 3) the scene applied in the last step: point loads and structural loads."""
+		t_last = (it - 1) * self.dt
+		f, m = np.zeros((self.n, 3)), np.zeros((self.n, 3))
+		for k in self.loaded:
+			if t_last < self.loadUntil[k]:
+				f[k] += self.fExt[k]
+				m[k] += self.mExt[k]
+		for e in self._structuralLoads():
+			last = e.lastLoads()
+			ids = np.asarray(last['ids'], dtype=np.int64)
+			keep = (ids >= 0) & (ids < self.n)
+			np.add.at(f, ids[keep], np.asarray(last['force'])[keep])
+			np.add.at(m, ids[keep], np.asarray(last['moment'])[keep])
+		return f, m
+
 	def _unbalanced(self, scale_sum, scale_count, it):
+		if self.structure:  # forces and moments together (the reference's rule for structures)
+			f_ext, m_ext = self._appliedLoads(it)
+			fn = np.sqrt(np.sum(f_ext * f_ext, axis=1))
+			scale_sum += float(np.sum(fn))
+			scale_count += int(np.count_nonzero(np.any(f_ext != 0, axis=1)))
+			F = self.lastTable['localForces'][self.lastTable['intact']]
+			moment_scale = float(np.sum(np.sqrt(np.sum(F[:, 3:6] ** 2, axis=1)))) + float(np.sum(np.sqrt(np.sum(m_ext * m_ext, axis=1))))
+			net = np.array([tuple(O.forces.f(k)) for k in range(self.n)], dtype=float).reshape(-1, 3) \
+			    + self.mass[:, None] * self.gravity
+			moment = np.array([tuple(O.forces.t(k)) for k in range(self.n)], dtype=float).reshape(-1, 3)
+			return unbalanced_load_ratio(net, moment, self.freeT, self.freeR, scale_sum, moment_scale, scale_count,
+			                             self.meanLength)
 		t_last = (it - 1) * self.dt  # the loads of the last step count in the force scale
 		for k in self.loaded:
 			if t_last < self.loadUntil[k] and self.fExt[k].any():
@@ -361,8 +417,16 @@ class SceneRecorder(object):
 		counts = list(planes.nContacts) if planes is not None else []
 		if len(counts) != len(self.wallIds):
 			counts = [0] * len(self.wallIds)  # before the first step
+		kinds = set(item['kind'] for item in self.plan['items'])
+		extra = {}
+		if 'node_rotation' in kinds:
+			extra['rotation'] = rotation_vector(self._bodiesState()[3])
+		if 'reaction' in kinds:  # applied and internal loads of the step, before damping
+			extra['net_force'] = np.array([tuple(O.forces.f(k)) for k in range(self.n)], dtype=float).reshape(-1, 3) \
+			    + self.mass[:, None] * self.gravity
+			extra['net_moment'] = np.array([tuple(O.forces.t(k)) for k in range(self.n)], dtype=float).reshape(-1, 3)
 		values = sample(self.plan, it, it * self.dt, np.asarray(_w.TbbmBondEngine.bodyPositions(self.particleIds)),
-		                points, forces, counts, self.failure)
+		                points, forces, counts, self.failure, **extra)
 		if not all(math.isfinite(v) for v in values):
 			self.diverged('non-finite record at step %d (time %.6g s)' % (it, it * self.dt))
 		self.recordRows.append(values)
@@ -483,10 +547,23 @@ class SceneRecorder(object):
 			summary.update(summary_entries(self.plan, self.recordRows, self.stopReason,
 			                               [{'name': nm, 'point': pt} for nm, pt in zip(self.wallNames, points)], forces))
 		write_summary(Path(self.outdir) / 'summary.json', summary)
+		if self.memberBonds:
+			self.writeMemberForces(table)
 		if self.snapshots:  # the snapshots as a VTK series with a .pvd (OUTDIR/vtk/), for ParaView
 			write_vtk_series(Path(self.outdir), self.radius)
 		sys.stdout.flush()
 		return summary
+
+
+	def writeMemberForces(self, table):
+		"""OUTDIR/member_forces.csv: each member's bonds with the end-b local loads now (the reference's layout)."""
+		keys = ['member', 'bond', 'i', 'j', 'section', 's', 'N', 'V2', 'V3', 'T', 'M2', 'M3', 'intact']
+		with open(os.path.join(self.outdir, 'member_forces.csv'), 'w') as fh:
+			fh.write(','.join(keys) + '\n')
+			for r in self.memberBonds:
+				F = table['localForces'][int(r['bond'])]
+				row = dict(r, N=F[6], V2=F[7], V3=F[8], T=F[9], M2=F[10], M3=F[11], intact=bool(table['intact'][int(r['bond'])]))
+				fh.write(','.join(('%.17g' % float(row[k])) if isinstance(row[k], (float, np.floating)) else str(row[k]) for k in keys) + '\n')
 
 
 def classNames(engines):

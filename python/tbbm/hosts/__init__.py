@@ -26,22 +26,31 @@ class HostFailed(RuntimeError):
         super().__init__(f"{engine} engine: {message}" + (f" (its messages: {log})" if log else ""))
 
 
-def require_host_features(scene) -> None:
-    """The hosts do not run the third edition's structures yet ([[members]] with their sections, supports,
-    loads and hinges): refuse them as unavailable (exit 4) rather than run without the loads."""
-    if getattr(scene, "members", None):
-        raise EngineUnavailable("structures ([[members]], [[sections]], [[loads]], [[hinges]]) run on the reference "
-                                "engine only in this build (docs/structures.md)")
+def require_host_features(scene, engine: str = "liggghts") -> None:
+    """What a host cannot run yet is refused as unavailable (exit 4) rather than run without it: LIGGGHTS
+    runs no third-edition structures ([[members]] with their sections, supports, loads and hinges); YADE
+    runs them but for hinges (released end moments need the full bond matrix the reference condenses) and
+    contacts between members and other particles (docs/structures.md)."""
+    if not getattr(scene, "members", None):
+        return
+    if engine == "yade":
+        if scene.hinges:
+            raise EngineUnavailable("[[hinges]] run on the reference engine only in this build: the released end "
+                                    "moments condense the bond's full stiffness matrix (docs/structures.md)")
+        return
+    raise EngineUnavailable("structures ([[members]], [[sections]], [[loads]], [[hinges]]) run on the reference "
+                            "and YADE engines only in this build (docs/structures.md)")
 
 
-def prepared_for(scene, prepared, available):
+def prepared_for(scene, prepared, available, engine: str = "liggghts"):
     """A host's prepared run: the reference's decisions (its prepare: the same validation, SceneError,
-    bonds and dt) unless given, after checking that the host is built (available() -> (ok, why))."""
+    bonds and dt) unless given, after checking that the host is built (available() -> (ok, why)) and
+    runs what the scene calls for (require_host_features)."""
     from tbbm.reference import engine as reference
 
     ok, why = available()
     prep = reference.prepare(scene) if prepared is None else prepared
-    require_host_features(scene)
+    require_host_features(scene, engine)
     if not ok:
         raise EngineUnavailable(why)
     return prep

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tbbm.hosts import HostFailed, prepared_for
+from tbbm.hosts import EngineUnavailable, HostFailed, prepared_for
 from tbbm.harness.records import check_expectations
 from tbbm.harness.output import NumericalError, TimeSeries, read_summary, write_summary
 from tbbm.harness.progress import PREFIX as PROGRESS_PREFIX
@@ -71,7 +71,7 @@ def plugin_available() -> tuple[bool, str]:
 
 def prepare(scene: Scene) -> _reference.Prepared:
     """Validate the scene exactly as the reference does (same SceneError), then the plugin."""
-    return prepared_for(scene, None, plugin_available)
+    return prepared_for(scene, None, plugin_available, "yade")
 
 
 #: scenes with at most this many particles (bonds) spell them out in run.py; larger ones read a file
@@ -122,6 +122,48 @@ def _first_iter_at(until: float, dt: float) -> int | None:
     return k
 
 
+def _material_attributes(mat: dict, bond: dict, eta: float, seed: int) -> list:
+    """(attribute, Python text) of a TimoshenkoBondMat: the particles' contact material `mat` and the bond
+    section `bond` ([bond] or one of [[sections]])."""
+    cov_c, cov_t, cov_s = bond["strength_cov"]
+    return [("young", _r(mat["young"])), ("poisson", _r(mat["poisson"])), ("density", _r(mat["density"])),
+            ("frictionAngle", f"math.atan({_r(mat['friction'])})"),
+            ("rollingFriction", _r(mat["rolling_friction"])), ("restitution", _r(mat["restitution"])),
+            ("bondYoung", _r(bond["young"])), ("bondPoisson", _r(bond["poisson"])),
+            ("shearFormFactor", _r(bond["shear_form_factor"])), ("bondRadius", _r(bond["radius"])),
+            ("radiusMultiplier", _r(bond["radius_multiplier"])), ("contactRadiusMultiplier", _r(eta)),
+            ("tensileStrength", _r(bond["tensile_strength"])),
+            ("compressiveStrength", _r(bond["compressive_strength"])),
+            ("shearStrength", _r(bond["shear_strength"])), ("covTensile", _r(cov_t)),
+            ("covCompressive", _r(cov_c)), ("covShear", _r(cov_s)), ("seed", str(seed)),
+            ("frameRule", repr(str(bond["frame_rule"]))),
+            ("strengthLimit", repr(str(bond.get("strength_limit", "truncate"))))]
+
+
+def _structural_load(load: dict, k: int) -> str:
+    """A TbbmStructuralLoad engine for one resolved [[loads]] entry (tbbm.reference.loads.structural_loads)."""
+    ramp = _r(load["ramp"])
+    label = f"load{k}"
+    if load["kind"] == "line":
+        seg = [int(x) for pair in np.asarray(load["segments"]).reshape(-1, 2) for x in pair]
+        return (f"TbbmStructuralLoad(kind='line', segments={seg!r}, intensity={_r(load['value'])}, "
+                f"axis={_vec(load['axis'])}, ramp={ramp}, label={label!r}),  # {load['node_set']}: follower line load N/m")
+    if load["kind"] == "pressure":
+        tri = [int(x) for t in np.asarray(load["triangles"]).reshape(-1, 3) for x in t]
+        return (f"TbbmStructuralLoad(kind='pressure', triangles={tri!r}, intensity={_r(load['value'])}, ramp={ramp}, "
+                f"label={label!r}),  # {load['node_set']}: follower pressure Pa")
+    ids = [int(i) for i in load["nodes"]]
+    f = ", ".join(_vec(v) for v in np.asarray(load["node_force"]).reshape(-1, 3))
+    m = ", ".join(_vec(v) for v in np.asarray(load["node_moment"]).reshape(-1, 3))
+    parts = [f"kind='dead', ids={ids!r}"]
+    if np.any(np.asarray(load["node_force"]) != 0):
+        parts.append(f"force=[{f}]")
+    if np.any(np.asarray(load["node_moment"]) != 0):
+        parts.append(f"moment=[{m}]")
+    return (f"TbbmStructuralLoad({', '.join(parts)}, ramp={ramp}, label={label!r}),  "
+            f"# {load['node_set']}: {load['kind']} (dead: fixed direction)")
+
+
 def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None, threads: int = 1,
            route: str = "engine", geometry: str = "lean", save_at: int | None = None,
            script: str = SCRIPT) -> list[Path]:
@@ -138,7 +180,13 @@ def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None,
         raise ValueError(f"route = {route!r}: must be 'engine' or 'law2'")
     if geometry not in ("lean", "scgeom"):
         raise ValueError(f"geometry = {geometry!r}: must be 'lean' or 'scgeom'")
-    prep = prepared_for(scene, prepared, lambda: (True, ""))
+    prep = prepared_for(scene, prepared, lambda: (True, ""), "yade")
+    if scene.members and prep.effects["contacts"]:
+        raise EngineUnavailable("YADE engine: structures with contacts (simulation.contacts) run on the reference engine "
+                                "only in this build (docs/structures.md)")
+    if route == "law2" and scene.sections and len(scene.sections) > 1:
+        raise EngineUnavailable("YADE engine: --route law2 takes one bond section ([bond]); [[sections]] need the "
+                                "engine route (TbbmBondEngine.createBonds with materials)")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     stem = Path(script).stem
@@ -157,7 +205,6 @@ def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None,
     seed = int(sim["seed"])
     if seed >= 2 ** 63:  # the plugin stores a signed long and casts it to uint64: same bits
         seed -= 2 ** 64
-    cov_c, cov_t, cov_s = bond["strength_cov"]
     blocked = ["".join(c for c, b in zip("xyzXYZ", row) if b) for row in scene.blocked]
     loads = [(k, scene.force[k], scene.moment[k], scene.load_until[k]) for k in range(n)
              if np.any(scene.force[k] != 0) or np.any(scene.moment[k] != 0)]
@@ -185,21 +232,22 @@ def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None,
     add("# bonds are Timoshenko beams between particle centres (Brown, Chen & Ooi 2014); broken bonds and")
     add("# unbonded pairs touch by Hertz-Mindlin with the particles' young, poisson and friction")
     add("bondMat = TimoshenkoBondMat(")
-    for key, value in (("young", _r(mat["young"])), ("poisson", _r(mat["poisson"])), ("density", _r(mat["density"])),
-                       ("frictionAngle", f"math.atan({_r(mat['friction'])})"),
-                       ("rollingFriction", _r(mat["rolling_friction"])), ("restitution", _r(mat["restitution"])),
-                       ("bondYoung", _r(bond["young"])), ("bondPoisson", _r(bond["poisson"])),
-                       ("shearFormFactor", _r(bond["shear_form_factor"])), ("bondRadius", _r(bond["radius"])),
-                       ("radiusMultiplier", _r(bond["radius_multiplier"])), ("contactRadiusMultiplier", _r(eta)),
-                       ("tensileStrength", _r(bond["tensile_strength"])),
-                       ("compressiveStrength", _r(bond["compressive_strength"])),
-                       ("shearStrength", _r(bond["shear_strength"])), ("covTensile", _r(cov_t)),
-                       ("covCompressive", _r(cov_c)), ("covShear", _r(cov_s)), ("seed", str(seed)),
-                       ("frameRule", repr(str(bond["frame_rule"]))),
-                       ("strengthLimit", repr(str(bond.get("strength_limit", "truncate"))))):
+    for key, value in _material_attributes(mat, bond, eta, seed):
         add(f"    {key}={value},")
     add("    label='tbbm')")
     add("O.materials.append(bondMat)")
+    sections = scene.sections[1:] if scene.sections else []
+    if sections:
+        add("")
+        add("# [[sections]]: each a TimoshenkoBondMat whose bond attributes make the section of the bonds that name it")
+        add("# (createBonds(pairs, materials) below); the particles' contact attributes as bondMat's")
+        add("sections = [bondMat]  # [bond] is section 0")
+        for sec in sections:
+            add("sections.append(TimoshenkoBondMat(")
+            for key, value in _material_attributes(mat, sec, eta, seed):
+                add(f"    {key}={value},")
+            add(f"    label={sec['name']!r}))")
+            add("O.materials.append(sections[-1])")
     add("")
     add("# ---------------------------------------------------------------- particles (bodies 0 .. n-1)")
     add("")
@@ -265,6 +313,8 @@ def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None,
     engines = ["ForceResetter()"]
     if contacts:
         engines.append("InsertionSortCollider([Bo1_Sphere_Aabb()])")
+    for k, load in enumerate(scene.loads):
+        engines.append(_structural_load(load, k))
     planes = None
     if scene.walls:
         planes = ("TbbmPlaneEngine(walls=walls, ids=list(range(nParticles)), "
@@ -322,16 +372,28 @@ def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None,
         f"{_r(prep.time_steps['critical'])} s")
     add("")
     add("# ---------------------------------------------------------------- bonds")
+    section_of = [int(k) for k in prep.bonds.section] if sections else None
     if len(pairs) <= INLINE_BONDS:
         add(f"pairs = {pairs!r}")
+        if section_of is not None:
+            add(f"pairSection = {section_of!r}  # index into sections per pair")
     else:
         path = out / data("bonds.txt")
         with open(path, "w") as f:
-            f.write(f"# {len(pairs)} bonded pairs of {scene.name}: i j (particle ids, i < j)\n")
-            f.writelines(f"{i} {j}\n" for i, j in pairs)
+            if section_of is None:
+                f.write(f"# {len(pairs)} bonded pairs of {scene.name}: i j (particle ids, i < j)\n")
+                f.writelines(f"{i} {j}\n" for i, j in pairs)
+            else:
+                f.write(f"# {len(pairs)} bonded pairs of {scene.name}: i j (particle ids, i < j) section (index)\n")
+                f.writelines(f"{i} {j} {k}\n" for (i, j), k in zip(pairs, section_of))
         written.append(path)
-        add(f"pairs = tbbm_recorder.readPairs(os.path.join(HERE, {data('bonds.txt')!r}))")
-    if route == "engine":
+        if section_of is None:
+            add(f"pairs = tbbm_recorder.readPairs(os.path.join(HERE, {data('bonds.txt')!r}))")
+        else:
+            add(f"pairs, pairSection = tbbm_recorder.readPairSections(os.path.join(HERE, {data('bonds.txt')!r}))")
+    if route == "engine" and section_of is not None:
+        add("made = bonds.createBonds(pairs, materials=[sections[k] for k in pairSection])")
+    elif route == "engine":
         add("made = bonds.createBonds(pairs)")
     else:
         add("for (i, j) in pairs:")
@@ -356,8 +418,18 @@ def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None,
         f"wallIds={'walls' if scene.walls else '[]'}, wallNames={wall_names!r},")
     add(f"    recordPlan={'tbbm_recorder.loadPlan(os.path.join(HERE, ' + repr(data('records.json')) + '))' if plan else 'None'}, "
         "activeEffects=activeEffects,")
+    structure = ""
+    if scene.members:
+        layout = [{k: r[k] for k in ("member", "bond", "i", "j", "section", "s")}
+                  for r in _reference.member_forces(scene, prep.bonds)]
+        path = out / data("members.json")
+        path.write_text(json.dumps(layout) + "\n")
+        written.append(path)
+        mean_length = float(np.mean(prep.bonds.length0)) if len(pairs) else 1.0
+        structure = (f",\n    structure=True, meanLength={_r(mean_length)}, "
+                     f"memberBonds=tbbm_recorder.loadPlan(os.path.join(HERE, {data('members.json')!r}))")
     add("    criticalTimeSteps={" + ", ".join(f"{k!r}: {_r(v)}" for k, v in prep.time_steps.items())
-        + f"}}, damping={_r(alpha)})")
+        + f"}}, damping={_r(alpha)}{structure})")
     add("recorder.applyLoads()")
     if plan:
         add("")
@@ -461,7 +533,7 @@ def run(scene: Scene, out: Path | None = None, prepared: _reference.Prepared | N
     summary dict with "_timeseries". Raises NumericalError when the run diverged, HostFailed when
     yade failed. progress: True (default) the script's progress lines on stderr while it runs, a stream
     for them, or False / None for none (OUT/progress.log is written either way)."""
-    prep = prepared_for(scene, prepared, plugin_available)
+    prep = prepared_for(scene, prepared, plugin_available, "yade")
     start = wallclock.perf_counter()
     stream = progress if hasattr(progress, "write") else (None if progress is True else False)
 
