@@ -23,7 +23,7 @@ E, NU, FS = 200e9, 0.3, 10.0 / 9.0
 G = E / (2.0 * (1.0 + NU))
 STATIC_TOLERANCE = 1e-10
 CASES = ("deep-cantilever", "elastica", "portal", "ring", "roll-up", "cantilever-vibration", "ring-buckling", "plate",
-         "membrane")
+         "membrane", "grains-on-beam")
 #: case -> (relative tolerance of the goal, why)
 GOALS = {
     "deep-cantilever": (1e-6, "a Timoshenko bond is the exact element of a straight member under end loads, shear "
@@ -36,6 +36,8 @@ GOALS = {
     "ring-buckling": (2e-2, "onset of growth of an oval imperfection under a slowly ramped follower load"),
     "plate": (5e-2, "a triangular lattice of a/6 spacing with the section of lattice_section, no fitted factor"),
     "membrane": (3e-2, "the same lattice section, w0/t = 10: Hencky's membrane with the lattice's in-plane nu"),
+    "grains-on-beam": (1e-2, "at rest the contacts carry the grains' weight into the beam's supports (static to an "
+                             "unbalanced ratio of 1e-5)"),
 }
 
 
@@ -330,6 +332,67 @@ def cantilever_vibration(engine, slenderness: float = 20.0, bonds: int = 20, per
                    mass_model="node mass rho A h, rotary inertia rho I h (half at the tip)")
 
 
+# --- grains on a beam ---------------------------------------------------------------------------------------
+
+#: the grains' and the beam's data of grains_on_beam_data (SI units): steel balls on a steel beam
+GRAIN_RADIUS, DENSITY, GRAVITY = 0.04, 7850.0, 9.81
+
+
+def grains_on_beam_data(grains: int = 5, bonds: int = 20) -> dict:
+    """A steel beam clamped at both ends (L = 1 m along x, section radius 0.01 m, `bonds` bonds, node
+    particles touching their neighbours) with a row of `grains` unbonded steel balls of radius 0.04 m
+    touching each other above its middle, 1 mm above it; everything under its weight (9.81 m/s^2 down z,
+    a self_weight load on every particle); motion in the xz plane (y and the rotations about x and z
+    blocked). Contacts on: the balls touch the beam's particles and each other by Hertz-Mindlin (none
+    inside the beam); non-viscous damping 0.8 until static (unbalanced ratio 1e-5). Records: the two
+    supports' vertical reactions (each and summed) and the beam's mid-span deflection."""
+    L, rb = 1.0, 0.01
+    h = L / bonds
+    r, gap = GRAIN_RADIUS, 1e-3
+    particles = [{"pos": [0.5 * L + (k - 0.5 * (grains - 1)) * 2.0 * r, 0.0, 0.5 * h + r + gap], "radius": r,
+                  "fixed": "yXZ"} for k in range(grains)]
+    return {
+        "simulation": {"duration": 1e6, "damping": 0.8, "dt_safety": 0.5, "static_tolerance": 1e-5,
+                       "contacts": "on"},
+        "bond": {**_bond(rb), "pairs": []},  # the balls are not bonded to each other
+        "particle_material": {"young": 1e8, "poisson": 0.3, "density": DENSITY, "friction": 0.5,
+                              "restitution": 0.5},
+        "particles": particles,
+        "members": [{"name": "beam", "kind": "chain", "start": [0.0, 0.0, 0.0], "end": [L, 0.0, 0.0], "bonds": bonds,
+                     "particle_radius": 0.5 * h}],
+        "node_sets": [{"name": "mid", "member": "beam", "indices": [bonds // 2]},
+                      {"name": "ends", "member": "beam", "indices": [0, bonds]},
+                      {"name": "everything", "box_min": [-1.0, -1.0, -1.0], "box_max": [2.0, 1.0, 2.0]}],
+        # the weight as a dead load, damped with the other loads: gravity left out of the damping (YADE's
+        # dampGravity=False) leaves the damped bond forces that carry it ringing, never static
+        "loads": [{"node_set": "everything", "kind": "self_weight", "gravity": [0.0, 0.0, -GRAVITY]}],
+        "supports": [{"node_set": "beam.start", "type": "clamped"}, {"node_set": "beam.end", "type": "clamped"},
+                     {"node_set": "beam.all", "fixed": "yXZ"}],
+        "records": [{"name": "left", "kind": "reaction", "node_set": "beam.start", "axis": "z"},
+                    {"name": "right", "kind": "reaction", "node_set": "beam.end", "axis": "z"},
+                    {"name": "supports", "kind": "reaction", "node_set": "ends", "axis": "z"},
+                    {"name": "sag", "kind": "node_displacement", "node_set": "mid", "axis": "z"}],
+        "output": {"every": 500},
+    }
+
+
+def grains_on_beam(engine, grains: int = 5, out=None) -> dict:
+    """The grains' weight as the supports feel it: (sum of the supports' vertical reactions - the beam's
+    own weight) / the grains' weight, 1 once the balls rest on the beam and their contacts carry their
+    weight into the structure (the beam's weight includes its support nodes'). Extras: both weights (N),
+    the mid-span sag (m), whether every ball ended above the beam."""
+    scene = scene_from_dict(grains_on_beam_data(grains), name="grains-on-beam")
+    summary = engine.run(scene, out=out)
+    grain_weight = float(np.sum(scene.mass[:grains])) * GRAVITY
+    beam_weight = float(np.sum(scene.mass[grains:])) * GRAVITY
+    carried = _final(summary, "supports") - beam_weight
+    heights = [p["pos"][2] for p in summary["particles"][:grains]]
+    return _result("grains-on-beam", {"grains": grains}, carried / grain_weight, 1.0, summary,
+                   abs(carried / grain_weight - 1.0), grain_weight_newton=grain_weight,
+                   beam_weight_newton=beam_weight, sag_m=_final(summary, "sag"),
+                   grains_above_beam=bool(min(heights) > 0.0))
+
+
 # --- running a case by name ------------------------------------------------------------------------------
 
 #: case -> (function, {parameter: (default, lowest, highest or None)}) for `tbbm verify structure`
@@ -343,6 +406,7 @@ PARAMETERS = {
     "ring-buckling": {"segments": (64, 64, None)},
     "plate": {"shape": ("square-ss", None, None)},
     "membrane": {"shape": ("circle", None, None)},
+    "grains-on-beam": {"grains": (5, 1, 9)},
 }
 
 
@@ -375,7 +439,8 @@ def run_case(engine, case: str, out=None, **given) -> dict:
             raise SceneError("--segments", params["segments"], "must be a multiple of 4")
     function = {"deep-cantilever": deep_cantilever, "elastica": elastica, "portal": portal, "ring": ring,
                 "roll-up": roll_up, "cantilever-vibration": cantilever_vibration,
-                "ring-buckling": ring_buckling, "plate": plate, "membrane": membrane}[case]
+                "ring-buckling": ring_buckling, "plate": plate, "membrane": membrane,
+                "grains-on-beam": grains_on_beam}[case]
     return function(engine, out=out, **params)
 
 
@@ -492,6 +557,14 @@ def structure_scenes() -> dict:
                         "(docs/structures.md), w0/t = 10.5: within 3 %"}]
     scenes["membrane"] = scene_text(mdata, "Clamped circular membrane (Hencky): a triangular lattice of a/6 spacing, "
                                     "t = a/100, w0/t = 10.5\n(tbbm verify structure --case membrane).")
+    gdata = grains_on_beam_data(5)
+    probe = scene_from_dict(gdata)
+    grain_weight, total = float(np.sum(probe.mass[:5])) * GRAVITY, float(np.sum(probe.mass)) * GRAVITY
+    gdata["expect"] = [{"quantity": "records.supports.final", "value": total, "abs_tol": 0.01 * grain_weight,
+                        "why": "at rest the supports carry the beam's weight and, through the contacts, the balls' "
+                        "(within 1 % of the balls' weight)"}]
+    scenes["grains-on-beam"] = scene_text(gdata, "Five steel balls resting on a clamped-clamped steel beam: the "
+                                          "structure next to grains\n(tbbm verify structure --case grains-on-beam).")
     scenes["ring"] = scene_text(data, "Pinched ring, 64 bonds, R/d = 10, two opposite loads "
                                 "(tbbm verify structure --case ring).\nslow: 18,600 steps, 40 s on the reference")
     return scenes

@@ -94,7 +94,8 @@ def _verify_structure(args, engine) -> int:
     if args.structure_case is None:
         raise SceneError("--case", None, f"verify structure needs --case, one of {', '.join(structures.CASES)}")
     result = structures.run_case(engine, args.structure_case, alpha=args.alpha, bonds=args.bonds,
-                                 slenderness=args.slenderness, k=args.k, segments=args.segments, shape=args.shape)
+                                 slenderness=args.slenderness, k=args.k, segments=args.segments, shape=args.shape,
+                                 grains=args.grains)
     if args.json:
         print_json(args, result)
     else:
@@ -232,6 +233,8 @@ def build_parser() -> argparse.ArgumentParser:
     ver.add_argument("--k", type=float, help="structure portal: I_b h/(I_c b), dimensionless, in [0.1, 10] (default: 1)")
     ver.add_argument("--segments", type=int, help="structure ring, ring-buckling: bonds round the ring, a multiple "
                      "of 4 (default: 64)")
+    ver.add_argument("--grains", type=int, help="structure grains-on-beam: steel balls resting on the beam, in [1, 9] "
+                     "(default: 5)")
     ver.add_argument("--shape", help="structure plate: square-ss, circle-clamped or circle-ss (default: square-ss); membrane: circle")
     ver.add_argument("--json", action="store_true", help="print the result as JSON on stdout (default: text)")
     ver.set_defaults(func=cmd_verify)
