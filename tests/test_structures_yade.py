@@ -96,7 +96,7 @@ def test_portal_random_k_two_sections_on_yade():
     check(S.portal(yade_engine, k=k))
 
 
-@pytest.mark.parametrize("shape", ["square-ss", "circle-clamped"])
+@pytest.mark.parametrize("shape", ["square-ss", "circle-clamped", "circle-ss"])
 def test_plates_on_yade(shape):
     """Goal 5 % of the plate series; the lattice section derived in closed form (docs/structures.md)."""
     check(S.plate(yade_engine, shape=shape))
@@ -129,6 +129,17 @@ def test_membrane_follower_pressure_on_yade():
 def test_cantilever_vibration_on_yade():
     """Goal 0.5 % of Timoshenko beam theory's first frequency, undamped, L/d = 20."""
     check(S.cantilever_vibration(yade_engine, slenderness=20.0))
+
+
+def test_grains_rest_on_the_beam_on_yade():
+    """Goal 1 %: balls (a random count in [1, 9]) resting on a clamped-clamped beam in YADE: their contacts
+    (Hertz-Mindlin through the InteractionLoop; none among the beam's own particles, whose mask bit the
+    collider's avoidSelfInteractionMask holds) carry their weight into the supports; no ball goes through."""
+    grains = int(np.random.default_rng(SEED + 9).integers(1, 10))
+    print(f"seed {SEED + 9}: grains = {grains}")
+    result = S.grains_on_beam(yade_engine, grains=grains)
+    check(result)
+    assert result["grains_above_beam"] and result["sag_m"] < 0
 
 
 # --- the exported script and bad input ------------------------------------------------------------------

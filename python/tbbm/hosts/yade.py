@@ -74,6 +74,8 @@ def prepare(scene: Scene) -> _reference.Prepared:
     return prepared_for(scene, None, plugin_available, "yade")
 
 
+#: members of a scene with contacts get a mask bit each (YADE's masks are 32-bit integers, bit 0 for all)
+MAX_MEMBERS_WITH_CONTACTS = 30
 #: scenes with at most this many particles (bonds) spell them out in run.py; larger ones read a file
 INLINE_PARTICLES = 40
 INLINE_BONDS = 60
@@ -181,9 +183,9 @@ def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None,
     if geometry not in ("lean", "scgeom"):
         raise ValueError(f"geometry = {geometry!r}: must be 'lean' or 'scgeom'")
     prep = prepared_for(scene, prepared, lambda: (True, ""), "yade")
-    if scene.members and prep.effects["contacts"]:
-        raise EngineUnavailable("YADE engine: structures with contacts (simulation.contacts) run on the reference engine "
-                                "only in this build (docs/structures.md)")
+    if scene.members and prep.effects["contacts"] and len(scene.members) > MAX_MEMBERS_WITH_CONTACTS:
+        raise EngineUnavailable(f"YADE engine: {len(scene.members)} members with contacts: at most "
+                                f"{MAX_MEMBERS_WITH_CONTACTS} (one collider mask bit each)")
     if route == "law2" and scene.sections and len(scene.sections) > 1:
         raise EngineUnavailable("YADE engine: --route law2 takes one bond section ([bond]); [[sections]] need the "
                                 "engine route (TbbmBondEngine.createBonds with materials)")
@@ -288,6 +290,16 @@ def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None,
         add(f"        os.path.join(HERE, {data('particles.txt')!r})):")
         add("    particle(center, radius, mass, inertia, vel, angVel, blocked)")
     add(f"nParticles = {n}")
+    avoid = 0
+    if scene.members and effects["contacts"]:
+        add("")
+        add("# particles of one member never touch by contact (bonded neighbours, docs/structures.md): each member's")
+        add("# particles share a mask with a bit of the collider's avoidSelfInteractionMask; grains keep mask 1")
+        ranges = [(int(m["first"]), int(m["count"]), 1 | (2 << k)) for k, m in enumerate(scene.members)]
+        avoid = sum(2 << k for k in range(len(scene.members)))
+        add(f"for (first, count, mask) in {ranges!r}:  # {', '.join(m['name'] for m in scene.members)}")
+        add("    for i in range(first, first + count):")
+        add("        O.bodies[i].mask = mask")
     wall_names = [w["name"] for w in scene.walls]
     if scene.walls:
         add("")
@@ -312,7 +324,8 @@ def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None,
             f"[Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam(contacts={contacts}, label='law')])")
     engines = ["ForceResetter()"]
     if contacts:
-        engines.append("InsertionSortCollider([Bo1_Sphere_Aabb()])")
+        engines.append("InsertionSortCollider([Bo1_Sphere_Aabb()]" + (f", avoidSelfInteractionMask={avoid}" if avoid else "")
+                       + ")")
     for k, load in enumerate(scene.loads):
         engines.append(_structural_load(load, k))
     planes = None
