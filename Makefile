@@ -33,7 +33,7 @@ core:
 	@$(MAKE) $(SUBJOBS) --no-print-directory -C core
 
 yade: core
-	@echo "== yade: plugin for Debian's yade (yade_plugin/; first build: four units, ~5 min of CPU, $(if $(SUBJOBS),$(JOBS) compile jobs,make's -j))"
+	@echo "== yade: plugin for Debian's yade (yade_plugin/; first build: five units, ~6 min of CPU, $(if $(SUBJOBS),$(JOBS) compile jobs,make's -j))"
 	@$(MAKE) $(SUBJOBS) --no-print-directory -C yade_plugin
 
 liggghts: core
