@@ -60,3 +60,24 @@ def test_yade_grid_cantilever_obeys_the_read_stiffness(tmp_path, avoid_ratchetin
         assert result[name] == pytest.approx(k, rel=1e-12), name
     assert -result["root_force_y"] == pytest.approx(params["load"], rel=1e-6)
     assert result["status"] != "step cap" and math.isfinite(value)
+
+
+def _plugin():
+    from tbbm.hosts import yade as host
+
+    return host.plugin_available()
+
+
+@pytest.mark.yade
+@pytest.mark.skipif(not _plugin()[0], reason=_plugin()[1] or "YADE plugin not built (make -C yade_plugin)")
+def test_tbbm_yade_cantilever_and_its_timed_steps():
+    """Model tbbm-yade: the deep cantilever (L/d = 5) on our YADE plugin gives Timoshenko's tip ratio like the
+    reference engine, and the script's appended timing runs the engines alone, after the static state."""
+    engine = G.TimedYade(cost_steps=500, cost_repeats=2)
+    [row] = G.tbbm_rows("deep-cantilever", "tbbm-yade", engine, slenderness=5.0)
+    assert row["status"] == "static" and row["rel_error"] < 1e-6
+    timing = engine.last
+    assert timing["cost_steps"] == 500 and len(timing["cost_repeats"]) == 2
+    assert timing["steps_before"] == row["steps"]   # timed after the solve's own stop
+    assert row["seconds_per_step"] == pytest.approx(min(timing["cost_repeats"]) / 500)
+    assert "PyRunner" not in timing["engines"] and "TbbmBondEngine" in timing["engines"]

@@ -4,10 +4,19 @@
 
 Cases (the physical data of tbbm.cases.structures): the deep cantilever (L = 1 m, L/d = 1, 2, 5, 20,
 10 links, P L^2/EI = 1e-5) and the elastica (P L^2/EI = 10, 20 links, L/d = 40), each clamped at the
-root and loaded by a dead tip force. Our numbers come from the reference engine (NumPy); YADE's from
-Debian's `yade` running a grid of GridNode/GridConnection bodies, written by this script to a
-temporary folder and run in batch mode (`yade -n -x`). Writes gridpfacet.csv and gridpfacet.md next
-to this file (or in --out).
+root and loaded by a dead tip force. Our bond runs on the reference engine (NumPy, model "tbbm") and on
+the YADE plugin (model "tbbm-yade": run_case with tbbm.hosts.yade, the case's scene exported as a YADE
+script and run by yade_plugin/tbbm-yade); YADE's grid runs in Debian's `yade` as GridNode/GridConnection
+bodies, written by this script to a temporary folder and run in batch mode (`yade -n -x`). Writes
+gridpfacet.csv and gridpfacet.md next to this file (or in --out).
+
+`tbbm` is imported as the interpreter finds it (PYTHONPATH, an editable install), from this checkout's
+python/ otherwise; "tbbm-yade" uses the plugin built next to that package (make -C yade_plugin).
+
+Cost per step, measured alike for the grid and for tbbm-yade: after the run has reached its static state
+the same script switches its PyRunners (stop rule, recording) and YADE's engine timing off and times
+O.run over COST_STEPS steps, COST_REPEATS times, the fastest counting. The solve's wall time over its
+steps (column wall_seconds) includes the recording; for the reference engine that is the only cost given.
 
 What a grid link is (Debian's yade 2023.02a, py/yade/gridpfacet.py, gridConnection): after the
 interaction is created the helper overwrites its stiffnesses with kn = E A/l, ks = 12 E I/l^3,
@@ -38,7 +47,10 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
-sys.path.insert(0, str(ROOT / "python"))
+try:  # the tbbm the interpreter finds, with the YADE plugin built next to it
+    import tbbm  # noqa: F401
+except ImportError:
+    sys.path.insert(0, str(ROOT / "python"))
 
 from tbbm.analysis import structures as cf  # noqa: E402
 from tbbm.cases import structures as S  # noqa: E402
@@ -58,10 +70,12 @@ TIP_TOLERANCE = 1e-9              # relative change of the tip displacement over
 CHECK_EVERY = 100                 # steps between two checks of the stop rule
 TIP_WINDOW = 10                   # checks (1000 steps): the tip must have settled over that many
 MAX_STEPS = 3_000_000             # a run that reaches it is reported as "step cap"
-COST_STEPS = 100_000              # steps of the timed run on the relaxed grid (about 1 s)
+COST_STEPS = 100_000              # steps of a timed run on the relaxed structure (about 1 s)
+COST_REPEATS = 3                  # timed runs; the fastest is the cost (the machine is shared)
 COLUMNS = ["case", "parameter", "quantity", "model", "value", "closed_form", "rel_error", "own_prediction",
            "steps", "wall_seconds", "seconds_per_step", "seconds_per_link_step", "nodes", "status"]
 MODELS = {"yade-grid": True, "yade-grid-agr-off": False}   # model -> avoidGranularRatcheting
+OURS = ("tbbm", "tbbm-yade")      # our bond: reference engine, YADE plugin
 
 
 # --- a grid link as gridpfacet builds it ----------------------------------------------------------
@@ -205,17 +219,21 @@ result = {"steps": steps, "wall_seconds": wall, "status": history["status"], "ti
 first_link = list(O.interactions)[0].phys
 result.update({k: getattr(first_link, k) for k in ("kn", "ks", "kr", "ktw")})
 checker.dead = True
-t0 = time.time()
-O.run(p["cost_steps"], True)   # timed on the relaxed grid: cost per step without the stop-rule checks
+times = []
+for _ in range(p["cost_repeats"]):   # timed on the relaxed grid: cost per step without the stop-rule checks
+    t0 = time.time()
+    O.run(p["cost_steps"], True)
+    times.append(time.time() - t0)
 result["cost_steps"] = p["cost_steps"]
-result["cost_seconds"] = time.time() - t0
+result["cost_seconds"] = min(times)
+result["cost_repeats"] = times
 result["yade_version"] = yade.config.version
 json.dump(result, open(sys.argv[2], "w"))
 '''
 
 
 def grid_parameters(links: int, slenderness: float, load_parameter: float, avoid_ratcheting: bool,
-                    cost_steps: int = COST_STEPS) -> dict:
+                    cost_steps: int = COST_STEPS, cost_repeats: int = COST_REPEATS) -> dict:
     """Inputs of GRID_SCRIPT for a clamped chain of `links` grid links of L = 1 m, d = L/slenderness, tip
     load P = load_parameter E I/L^2 (N). Nodes: 1 kg and r^2 kg m^2, as our cases' nodes."""
     radius = 0.5 * LENGTH / slenderness
@@ -226,7 +244,7 @@ def grid_parameters(links: int, slenderness: float, load_parameter: float, avoid
             "dt": grid_time_step(links, radius, node_mass, node_inertia, avoid_ratcheting), "damping": DAMPING,
             "avoid_ratcheting": avoid_ratcheting, "check_every": CHECK_EVERY, "tip_window": TIP_WINDOW,
             "max_steps": MAX_STEPS, "unbalanced_tolerance": UNBALANCED_TOLERANCE, "tip_tolerance": TIP_TOLERANCE,
-            "cost_steps": cost_steps}
+            "cost_steps": cost_steps, "cost_repeats": cost_repeats}
 
 
 def run_grid(params: dict, workdir: Path, yade: str = YADE, timeout: float = 600.0) -> dict:
@@ -307,19 +325,82 @@ def elastica_rows(model, values, own, cost, nodes, status, raw) -> list:
             for q, v, c, e, o in zip(names, values, closed, elastica_errors(values, closed), own)]
 
 
-def tbbm_rows(case: str, **params) -> list:
-    """Our bond on the reference engine (NumPy); its cost is the whole solve's wall time over its steps."""
-    from tbbm.reference import engine as reference
+# --- our bond ---------------------------------------------------------------------------------------
 
-    r = S.run_case(reference, case, **params)
-    cost = cost_fields(r["steps"], r["wall_seconds"], r["wall_seconds"] / r["steps"], r["bonds"])
-    nodes = r["bonds"] + 1
+COST_TAIL = r'''
+
+# ---------------------------------------------------------------- appended by gridpfacet_compare.py
+# cost per step of the relaxed structure, timed as the grid's: no PyRunner (stop rule, recording),
+# no engine timing, COST_STEPS steps of the engines alone, COST_REPEATS times (the fastest counts)
+import json as _json
+import time as _time
+for _engine in O.engines:
+    if isinstance(_engine, PyRunner):
+        _engine.dead = True
+O.timingEnabled = False
+_before, _times = O.iter, []
+for _ in range(COST_REPEATS):
+    _t0 = _time.time()
+    O.run(COST_STEPS, True)
+    _times.append(_time.time() - _t0)
+_json.dump({"cost_steps": (O.iter - _before) // COST_REPEATS, "cost_seconds": min(_times), "cost_repeats": _times,
+            "steps_before": _before,
+            "engines": [type(_e).__name__ for _e in O.engines if not _e.dead]},
+           open(os.path.join(RESULTS, "cost.json"), "w"))
+'''
+
+
+class TimedYade:
+    """tbbm.hosts.yade for run_case, whose run also times the scene's steps on its static state: it exports
+    the scene (tbbm.hosts.yade.export), appends COST_TAIL to the script and runs it with the plugin's
+    wrapper (run_script). The solve, its stop rule and its summary are the exported script's own; the
+    tail runs after the summary is written. `last` holds the summary and the timing of the last run."""
+
+    def __init__(self, cost_steps: int = COST_STEPS, cost_repeats: int = COST_REPEATS):
+        from tbbm.hosts import yade as host
+
+        self.host, self.cost_steps, self.cost_repeats, self.last = host, int(cost_steps), int(cost_repeats), None
+
+    def available(self) -> tuple:
+        return self.host.plugin_available()
+
+    def run(self, scene, out=None):
+        with tempfile.TemporaryDirectory(prefix="tbbm-yade-cost-") as tmp:
+            folder = Path(out) if out is not None else Path(tmp)
+            script = self.host.export(scene, folder / "yade")[0]
+            script.write_text(script.read_text() + COST_TAIL.replace("COST_STEPS", str(self.cost_steps))
+                              .replace("COST_REPEATS", str(self.cost_repeats)))
+            summary = self.host.run_script(script, folder, progress_stream=False)
+            cost = json.loads((folder / "cost.json").read_text())
+        self.last = {"summary": summary, **cost}
+        return summary
+
+
+def tbbm_rows(case: str, model: str = "tbbm", yade_engine: TimedYade | None = None, **params) -> list:
+    """Our bond on the reference engine (model "tbbm": cost = the solve's wall time over its steps) or on
+    the YADE plugin (model "tbbm-yade", yade_engine: cost = the timed steps on the static state)."""
+    if model == "tbbm":
+        from tbbm.reference import engine
+    else:
+        engine = yade_engine
+    r = S.run_case(engine, case, **params)
     raw = {k: v for k, v in r.items() if isinstance(v, (int, float, str))}
+    if model == "tbbm":
+        per_step = r["wall_seconds"] / r["steps"]
+    else:
+        timing = engine.last
+        per_step = timing["cost_seconds"] / timing["cost_steps"]
+        raw.update(cost_steps=timing["cost_steps"], cost_seconds=timing["cost_seconds"],
+                   cost_repeats=timing["cost_repeats"],
+                   steps_before_timing=timing["steps_before"], timed_engines=",".join(timing["engines"]),
+                   **{f"split_{k}": v for k, v in timing["summary"]["yade_time_split"].items()})
+    cost = cost_fields(r["steps"], r["wall_seconds"], per_step, r["bonds"])
+    nodes = r["bonds"] + 1
     if case == "elastica":
-        return elastica_rows("tbbm", [float(v) for v in r["value"]], [float(v) for v in r["closed_form_reissner"]],
+        return elastica_rows(model, [float(v) for v in r["value"]], [float(v) for v in r["closed_form_reissner"]],
                              cost, nodes, r["status"], raw)
-    s = params["slenderness"]
-    return [{"case": case, "parameter": f"L/d={s:g}", "quantity": "tip/(PL^3/3EI)", "model": "tbbm",
+    s_ = params["slenderness"]
+    return [{"case": case, "parameter": f"L/d={s_:g}", "quantity": "tip/(PL^3/3EI)", "model": model,
              "value": r["value"], "closed_form": r["closed_form"], "rel_error": r["rel_error"],
              "own_prediction": r["closed_form"], **cost, "nodes": nodes, "status": r["status"], "raw": raw}]
 
@@ -353,23 +434,40 @@ def _pick(rows, case, model, parameter=None, quantity=None) -> list:
             and (parameter is None or r["parameter"] == parameter) and (quantity is None or r["quantity"] == quantity)]
 
 
+def _solves(rows: list) -> list:
+    """One row per run (the elastica's three quantities share theirs)."""
+    return list({(r["case"], r["parameter"], r["model"]): r for r in rows}.values())
+
+
+def _ratios(rows: list, key: str, num: str, den: str) -> list:
+    """row[key] of model num over model den, run by run (same case and parameter)."""
+    by = {(r["case"], r["parameter"], r["model"]): r for r in rows}
+    return [by[(c, p, num)][key] / r[key] for (c, p, m), r in by.items() if m == den and (c, p, num) in by]
+
+
+def _per_step(r: dict, key: str) -> float:
+    return r[key] / r["steps"] if key == "wall_seconds" else r["raw"][key]
+
+
 def findings(rows: list) -> list:
     """Plain sentences, every number taken from rows."""
     out = []
-    cant = {m: _pick(rows, "deep-cantilever", m) for m in ("tbbm", *MODELS)}
+    every = (*OURS, *MODELS)
+    cant = {m: _pick(rows, "deep-cantilever", m) for m in every}
     grid_err = ", ".join(f"{r['parameter']}: {100 * r['rel_error']:.3g} %" for r in cant["yade-grid"])
-    ours_max = max(r["rel_error"] for r in cant["tbbm"])
+    ours_max = {m: max(r["rel_error"] for r in cant[m]) for m in OURS}
     out.append(f"**Deep cantilever, accuracy: the grid is worse where shear matters.** A grid link has no shear "
                f"deformation, so the grid's tip deflection stays at Euler-Bernoulli's P L^3/3EI while Timoshenko's "
                f"closed form grows as the member gets deeper: its error is {grid_err}. Our bond is within "
-               f"{ours_max:.1e} of the closed form at every L/d (the Timoshenko element is exact for end loads).")
+               f"{ours_max['tbbm']:.1e} of the closed form at every L/d on the reference engine and within "
+               f"{ours_max['tbbm-yade']:.1e} on the YADE plugin (the Timoshenko element is exact for end loads).")
     own = {m: max(abs(r["value"] / r["own_prediction"] - 1.0) for r in cant[m]) for m in MODELS}
     out.append(f"**The reading of the grid's stiffness holds.** With YADE's defaults the grid matches "
                f"1 + Phi/(4 N^2), Phi = l/(2 r) - 1 (the shear-bending stiffness scaled by 2 r/l, "
                f"avoidGranularRatcheting), to {own['yade-grid']:.1e}; with avoidGranularRatcheting = False it "
                f"matches Euler-Bernoulli's 1 to {own['yade-grid-agr-off']:.1e}. The scaling is a small "
                f"(1/(4 N^2)) effect on the tip here: the missing shear compliance is the large one.")
-    el = {m: _pick(rows, "elastica", m) for m in ("tbbm", *MODELS)}
+    el = {m: _pick(rows, "elastica", m) for m in every}
 
     def el_text(m):
         d, s, t = el[m]
@@ -377,38 +475,89 @@ def findings(rows: list) -> list:
                 f"{100 * t['rel_error']:.2g} %")
     goal = S.GOALS["elastica"][0]
     within = [m for m in el if all(r["rel_error"] <= goal for r in el[m])]
-    verdict = "all three models are within" if len(within) == len(el) else f"within: {', '.join(within) or 'none'} of"
+    verdict = (f"all {len(el)} models are within" if len(within) == len(el)
+               else f"within: {', '.join(within) or 'none'} of")
     out.append(f"**Elastica (alpha = {ELASTICA_ALPHA:g}, L/d = {ELASTICA_SLENDERNESS:g}): {verdict} the project's "
-               f"goal ({goal:g} L, {100 * goal:g} %).** Against the inextensible elastica: ours {el_text('tbbm')}; "
-               f"the grid {el_text('yade-grid')} "
-               f"(agr off: {el_text('yade-grid-agr-off')}). Both models follow the large rotation; at this "
+               f"goal ({goal:g} L, {100 * goal:g} %).** Against the inextensible elastica: ours "
+               f"{el_text('tbbm')} (YADE plugin: {el_text('tbbm-yade')}); the grid {el_text('yade-grid')} "
+               f"(agr off: {el_text('yade-grid-agr-off')}). All models follow the large rotation; at this "
                f"slenderness the axial and shear compliances are (d/L)^2 effects, and the column 'own prediction' "
                f"gives Reissner's beam with each model's compliances (the grid's Phi as a shear compliance).")
-    per_step = {m: [r["seconds_per_step"] for r in rows if r["model"] == m] for m in ("tbbm", *MODELS)}
-    g_lo, g_hi = min(per_step["yade-grid"]), max(per_step["yade-grid"])
-    t_lo, t_hi = min(per_step["tbbm"]), max(per_step["tbbm"])
-    out.append(f"**Cost per step: the grid is much cheaper than our reference engine.** YADE's grid costs "
-               f"{g_lo:.1e} to {g_hi:.1e} s per step (10 or 20 links, timed over {COST_STEPS:,} steps on the "
-               f"relaxed grid); our reference engine {t_lo:.1e} to {t_hi:.1e} s per step (its solve's wall time over "
-               f"its steps), {t_lo / g_hi:.0f} to {t_hi / g_lo:.0f} times more. The reference engine is NumPy, "
-               f"written to be read: its time is Python's per-step overhead, not the bond law, so this is no "
-               f"measure of our YADE plugin, which cannot run structure scenes in this build "
-               f"(`tbbm verify structure --engine yade` refuses them).")
-    steps = {m: sum(r["steps"] for r in cant[m]) for m in ("tbbm", *MODELS)}
-    solves = {(r["case"], r["parameter"], r["model"]): r for r in rows}.values()
-    wall = {m: sum(r["wall_seconds"] for r in solves if r["model"] == m) for m in ("tbbm", *MODELS)}
+    solves = _solves(rows)
+    per = {m: [r["seconds_per_step"] for r in solves if r["model"] == m] for m in every}
+    ratio = _ratios(solves, "seconds_per_step", "tbbm-yade", "yade-grid")
+    r_lo, r_hi = min(ratio), max(ratio)
+    if r_lo > 1.1:
+        verdict = f"YADE's grid is cheaper than our bond on the YADE plugin, by {r_lo:.2f} to {r_hi:.2f} times"
+    elif r_hi < 1.0 / 1.1:
+        verdict = f"our bond on the YADE plugin is cheaper than YADE's grid, by {1 / r_hi:.2f} to {1 / r_lo:.2f} times"
+    else:
+        verdict = "our bond on the YADE plugin and YADE's grid cost about the same"
+    timed = [r["raw"]["cost_repeats"] for r in solves if r["model"] != "tbbm"]
+    spread = max(max(t) / min(t) - 1.0 for t in timed)
+    ours_yade = [r for r in solves if r["model"] == "tbbm-yade"]
+    split = {k: [_per_step(r, k) for r in ours_yade] for k in ("split_bonds", "split_integration", "split_recording",
+                                                             "wall_seconds")}
+
+    def span(values, fmt=".1e"):
+        lo, hi = min(values), max(values)
+        return f"{lo:{fmt}}" if f"{lo:{fmt}}" == f"{hi:{fmt}}" else f"{lo:{fmt}} to {hi:{fmt}}"
+    out.append(f"**Cost per step, timed alike: {verdict}.** Both timed by O.run over {COST_STEPS:,} steps of "
+               f"the static state, PyRunners (stop rule, recording) off, one thread, the fastest of {COST_REPEATS} "
+               f"runs (the slowest of a run's {COST_REPEATS} was up to {100 * spread:.0f} % slower on this shared "
+               f"machine): the grid {span(per['yade-grid'])} "
+               f"s per step (agr off: {span(per['yade-grid-agr-off'])}), ours {span(per['tbbm-yade'])} (10 or 20 "
+               f"links; ours over the grid's, run by run: {span(ratio, '.2f')}). In our solves YADE's engine timing "
+               f"gives TbbmBondEngine {span(split['split_bonds'])} s per step and the rest of the engines "
+               f"(ForceResetter, TbbmStructuralLoad, NewtonIntegrator) {span(split['split_integration'])}; the "
+               f"solve's wall time over its steps, {span(split['wall_seconds'])} s, includes the recording "
+               f"(a timeseries row every 200 steps, the records, the engine timing, the run's set-up: "
+               f"{span(split['split_recording'])} s per step).")
+    ref_ratio = _ratios([dict(r, solve_per_step=r["wall_seconds"] / r["steps"]) for r in solves],
+                        "solve_per_step", "tbbm", "tbbm-yade")
+    out.append(f"**Our reference engine** (NumPy, written to be read) costs {span(per['tbbm'])} s per step, its "
+               f"solve's wall time over its steps, recording included: {span(ref_ratio, '.0f')} times the plugin's "
+               f"solve on the same basis. Its time is Python's per-step overhead, not the bond law.")
+    steps = {m: sum(r["steps"] for r in cant[m]) for m in every}
+    wall = {m: sum(r["wall_seconds"] for r in solves if r["model"] == m) for m in every}
+    first = CANTILEVER_SLENDERNESS[0]
+    at_first = {m: _pick(rows, "deep-cantilever", m, f"L/d={first:g}")[0]["steps"] for m in every}
     out.append(f"**Steps to the static state** (same masses, damping 0.8, 0.9 of a Gershgorin critical step; "
-               f"different stop rules, below): over the four cantilevers ours took {steps['tbbm']:,} steps, the "
-               f"grid {steps['yade-grid']:,} (agr off: {steps['yade-grid-agr-off']:,}); the default grid's "
-               f"step is the shortest at small L/d, where the 2 r/l scaling stiffens its links. Wall time of "
-               f"the solves, both cases: ours {wall['tbbm']:.3g} s, the grid {wall['yade-grid']:.3g} s "
-               f"(agr off: {wall['yade-grid-agr-off']:.3g} s).")
-    runs = {(r["case"], r["parameter"], r["model"]): r for r in rows if r["model"] != "tbbm"}.values()
+               f"different stop rules, above): over the four cantilevers ours took {steps['tbbm']:,} steps on the "
+               f"reference engine and {steps['tbbm-yade']:,} on the YADE plugin, the grid {steps['yade-grid']:,} "
+               f"(agr off: {steps['yade-grid-agr-off']:,}); at L/d = {first:g} ours {at_first['tbbm-yade']:,}, the "
+               f"grid {at_first['yade-grid']:,}: the default grid's step is the shortest at small L/d, where the "
+               f"2 r/l scaling stiffens its links. Wall time of the solves, both cases: ours {wall['tbbm']:.3g} s "
+               f"(reference) and {wall['tbbm-yade']:.3g} s (YADE plugin, recording included), the grid "
+               f"{wall['yade-grid']:.3g} s (agr off: {wall['yade-grid-agr-off']:.3g} s).")
+    runs = [r for r in solves if r["model"] in MODELS]
     settled = [r["raw"]["unbalanced"] for r in runs if r["status"] == "tip settled"]
     if settled:
         out.append(f"**Stop rule.** {len(settled)} of the {len(runs)} grid runs stopped on the tip rule, at an "
                    f"unbalanced force of {min(settled):.1e} to {max(settled):.1e}; the others on the unbalanced "
                    f"force.")
+    at = {m: _pick(rows, "deep-cantilever", m, f"L/d={first:g}")[0]["rel_error"] for m in ("tbbm-yade", "yade-grid")}
+    grid_side, ours_side, even = [], [f"shear deformation (deep cantilever at L/d = {first:g}: error "
+                                        f"{at['tbbm-yade']:.1e} against the grid's {100 * at['yade-grid']:.3g} %)"], []
+    cost = f"the cost per step (ours {r_lo:.2f} to {r_hi:.2f} of the grid's)"
+    (grid_side if r_lo > 1.1 else ours_side if r_hi < 1.0 / 1.1 else even).append(cost)
+    if steps["yade-grid"] < steps["tbbm-yade"]:
+        grid_side.append(f"fewer steps to the static state ({steps['yade-grid']:,} against {steps['tbbm-yade']:,} "
+                         f"over the cantilevers)")
+    else:
+        ours_side.append(f"fewer steps to the static state ({steps['tbbm-yade']:,} against {steps['yade-grid']:,} "
+                         f"over the cantilevers)")
+    if wall["yade-grid"] < wall["tbbm-yade"]:
+        grid_side.append(f"the shorter solves in wall time ({wall['yade-grid']:.2g} s against our "
+                         f"{wall['tbbm-yade']:.2g} s in all: its stop check every {CHECK_EVERY} steps is lighter "
+                         f"than our recording)")
+    grid_side.append("it ships with YADE (no plugin to build) and its GridConnection cylinders give a member a "
+                     "contact surface (not compared here; our structures take contacts on the reference engine "
+                     "only in this build)")
+    text = f"**Where each is better.** YADE's grid: {'; '.join(grid_side)}. Ours: {'; '.join(ours_side)}."
+    if even:
+        text += f" About the same: {'; '.join(even)}."
+    out.append(text)
     return out
 
 
@@ -418,9 +567,13 @@ def markdown_report(rows: list, yade_version: str) -> str:
         "",
         "Written by `validation/structures/gridpfacet_compare.py` (numbers in `gridpfacet.csv`); "
         "remake with `.venv/bin/python validation/structures/gridpfacet_compare.py` (any python3 with the "
-        "project's packages; Debian's `yade`, `--yade` names another; about a minute).",
+        "project's packages; Debian's `yade`, `--yade` names another; the YADE plugin built, "
+        "`make -C yade_plugin`; about two minutes).",
         "",
         f"- **Models.** `tbbm`: our bond on the reference engine (`tbbm.cases.structures`, run_case). "
+        "`tbbm-yade`: the same cases on our YADE plugin (run_case with `tbbm.hosts.yade`: the scene exported "
+        "as a YADE script, TbbmBondEngine, TbbmStructuralLoad for the dead tip load, NewtonIntegrator, run by "
+        "`yade_plugin/tbbm-yade` in the same yade). "
         f"`yade-grid`: Debian's yade {yade_version}, GridNode/GridConnection bodies made with "
         "gridpfacet.gridNode/gridConnection, Ig2_GridNode_GridNode_GridNodeGeom6D, "
         "Ip2_CohFrictMat_CohFrictMat_CohFrictPhys and Law2_ScGeom6D_CohFrictPhys_CohesionMoment at their "
@@ -434,18 +587,22 @@ def markdown_report(rows: list, yade_version: str) -> str:
         "link is the exact Euler-Bernoulli element.",
         f"- **Same data.** E = {S.E:.3g} Pa, nu = {S.NU}, L = 1 m, grid radius = our bond radius d/2, the same "
         "node count, clamped root (node 0 blocks xyzXYZ), every node planar (zXY, as our scenes), a dead tip "
-        "force (O.forces.setPermF), node mass 1 kg and inertia r^2 kg m^2 (as ours: statics do not depend "
-        "on them), non-viscous damping 0.8, time step 0.9 x a Gershgorin bound of the chain x "
-        "1/sqrt(1 + damping).",
+        "force (the grid: O.forces.setPermF; ours: TbbmStructuralLoad), node mass 1 kg and inertia r^2 kg m^2 "
+        "(as ours: statics do not depend on them), non-viscous damping 0.8, time step 0.9 x a Gershgorin bound "
+        "of the chain x 1/sqrt(1 + damping).",
         f"- **Stop rules.** Ours: unbalanced load ratio (forces and moments) below {S.STATIC_TOLERANCE:g}. "
         f"The grid: yade's utils.unbalancedForce() below {UNBALANCED_TOLERANCE:g}, or the tip displacement "
         f"changed by at most {TIP_TOLERANCE:g} of itself over the last {TIP_WINDOW * CHECK_EVERY:,} steps "
         f"(checked every {CHECK_EVERY} steps): the round-off of the stiff axial links (kn times 1e-16 m of "
         "position) can hold yade's force ratio above the first limit (column status says which rule "
         "stopped a run).",
-        "- **Cost.** Grid: wall time of O.run over a fixed number of steps on the relaxed grid, per step and "
-        "per link; ours: the solve's wall time over its steps. One thread each, run one after the other on a "
-        "shared 2-core machine (other jobs ran beside them).",
+        f"- **Cost.** Grid and `tbbm-yade`: once the run is static, the same script switches its PyRunners "
+        f"(stop rule, recording) and YADE's engine timing off and times O.run over {COST_STEPS:,} steps, "
+        f"{COST_REPEATS} times, the fastest counting: columns "
+        "s per step and s per link step. `tbbm`: the solve's wall time over its steps (recording included). "
+        "Column wall (s): every model's solve, to its static state, with its recording (ours: a timeseries "
+        "row every 200 steps and the records). One thread each, run one after the other on a shared 2-core "
+        "machine (other jobs ran beside them).",
         "",
         markdown_table(rows),
         "Errors: the cantilever's is relative; the elastica's drop and shortening are |difference| in L and "
@@ -468,18 +625,25 @@ def main(argv=None) -> int:
     if shutil.which(a.yade) is None:
         print(f"{a.yade} not found (Debian: apt-get install yade)", file=sys.stderr)
         return 2
+    yade_engine = TimedYade()
+    ok, why = yade_engine.available()
+    if not ok:
+        print(f"{why} (model tbbm-yade)", file=sys.stderr)
+        return 2
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
     with tempfile.TemporaryDirectory(prefix="gridpfacet-") as tmp:
         for s in CANTILEVER_SLENDERNESS:
-            rows += tbbm_rows("deep-cantilever", slenderness=s)
+            for model in OURS:
+                rows += tbbm_rows("deep-cantilever", model, yade_engine, slenderness=s)
             for model in MODELS:
                 rows += grid_cantilever_rows(s, model, Path(tmp) / f"cantilever-{s:g}-{model}", a.yade)
-        rows += tbbm_rows("elastica", alpha=ELASTICA_ALPHA)
+        for model in OURS:
+            rows += tbbm_rows("elastica", model, yade_engine, alpha=ELASTICA_ALPHA)
         for model in MODELS:
             rows += grid_elastica_rows(model, Path(tmp) / f"elastica-{model}", a.yade)
-    version = next(r["raw"]["yade_version"] for r in rows if r["model"] != "tbbm")
+    version = next(r["raw"]["yade_version"] for r in rows if r["model"] in MODELS)
     write_csv(rows, out / "gridpfacet.csv")
     (out / "gridpfacet.md").write_text(markdown_report(rows, version))
     print(markdown_table(rows))
