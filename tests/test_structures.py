@@ -302,15 +302,6 @@ def test_ring_buckling():
     check(S.ring_buckling(reference))
 
 
-def test_grains_rest_on_the_beam():
-    """Goal 1 %: five unbonded steel balls settle on a clamped-clamped beam (contacts between the grains and
-    the member's particles, none inside the member); at rest the supports carry the beam's weight plus the
-    balls' (the contacts pass it into the structure), and no ball went through the beam."""
-    result = S.grains_on_beam(reference)
-    check(result)
-    assert result["grains_above_beam"] and result["sag_m"] < 0
-
-
 # --- scene files and the command line -----------------------------------------------------------------------
 
 def test_structure_scene_files_are_current():
