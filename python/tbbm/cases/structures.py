@@ -460,6 +460,31 @@ def format_result(r: dict) -> str:
             f"{r['wall_seconds']:.1f} s: {'pass' if r['pass'] else 'FAIL'}")
 
 
+#: the structure cases of `tbbm demo`, per engine that runs structures: every case on YADE (seconds each,
+#: the vibration a minute: a record row every step); on the NumPy reference the quick ones (about 1 ms a
+#: step: the others take minutes each); LIGGGHTS runs none yet
+DEMO_CASES = {
+    "yade": [(c, {}) for c in CASES] + [("plate", {"shape": "circle-clamped"}), ("plate", {"shape": "circle-ss"})],
+    "reference": [("deep-cantilever", {}), ("portal", {}), ("ring", {}), ("plate", {}), ("membrane", {})],
+}
+
+
+def demo_table_header() -> str:
+    return f"{'engine':<10} {'structure':<34} {'value':<27} {'closed form':<27} {'error':<9} {'goal':<7} pass"
+
+
+def demo_table_row(r: dict) -> str:
+    """One row of the demo's structures table."""
+    label = r["case"] + "".join(f" {k}={r[k]:g}" if not isinstance(r[k], str) else f" {k}={r[k]}"
+                                for k in PARAMETERS[r["case"]] if k in r and k not in ("bonds",))
+
+    def show(v):
+        return ", ".join(f"{x:.5g}" for x in v) if isinstance(v, list) else f"{v:.6g}"
+
+    return (f"{r['engine']:<10} {label:<34} {show(r['value']):<27} {show(r['closed_form']):<27} "
+            f"{r['rel_error']:<9.2g} {r['goal']:<7g} {'yes' if r['pass'] else 'NO'}")
+
+
 # --- scene files -------------------------------------------------------------------------------------------
 
 def _toml_value(v) -> str:

@@ -143,6 +143,21 @@ def cmd_demo(args) -> int:
             print(f"  beam-static {n} particles: {rows[-1]['deflection_mm']:.5f} mm", file=sys.stderr, flush=True)
         rows.append(verify.verify_beam_static(engine, 3, load_scale=1e-3))
         rows.append(verify.verify_beam_vibration(engine))
+    structure_rows = []
+    from tbbm.cases import structures
+    for name in args.engines:
+        cases = structures.DEMO_CASES.get(name)
+        if not cases:
+            print(f"tbbm demo: {name} runs no structure yet (docs/structures.md)", file=sys.stderr)
+            continue
+        try:
+            engine = get_engine(name)
+        except EngineUnavailable:
+            continue
+        print(f"tbbm demo: running the structure cases on {name} ...", file=sys.stderr, flush=True)
+        for case, params in cases:
+            structure_rows.append(structures.run_case(engine, case, **params))
+            print(f"  {structures.format_result(structure_rows[-1])}", file=sys.stderr, flush=True)
     ok = True
     print()
     print(verify.table_header())
@@ -150,6 +165,12 @@ def cmd_demo(args) -> int:
         r["pass"] = _check(r)
         ok &= r["pass"]
         print(verify.table_row(r))
+    if structure_rows:
+        print()
+        print(structures.demo_table_header())
+        for r in structure_rows:
+            ok &= bool(r["pass"])
+            print(structures.demo_table_row(r))
     return 0 if ok else 1
 
 
