@@ -166,9 +166,10 @@ def test_reference_progress_streams_through_a_pipe(tmp_path):
 @pytest.mark.skipif(not liggghts_engine.launcher_available()[0], reason=liggghts_engine.launcher_available()[1]
                     or "LIGGGHTS launcher not built (make -C liggghts_style)")
 def test_liggghts_progress_streams_through_a_pipe_on_two_ranks(tmp_path):
-    """About 8 s: LIGGGHTS under mpirun on 2 ranks, the compression test stopped at strain 0.0015; the
-    steps come from its thermo lines, strain and stress from the file its [stop] rule writes."""
-    scene = _short_scene(tmp_path, {"max_strain = 0.02": "max_strain = 0.0015"})
+    """LIGGGHTS under mpirun on 2 ranks, the compression test stopped at strain 0.004: 5-6 s on a quiet
+    2-core machine (at 0.0015 it took 2.1 s there, two progress lines: too short to show the stream);
+    the steps come from its thermo lines, strain and stress from the file its [stop] rule writes."""
+    scene = _short_scene(tmp_path, {"max_strain = 0.02": "max_strain = 0.004"})
     out = tmp_path / "out"
     arrived, duration, stdout, code = _run_piped(scene, out, "--engine", "liggghts", "--np", "2")
     _check_streamed(arrived, duration, stdout, code, out, "liggghts")
