@@ -157,7 +157,8 @@ def test_portal_script_is_the_export_of_its_scene(tmp_path):
     text = (ROOT / "scripts" / "yade_portal.py").read_text()
     assert "createBonds(pairs, materials=" in text and "TbbmStructuralLoad(" in text
     run = tmp_path / "run"
-    summary = yade_engine.run_script(ROOT / "scripts" / "yade_portal.py", run, progress_stream=False)
+    # the copy just shown equal to the committed script: yade's logs go beside it, not into the checkout
+    summary = yade_engine.run_script(tmp_path / "yade_portal.py", run, progress_stream=False)
     assert summary["status"] == "static"
     sway = summary["records"]["sway"]["final"]
     assert abs(sway / 5.952380952380953e-07 - 1.0) < 0.005  # portal_sway_ratio(1) H h^3/(E I_c)
