@@ -105,4 +105,24 @@ double UnbalancedForce::ratio() const noexcept {
     return (residual_sum / movable) / std::max(scale_sum / scale_count, 1e-300);
 }
 
+void UnbalancedLoad::addParticle(const double force[3], const double moment[3], double mass, const double gravity[3],
+                                 int blocked, double length) noexcept {
+    if ((blocked & (kBlockedTranslation | kBlockedRotation)) == (kBlockedTranslation | kBlockedRotation)) return;
+    double f2 = 0.0, m2 = 0.0;
+    for (int c = 0; c < 3; c++) {
+        if (!(blocked & (1 << c))) {
+            const double net = force[c] + mass * gravity[c];
+            f2 += net * net;
+        }
+        if (!(blocked & (8 << c))) m2 += moment[c] * moment[c];
+    }
+    movable += 1.0;
+    residual_sum += std::sqrt(f2) + std::sqrt(m2) / length;
+}
+
+double UnbalancedLoad::ratio(double length) const noexcept {
+    if (scale_count == 0 || movable == 0) return 0.0;
+    return (residual_sum / movable) / std::max((scale_sum + moment_scale_sum / length) / scale_count, 1e-300);
+}
+
 }  // namespace tbbm

@@ -1565,6 +1565,31 @@ static void testUnbalancedForce() {
     CHECK(EnergyBalance::storeLoss(3.0, 2.5, 1.0) == 1.5);
 }
 
+// Unbalanced-load ratio of structures, hand-built with length 0.5 m: particle A free, net force
+// (3, 4, 0) N (force (3, 4, 20) + m g, m = 2) and moment (0, 0, 1) N m: 5 + 1 / 0.5 = 7; B clamped
+// (all six blocked): not movable; C translations blocked, rotations free, moment (0, 6, 8): 0 + 10 / 0.5
+// = 20 (its force does not count). Mean (7 + 20) / 2 = 13.5; scale (3 + 5 + 2 / 0.5) / 2 = 6: ratio
+// 2.25, exact in binary. The same sums as tbbm.harness.dynamics.unbalanced_load_ratio (tests/).
+static void testUnbalancedLoad() {
+    const double g[3] = {0, 0, -10.0}, L = 0.5;
+    UnbalancedLoad u;
+    const double fa[3] = {3, 4, 20}, ma[3] = {0, 0, 1}, fb[3] = {100, 100, 100}, mc[3] = {0, 6, 8};
+    u.addParticle(fa, ma, 2.0, g, 0, L);
+    u.addParticle(fb, fb, 1.0, g, kBlockedTranslation | kBlockedRotation, L);
+    u.addParticle(fb, mc, 1.0, g, kBlockedTranslation, L);
+    CHECK(u.movable == 2.0 && u.residual_sum == 27.0);
+    CHECK(u.ratio(L) == 0.0);  // nothing pushes yet
+    u.scale_sum = 8.0;
+    u.moment_scale_sum = 2.0;
+    u.scale_count = 2.0;
+    CHECK(u.ratio(L) == 2.25);
+    UnbalancedLoad none;  // everything clamped: 0
+    none.addParticle(fb, fb, 1.0, g, kBlockedTranslation | kBlockedRotation, L);
+    none.scale_count = 1.0;
+    none.scale_sum = 1.0;
+    CHECK(none.ratio(L) == 0.0);
+}
+
 // A host may store its bonds in a spatial order (spatialBondOrder) and sum each body's loads in
 // its users' order (BondIncidence's sum_order): every bit equals the unpermuted batch.
 static void testSpatialOrder() {
@@ -1742,6 +1767,7 @@ int main() {
         {"harness: orientation quaternion under constant spin", testLeapfrogOrientation},
         {"harness: kinetic energy of known states", testKineticEnergy},
         {"harness: unbalanced-force ratio, hand-built", testUnbalancedForce},
+        {"harness: unbalanced-load ratio of structures (moments over a length), hand-built", testUnbalancedLoad},
         {"follower line load on a ring, pressure on surfaces, ramp", testFollowerLoads},
     };
     int passed = 0, failed = 0;

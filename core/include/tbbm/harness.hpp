@@ -81,6 +81,23 @@ struct UnbalancedForce {
     double ratio() const noexcept;
 };
 
+// The unbalanced-load ratio of structures (the static criterion of scenes with members): forces and
+// moments together, moments over a length (the mean bond length), so that a member bent by end moments
+// alone, whose bonds carry almost no force, still has a scale. Per particle with some free component
+// (translation or rotation): |net force| + |net moment| / length over the free components; ratio = their
+// mean / ((scale_sum + moment_scale_sum / length) / scale_count). Sums in doubles, reducible across ranks.
+struct UnbalancedLoad {
+    double residual_sum = 0.0;      // N, sum of |net force| + |net moment| / length over movable particles
+    double movable = 0.0;           // number of particles with a free component
+    double scale_sum = 0.0;         // N, interaction force magnitudes (bonds, contacts, planes, loads)
+    double moment_scale_sum = 0.0;  // N m, |end moment| of the intact bonds and |external moment|s
+    double scale_count = 0.0;       // number of interaction forces
+
+    void addParticle(const double force[3], const double moment[3], double mass, const double gravity[3], int blocked,
+                     double length) noexcept;
+    double ratio(double length) const noexcept;  // 0 when nothing is movable or nothing pushes
+};
+
 // The energy balance every host reports (timeseries.csv: dissipated_energy, external_work).
 // A host that sees each step's power (an integrator of its own, LIGGGHTS) accumulates the work and
 // the measured dissipation; a host that does not (YADE) takes the dissipated energy as the
