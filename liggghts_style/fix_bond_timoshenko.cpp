@@ -31,6 +31,7 @@
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #include "atom.h"
 #include "comm.h"
@@ -79,6 +80,8 @@ FixBondTimoshenko::FixBondTimoshenko(LAMMPS *lmp, int narg, char **arg)
   } catch (const tbbm::ParameterError &e) {
     illegal(keyword_of(e.key()) + " " + e.value() + " (" + e.what() + ")");
   }
+  sections_.assign(1, bond_);
+  if (!sections_file_.empty()) read_sections();
 
   restart_global = 1;
   restart_peratom = 1;
@@ -151,7 +154,50 @@ bool parse_int(const char *s, long long &out) {
   out = strtoll(s, &end, 10);
   return !(end == s || *end != '\0' || errno == ERANGE);
 }
+// One keyword of the parameters a bond section may set (young ... strength_limit), at arg[0] with
+// `avail` values after it, applied to p: returns the values it consumed, 0 when arg[0] is not such a
+// keyword, -1 with `why` set when a value is bad (the keyword and value named).
+int section_keyword(tbbm::BondParameters &p, int avail, char **arg, std::string &why) {
+  const std::string k(arg[0]);
+  const bool finite = k == "young" || k == "poisson" || k == "shear_form_factor" || k == "radius" ||
+                      k == "radius_multiplier";
+  const bool strength = k == "tensile_strength" || k == "compressive_strength" || k == "shear_strength";
+  const int n = finite || strength || k == "strength_limit" ? 1 : k == "cov" ? 3 : 0;
+  if (n == 0) return 0;
+  if (avail < n) {
+    why = k + " needs " + std::to_string(n) + " value" + (n > 1 ? "s" : "");
+    return -1;
+  }
+  if (k == "strength_limit") {
+    const std::string v(arg[1]);
+    if (v == "clip") p.strength_limit = tbbm::StrengthLimit::Clip;
+    else if (v == "truncate") p.strength_limit = tbbm::StrengthLimit::Truncate;
+    else { why = "strength_limit " + v + " must be clip or truncate"; return -1; }
+    return 1;
+  }
+  double v[3];
+  for (int c = 0; c < n; c++)
+    if (!parse_double(arg[1 + c], strength, v[c])) {
+      why = k + " " + arg[1 + c] + " is not a" + (strength ? " number or inf" : " finite number");
+      return -1;
+    }
+  if (k == "young") p.young = v[0];
+  else if (k == "poisson") p.poisson = v[0];
+  else if (k == "shear_form_factor") p.shear_form_factor = v[0];
+  else if (k == "radius") p.radius = v[0];
+  else if (k == "radius_multiplier") p.radius_multiplier = v[0];
+  else if (k == "tensile_strength") p.tensile_strength = v[0];
+  else if (k == "compressive_strength") p.compressive_strength = v[0];
+  else if (k == "shear_strength") p.shear_strength = v[0];
+  else {
+    p.cov_compressive = v[0];
+    p.cov_tensile = v[1];
+    p.cov_shear = v[2];
+  }
+  return n;
+}
 }  // namespace
+
 
 void FixBondTimoshenko::parse(int narg, char **arg) {
   bool have_young = false, have_poisson = false;
@@ -169,30 +215,17 @@ void FixBondTimoshenko::parse(int narg, char **arg) {
   while (iarg < narg) {
     const char *key = arg[iarg];
     std::string k(key);
-    if (k == "young" || k == "poisson" || k == "shear_form_factor" || k == "radius" ||
-        k == "radius_multiplier" || k == "contact_radius_multiplier") {
+    std::string why;
+    const int used = section_keyword(params_, narg - iarg - 1, &arg[iarg], why);
+    if (used < 0) illegal(why);
+    if (used > 0) {
+      if (k == "young") have_young = true;
+      if (k == "poisson") have_poisson = true;
+      iarg += 1 + used;
+    } else if (k == "contact_radius_multiplier") {
       need(1);
-      double v = number(key, arg[iarg + 1], false);
-      if (k == "young") { params_.young = v; have_young = true; }
-      else if (k == "poisson") { params_.poisson = v; have_poisson = true; }
-      else if (k == "shear_form_factor") params_.shear_form_factor = v;
-      else if (k == "radius") params_.radius = v;
-      else if (k == "radius_multiplier") params_.radius_multiplier = v;
-      else params_.contact_radius_multiplier = v;
+      params_.contact_radius_multiplier = number(key, arg[iarg + 1], false);
       iarg += 2;
-    } else if (k == "tensile_strength" || k == "compressive_strength" || k == "shear_strength") {
-      need(1);
-      double v = number(key, arg[iarg + 1], true);
-      if (k == "tensile_strength") params_.tensile_strength = v;
-      else if (k == "compressive_strength") params_.compressive_strength = v;
-      else params_.shear_strength = v;
-      iarg += 2;
-    } else if (k == "cov") {
-      need(3);
-      params_.cov_compressive = number(key, arg[iarg + 1], false);
-      params_.cov_tensile = number(key, arg[iarg + 2], false);
-      params_.cov_shear = number(key, arg[iarg + 3], false);
-      iarg += 4;
     } else if (k == "seed") {
       need(1);
       char *end = NULL;
@@ -209,16 +242,13 @@ void FixBondTimoshenko::parse(int narg, char **arg) {
       else if (v == "paper") params_.frame_rule = tbbm::FrameRule::Paper;
       else illegal("frame " + v + " must be carried or paper");
       iarg += 2;
-    } else if (k == "strength_limit") {
-      need(1);
-      std::string v(arg[iarg + 1]);
-      if (v == "clip") params_.strength_limit = tbbm::StrengthLimit::Clip;
-      else if (v == "truncate") params_.strength_limit = tbbm::StrengthLimit::Truncate;
-      else illegal("strength_limit " + v + " must be clip or truncate");
-      iarg += 2;
     } else if (k == "pairs") {
       need(1);
       pairs_file_ = arg[iarg + 1];
+      iarg += 2;
+    } else if (k == "sections") {
+      need(1);
+      sections_file_ = arg[iarg + 1];
       iarg += 2;
     } else if (k == "max_bonds") {
       need(1);
@@ -295,6 +325,54 @@ double FixBondTimoshenko::extend_cut_ghost() {
 }
 
 /* ----------------------------------------------------------------------
+   sections file: line "K keyword value ...", K = 1, 2, ... in order; each section starts from the
+   fix's own parameters and sets what its line names (the keywords of section_keyword). Every rank
+   reads the (small) file itself, so every rank raises the same error.
+------------------------------------------------------------------------- */
+
+void FixBondTimoshenko::read_sections() {
+  std::ifstream in(sections_file_.c_str());
+  if (!in) illegal("sections " + sections_file_ + " cannot be opened");
+  std::string line;
+  int lineno = 0;
+  while (std::getline(in, line)) {
+    lineno++;
+    const size_t hash = line.find('#');
+    if (hash != std::string::npos) line.erase(hash);
+    std::istringstream ls(line);
+    std::vector<std::string> words;
+    for (std::string w; ls >> w;) words.push_back(w);
+    if (words.empty()) continue;
+    const std::string where = "sections " + sections_file_ + " line " + std::to_string(lineno) + ": ";
+    long long index;
+    if (!parse_int(words[0].c_str(), index) || index != static_cast<long long>(sections_.size()))
+      illegal(where + "section index " + words[0] + " must be " + std::to_string(sections_.size()) +
+              " (sections are numbered 1, 2, ... in order; 0 is the fix's own keywords)");
+    std::vector<char *> args;
+    for (std::string &w : words) args.push_back(&w[0]);
+    tbbm::BondParameters p = params_;
+    for (size_t a = 1; a < args.size();) {
+      std::string why;
+      const int used = section_keyword(p, static_cast<int>(args.size() - a - 1), &args[a], why);
+      if (used < 0) illegal(where + why);
+      if (used == 0)
+        illegal(where + "unknown keyword " + words[a] + " (a section sets young, poisson, shear_form_factor, radius, "
+                "radius_multiplier, tensile_strength, compressive_strength, shear_strength, cov, strength_limit)");
+      a += 1 + static_cast<size_t>(used);
+    }
+    tbbm::TimoshenkoBeamBond model;
+    try {
+      model.setup(p);
+    } catch (const tbbm::ParameterError &e) {
+      illegal(where + keyword_of(e.key()) + " " + e.value() + " (" + e.what() + ")");
+    }
+    sections_.push_back(model);
+    // the step checks breakage when any section has a finite strength (the rule and seed are shared)
+    if (model.checksBreakage() && !bond_.checksBreakage()) bond_.setup(p);
+  }
+}
+
+/* ----------------------------------------------------------------------
    bond creation at the start of the first run, from the positions of all atoms
    (gathered on every rank, so no ghost cutoff is needed yet)
 ------------------------------------------------------------------------- */
@@ -322,8 +400,8 @@ void FixBondTimoshenko::create_bonds() {
   std::vector<int> where(maxtag + 1, -1);
   for (int k = 0; k < natoms; k++) where[static_cast<int>(all[6 * k])] = k;
 
-  // partners of each local atom
-  std::vector<std::vector<int> > partners(nlocal);
+  // partners of each local atom: (tag, section)
+  std::vector<std::vector<std::pair<int, int> > > partners(nlocal);
   if (!pairs_file_.empty()) {
     std::vector<int> flat;
     int nbad = 0;
@@ -341,11 +419,19 @@ void FixBondTimoshenko::create_bonds() {
         size_t hash = line.find('#');
         if (hash != std::string::npos) line.erase(hash);
         std::istringstream ls(line);
-        long long a, b;
+        long long a, b, sec = 0;
         if (!(ls >> a)) continue;
         std::string rest;
-        if (!(ls >> b) || (ls >> rest)) {
-          snprintf(bad, sizeof bad, "pairs %s line %d: expected two atom IDs", pairs_file_.c_str(), lineno);
+        const bool two = static_cast<bool>(ls >> b);
+        const bool third = two && static_cast<bool>(ls >> rest);
+        if (third && (!parse_int(rest.c_str(), sec) || sec < 0 || sec >= static_cast<long long>(sections_.size()))) {
+          snprintf(bad, sizeof bad, "pairs %s line %d: section %s does not exist (sections 0 to %d: the fix's own and "
+                   "the sections file's)", pairs_file_.c_str(), lineno, rest.c_str(),
+                   static_cast<int>(sections_.size()) - 1);
+          nbad = 1;
+        } else if (!two || (ls >> rest)) {
+          snprintf(bad, sizeof bad, "pairs %s line %d: expected two atom IDs and an optional section", pairs_file_.c_str(),
+                   lineno);
           nbad = 1;
         } else if (a < 1 || b < 1 || a > maxtag || b > maxtag || where[a] < 0 || where[b] < 0) {
           snprintf(bad, sizeof bad, "pairs %s line %d: atom ID %lld or %lld does not exist", pairs_file_.c_str(),
@@ -357,6 +443,7 @@ void FixBondTimoshenko::create_bonds() {
         } else {
           flat.push_back(static_cast<int>(std::min(a, b)));
           flat.push_back(static_cast<int>(std::max(a, b)));
+          flat.push_back(static_cast<int>(sec));
         }
       }
     }
@@ -370,15 +457,15 @@ void FixBondTimoshenko::create_bonds() {
     flat.resize(nflat);
     MPI_Bcast(flat.data(), nflat, MPI_INT, 0, world);
     std::vector<long long> keys;
-    for (int k = 0; k < nflat; k += 2) keys.push_back(static_cast<long long>(flat[k]) * (maxtag + 1) + flat[k + 1]);
+    for (int k = 0; k < nflat; k += 3) keys.push_back(static_cast<long long>(flat[k]) * (maxtag + 1) + flat[k + 1]);
     std::sort(keys.begin(), keys.end());
     if (std::adjacent_find(keys.begin(), keys.end()) != keys.end())
       illegal("pairs " + pairs_file_ + " repeats a bond");
-    for (int k = 0; k < nflat; k += 2) {
+    for (int k = 0; k < nflat; k += 3) {
       for (int e = 0; e < 2; e++) {
         int own = flat[k + e], other = flat[k + 1 - e];
         int i = atom->map(own);
-        if (i >= 0 && i < nlocal) partners[i].push_back(other);
+        if (i >= 0 && i < nlocal) partners[i].push_back(std::make_pair(other, flat[k + 2]));
       }
     }
   } else {
@@ -391,7 +478,7 @@ void FixBondTimoshenko::create_bonds() {
         double dx = all[6 * k + 1] - xi[0], dy = all[6 * k + 2] - xi[1], dz = all[6 * k + 3] - xi[2];
         domain->minimum_image(dx, dy, dz);
         double reach = eta * (atom->radius[i] + all[6 * k + 4]);
-        if (dx * dx + dy * dy + dz * dz <= reach * reach) partners[i].push_back(t);
+        if (dx * dx + dy * dy + dz * dz <= reach * reach) partners[i].push_back(std::make_pair(t, 0));
       }
     }
   }
@@ -402,15 +489,18 @@ void FixBondTimoshenko::create_bonds() {
   std::string why;
   for (int i = 0; i < nlocal; i++) {
     tab_[i][0] = 0.0;
-    std::vector<int> &p = partners[i];
+    std::vector<std::pair<int, int> > &p = partners[i];
     const int own = atom->tag[i];
-    std::sort(p.begin(), p.end(), [own](int u, int v) {
+    std::sort(p.begin(), p.end(), [own](const std::pair<int, int> &pu, const std::pair<int, int> &pv) {
+      const int u = pu.first, v = pv.first;
       bool au = u > own, av = v > own;
       if (au != av) return au;
       return u < v;
     });
     if (static_cast<int>(p.size()) > maxb_) { overflow = std::max(overflow, static_cast<int>(p.size())); continue; }
-    for (int t : p) {
+    for (const std::pair<int, int> &partner : p) {
+      const int t = partner.first;
+      const TimoshenkoBeamBond &model = sections_[static_cast<size_t>(partner.second)];
       const int k = where[t];
       tbbm::ElementData ea, eb;
       ea.id = own + id_offset_;
@@ -429,8 +519,8 @@ void FixBondTimoshenko::create_bonds() {
       double props[TimoshenkoBeamBond::kPropertySize] = {0};
       try {
         // canonical: smaller tag first (the core would swap anyway)
-        if (own < t) bond_.initialiseBond(ea, eb, props);
-        else bond_.initialiseBond(eb, ea, props);
+        if (own < t) model.initialiseBond(ea, eb, props);
+        else model.initialiseBond(eb, ea, props);
       } catch (const std::exception &e) {
         failed = 1;
         why = std::string("bond ") + std::to_string(std::min(own, t)) + " " + std::to_string(std::max(own, t)) +
@@ -739,6 +829,23 @@ tbbm::UnbalancedForce FixBondTimoshenko::step_scale() const {
       scale.addInteraction(std::sqrt(fa[0] * fa[0] + fa[1] * fa[1] + fa[2] * fa[2]));
     }
   return scale;
+}
+
+// the same bonds' end-a moments in their local frame (the reference's |force_local[3:6]| of the intact bonds)
+double FixBondTimoshenko::step_moment_scale() const {
+  double sum = 0.0;
+  if (!list_valid_) return sum;
+  const int P = TimoshenkoBeamBond::kPropertySize;
+  const int nlocal = std::min(atom->nlocal, list_nlocal_);
+  for (int i = 0; i < nlocal; i++)
+    for (int m = inc_start_[i]; m < inc_start_[i + 1]; m++) {
+      if (inc_[m] & 1) continue;
+      const double *p = &props_[static_cast<size_t>(inc_[m] >> 1) * P];
+      if (p[TimoshenkoBeamBond::kFailure] != 0.0) continue;
+      const double *M = p + TimoshenkoBeamBond::kForceLocal + 3;
+      sum += std::sqrt(M[0] * M[0] + M[1] * M[1] + M[2] * M[2]);
+    }
+  return sum;
 }
 
 void FixBondTimoshenko::end_of_step() {

@@ -56,6 +56,9 @@ class FixBondTimoshenko : public Fix {
   int broken_total();                  // broken bonds so far, each bond once
   // the force scale of the unbalanced-force ratio: |end force| of the acting bonds (this rank, smaller-tag side), this step
   tbbm::UnbalancedForce step_scale() const;
+  // the moment scale of the structures' unbalanced-load ratio: |end-a moment| of the intact bonds (this rank,
+  // smaller-tag side), after this step (N m)
+  double step_moment_scale() const;
   double released_energy() const { return released_; }  // J, this rank: strain energy of bonds broken this step
   bool created() const { return created_ != 0; }
   void write_bond_file(const char *path);
@@ -74,7 +77,10 @@ class FixBondTimoshenko : public Fix {
  private:
   tbbm::TimoshenkoBeamBond bond_;
   tbbm::BondParameters params_;
-  std::string pairs_file_, bond_file_;
+  std::string pairs_file_, bond_file_, sections_file_;
+  // bond sections: [0] the fix's own keywords, [k] line k of the sections file (what initialises a
+  // bond; the step reads only the frame rule and whether a strength is finite, see bond_)
+  std::vector<tbbm::TimoshenkoBeamBond> sections_;
   int maxb_;                 // bond slots per atom
   int width_;                // 1 + maxb_ * REC
   double **tab_;             // per-atom: [0] count, then records
@@ -107,6 +113,7 @@ class FixBondTimoshenko : public Fix {
   double tally_loc_[10];
 
   void parse(int, char **);
+  void read_sections();
   void create_bonds();
   void add_record(int i, int partner_tag, const double *props);
   void apply_stored(int i);
