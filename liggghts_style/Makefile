@@ -1,5 +1,5 @@
-# TBBM for Debian's LIGGGHTS 3.8: fix styles bond/timoshenko, tbbm/leapfrog, tbbm/contacts and
-# tbbm/plane, the launcher
+# TBBM for Debian's LIGGGHTS 3.8: fix styles bond/timoshenko, tbbm/leapfrog, tbbm/contacts,
+# tbbm/plane and tbbm/load, the launcher
 # build/liggghts-tbbm and the LD_PRELOAD library build/libtbbm_liggghts_preload.so.
 # `make` installs missing Debian packages (only if missing, says what it does), builds the core
 # (../core) and then everything here into build/. Incremental.
@@ -16,7 +16,8 @@ CXXFLAGS ?= -O2
 CXXFLAGS += -std=c++17 -fPIC -Wall -Wextra -Wno-unused-parameter -ffp-contract=off
 CPPFLAGS += -DOMPI_SKIP_MPICXX -DMPICH_SKIP_MPICXX -I. -I/usr/include/liggghts -I$(CORE)/include
 
-STYLE_SRCS := fix_bond_timoshenko.cpp fix_tbbm_leapfrog.cpp fix_tbbm_contacts.cpp fix_tbbm_plane.cpp tbbm_register.cpp
+STYLE_SRCS := fix_bond_timoshenko.cpp fix_tbbm_leapfrog.cpp fix_tbbm_contacts.cpp fix_tbbm_plane.cpp fix_tbbm_load.cpp \
+              tbbm_register.cpp
 STYLE_OBJS := $(STYLE_SRCS:%.cpp=$(BUILD)/obj/%.o)
 HDRS       := $(wildcard *.h) $(wildcard $(CORE)/include/tbbm/*.hpp)
 

@@ -18,6 +18,7 @@
 #include "error.h"
 #include "fix_bond_timoshenko.h"
 #include "fix_tbbm_contacts.h"
+#include "fix_tbbm_load.h"
 #include "fix_tbbm_plane.h"
 #include "memory.h"
 #include "modify.h"
@@ -34,7 +35,7 @@ using tbbm_parse::to_number;
 
 FixTbbmLeapfrog::FixTbbmLeapfrog(LAMMPS *lmp, int narg, char **arg)
     : Fix(lmp, narg, arg), alpha_(0.0), damping_until_(INFINITY), tolerance_(0.0), every_(100), stop_every_(0),
-      steps_(-1), bonds_(NULL), pa_(NULL), started_(0), restarted_(0), halted_(0), unbalanced_(NAN),
+      steps_(-1), bonds_(NULL), moment_length_(0.0), pa_(NULL), started_(0), restarted_(0), halted_(0), unbalanced_(NAN),
       contact_energy_(0.0), plane_stored_(0.0), unbalanced_step_(-1), row_step_(-1), dt0_(0.0), ts_(NULL) {
   gravity_[0] = gravity_[1] = gravity_[2] = 0.0;
   parse(narg, arg);
@@ -46,6 +47,10 @@ FixTbbmLeapfrog::FixTbbmLeapfrog(LAMMPS *lmp, int narg, char **arg)
   global_freq = 1;
   extvector = 0;
   comm->maxexchange_fix += PA;
+  // the per-atom record as an array (dump custom f_ID[k]): orientation, load before damping
+  peratom_flag = 1;
+  size_peratom_cols = PA;
+  peratom_freq = 1;
   grow_arrays(atom->nmax);
   atom->add_callback(0);
   atom->add_callback(1);
@@ -112,6 +117,10 @@ void FixTbbmLeapfrog::parse(int narg, char **arg) {
     } else if (k == "static_tolerance") {
       need(1); tolerance_ = num(arg[iarg + 1], false);
       if (tolerance_ < 0) illegal("static_tolerance must be >= 0");
+      iarg += 2;
+    } else if (k == "moment_length") {
+      need(1); moment_length_ = num(arg[iarg + 1], false);
+      if (!(moment_length_ > 0)) illegal("moment_length " + std::string(arg[iarg + 1]) + " must be > 0 (m)");
       iarg += 2;
     } else if (k == "timeseries") { need(1); timeseries_file_ = arg[iarg + 1]; iarg += 2; }
     else if (k == "track") {
@@ -202,7 +211,9 @@ void FixTbbmLeapfrog::init() {
   }
   planes_.clear();
   contacts_.clear();
+  loads_.clear();
   for (int k = 0; k < modify->nfix; k++) {
+    if (strcmp(modify->fix[k]->style, "tbbm/load") == 0) loads_.push_back(static_cast<FixTbbmLoad *>(modify->fix[k]));
     if (strcmp(modify->fix[k]->style, "tbbm/plane") == 0) planes_.push_back(static_cast<FixTbbmPlane *>(modify->fix[k]));
     if (strcmp(modify->fix[k]->style, "tbbm/contacts") == 0)
       contacts_.push_back(static_cast<FixTbbmContacts *>(modify->fix[k]));
@@ -255,6 +266,9 @@ void FixTbbmLeapfrog::final_integrate() {
   tbbm::StepPower power;          // this rank, this step
   tbbm::UnbalancedForce particles;  // this rank: the net forces of the movable particles
   tbbm::UnbalancedForce loads;      // this rank: |f_ext| of the loaded particles (a force scale)
+  tbbm::UnbalancedLoad structure;   // this rank, with moment_length: net forces and moments of the movable particles
+  double ext_moments = 0.0;         // this rank, with moment_length: |m_ext| of every particle (a moment scale)
+  for (FixTbbmLoad *l : loads_) l->evaluate(t);  // positions of step n, on every rank alike
   for (int i = 0; i < nlocal; i++) {
     if (!(atom->mask[i] & groupbit)) continue;
     double *p = pa_[i];
@@ -262,9 +276,15 @@ void FixTbbmLeapfrog::final_integrate() {
     const int bits = static_cast<int>(p[BLOCKED]);
     double F[3], M[3], Fe[3], Me[3];
     bool any_ext = false;
+    double Fs[3] = {0.0, 0.0, 0.0}, Ms[3] = {0.0, 0.0, 0.0};
+    for (FixTbbmLoad *l : loads_) l->add_to(i, Fs, Ms);  // in deck order, as the reference sums its [[loads]]
     for (int c = 0; c < 3; c++) {
       Fe[c] = loaded ? p[FEXT + c] : 0.0;
       Me[c] = loaded ? p[MEXT + c] : 0.0;
+      if (!loads_.empty()) {
+        Fe[c] += Fs[c];
+        Me[c] += Ms[c];
+      }
       if (Fe[c] != 0.0) any_ext = true;
       F[c] = f[i][c] + Fe[c];
       M[c] = tq[i][c] + Me[c];
@@ -273,6 +293,10 @@ void FixTbbmLeapfrog::final_integrate() {
     }
     if (any_ext) loads.addInteraction(std::sqrt(Fe[0] * Fe[0] + Fe[1] * Fe[1] + Fe[2] * Fe[2]));
     particles.addParticle(F, p[MASS], gravity_, bits);
+    if (moment_length_ > 0) {
+      structure.addParticle(F, M, p[MASS], gravity_, bits, moment_length_);
+      ext_moments += std::sqrt(Me[0] * Me[0] + Me[1] * Me[1] + Me[2] * Me[2]);
+    }
     tbbm::leapfrogSphere(x[i], v[i], w[i], p + Q, F, M, Fe, Me, p[MASS], p[INERTIA], bits, gravity_, alpha, dt, power);
   }
   // the planes' and the contacts' energies of this step (the reference's bookkeeping): the walls' push on
@@ -311,14 +335,28 @@ void FixTbbmLeapfrog::final_integrate() {
     for (FixTbbmPlane *p : planes_) scale.add(p->step_scale());
     scale.add(loads);
     particles.add(scale);
-    double l[4] = {particles.residual_sum, particles.movable, particles.scale_sum, particles.scale_count}, g[4];
-    MPI_Allreduce(l, g, 4, MPI_DOUBLE, MPI_SUM, world);
-    tbbm::UnbalancedForce all;
-    all.residual_sum = g[0];
-    all.movable = g[1];
-    all.scale_sum = g[2];
-    all.scale_count = g[3];
-    unbalanced_ = all.ratio();
+    if (moment_length_ > 0) {  // structures: forces and moments (the reference's unbalanced_load_ratio)
+      const double bond_moments = bonds_ ? bonds_->step_moment_scale() : 0.0;
+      double l[5] = {structure.residual_sum, structure.movable, scale.scale_sum, bond_moments + ext_moments,
+                     scale.scale_count}, g[5];
+      MPI_Allreduce(l, g, 5, MPI_DOUBLE, MPI_SUM, world);
+      tbbm::UnbalancedLoad all;
+      all.residual_sum = g[0];
+      all.movable = g[1];
+      all.scale_sum = g[2];
+      all.moment_scale_sum = g[3];
+      all.scale_count = g[4];
+      unbalanced_ = all.ratio(moment_length_);
+    } else {
+      double l[4] = {particles.residual_sum, particles.movable, particles.scale_sum, particles.scale_count}, g[4];
+      MPI_Allreduce(l, g, 4, MPI_DOUBLE, MPI_SUM, world);
+      tbbm::UnbalancedForce all;
+      all.residual_sum = g[0];
+      all.movable = g[1];
+      all.scale_sum = g[2];
+      all.scale_count = g[3];
+      unbalanced_ = all.ratio();
+    }
     unbalanced_step_ = step;
   }
   if (row_step) {
@@ -443,7 +481,10 @@ int FixTbbmLeapfrog::modify_param(int narg, char **arg) {
 
 /* ---------------------------------------------------------------------- */
 
-void FixTbbmLeapfrog::grow_arrays(int nmax) { memory->grow(pa_, nmax, PA, "tbbm/leapfrog:pa"); }
+void FixTbbmLeapfrog::grow_arrays(int nmax) {
+  memory->grow(pa_, nmax, PA, "tbbm/leapfrog:pa");
+  array_atom = pa_;
+}
 
 void FixTbbmLeapfrog::copy_arrays(int i, int j, int) { memcpy(pa_[j], pa_[i], sizeof(double) * PA); }
 

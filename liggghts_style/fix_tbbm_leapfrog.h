@@ -22,6 +22,7 @@ namespace LAMMPS_NS {
 class FixBondTimoshenko;
 class FixTbbmPlane;
 class FixTbbmContacts;
+class FixTbbmLoad;
 
 class FixTbbmLeapfrog : public Fix {
  public:
@@ -61,6 +62,8 @@ class FixTbbmLeapfrog : public Fix {
   FixBondTimoshenko *bonds_;
   std::vector<FixTbbmPlane *> planes_;      // every fix tbbm/plane: their energies and force scale
   std::vector<FixTbbmContacts *> contacts_;  // every fix tbbm/contacts: likewise
+  std::vector<FixTbbmLoad *> loads_;        // every fix tbbm/load: external loads added to the particles file's
+  double moment_length_;         // m, > 0: the structures' unbalanced-load ratio (moments over this length)
   double **pa_;
   int started_, restarted_, halted_;
   tbbm::EnergyBalance balance_;  // external work and measured dissipation, accumulated (all ranks)

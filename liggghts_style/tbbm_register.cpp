@@ -21,6 +21,7 @@
 #include "fix_bond_timoshenko.h"
 #include "fix_tbbm_contacts.h"
 #include "fix_tbbm_leapfrog.h"
+#include "fix_tbbm_load.h"
 #include "fix_tbbm_plane.h"
 #include "lammps.h"
 #include "modify.h"
@@ -58,11 +59,12 @@ extern "C" void tbbm_liggghts_register(LAMMPS *lmp) {
   (*styles)["tbbm/leapfrog"] = &make_fix<LAMMPS_NS::FixTbbmLeapfrog>;
   (*styles)["tbbm/contacts"] = &make_fix<LAMMPS_NS::FixTbbmContacts>;
   (*styles)["tbbm/plane"] = &make_fix<LAMMPS_NS::FixTbbmPlane>;
+  (*styles)["tbbm/load"] = &make_fix<LAMMPS_NS::FixTbbmLoad>;
   static bool told = false;
   if (!told && getenv("TBBM_LIGGGHTS_QUIET") == NULL) {
     int rank = 0;
     MPI_Comm_rank(lmp->world, &rank);
-    if (rank == 0 && lmp->screen) fprintf(lmp->screen, "TBBM: fix styles bond/timoshenko, tbbm/leapfrog, tbbm/contacts and tbbm/plane registered\n");
+    if (rank == 0 && lmp->screen) fprintf(lmp->screen, "TBBM: fix styles bond/timoshenko, tbbm/leapfrog, tbbm/contacts, tbbm/plane and tbbm/load registered\n");
     told = true;
   }
 }
