@@ -117,6 +117,21 @@ void FixTbbmContacts::parse(int narg, char **arg) {
     const std::string k(arg[iarg]);
     if (iarg + 1 >= narg) illegal(k + " needs 1 value");
     const char *val = arg[iarg + 1];
+    if (k == "member_types") {
+      long long n;
+      if (!to_int(val, n) || n < 0 || iarg + 1 + n >= narg)
+        illegal("member_types needs a count and that many atom types");
+      for (long long m = 0; m < n; m++) {
+        long long t;
+        const char *w = arg[iarg + 2 + m];
+        if (!to_int(w, t) || t < 1 || t > atom->ntypes)
+          illegal("member_types " + std::string(w) + " is not an atom type (1 to " + std::to_string(atom->ntypes) + ")");
+        if (static_cast<long long>(member_type_.size()) <= t) member_type_.resize(static_cast<size_t>(t) + 1, 0);
+        member_type_[static_cast<size_t>(t)] = 1;
+      }
+      iarg += 2 + static_cast<int>(n);
+      continue;
+    }
     if (k == "young" || k == "poisson" || k == "friction" || k == "rolling_friction" || k == "restitution") {
       double v;
       if (!to_number(val, v)) illegal(k + " " + val + " is not a finite number");
@@ -193,7 +208,7 @@ void FixTbbmContacts::build_candidates() {
   const int nlocal = atom->nlocal, nall = atom->nlocal + atom->nghost;
   double **x = atom->x;
   const double *radius = atom->radius;
-  const int *mask = atom->mask, *tag = atom->tag;
+  const int *mask = atom->mask, *tag = atom->tag, *type = atom->type;
   const double margin = 2.0 * neighbor->skin;
   cand_.clear();
   valid_ = 1;
@@ -239,6 +254,8 @@ void FixTbbmContacts::build_candidates() {
           if (cx < 0 || cy < 0 || cz < 0 || cx >= n[0] || cy >= n[1] || cz >= n[2]) continue;
           for (int j = head[(cz * n[1] + cy) * n[0] + cx]; j >= 0; j = next[j]) {
             if (j == i || tag[j] == tag[i]) continue;
+            // two particles of one structural member are bonded neighbours, never in contact
+            if (type[i] == type[j] && type[i] < static_cast<int>(member_type_.size()) && member_type_[type[i]]) continue;
             if (j < nlocal && j < i) continue;  // a local pair once
             const double d0 = x[j][0] - x[i][0], d1 = x[j][1] - x[i][1], d2 = x[j][2] - x[i][2];
             const double reach = radius[i] + radius[j] + margin;

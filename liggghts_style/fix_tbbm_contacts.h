@@ -64,6 +64,7 @@ class FixTbbmContacts : public Fix {
   tbbm::HertzMindlinContact law_;
   tbbm::ContactMaterial material_;
   std::string bonds_id_;
+  std::vector<char> member_type_;  // [type] 1: a structural member (no contacts between two of its atoms)
   FixBondTimoshenko *bonds_;
   int maxc_;           // contact records per atom
   int width_;          // 1 + maxc_ * REC
