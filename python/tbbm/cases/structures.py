@@ -460,11 +460,12 @@ def format_result(r: dict) -> str:
             f"{r['wall_seconds']:.1f} s: {'pass' if r['pass'] else 'FAIL'}")
 
 
-#: the structure cases of `tbbm demo`, per engine that runs structures: every case on YADE (seconds each,
-#: the vibration a minute: a record row every step); on the NumPy reference the quick ones (about 1 ms a
-#: step: the others take minutes each); LIGGGHTS runs none yet
+#: the structure cases of `tbbm demo`, per engine that runs structures: every case on YADE and on LIGGGHTS
+#: (seconds each; YADE's vibration a minute: a record row every step); on the NumPy reference the quick ones
+#: (about 1 ms a step: the others take minutes each)
 DEMO_CASES = {
     "yade": [(c, {}) for c in CASES] + [("plate", {"shape": "circle-clamped"}), ("plate", {"shape": "circle-ss"})],
+    "liggghts": [(c, {}) for c in CASES] + [("plate", {"shape": "circle-clamped"}), ("plate", {"shape": "circle-ss"})],
     "reference": [("deep-cantilever", {}), ("portal", {}), ("ring", {}), ("plate", {}), ("membrane", {})],
 }
 

@@ -49,6 +49,20 @@ records as LIGGGHTS variables, StopWatch's rules as equal-style conditions), so
 a run ends at the row where it fires; the harness's StopWatch on the sampled rows then gives
 stop_reason (and must agree on the row).
 
+Structures (scenes with [[members]], docs/structures.md): several bond sections through fix
+bond/timoshenko's sections file (NAME_sections.txt, section k = scene.sections[k], each pair's section
+in the pairs file's third column); supports as the particles file's blocked components; each [[loads]]
+entry as a fix tbbm/load (dead forces and moments, self-weight, follower line loads and pressures,
+ramped; NAME_load<k>.txt) that fix tbbm/leapfrog adds to the particles' external loads; the static
+stop on the structures' unbalanced-load ratio (moment_length = the mean bond length); one atom type
+per member (2 + k) with fix tbbm/contacts's member_types, so a member's own particles never touch;
+rotation and reaction records from fix tbbm/leapfrog's per-atom orientation and loads (dumped with the
+positions); OUT/member_forces.csv as the reference writes it. [[hinges]] are refused (exit 4).
+
+A deck runs in chunks (the time-series and record rows, where it checks its stop rules); the chunks
+repeat with a period of lcm(every, record every) steps, which the deck runs as a LIGGGHTS loop, so a
+static scene allowed 1e10 steps is a short deck.
+
 Energies: the time series and summary count what the reference counts: the walls' push on their
 prescribed paths in external_work, the elastic energy of the particle and platen contacts in contact_energy,
 and the contacts' and the walls' dissipation in dissipated (fix tbbm/leapfrog collects them from
@@ -56,6 +70,7 @@ fix tbbm/contacts and fix tbbm/plane).
 """
 from __future__ import annotations
 
+import copy
 import json
 import math
 import os
@@ -244,6 +259,60 @@ def _stop_deck(plan: dict, bonds: bool) -> tuple[list[str], list[str], list[str]
     return defs, state, check
 
 
+#: fix tbbm/leapfrog's per-atom columns a structure's records read: the orientation (w x y z) and the force and
+#: moment of the step before damping (its record's Q, FORCE and MOMENT entries, 1-based)
+STATE_COLUMNS = ["f_lf[1]", "f_lf[2]", "f_lf[3]", "f_lf[4]"] + [f"f_lf[{k}]" for k in range(15, 21)]
+#: the [[sections]] keys fix bond/timoshenko's sections file takes (frame_rule is one per fix: the [bond]'s)
+SECTION_FILE_KEYS = ("young", "poisson", "shear_form_factor", "radius", "radius_multiplier", "tensile_strength",
+                     "compressive_strength", "shear_strength")
+
+
+def atom_types(scene: Scene) -> np.ndarray:
+    """LIGGGHTS atom type of each particle: 1 outside members, 2 + k for member k (fix tbbm/contacts's
+    member_types: no contacts between two particles of one member, bonded neighbours)."""
+    if scene.member_of is None:
+        return np.ones(scene.n_particles, dtype=np.int64)
+    return np.where(scene.member_of >= 0, scene.member_of + 2, 1).astype(np.int64)
+
+
+def _mean_bond_length(bonds) -> float:
+    """The length of the structures' unbalanced-load ratio (m): the mean bond length, 1 without bonds (as the
+    reference)."""
+    return float(np.mean(bonds.length0)) if len(bonds.a) else 1.0
+
+
+def _sections_text(sections: list) -> str:
+    """fix bond/timoshenko's sections file: line k (k >= 1) sets every parameter of scene.sections[k]."""
+    lines = ["# section keyword value ... (section 0: the fix's own keywords, the scene's [bond])"]
+    for k, sec in enumerate(sections[1:], start=1):
+        words = [str(k)] + [f"{key} {_g(sec[key])}" for key in SECTION_FILE_KEYS]
+        cov = sec["strength_cov"]
+        words += [f"cov {_g(cov[0])} {_g(cov[1])} {_g(cov[2])}", f"strength_limit {sec.get('strength_limit', 'truncate')}"]
+        lines.append(" ".join(words) + f"  # {sec.get('name', '')}")
+    return "\n".join(lines) + "\n"
+
+
+def _load_text(load: dict) -> str:
+    """fix tbbm/load's file of one resolved [[loads]] entry (atom IDs = index + 1): a dead load's force and
+    moment per node at full load, a line load's segments, a pressure's triangles."""
+    if load["kind"] == "line":
+        rows = ["# ID_i ID_j: segments along the member"]
+        rows += [f"{i + 1} {j + 1}" for i, j in np.asarray(load["segments"]).reshape(-1, 2)]
+    elif load["kind"] == "pressure":
+        rows = ["# ID_a ID_b ID_c: triangles, right-handed towards the side the pressure pushes"]
+        rows += [f"{a + 1} {b + 1} {c + 1}" for a, b, c in np.asarray(load["triangles"]).reshape(-1, 3)]
+    else:
+        rows = [f"# ID fx fy fz (N) mx my mz (N m) at full load: {load['kind']} on {load['node_set']}"]
+        for node, f, m in zip(load["nodes"], load["node_force"], load["node_moment"]):
+            rows.append(f"{int(node) + 1} " + " ".join(_g(v) for v in (*f, *m)))
+    return "\n".join(rows) + "\n"
+
+
+def _records_state(plan: dict) -> bool:
+    """The records read rotations or reactions (so the dump carries fix tbbm/leapfrog's columns)."""
+    return any(it["kind"] in ("node_rotation", "reaction") for it in plan["items"])
+
+
 def input_names(name: str = "tbbm") -> dict:
     """The files of a deck called `name`: in.NAME, data.NAME, NAME_particles.txt, NAME_pairs.txt."""
     return {"deck": f"in.{name}", "data": f"data.{name}", "particles": f"{name}_particles.txt",
@@ -264,7 +333,7 @@ def _scene_label(scene: Scene) -> str:
 
 def _deck_header(scene: Scene, prep: _reference.Prepared, names: dict, np_: int, outputs: list[str]) -> list[str]:
     deck = names["deck"]
-    inputs = [names["data"], names["particles"]] + ([names["pairs"]] if "pairs" in names else [])
+    inputs = [file for key, file in names.items() if key != "deck"]  # data, particles, pairs, sections, loads
     lines = [f"# TBBM scene {_scene_label(scene)} ({scene.name}) as a LIGGGHTS deck, written by",
              "# tbbm.hosts.liggghts.export (`tbbm run --engine liggghts` runs the same deck):",
              f"# {scene.n_particles} particles, {len(prep.bonds.a)} bonds, dt = {prep.dt:.6g} s, {prep.steps} steps.",
@@ -308,13 +377,15 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
     span = float(radius.max())
     lo = pos.min(axis=0) - 2 * span
     hi = pos.max(axis=0) + 2 * span
-    lines = ["LIGGGHTS data file written by tbbm.hosts.liggghts", "", f"{n} atoms", "1 atom types"]
-    for c, name in enumerate("xyz"):
-        lines.append(f"{_g(lo[c])} {_g(hi[c])} {name}lo {name}hi")
+    types = atom_types(scene)
+    lines = ["LIGGGHTS data file written by tbbm.hosts.liggghts", "", f"{n} atoms", f"{int(types.max())} atom types"]
+    for c, axis in enumerate("xyz"):
+        lines.append(f"{_g(lo[c])} {_g(hi[c])} {axis}lo {axis}hi")
     lines += ["", "Atoms", ""]
     for k in range(n):
         density = scene.mass[k] / (4.0 / 3.0 * math.pi * radius[k] ** 3)
-        lines.append(f"{k + 1} 1 {_g(2.0 * radius[k])} {_g(density)} {_g(pos[k, 0])} {_g(pos[k, 1])} {_g(pos[k, 2])}")
+        lines.append(f"{k + 1} {int(types[k])} {_g(2.0 * radius[k])} {_g(density)} {_g(pos[k, 0])} {_g(pos[k, 1])} "
+                     f"{_g(pos[k, 2])}")
     lines += ["", "Velocities", ""]
     for k in range(n):
         v, w = scene.velocity[k], scene.angular_velocity[k]
@@ -331,10 +402,23 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
     bonds = prep.bonds
     effects = prep.effects
     plan = prep.records
+    sections = scene.sections or [scene.bond]
     if effects["bonds"] and bond_by == "pairs":
-        (work / names["pairs"]).write_text("".join(f"{a + 1} {b + 1}\n" for a, b in zip(bonds.a, bonds.b)))
+        if len(sections) > 1:  # each bond's section, 0 the [bond] keywords of the fix, k line k of the sections file
+            (work / names["pairs"]).write_text("".join(f"{a + 1} {b + 1} {int(k)}\n"
+                                                      for a, b, k in zip(bonds.a, bonds.b, bonds.section)))
+        else:
+            (work / names["pairs"]).write_text("".join(f"{a + 1} {b + 1}\n" for a, b in zip(bonds.a, bonds.b)))
     else:
         del names["pairs"]
+    if effects["bonds"] and len(sections) > 1:
+        names["sections"] = f"{name}_sections.txt"
+        (work / names["sections"]).write_text(_sections_text(sections))
+    load_files = []
+    for k, load in enumerate(scene.loads):
+        names[f"load{k}"] = f"{name}_load{k}.txt"
+        load_files.append(names[f"load{k}"])
+        (work / load_files[-1]).write_text(_load_text(load))
     longest = float(np.max(bonds.length0)) if len(bonds.a) else 0.0
 
     sim, bond, mat, out = scene.simulation, scene.bond, scene.material, scene.output
@@ -363,7 +447,9 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
             mu_r = mat["rolling_friction"] if effects["rolling_friction"] else 0.0
             d += [f"fix c all tbbm/contacts young {_g(mat['young'])} poisson {_g(mat['poisson'])} "
                   f"friction {_g(mat['friction'])} rolling_friction {_g(mu_r)} restitution {_g(mat['restitution'])}"
-                  + (" bonds b" if effects["bonds"] else "") + f" max_contacts {MAX_CONTACTS}"]
+                  + (" bonds b" if effects["bonds"] else "") + f" max_contacts {MAX_CONTACTS}"
+                  + (f" member_types {len(scene.members)} " + " ".join(str(k + 2) for k in range(len(scene.members)))
+                     if scene.members else "")]
         if effects["bonds"]:
             cov = bond["strength_cov"]
             fb = (f"fix b all bond/timoshenko young {_g(bond['young'])} poisson {_g(bond['poisson'])} "
@@ -383,7 +469,18 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
             fb += f" max_bonds {min(64, max(16, int(degree.max())))}"
             if bond_by == "pairs":
                 fb += f" pairs {names['pairs']}"
+            if "sections" in names:
+                fb += f" sections {names['sections']}"
             d += [fb]
+        for k, load in enumerate(scene.loads):
+            # [[loads]] in scene order: fix tbbm/leapfrog adds them to each particle's external load, in this order
+            kind = load["kind"] if load["kind"] in ("line", "pressure") else "dead"
+            line = f"fix L{k} all tbbm/load {kind} file {load_files[k]} ramp {_g(load['ramp'])}"
+            if kind != "dead":
+                line += f" intensity {_g(load['value'])}"
+            if kind == "line":
+                line += " axis " + " ".join(_g(c) for c in load["axis"])
+            d += [line]
         for k, w in enumerate(scene.walls):
             # the core's tbbm::PlaneContact (the law the reference mirrors); after the bonds, so each
             # particle's loads add up as in the reference (bonds, contacts, walls in scene order)
@@ -404,16 +501,21 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
               f"timeseries timeseries.csv track {len(tracked)} " + " ".join(str(t) for t in tracked))
         if effects["bonds"]:
             fl += " bonds b"
+        if scene.member_of is not None:  # structures: the unbalanced ratio with moments over the mean bond length
+            fl += f" moment_length {_g(_mean_bond_length(bonds))}"
         if plan is not None:
             fl += f" stop_every {rec_every}"
         d += [fl, "variable halted equal f_lf[1]", "variable istep equal step"]
         if plan is not None:
             members = _record_members(plan)
             if members:
-                # the positions the records read, at every record row, in full precision
+                # the positions the records read, at every record row, in full precision (structures: also the
+                # orientation and the load before damping, fix tbbm/leapfrog's columns, for rotations and reactions)
+                columns = ["id", "x", "y", "z"] + (STATE_COLUMNS if _records_state(plan) else [])
                 d += _id_group("recorded", members)
-                d += [f"dump rp recorded custom {rec_every} positions.dump id x y z",
-                      'dump_modify rp format "%d %.17g %.17g %.17g" sort id' + (" append yes" if restart else "")]
+                d += [f"dump rp recorded custom {rec_every} positions.dump " + " ".join(columns),
+                      'dump_modify rp format "%d' + " %.17g" * (len(columns) - 1) + '" sort id'
+                      + (" append yes" if restart else "")]
             d += stop_defs + ([] if restart else stop_state)
         thermo = "thermo_style custom step atoms f_lf[4]" + (" f_b[3] f_b[7]" if effects["bonds"] else "")
         # flushed: the host reads the step from these lines while the run goes on (a pipe is block-buffered)
@@ -424,29 +526,77 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
     if prep.snapshots:  # fix tbbm/leapfrog writes into it; a deck run by hand makes it itself
         deck.insert(0, f"shell mkdir {SNAPSHOT_DIR}")
     every = int(out["every"])
-    # chunk ends: the time-series rows (static and divergence checks), the record rows ([stop] checks), the end
-    ends = set(range(every, prep.steps + 1, every)) | {prep.steps}
-    if stop_check:
-        ends |= set(range(rec_every, prep.steps + 1, rec_every))
+    # chunk ends: the time-series rows (static and divergence checks), the record rows ([stop] checks), the
+    # snapshots, a restart and the end; the regular ends repeat with a period of lcm(every, rec_every) steps,
+    # which the deck runs as a LIGGGHTS loop (a static scene may allow 1e10 steps and stop after 1e4)
+    period = math.lcm(every, rec_every) if stop_check else every
+    regular = sorted(set(range(every, period + 1, every)) | (set(range(rec_every, period + 1, rec_every))
+                                                             if stop_check else set()))
+    special = {prep.steps} | {e for e in prep.snapshots if 0 < e < prep.steps}
     if restart_at is not None and 0 < restart_at < prep.steps:
-        ends.add(restart_at)
-    ends |= set(prep.snapshots)  # every particle's state at these steps: fix tbbm/leapfrog's write
-    done, first = 0, True
-    for end in sorted(e for e in ends if e > 0):
-        deck.append(f"run {end - done} pre {'yes' if first else 'no'} post no")
-        first = False
-        done = end
+        special.add(restart_at)
+    state = {"done": 0, "first": True, "loops": 0}
+
+    def after(end: int) -> list[str]:
+        """The deck's lines after the run that ends at step `end`."""
+        lines = []
         if end % every == 0 or end == prep.steps:
-            deck.append('if "${halted} > 0" then "jump SELF finish"')
+            lines.append('if "${halted} > 0" then "jump SELF finish"')
         if end in prep.snapshots:
-            deck.append(f"fix_modify lf write {SNAPSHOT_DIR}/state_{end}.txt")
+            lines.append(f"fix_modify lf write {SNAPSHOT_DIR}/state_{end}.txt")
             if effects["bonds"]:  # and every bond's state at the same step
-                deck.append(f"fix_modify b write {SNAPSHOT_DIR}/bonds_{end}.txt")
+                lines.append(f"fix_modify b write {SNAPSHOT_DIR}/bonds_{end}.txt")
         if stop_check and end % rec_every == 0:
-            deck += stop_check
-        if restart_at is not None and done == restart_at and done < prep.steps:
-            deck += ["write_restart restart.tbbm", "clear"] + header(True)
-            first = True
+            lines += stop_check
+        if restart_at is not None and end == restart_at and end < prep.steps:
+            lines += ["write_restart restart.tbbm", "clear"] + header(True)
+        return lines
+
+    def run_to(end: int) -> None:
+        deck.append(f"run {end - state['done']} pre {'yes' if state['first'] else 'no'} post no")
+        state["first"] = restart_at is not None and end == restart_at and end < prep.steps
+        state["done"] = end
+        deck.extend(after(end))
+
+    def regular_ends(lo: int, hi: int) -> list[int]:
+        """The regular chunk ends e with lo < e <= hi."""
+        base = lo - lo % period
+        out_ = []
+        while base < hi:
+            out_ += [base + e for e in regular if lo < base + e <= hi]
+            base += period
+        return out_
+
+    def next_regular(lo: int) -> int:
+        """The first regular chunk end after step lo."""
+        base = lo - lo % period
+        return next((base + e for e in regular if base + e > lo), base + period + regular[0])
+
+    for stop_at in sorted(special):
+        if state["first"]:
+            run_to(min(stop_at, next_regular(state["done"])))  # pre yes: never inside a loop
+            if state["done"] == stop_at:
+                continue
+        q0 = -(-state["done"] // period) * period  # the next period boundary
+        periods = (stop_at - 1 - q0) // period if q0 < stop_at else 0  # whole periods that end before stop_at
+        if periods >= 2:
+            for end in regular_ends(state["done"], q0):
+                run_to(end)
+            while periods > 0:  # LIGGGHTS loop variables are ints
+                count = min(periods, 1_000_000_000)
+                state["loops"] += 1
+                label = f"chunks{state['loops']}"
+                deck += [f"variable {label} loop {count}", f"label {label}"]
+                done = state["done"]
+                for end in regular_ends(done, done + period):
+                    deck.append(f"run {end - state['done']} pre no post no")
+                    state["done"] = end
+                    deck.extend(after(end))
+                deck += [f"next {label}", f"jump SELF {label}"]
+                state["done"] = done + count * period
+                periods -= count
+        for end in regular_ends(state["done"], stop_at - 1) + [stop_at]:
+            run_to(end)
     if prep.steps == 0:
         deck.append("run 0")
     # the row of the last step (a [stop] rule may end the run between time-series rows)
@@ -467,7 +617,7 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
         outputs.append("restart.tbbm")
     path = work / names["deck"]
     path.write_text("\n".join(_deck_header(scene, prep, names, np_, outputs) + deck) + "\n")
-    return [path] + [work / names[key] for key in ("data", "particles", "pairs") if key in names]
+    return [path] + [work / file for key, file in names.items() if key != "deck"]
 
 
 # ------------------------------------------------------------------------------------ results
@@ -681,7 +831,8 @@ def run(scene: Scene, out: Path | None = None, prepared: _reference.Prepared | N
 
 
 def _read_positions(path: Path) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-    """{step: (atom IDs, positions (k, 3) m)} of the records' position dump (dump custom id x y z)."""
+    """{step: (atom IDs, columns (k, c))} of the records' position dump (dump custom id x y z [STATE_COLUMNS]):
+    positions (m), then with structures' records the orientation (w x y z), force (N) and moment (N m)."""
     out: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     if not path.is_file():
         return out
@@ -694,8 +845,9 @@ def _read_positions(path: Path) -> dict[int, tuple[np.ndarray, np.ndarray]]:
             k += 4
             while not lines[k].startswith("ITEM: ATOMS"):
                 k += 1
-            data = np.array([[float(x) for x in line.split()] for line in lines[k + 1:k + 1 + count]]).reshape(-1, 4)
-            out[step] = (data[:, 0].astype(np.int64), data[:, 1:4])
+            rows = [[float(x) for x in line.split()] for line in lines[k + 1:k + 1 + count]]
+            data = np.array(rows).reshape(count, -1)
+            out[step] = (data[:, 0].astype(np.int64), data[:, 1:])
             k += 1 + count
         else:
             k += 1
@@ -713,11 +865,12 @@ def _read_wall_rows(path: Path) -> dict[int, tuple[np.ndarray, int, np.ndarray]]
     return out
 
 
-def record_rows(scene: Scene, prep: _reference.Prepared, work: Path, steps: int, final_pos: np.ndarray,
+def record_rows(scene: Scene, prep: _reference.Prepared, work: Path, steps: int, final_state: np.ndarray,
                 bonds: list[dict]) -> tuple[list[list], list, list]:
     """The rows of records.csv, computed by tbbm.harness.records.sample (the reference's formulas) from
     what the deck wrote: the positions of the recorded particles (positions.dump, state.txt at the last
-    step), each wall's force, contacts and point (wall<k>.txt) and each bond's failure step (bonds.txt).
+    step; with rotation or reaction records also their orientations and loads before damping), each wall's
+    force, contacts and point (wall<k>.txt) and each bond's failure step (bonds.txt).
     Row steps: 0, every plan["every"] steps, the last step. Returns (rows, wall points, wall forces) of the
     last row."""
     plan, dt, n = prep.records, prep.dt, scene.n_particles
@@ -738,6 +891,9 @@ def record_rows(scene: Scene, prep: _reference.Prepared, work: Path, steps: int,
             code[k] = FAILURE_CODES[rec["failure"]]
             fail_step[k] = int(round(rec["failure_time"] / dt)) + 1
     pos = scene.pos.copy()
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    load = np.zeros((n, 6))  # force and moment of the step, before damping
+    weight = scene.mass[:, None] * np.asarray(scene.simulation["gravity"], dtype=float)
     points = np.array([w["point"] for w in scene.walls], dtype=float).reshape(-1, 3)
     forces = np.zeros((len(scene.walls), 3))
     contacts = np.zeros(len(scene.walls), dtype=np.int64)
@@ -745,11 +901,15 @@ def record_rows(scene: Scene, prep: _reference.Prepared, work: Path, steps: int,
     for step in row_steps:
         if step > 0:
             if step == steps:
-                pos = final_pos
+                pos, quat, load = final_state[:, 1:4], final_state[:, 10:14], final_state[:, 14:20]
             elif step in dumped:
-                ids, xyz = dumped[step]
+                ids, columns = dumped[step]
                 pos = pos.copy()
-                pos[ids - 1] = xyz
+                pos[ids - 1] = columns[:, 0:3]
+                if columns.shape[1] > 3:
+                    quat, load = quat.copy(), load.copy()
+                    quat[ids - 1] = columns[:, 3:7]
+                    load[ids - 1] = columns[:, 7:13]
             elif _record_members(plan):
                 raise RuntimeError(f"LIGGGHTS engine: positions.dump has no record row at step {step}")
             for k, table in enumerate(walls):
@@ -757,8 +917,22 @@ def record_rows(scene: Scene, prep: _reference.Prepared, work: Path, steps: int,
                     raise RuntimeError(f"LIGGGHTS engine: wall{k}.txt has no row at step {step}")
                 forces[k], contacts[k], points[k] = table[step]
         failure = np.where(fail_step <= step, code, 0)
-        rows.append(sample(plan, step, step * dt, pos, points, forces, contacts, failure))
+        rows.append(sample(plan, step, step * dt, pos, points, forces, contacts, failure, rotation=rotation_vector(quat),
+                           net_force=load[:, 0:3] + weight, net_moment=load[:, 3:6]))
     return rows, points, forces
+
+
+def _bond_state(prep: _reference.Prepared, bonds: list[dict]):
+    """The prepared bonds with the run's end loads and failures (for member_forces.csv)."""
+    state = copy.copy(prep.bonds)
+    index = {(int(a), int(b)): k for k, (a, b) in enumerate(zip(prep.bonds.a, prep.bonds.b))}
+    state.force_local = np.zeros((len(index), 12))
+    state.failure = np.zeros(len(index), dtype=np.int64)
+    for rec in bonds:
+        k = index[(rec["i"], rec["j"])]
+        state.force_local[k] = rec["force_local"]
+        state.failure[k] = 0 if rec["intact"] else FAILURE_CODES[rec["failure"]]
+    return state
 
 
 def _write_records(path: Path, columns: list, rows: list) -> None:
@@ -795,7 +969,7 @@ def _run_in(scene, prep, work, out, progress, np_, processors, restart_at, bond_
     plan = prep.records
     stop_reason = None
     if plan is not None:
-        rows, points, forces = record_rows(scene, prep, work, steps, state[:, 1:4], bonds)
+        rows, points, forces = record_rows(scene, prep, work, steps, state, bonds)
         if status == "completed" and steps < prep.steps:
             status = "stopped"  # the deck's [stop] rule ended the run at this record row
         watch = StopWatch(plan)
@@ -855,6 +1029,8 @@ def _run_in(scene, prep, work, out, progress, np_, processors, restart_at, bond_
             _write_records(out / "records.csv", plan["columns"], rows)
         if prep.snapshots:
             write_vtk_series(out, scene)
+        if scene.members and bonds:
+            _reference.write_member_forces(out / "member_forces.csv", scene, _bond_state(prep, bonds))
     if prog is not None:
         shown = {name: rows[-1][k] for name, k in watched_columns(plan)} if plan is not None else None
         prog.finish(steps, steps * prep.dt, sum(not b["intact"] for b in bonds) if prep.effects["bonds"] else None,
