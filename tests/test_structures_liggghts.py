@@ -221,3 +221,20 @@ def test_hinges_are_refused_on_liggghts_with_exit_4():
     data, *_ = _hinged_beam()
     with pytest.raises(EngineUnavailable, match="hinges"):
         liggghts_engine.prepare(scene_from_dict(data, name="hinged"))
+
+
+def test_ramped_follower_line_load_work_balances_on_liggghts(tmp_path):
+    """The undamped ring under a ramped follower line load (as on YADE and the reference): the load's work,
+    booked by fix tbbm/leapfrog at the mid-step velocities, equals kinetic plus bond energy within 1e-4 of
+    the work (leap-frog's own oscillating energy error), and each energy equals the reference's to 1e-9."""
+    data = S.ring_data(16, 1.0, 0.1)
+    data["simulation"] = {"steps": 6000, "dt_safety": 0.25}
+    data["loads"] = [{"node_set": "ring.all", "kind": "line", "value": 2e4, "ramp": 0.01}]
+    data["output"] = {"every": 100}
+    scene = scene_from_dict(data, name="ramped-ring")
+    e = liggghts_engine.run(scene, out=tmp_path / "g", progress=False)["energy"]
+    assert e["external_work"] > 0
+    assert abs(e["external_work"] - e["kinetic"] - e["bond"] - e["dissipated"]) <= 1e-4 * e["external_work"], e
+    ref = reference.run(scene, progress=False)["energy"]
+    for key in ("external_work", "kinetic", "bond"):
+        assert abs(e[key] - ref[key]) <= CROSS_ENGINE * abs(ref[key]), (key, e[key], ref[key])
