@@ -272,3 +272,12 @@ def test_export_route_choice_is_checked_by_the_parser(capsys):
 
 if __name__ == "__main__":
     sys.exit(pytest.main([__file__, "-q"]))
+
+
+def test_verify_np_is_for_liggghts_only(capsys):
+    """`tbbm verify ... --np N`: MPI ranks exist on the liggghts engine only; elsewhere bad input (exit 2),
+    one line naming the option, before anything runs."""
+    code = cli.main(["verify", "structure", "--case", "portal", "--engine", "reference", "--np", "2"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "--np" in err and "liggghts" in err and "Traceback" not in err

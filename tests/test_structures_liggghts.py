@@ -15,7 +15,6 @@ from __future__ import annotations
 import shutil
 import subprocess
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -42,13 +41,6 @@ pytestmark = [pytest.mark.liggghts,
 def check(result):
     assert result["engine"] == "liggghts"
     assert result["rel_error"] <= result["goal"], result
-
-
-def on_ranks(np_: int):
-    """The LIGGGHTS engine on np_ processors, with the engine interface the cases call."""
-    def run(scene, out=None, prepared=None, progress=False):
-        return liggghts_engine.run(scene, out=out, prepared=prepared, progress=progress, np=np_)
-    return SimpleNamespace(run=run, prepare=liggghts_engine.prepare)
 
 
 # --- the linear cases: the goal on LIGGGHTS, and LIGGGHTS = reference to 1e-9 ---------------------------------
@@ -150,8 +142,8 @@ def test_two_processors_give_one_processors_membrane_bit_for_bit(tmp_path):
     state as on 1 processor, every bit: fix tbbm/load gathers its nodes and every processor computes the
     whole load in the file's order, the bonds are computed identically on both sides of a processor
     boundary, the sums of the ratio come from fixed per-atom orders."""
-    one = S.membrane(on_ranks(1), out=tmp_path / "np1")
-    two = S.membrane(on_ranks(2), out=tmp_path / "np2")
+    one = S.membrane(liggghts_engine.on_ranks(1), out=tmp_path / "np1")
+    two = S.membrane(liggghts_engine.on_ranks(2), out=tmp_path / "np2")
     check(one)
     assert one["steps"] == two["steps"] and one["value"] == two["value"]
     s1 = (tmp_path / "np1" / "liggghts" / "state.txt").read_text().splitlines()[1:]

@@ -106,6 +106,11 @@ def _verify_structure(args, engine) -> int:
 def cmd_verify(args) -> int:
     from tbbm.cases import verify
     engine = get_engine(args.engine)
+    if args.np != 1:
+        if args.engine != "liggghts" or args.np < 1:
+            raise SceneError("--np", args.np, "only the liggghts engine runs on MPI ranks (a whole number >= 1)")
+        from tbbm.hosts import liggghts
+        engine = liggghts.on_ranks(args.np)
     if args.case == "structure":
         return _verify_structure(args, engine)
     if args.case == "beam-static":
@@ -257,6 +262,7 @@ def build_parser() -> argparse.ArgumentParser:
     ver.add_argument("--grains", type=int, help="structure grains-on-beam: steel balls resting on the beam, in [1, 9] "
                      "(default: 5)")
     ver.add_argument("--shape", help="structure plate: square-ss, circle-clamped or circle-ss (default: square-ss); membrane: circle")
+    ver.add_argument("--np", type=int, default=1, help="liggghts: MPI ranks (mpirun -np) (default: %(default)s)")
     ver.add_argument("--json", action="store_true", help="print the result as JSON on stdout (default: text)")
     ver.set_defaults(func=cmd_verify)
     demo = sub.add_parser("demo", help="verification table on the available engines")

@@ -830,6 +830,16 @@ def run(scene: Scene, out: Path | None = None, prepared: _reference.Prepared | N
     return _run_in(scene, prep, out / "liggghts", out, progress, np, processors, restart_at, bond_by, timeout, start)
 
 
+def on_ranks(np_: int):
+    """This engine on np_ MPI ranks behind the engine interface (prepare, run) that tbbm.cases call."""
+    from types import SimpleNamespace
+
+    def run_on_ranks(scene: Scene, out: Path | None = None, prepared: _reference.Prepared | None = None,
+                     progress=True) -> dict:
+        return run(scene, out=out, prepared=prepared, progress=progress, np=np_)
+    return SimpleNamespace(name="liggghts", prepare=prepare, run=run_on_ranks)
+
+
 def _read_positions(path: Path) -> dict[int, tuple[np.ndarray, np.ndarray]]:
     """{step: (atom IDs, columns (k, c))} of the records' position dump (dump custom id x y z [STATE_COLUMNS]):
     positions (m), then with structures' records the orientation (w x y z), force (N) and moment (N m)."""
