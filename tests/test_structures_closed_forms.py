@@ -482,3 +482,17 @@ def test_deep_timoshenko_cantilever_against_finite_elements(slenderness):
     assert f == pytest.approx(f200, rel=1e-4)
     assert f == pytest.approx(extrapolated, rel=1e-6)
     assert f < 0.97 * _euler_bernoulli_frequency(p)  # deep enough for the check to matter
+
+
+def test_polygon_ring_under_pressure_tends_to_the_thin_rings_hoop_strain():
+    """R'/R = 1/(1 + q R cos(pi/N)/(E A)): the hoop force of a polygon is q times its apothem; as N grows
+    it tends to the continuous ring's q R (relative gap in the shrinkage (pi/N)^2/2, to 1e-6 at N = 4096
+    from the cosine's series), and at N = 4 the apothem is R/sqrt(2) exactly."""
+    R, q, EA = 1.0, 3.0, 1e6
+    shrink = lambda n: 1.0 - st.polygon_ring_radius_under_pressure(R, q, EA, n) / R  # noqa: E731
+    ring = 1.0 - 1.0 / (1.0 + q * R / EA)
+    assert abs(shrink(4096) / ring - 1.0) < 1e-6
+    square = 1.0 - 1.0 / (1.0 + q * R / (EA * math.sqrt(2.0)))
+    assert abs(shrink(4) - square) <= 1e-15
+    with pytest.raises(ValueError, match="segments"):
+        st.polygon_ring_radius_under_pressure(R, q, EA, 2)

@@ -305,6 +305,21 @@ def ring_buckling_load(R: float, EI: float, load: str = "follower") -> float:
     return coefficient * EI / R ** 3
 
 
+def polygon_ring_radius_under_pressure(R: float, q: float, EA: float, segments: int) -> float:
+    """Radius (m) of the nodes of a ring of `segments` straight bonds (a regular polygon, nodes at radius R)
+    under a follower line load q (N/m, inwards) well below buckling, the exact answer of the discrete model.
+
+    Each side carries q times its current length along its normal, half to each end; at a node the two
+    halves add to q |d| cos(pi/N) radially (|d| = 2 R' sin(pi/N)), balanced by the two sides' hoop forces
+    2 N sin(pi/N): N = q R' cos(pi/N), q times the apothem. No node turns (symmetry), so the sides only
+    shorten, by N L0/(E A): R' = R (1 - q R' cos(pi/N)/(E A)), hence
+        R' = R / (1 + q R cos(pi/N) / (E A)).
+    The follower load acts on the shrunk polygon, hence R' on the right. EA: axial stiffness (N)."""
+    if segments < 3:
+        raise ValueError(f"segments = {segments}: a ring needs at least 3")
+    return R / (1.0 + q * R * math.cos(math.pi / segments) / EA)
+
+
 # ---------------------------------------------------------------------------------------------
 # 7. Kirchhoff plates under uniform pressure
 # ---------------------------------------------------------------------------------------------

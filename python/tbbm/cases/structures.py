@@ -591,6 +591,23 @@ def structure_scenes() -> dict:
                         "(within 1 % of the balls' weight)"}]
     scenes["grains-on-beam"] = scene_text(gdata, "Five steel balls resting on a clamped-clamped steel beam: the "
                                           "structure next to grains\n(tbbm verify structure --case grains-on-beam).")
+    # ring under a follower line load (hydrostatic), far below buckling: the discrete model's exact answer
+    R, d, n = 1.0, 0.1, 16
+    p = circle_props(0.5 * d)
+    q = 1e-5 * p["EA"] / R
+    hdata = ring_data(n, R, d)
+    hdata["supports"] += [{"node_set": "ring.start", "fixed": "y"}, {"node_set": "ring.half", "fixed": "y"},
+                          {"node_set": "ring.quarter", "fixed": "x"}, {"node_set": "ring.three_quarter", "fixed": "x"}]
+    hdata["loads"] = [{"node_set": "ring.all", "kind": "line", "value": q}]
+    hdata["records"] = [{"name": "diameter", "kind": "node_distance", "node_sets": ["ring.start", "ring.half"]}]
+    shrunk = 2 * cf.polygon_ring_radius_under_pressure(R, q, p["EA"], n)
+    hdata["expect"] = [{"quantity": "records.diameter.final", "value": shrunk, "abs_tol": 1e-6 * (2 * R - shrunk),
+                        "why": "polygon_ring_radius_under_pressure: the sides shorten by the hoop force q R' cos(pi/N); "
+                        "exact for the discrete ring, held to 1e-6 of the shrinkage (measured 2.4e-9: the round-off of 1 m coordinates "
+                        "and the static stop)"}]
+    scenes["ring-pressure"] = scene_text(hdata, "Ring of 16 bonds under a follower line load q R/(E A) = 1e-5 "
+                                         "(hydrostatic pressure, about 1/190 of buckling):\nthe diameter shrinks by exactly "
+                                         "the hoop strain of the discrete ring.")
     scenes["ring"] = scene_text(data, "Pinched ring, 64 bonds, R/d = 10, two opposite loads "
                                 "(tbbm verify structure --case ring).\nslow: 18,600 steps, 40 s on the reference")
     return scenes
