@@ -1,6 +1,6 @@
 """What accuracy costs for structures: error against bonds per member and against wall time.
 
-    python3 validation/structures/accuracy_cost.py [--engines yade reference] [--out DIR]
+    python3 validation/structures/accuracy_cost.py [--engines yade liggghts reference] [--out DIR]
 
 Three cases of tbbm.cases.structures, each swept over its discretisation (the case functions are
 called directly, so the sweep goes below the bond counts `run_case` enforces for the goals):
@@ -10,7 +10,7 @@ called directly, so the sweep goes below the bond counts `run_case` enforces for
 - plate: simply supported square, a/t = 100, a triangular lattice of spacing a/divisions,
   divisions = 2, 4, 6, 8, 10.
 
-Every point runs on YADE; the reference engine (NumPy, some 10-40 times YADE's cost per step) runs the
+Every point runs on YADE and on LIGGGHTS (one rank); the reference engine (NumPy, some 10-40 times YADE's cost per step) runs the
 points it is expected to finish within REFERENCE_BUDGET_S (YADE's steps times the reference's seconds per
 step at the case's previous point) and leaves the rest as rows with an empty value.
 
@@ -230,7 +230,7 @@ def plot(rows: list, path: Path) -> None:
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(12.0, 5.0), layout="constrained")
     colours = {"elastica": "tab:blue", "ring": "tab:orange", "plate": "tab:green"}
-    styles = {"yade": ("-", "o"), "reference": ("--", "s")}
+    styles = {"yade": ("-", "o"), "liggghts": (":", "^"), "reference": ("--", "s")}
     for case in SWEEPS:
         for engine in sorted({r["engine"] for r in rows}):
             ns, errs, secs = _series(rows, case, engine)
@@ -329,7 +329,7 @@ def case_words(rows: list, case: str) -> list:
 def cost_words(rows: list) -> list:
     """Plain words on the cost: per engine, the totals, the cost per step and the cost of each case's goal."""
     lines = []
-    for engine in ("yade", "reference"):
+    for engine in ("yade", "liggghts", "reference"):
         ran = [r for r in rows if r["engine"] == engine and r["steps"] != ""]
         if not ran:
             continue
@@ -346,6 +346,11 @@ def cost_words(rows: list) -> list:
     if ratios:
         lines.append(f"- A reference step costs {min(ratios):.0f} to {max(ratios):.0f} times a YADE step here "
                      f"(median {float(np.median(ratios)):.0f}).")
+    lig = [float(r["seconds_per_step"]) / float(y["seconds_per_step"]) for r in rows if r["engine"] == "liggghts"
+           and r["steps"] != "" for y in _ran(rows, r["case"], "yade") if y["n"] == r["n"]]
+    if lig:
+        lines.append(f"- A LIGGGHTS step (fix tbbm/leapfrog, one rank) costs {min(lig):.2g} to {max(lig):.2g} times a "
+                     f"YADE step here (median {float(np.median(lig)):.2g}).")
     ys = [r for r in rows if r["engine"] == "yade" and r["steps"] != ""]
     if ys:
         start = float(np.median([r["process_seconds"] - r["wall_seconds"] for r in ys]))
@@ -361,6 +366,8 @@ def cost_words(rows: list) -> list:
         ref = [r for r in _ran(rows, case, "reference") if r["n"] == y["n"]]
         on_ref = (f", on the reference {float(ref[0]['wall_seconds']):.3g} s" if ref else
                   ", not run on the reference")
+        lig = [r for r in _ran(rows, case, "liggghts") if r["n"] == y["n"]]
+        on_ref += f", on LIGGGHTS {float(lig[0]['wall_seconds']):.3g} s" if lig else ""
         lines.append(f"- {case}: the goal {goal:g} first met at {SWEEPS[case][0]} = {y['n']} "
                      f"(error {float(y['rel_error']):.3g}): {y['steps']:,d} steps, {float(y['wall_seconds']):.3g} s "
                      f"on YADE{on_ref}.")
@@ -400,7 +407,7 @@ def agreement_words(rows: list) -> list:
 def summary_markdown(rows: list, load: tuple) -> str:
     """The table and the plain words, every number from `rows`; load = (load average before, after)."""
     lines = ["# Structures: what accuracy costs", "",
-             "    python3 validation/structures/accuracy_cost.py [--engines yade reference] [--out DIR]", "",
+             "    python3 validation/structures/accuracy_cost.py [--engines yade liggghts reference] [--out DIR]", "",
              "Error against the discretisation and against wall time for three structure cases "
              "(`tbbm.cases.structures`, case functions called directly): the elastica (L/d = 40, P L^2/EI = 10), "
              "the pinched ring (R/d = 10) and the simply supported square plate (a/t = 100, triangular lattice of "
@@ -442,14 +449,21 @@ def engines_by_name(names) -> dict:
         elif name == "reference":
             from tbbm.reference import engine as reference
             out[name] = reference
+        elif name == "liggghts":
+            from tbbm.hosts import liggghts as liggghts_engine
+            ok, why = liggghts_engine.launcher_available()
+            if not ok:
+                raise SystemExit(f"LIGGGHTS engine unavailable: {why}")
+            out[name] = liggghts_engine
         else:
-            raise SystemExit(f"engine {name!r}: one of yade, reference")
+            raise SystemExit(f"engine {name!r}: one of yade, liggghts, reference")
     return out
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--engines", nargs="+", default=["yade", "reference"], choices=["yade", "reference"])
+    ap.add_argument("--engines", nargs="+", default=["yade", "liggghts", "reference"],
+                    choices=["yade", "liggghts", "reference"])
     ap.add_argument("--out", default=str(HERE), help="folder of the CSV, PNG and MD (default: this folder)")
     a = ap.parse_args(argv)
     out = Path(a.out)
