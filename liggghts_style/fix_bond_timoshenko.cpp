@@ -21,6 +21,7 @@
    position. Each atom's loads are summed in the order of its table records, as before. */
 
 #include "fix_bond_timoshenko.h"
+#include "tbbm_rows.h"
 
 #include <algorithm>
 #include <cerrno>
@@ -28,8 +29,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 #include <stdexcept>
 #include <utility>
 
@@ -326,46 +325,63 @@ double FixBondTimoshenko::extend_cut_ghost() {
 
 /* ----------------------------------------------------------------------
    sections file: line "K keyword value ...", K = 1, 2, ... in order; each section starts from the
-   fix's own parameters and sets what its line names (the keywords of section_keyword). Every rank
-   reads the (small) file itself, so every rank raises the same error.
+   fix's own parameters and sets what its line names (the keywords of section_keyword).
 ------------------------------------------------------------------------- */
 
 void FixBondTimoshenko::read_sections() {
-  std::ifstream in(sections_file_.c_str());
-  if (!in) illegal("sections " + sections_file_ + " cannot be opened");
-  std::string line;
-  int lineno = 0;
-  while (std::getline(in, line)) {
-    lineno++;
-    const size_t hash = line.find('#');
-    if (hash != std::string::npos) line.erase(hash);
-    std::istringstream ls(line);
-    std::vector<std::string> words;
-    for (std::string w; ls >> w;) words.push_back(w);
-    if (words.empty()) continue;
-    const std::string where = "sections " + sections_file_ + " line " + std::to_string(lineno) + ": ";
-    long long index;
-    if (!parse_int(words[0].c_str(), index) || index != static_cast<long long>(sections_.size()))
-      illegal(where + "section index " + words[0] + " must be " + std::to_string(sections_.size()) +
-              " (sections are numbered 1, 2, ... in order; 0 is the fix's own keywords)");
-    std::vector<char *> args;
-    for (std::string &w : words) args.push_back(&w[0]);
+  // rank 0 checks each line into its parameters (12 numbers), every rank builds the same models
+  int next = 1;
+  std::string bad;
+  const tbbm::BondParameters base = params_;
+  const std::vector<double> rows = tbbm_rows::broadcast(sections_file_, world,
+      [&](const std::vector<std::string> &words, std::vector<double> &out) -> std::string {
+        long long index;
+        if (!parse_int(words[0].c_str(), index) || index != next)
+          return "section index " + words[0] + " must be " + std::to_string(next) +
+                 " (sections are numbered 1, 2, ... in order; 0 is the fix's own keywords)";
+        std::vector<std::string> w(words);
+        std::vector<char *> args;
+        for (std::string &word : w) args.push_back(&word[0]);
+        tbbm::BondParameters p = base;
+        for (size_t a = 1; a < args.size();) {
+          std::string why;
+          const int used = section_keyword(p, static_cast<int>(args.size() - a - 1), &args[a], why);
+          if (used < 0) return why;
+          if (used == 0)
+            return "unknown keyword " + words[a] + " (a section sets young, poisson, shear_form_factor, radius, "
+                   "radius_multiplier, tensile_strength, compressive_strength, shear_strength, cov, strength_limit)";
+          a += 1 + static_cast<size_t>(used);
+        }
+        try {
+          tbbm::TimoshenkoBeamBond().setup(p);
+        } catch (const tbbm::ParameterError &e) {
+          return keyword_of(e.key()) + " " + e.value() + " (" + e.what() + ")";
+        }
+        next++;
+        const double v[12] = {p.young, p.poisson, p.shear_form_factor, p.radius, p.radius_multiplier,
+                              p.tensile_strength, p.compressive_strength, p.shear_strength, p.cov_compressive,
+                              p.cov_tensile, p.cov_shear, p.strength_limit == tbbm::StrengthLimit::Clip ? 1.0 : 0.0};
+        out.insert(out.end(), v, v + 12);
+        return "";
+      }, bad);
+  if (!bad.empty()) illegal("sections " + bad);
+  for (size_t r = 0; r + 12 <= rows.size(); r += 12) {
+    const double *v = &rows[r];
     tbbm::BondParameters p = params_;
-    for (size_t a = 1; a < args.size();) {
-      std::string why;
-      const int used = section_keyword(p, static_cast<int>(args.size() - a - 1), &args[a], why);
-      if (used < 0) illegal(where + why);
-      if (used == 0)
-        illegal(where + "unknown keyword " + words[a] + " (a section sets young, poisson, shear_form_factor, radius, "
-                "radius_multiplier, tensile_strength, compressive_strength, shear_strength, cov, strength_limit)");
-      a += 1 + static_cast<size_t>(used);
-    }
+    p.young = v[0];
+    p.poisson = v[1];
+    p.shear_form_factor = v[2];
+    p.radius = v[3];
+    p.radius_multiplier = v[4];
+    p.tensile_strength = v[5];
+    p.compressive_strength = v[6];
+    p.shear_strength = v[7];
+    p.cov_compressive = v[8];
+    p.cov_tensile = v[9];
+    p.cov_shear = v[10];
+    p.strength_limit = v[11] != 0.0 ? tbbm::StrengthLimit::Clip : tbbm::StrengthLimit::Truncate;
     tbbm::TimoshenkoBeamBond model;
-    try {
-      model.setup(p);
-    } catch (const tbbm::ParameterError &e) {
-      illegal(where + keyword_of(e.key()) + " " + e.value() + " (" + e.what() + ")");
-    }
+    model.setup(p);  // checked on rank 0
     sections_.push_back(model);
     // the step checks breakage when any section has a finite strength (the rule and seed are shared)
     if (model.checksBreakage() && !bond_.checksBreakage()) bond_.setup(p);
@@ -403,59 +419,27 @@ void FixBondTimoshenko::create_bonds() {
   // partners of each local atom: (tag, section)
   std::vector<std::vector<std::pair<int, int> > > partners(nlocal);
   if (!pairs_file_.empty()) {
-    std::vector<int> flat;
-    int nbad = 0;
-    char bad[512] = "";
-    if (comm->me == 0) {
-      std::ifstream in(pairs_file_.c_str());
-      if (!in) {
-        snprintf(bad, sizeof bad, "pairs %s cannot be opened", pairs_file_.c_str());
-        nbad = 1;
-      }
-      std::string line;
-      int lineno = 0;
-      while (!nbad && std::getline(in, line)) {
-        lineno++;
-        size_t hash = line.find('#');
-        if (hash != std::string::npos) line.erase(hash);
-        std::istringstream ls(line);
-        long long a, b, sec = 0;
-        if (!(ls >> a)) continue;
-        std::string rest;
-        const bool two = static_cast<bool>(ls >> b);
-        const bool third = two && static_cast<bool>(ls >> rest);
-        if (third && (!parse_int(rest.c_str(), sec) || sec < 0 || sec >= static_cast<long long>(sections_.size()))) {
-          snprintf(bad, sizeof bad, "pairs %s line %d: section %s does not exist (sections 0 to %d: the fix's own and "
-                   "the sections file's)", pairs_file_.c_str(), lineno, rest.c_str(),
-                   static_cast<int>(sections_.size()) - 1);
-          nbad = 1;
-        } else if (!two || (ls >> rest)) {
-          snprintf(bad, sizeof bad, "pairs %s line %d: expected two atom IDs and an optional section", pairs_file_.c_str(),
-                   lineno);
-          nbad = 1;
-        } else if (a < 1 || b < 1 || a > maxtag || b > maxtag || where[a] < 0 || where[b] < 0) {
-          snprintf(bad, sizeof bad, "pairs %s line %d: atom ID %lld or %lld does not exist", pairs_file_.c_str(),
-                   lineno, a, b);
-          nbad = 1;
-        } else if (a == b) {
-          snprintf(bad, sizeof bad, "pairs %s line %d: bonds atom %lld to itself", pairs_file_.c_str(), lineno, a);
-          nbad = 1;
-        } else {
-          flat.push_back(static_cast<int>(std::min(a, b)));
-          flat.push_back(static_cast<int>(std::max(a, b)));
-          flat.push_back(static_cast<int>(sec));
-        }
-      }
-    }
-    MPI_Bcast(&nbad, 1, MPI_INT, 0, world);
-    if (nbad) {
-      MPI_Bcast(bad, sizeof bad, MPI_CHAR, 0, world);
-      illegal(bad);
-    }
-    int nflat = static_cast<int>(flat.size());
-    MPI_Bcast(&nflat, 1, MPI_INT, 0, world);
-    flat.resize(nflat);
-    MPI_Bcast(flat.data(), nflat, MPI_INT, 0, world);
+    const long long nsec = static_cast<long long>(sections_.size());
+    std::string bad;
+    const std::vector<double> rows = tbbm_rows::broadcast(pairs_file_, world,
+        [&](const std::vector<std::string> &w, std::vector<double> &out) -> std::string {
+          long long a, b, sec = 0;
+          if (w.size() == 3 && (!parse_int(w[2].c_str(), sec) || sec < 0 || sec >= nsec))
+            return "section " + w[2] + " does not exist (sections 0 to " + std::to_string(nsec - 1) +
+                   ": the fix's own and the sections file's)";
+          if ((w.size() != 2 && w.size() != 3) || !parse_int(w[0].c_str(), a) || !parse_int(w[1].c_str(), b))
+            return "expected two atom IDs and an optional section";
+          if (a < 1 || b < 1 || a > maxtag || b > maxtag || where[a] < 0 || where[b] < 0)
+            return "atom ID " + w[0] + " or " + w[1] + " does not exist";
+          if (a == b) return "bonds atom " + w[0] + " to itself";
+          out.push_back(static_cast<double>(std::min(a, b)));
+          out.push_back(static_cast<double>(std::max(a, b)));
+          out.push_back(static_cast<double>(sec));
+          return "";
+        }, bad);
+    if (!bad.empty()) illegal("pairs " + bad);
+    const std::vector<int> flat(rows.begin(), rows.end());
+    const int nflat = static_cast<int>(flat.size());
     std::vector<long long> keys;
     for (int k = 0; k < nflat; k += 3) keys.push_back(static_cast<long long>(flat[k]) * (maxtag + 1) + flat[k + 1]);
     std::sort(keys.begin(), keys.end());

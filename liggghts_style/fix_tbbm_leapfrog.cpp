@@ -2,14 +2,13 @@
 
 #include "fix_tbbm_leapfrog.h"
 #include "tbbm_parse.h"
+#include "tbbm_rows.h"
 
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 #include <stdexcept>
 
 #include "atom.h"
@@ -140,49 +139,19 @@ void FixTbbmLeapfrog::parse(int narg, char **arg) {
 // particles file: tag mass inertia bx by bz bX bY bZ fx fy fz mx my mz load_until
 void FixTbbmLeapfrog::read_particles() {
   if (particles_file_.empty()) return;
-  std::vector<double> flat;
-  char bad[512] = "";
-  int nbad = 0;
-  if (comm->me == 0) {
-    std::ifstream in(particles_file_.c_str());
-    if (!in) { snprintf(bad, sizeof bad, "particles %s cannot be opened", particles_file_.c_str()); nbad = 1; }
-    std::string line;
-    int lineno = 0;
-    while (!nbad && std::getline(in, line)) {
-      lineno++;
-      size_t hash = line.find('#');
-      if (hash != std::string::npos) line.erase(hash);
-      std::istringstream ls(line);
-      std::vector<std::string> w;
-      std::string tok;
-      while (ls >> tok) w.push_back(tok);
-      if (w.empty()) continue;
-      if (w.size() != 16) {
-        snprintf(bad, sizeof bad, "particles %s line %d: expected 16 values", particles_file_.c_str(), lineno);
-        nbad = 1;
-        break;
-      }
-      for (int c = 0; c < 16; c++) {
-        double v;
-        if (!to_number(w[c].c_str(), v, c == 15)) {
-          snprintf(bad, sizeof bad, "particles %s line %d: %s is not a number", particles_file_.c_str(), lineno,
-                   w[c].c_str());
-          nbad = 1;
-          break;
+  std::string bad;
+  const std::vector<double> flat = tbbm_rows::broadcast(particles_file_, world,
+      [](const std::vector<std::string> &w, std::vector<double> &out) -> std::string {
+        if (w.size() != 16) return "expected 16 values";
+        for (int c = 0; c < 16; c++) {
+          double v;
+          if (!to_number(w[c].c_str(), v, c == 15)) return w[c] + " is not a number";
+          out.push_back(v);
         }
-        flat.push_back(v);
-      }
-    }
-  }
-  MPI_Bcast(&nbad, 1, MPI_INT, 0, world);
-  if (nbad) {
-    MPI_Bcast(bad, sizeof bad, MPI_CHAR, 0, world);
-    illegal(bad);
-  }
-  int n = static_cast<int>(flat.size());
-  MPI_Bcast(&n, 1, MPI_INT, 0, world);
-  flat.resize(n);
-  MPI_Bcast(flat.data(), n, MPI_DOUBLE, 0, world);
+        return "";
+      }, bad);
+  if (!bad.empty()) illegal("particles " + bad);
+  const int n = static_cast<int>(flat.size());
   for (int r = 0; r < n; r += 16) {
     const double *w = &flat[r];
     int i = atom->map(static_cast<int>(w[0]));
@@ -335,21 +304,20 @@ void FixTbbmLeapfrog::final_integrate() {
     for (FixTbbmPlane *p : planes_) scale.add(p->step_scale());
     scale.add(loads);
     particles.add(scale);
-    if (moment_length_ > 0) {  // structures: forces and moments (the reference's unbalanced_load_ratio)
-      const double bond_moments = bonds_ ? bonds_->step_moment_scale() : 0.0;
-      double l[5] = {structure.residual_sum, structure.movable, scale.scale_sum, bond_moments + ext_moments,
-                     scale.scale_count}, g[5];
-      MPI_Allreduce(l, g, 5, MPI_DOUBLE, MPI_SUM, world);
+    // the force ratio's sums, then the structures' (with moment_length: moments over that length)
+    const double bond_moments = bonds_ && moment_length_ > 0 ? bonds_->step_moment_scale() : 0.0;
+    double l[7] = {particles.residual_sum, particles.movable, particles.scale_sum, particles.scale_count,
+                   structure.residual_sum, structure.movable, bond_moments + ext_moments}, g[7];
+    MPI_Allreduce(l, g, 7, MPI_DOUBLE, MPI_SUM, world);
+    if (moment_length_ > 0) {
       tbbm::UnbalancedLoad all;
-      all.residual_sum = g[0];
-      all.movable = g[1];
+      all.residual_sum = g[4];
+      all.movable = g[5];
       all.scale_sum = g[2];
-      all.moment_scale_sum = g[3];
-      all.scale_count = g[4];
+      all.moment_scale_sum = g[6];
+      all.scale_count = g[3];
       unbalanced_ = all.ratio(moment_length_);
     } else {
-      double l[4] = {particles.residual_sum, particles.movable, particles.scale_sum, particles.scale_count}, g[4];
-      MPI_Allreduce(l, g, 4, MPI_DOUBLE, MPI_SUM, world);
       tbbm::UnbalancedForce all;
       all.residual_sum = g[0];
       all.movable = g[1];

@@ -2,12 +2,11 @@
 
 #include "fix_tbbm_load.h"
 #include "tbbm_parse.h"
+#include "tbbm_rows.h"
 
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 #include <stdexcept>
 
 #include "atom.h"
@@ -76,52 +75,26 @@ void FixTbbmLoad::illegal(const std::string &what) {
 // reads it and every rank gets the same lists.
 void FixTbbmLoad::read_file() {
   const int width = kind_ == "dead" ? 7 : kind_ == "line" ? 2 : 3;
-  std::vector<double> flat;
-  char bad[512] = "";
-  int nbad = 0;
-  if (comm->me == 0) {
-    std::ifstream in(file_.c_str());
-    if (!in) { snprintf(bad, sizeof bad, "file %s cannot be opened", file_.c_str()); nbad = 1; }
-    std::string line;
-    int lineno = 0;
-    while (!nbad && std::getline(in, line)) {
-      lineno++;
-      const size_t hash = line.find('#');
-      if (hash != std::string::npos) line.erase(hash);
-      std::istringstream ls(line);
-      std::vector<std::string> w;
-      for (std::string tok; ls >> tok;) w.push_back(tok);
-      if (w.empty()) continue;
-      if (static_cast<int>(w.size()) != width) {
-        snprintf(bad, sizeof bad, "file %s line %d: a %s load expects %d values", file_.c_str(), lineno, kind_.c_str(),
-                 width);
-        nbad = 1;
-        break;
-      }
-      for (int c = 0; c < width; c++) {
-        double v;
-        long long t;
-        const bool is_id = kind_ != "dead" || c == 0;
-        if (is_id ? !(tbbm_parse::to_int(w[c].c_str(), t) && t >= 1 && t <= atom->map_tag_max)
-                  : !tbbm_parse::to_number(w[c].c_str(), v)) {
-          snprintf(bad, sizeof bad, "file %s line %d: %s is not %s", file_.c_str(), lineno, w[c].c_str(),
-                   is_id ? "an atom ID" : "a finite number");
-          nbad = 1;
-          break;
+  const std::string kind = kind_;
+  const int maxtag = atom->map_tag_max;
+  std::string bad;
+  const std::vector<double> flat = tbbm_rows::broadcast(file_, world,
+      [&](const std::vector<std::string> &w, std::vector<double> &out) -> std::string {
+        if (static_cast<int>(w.size()) != width)
+          return "a " + kind + " load expects " + std::to_string(width) + " values";
+        for (int c = 0; c < width; c++) {
+          double v;
+          long long t;
+          const bool is_id = kind != "dead" || c == 0;
+          if (is_id ? !(tbbm_parse::to_int(w[c].c_str(), t) && t >= 1 && t <= maxtag)
+                    : !tbbm_parse::to_number(w[c].c_str(), v))
+            return w[c] + " is not " + (is_id ? "an atom ID" : "a finite number");
+          out.push_back(is_id ? static_cast<double>(t) : v);
         }
-        flat.push_back(is_id ? static_cast<double>(t) : v);
-      }
-    }
-  }
-  MPI_Bcast(&nbad, 1, MPI_INT, 0, world);
-  if (nbad) {
-    MPI_Bcast(bad, sizeof bad, MPI_CHAR, 0, world);
-    illegal(bad);
-  }
-  int n = static_cast<int>(flat.size());
-  MPI_Bcast(&n, 1, MPI_INT, 0, world);
-  flat.resize(n);
-  MPI_Bcast(flat.data(), n, MPI_DOUBLE, 0, world);
+        return "";
+      }, bad);
+  if (!bad.empty()) illegal("file " + bad);
+  const int n = static_cast<int>(flat.size());
   if (n == 0) illegal("file " + file_ + " holds no " + (kind_ == "dead" ? "node" : kind_ == "line" ? "segment" : "triangle"));
   node_of_tag_.assign(static_cast<size_t>(atom->map_tag_max) + 1, -1);
   auto node = [&](double tag) {
