@@ -191,4 +191,10 @@ raises('a box in a bond', lambda: bad.createBonds([(1, 2)]), 'body 2', 'Sphere')
 raises('a missing body', lambda: bad.createBonds([(0, 7)]), 'body 7')
 raises('a repeated pair', lambda: bad.createBonds([(0, 1), (1, 0)]), 'pair (0, 1)')
 check(bad.nBonds == 0 and O.iter == 0, 'bad input created bonds or ran steps')
+# the placement of the plugin's load engines (after ForceResetter, before NewtonIntegrator), refused at the first step
+bad.createBonds([(0, 1)])
+O.engines = [ForceResetter(), NewtonIntegrator(), bad]
+raises('the bond engine after NewtonIntegrator', O.step, 'TbbmBondEngine (O.engines[2])', 'after NewtonIntegrator', 'engine order')
+O.engines = [bad, ForceResetter(), NewtonIntegrator()]
+raises('the bond engine before ForceResetter', O.step, 'TbbmBondEngine (O.engines[0])', 'before a ForceResetter', 'engine order')
 print('checkTbbmBondEngine: OK')

@@ -1,7 +1,8 @@
 // The bond-engine route: YADE state in (gathered once per step), the core's batch kernel, summed
 // loads out. Formulas live in core/; this file only translates and books.
-#include "TbbmNumpy.hpp"
 #include "TbbmBondEngine.hpp"
+#include "TbbmEngineOrder.hpp"
+#include "TbbmNumpy.hpp"
 
 #include <core/Body.hpp>
 #include <core/Interaction.hpp>
@@ -517,16 +518,16 @@ void TbbmBondEngine::scanInteractions(bool all)
 
 void TbbmBondEngine::checkEngineOrder() const
 {
-	bool seenSelf = false, warned = false;
-	for (const auto& e : scene->engines) {
-		if (e.get() == this) seenSelf = true;
-		else if (!warned && seenSelf && dynamic_cast<const Collider*>(e.get())) {
+	// loads to apply: the placement every load engine of the plugin needs (throws)
+	if (applyForces) tbbm_engine_order::requireBetweenResetterAndIntegrator(*scene, this, "TbbmBondEngine");
+	const std::size_t self = tbbm_engine_order::indexOf(*scene, this);
+	for (std::size_t i = self + 1; i < scene->engines.size(); ++i)
+		if (dynamic_cast<const Collider*>(scene->engines[i].get())) {
 			std::cerr << "TbbmBondEngine: a collider runs after this engine: the interactions it creates for bonded pairs reach the "
 			             "InteractionLoop (no force: held by the engine, but not free). Put TbbmBondEngine after the collider."
 			          << std::endl;
-			warned = true;
+			break;
 		}
-	}
 }
 
 bool TbbmBondEngine::newtonRunsNext() const
@@ -685,6 +686,7 @@ void TbbmBondEngine::action()
 		return;
 	}
 	const bool fresh = !rt.ready;
+	if (fresh) checkEngineOrder(); // throws before anything is applied, as the plugin's other load engines do
 	try {
 		ensureRuntime();
 		if (!fresh) buildModel(); // a material attribute may have changed (cheap: one look-up per material)
@@ -693,7 +695,6 @@ void TbbmBondEngine::action()
 		scene->stopAtIter = scene->iter + 1;
 		return;
 	}
-	if (fresh) checkEngineOrder();
 	if (!(farPairGap > 0) || !std::isfinite(double(farPairGap))) {
 		std::cerr << "TbbmBondEngine: farPairGap = " << farPairGap << ": must be > 0 -- stopping the simulation" << std::endl;
 		scene->stopAtIter = scene->iter + 1;

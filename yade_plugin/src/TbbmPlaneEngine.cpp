@@ -1,6 +1,7 @@
 // Sphere-platen contacts on the core's tbbm::PlaneContact: YADE state in, one core call per (wall,
 // sphere) pair, loads out in a fixed order. Formulas live in core/ (plane_contact.cpp); this file
 // only translates and books.
+#include "TbbmEngineOrder.hpp"
 #include "TbbmNumpy.hpp"
 #include "TbbmPlaneEngine.hpp"
 
@@ -10,10 +11,8 @@
 #include <core/Scene.hpp>
 #include <core/State.hpp>
 #include <pkg/common/ElastMat.hpp>
-#include <pkg/common/ForceResetter.hpp>
 #include <pkg/common/Sphere.hpp>
 #include <pkg/common/Wall.hpp>
-#include <pkg/dem/NewtonIntegrator.hpp>
 
 #include <boost/python.hpp>
 
@@ -121,25 +120,7 @@ void TbbmPlaneEngine::checkWalls()
 
 void TbbmPlaneEngine::checkEngineOrder() const
 {
-	// loads added before ForceResetter are wiped; after NewtonIntegrator they miss this step
-	const auto& engines = scene->engines;
-	std::size_t self    = engines.size();
-	for (std::size_t i = 0; i < engines.size(); ++i)
-		if (engines[i].get() == this) self = i;
-	if (self == engines.size()) return; // not in O.engines (validate() before the engines are set)
-	const std::string me = "TbbmPlaneEngine (O.engines[" + std::to_string(self) + "])";
-	for (std::size_t i = 0; i < engines.size(); ++i) {
-		const Engine* e = engines[i].get();
-		if (i == self || !e || e->dead) continue;
-		if (i < self && dynamic_cast<const NewtonIntegrator*>(e))
-			throw std::invalid_argument(me + " runs after NewtonIntegrator (O.engines[" + std::to_string(i)
-			                            + "]): engine order: its loads would act one step late and the walls' reaction would miss the step; "
-			                              "put it before NewtonIntegrator");
-		if (i > self && dynamic_cast<const NewtonIntegrator*>(e)) break;
-		if (i > self && dynamic_cast<const ForceResetter*>(e))
-			throw std::invalid_argument(me + " runs before a ForceResetter (O.engines[" + std::to_string(i)
-			                            + "]) that wipes its loads: engine order: put it after ForceResetter, before NewtonIntegrator");
-	}
+	tbbm_engine_order::requireBetweenResetterAndIntegrator(*scene, this, "TbbmPlaneEngine");
 }
 
 void TbbmPlaneEngine::buildRuntime()

@@ -1,13 +1,12 @@
 // Loads on structures: YADE positions in, the core's ramp and follower loads, forces out
 // (TbbmStructuralLoad.hpp). No load formula is written here.
+#include "TbbmEngineOrder.hpp"
 #include "TbbmNumpy.hpp"
 #include "TbbmStructuralLoad.hpp"
 
 #include <core/Omega.hpp>
 #include <core/Scene.hpp>
 #include <core/State.hpp>
-#include <pkg/common/ForceResetter.hpp>
-#include <pkg/dem/NewtonIntegrator.hpp>
 
 #include <tbbm/common.hpp>
 #include <tbbm/structural_loads.hpp>
@@ -29,24 +28,7 @@ namespace {
 
 void TbbmStructuralLoad::checkEngineOrder() const
 {
-	// loads added before ForceResetter are wiped; after NewtonIntegrator they miss this step
-	const auto& engines = scene->engines;
-	std::size_t self    = engines.size();
-	for (std::size_t i = 0; i < engines.size(); ++i)
-		if (engines[i].get() == this) self = i;
-	if (self == engines.size()) return;
-	bool reset = false;
-	for (std::size_t i = 0; i < engines.size(); ++i) {
-		const Engine* e = engines[i].get();
-		if (!e || e->dead) continue;
-		if (i < self && dynamic_cast<const ForceResetter*>(e)) reset = true;
-		if (i < self && dynamic_cast<const NewtonIntegrator*>(e))
-			throw std::invalid_argument("TbbmStructuralLoad (O.engines[" + std::to_string(self) + "]) runs after NewtonIntegrator (O.engines["
-			                            + std::to_string(i) + "]): engine order: put it after ForceResetter, before NewtonIntegrator");
-	}
-	if (!reset)
-		throw std::invalid_argument("TbbmStructuralLoad (O.engines[" + std::to_string(self)
-		                            + "]) has no ForceResetter before it: engine order: put it after ForceResetter, before NewtonIntegrator");
+	tbbm_engine_order::requireBetweenResetterAndIntegrator(*scene, this, "TbbmStructuralLoad");
 }
 
 void TbbmStructuralLoad::build()
