@@ -45,30 +45,18 @@ O.materials.append(bondMat)
 
 # [[sections]]: each a TimoshenkoBondMat whose bond attributes make the section of the bonds that name it
 # (createBonds(pairs, materials) below); the particles' contact attributes as bondMat's
+
+
+def section(label, **bond):
+    """A TimoshenkoBondMat that is bondMat but for the bond attributes given (a section)."""
+    attrs = bondMat.dict()
+    del attrs['id']  # given by O.materials.append
+    attrs.update(bond, label=label)
+    return TimoshenkoBondMat(**attrs)
+
+
 sections = [bondMat]  # [bond] is section 0
-sections.append(TimoshenkoBondMat(
-    young=200000000000.0,
-    poisson=0.3,
-    density=7850.0,
-    frictionAngle=math.atan(0.5),
-    rollingFriction=0.0,
-    restitution=0.5,
-    bondYoung=200000000000.0,
-    bondPoisson=0.3,
-    shearFormFactor=1.1111111111111112,
-    bondRadius=0.01,
-    radiusMultiplier=1.0,
-    contactRadiusMultiplier=1.000000001,
-    tensileStrength=float('inf'),
-    compressiveStrength=float('inf'),
-    shearStrength=float('inf'),
-    covTensile=0.0,
-    covCompressive=0.0,
-    covShear=0.0,
-    seed=1,
-    frameRule='carried',
-    strengthLimit='truncate',
-    label='beam'))
+sections.append(section('beam'))
 O.materials.append(sections[-1])
 
 # ---------------------------------------------------------------- particles (bodies 0 .. n-1)
