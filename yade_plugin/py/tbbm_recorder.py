@@ -157,6 +157,7 @@ class SceneRecorder(object):
 		self.failure = np.zeros(len(self.bondIds), dtype=np.int64)
 		self.failureSeen = 0
 		self.harnessOf = None
+		self.engineOrder = None  # per scene bond, its index in the TbbmBondEngine (_engineOrder)
 		self.particleIds = list(range(n))
 		if self.plan:
 			self.watch = StopWatch(self.plan)
@@ -217,13 +218,18 @@ class SceneRecorder(object):
 		             dtype=float).reshape(-1, 4)
 		return p, v, w, q
 
+	def _engineOrder(self, engine):
+		"""The engine's index of each of the scene's bonds (bonds keep their index once made): looked up once."""
+		if self.engineOrder is None:
+			self.engineOrder = np.array([engine.index(i, j) for (i, j) in self.bondIds], dtype=np.int64)
+		return self.engineOrder
+
 	def bondTable(self):
 		"""Every bond of the scene, in its order, as arrays (either route)."""
 		engine = self._bonds()
 		if engine is not None:
 			a = engine.arrays()
-			order = [engine.index(i, j) for (i, j) in self.bondIds]
-			t = {k: v[order] for k, v in a.items()}
+			t = {k: v[self._engineOrder(engine)] for k, v in a.items()}
 			t['mode'] = [_MODE_NAMES[int(m)] for m in t['failureMode']]
 			return t
 		ph = [O.interactions[i, j].phys for (i, j) in self.bondIds]
@@ -389,7 +395,7 @@ class SceneRecorder(object):
 		engine = self._bonds()
 		if engine is not None:
 			if self.harnessOf is None:
-				self.harnessOf = {int(engine.index(i, j)): k for k, (i, j) in enumerate(self.bondIds)}
+				self.harnessOf = {int(idx): k for k, idx in enumerate(self._engineOrder(engine))}
 			log = engine.failureLog(self.failureSeen)
 			for idx, mode in zip(log['index'], log['failureMode']):
 				self.failure[self.harnessOf[int(idx)]] = int(mode)
