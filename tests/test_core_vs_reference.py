@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tbbm.reference.bond import bond_energy_modes, bond_step, create_bonds
+from tbbm.reference.bond import apply_releases, bond_energy_modes, bond_step, create_bonds
 from tbbm.cases.verify import bond_directions
 
 DRIVER = Path(__file__).resolve().parents[1] / "core" / "build" / "bond_driver"
@@ -61,11 +61,14 @@ def run_driver(lines: list[str]) -> list[list[float]]:
     return [[float(v) for v in line.split()[1:]] for line in proc.stdout.splitlines()]
 
 
-def compare(axis, params, ids=(0, 1), seed_strength=7, steps=400):
+def compare(axis, params, ids=(0, 1), seed_strength=7, steps=400, releases=()):
+    """releases: (end "a"/"b", local axis 2/3) of the hinges of the bond (the reference condenses its 12x12
+    about that axis of its frame at creation, the core its closed form)."""
     length, states, dt = trajectory(axis, steps=steps)
     radius = np.array([0.9e-3, 1.1e-3])
     pos0 = np.array([states[0][0], states[0][1]])
     bonds = create_bonds(np.array([[0, 1]]), pos0, radius, params, seed_strength)
+    apply_releases(bonds, [(0, end, bonds.frame[0][local - 1]) for end, local in releases])
     cov_c, cov_t, cov_s = params["strength_cov"]
     p = params
     lines = [" ".join(["params", _fmt(p["young"]), _fmt(p["poisson"]), _fmt(p["shear_form_factor"]),
@@ -75,6 +78,7 @@ def compare(axis, params, ids=(0, 1), seed_strength=7, steps=400):
                        p.get("strength_limit", "truncate")]),  # the default of both
              " ".join(["bond", str(ids[0]), str(ids[1])] + [_fmt(v) for v in (*pos0[0], *pos0[1])]
                       + [_fmt(radius[0]), _fmt(radius[1])])]
+    lines += [f"release {end} {local}" for end, local in releases]
     for xa, xb, va, vb, wa, wb in states:
         lines.append(" ".join(["step", _fmt(dt)] + [_fmt(v) for vec in (xa, xb, va, vb, wa, wb) for v in vec]))
     out = run_driver(lines)
@@ -99,6 +103,23 @@ def test_core_matches_reference_along_every_direction(axis):
     expected = np.concatenate([ref[:, :12], ref[:, 13:]], axis=1)
     assert np.abs(forces - expected).max() <= 1e-9 * scale
     assert np.abs(cpp[:, 12] - ref[:, 12]).max() <= 1e-9 * ref[:, 12].max()
+
+
+@pytest.mark.parametrize("releases", [[("a", 2)], [("a", 3)], [("b", 2)], [("b", 3)], [("a", 2), ("b", 3)]],
+                         ids=lambda r: "+".join(f"{e}{k}" for e, k in r))
+def test_core_matches_reference_with_released_end_moments(releases):
+    """A hinged bond (tbbm.reference.bond.release_end_moments, the 12x12 condensed numerically, against the
+    core's closed form of docs/bond-algorithm.md "Released end moments") along the same turning, bending and
+    twisting path: the same loads and totals to 1e-9 of the largest (the module's bound), and the released
+    moments stay exactly zero in the core (their row of the condensed matrix is empty)."""
+    bonds, _, cpp, ref, _ = compare([0.6, 0.0, 0.8], PARAMS, releases=releases)
+    scale = np.abs(ref[:, :12]).max()
+    forces = np.concatenate([cpp[:, :12], cpp[:, 14:]], axis=1)
+    expected = np.concatenate([ref[:, :12], ref[:, 13:]], axis=1)
+    assert np.abs(forces - expected).max() <= 1e-9 * scale
+    assert np.abs(cpp[:, 12] - ref[:, 12]).max() <= 1e-9 * ref[:, 12].max()
+    for end, local in releases:
+        assert np.all(cpp[:, 14 + (3 if end == "a" else 9) + local - 1] == 0.0)
 
 
 def test_truncated_strengths_agree():

@@ -119,6 +119,8 @@ const std::vector<PropertyDeclaration>& TimoshenkoBeamBond::contactProperties() 
         {"strength", 3, "Pa", 0.0},
         {"overlap0", 1, "m", 0.0},
         {"stress", 3, "Pa", 0.0},
+        {"release", 1, "-", 0.0},
+        {"release_stiffness", 1, "N/m", 0.0},
     };
     return props;
 }
@@ -251,6 +253,43 @@ inline void addStiffnessIncrement(const double K[6], const double du[9], double 
     F[11] += cz + K6 * ta[2] + K5 * tb[2];
 }
 
+// dF = K du for a bond with released end moments (ReleaseBits in `release`): axial and twist as in
+// addStiffnessIncrement; a bending plane with one end rotation released has the condensed block of eq 3,
+// Kr v v^T (docs/bond-algorithm.md "Released end moments"): with s = u + sigma L0 theta of the end that
+// keeps its moment (u the transverse u_a - u_b; sigma = +1 about e3, -1 about e2), the transverse force
+// on end a is Kr s, on end b -Kr s, the kept end's moment sigma Kr L0 s, the released one's 0; a plane
+// released at both ends carries nothing.
+inline void addReleasedStiffnessIncrement(const double K[6], double Kr, double L0, int release, const double du[9],
+                                          double F[12]) noexcept {
+    const double K1 = K[0], K2 = K[1], K3 = K[2], K4 = K[3], K5 = K[4], K6 = K[5];
+    const double *u = du, *ta = du + 3, *tb = du + 6;
+    const double fx = K1 * u[0];
+    const double mx = K4 * (ta[0] - tb[0]);
+    F[0] += fx;  F[3] += mx;
+    F[6] -= fx;  F[9] -= mx;
+    // plane c: transverse component t (local y about e3, z about e2), rotation r of each end, moment slot m
+    struct Plane { int t, r, m, bit_a, bit_b; double sigma; };
+    const Plane planes[2] = {{2, 1, 4, ReleaseAE2, ReleaseBE2, -1.0}, {1, 2, 5, ReleaseAE3, ReleaseBE3, 1.0}};
+    for (const Plane& p : planes) {
+        const bool rel_a = release & p.bit_a, rel_b = release & p.bit_b;
+        const double sg = p.sigma;
+        if (!rel_a && !rel_b) {  // intact plane: eq 3 as in addStiffnessIncrement
+            const double f = K2 * u[p.t] + sg * K3 * (ta[p.r] + tb[p.r]);
+            const double c = sg * K3 * u[p.t];
+            F[p.t] += f;
+            F[6 + p.t] -= f;
+            F[p.m] += c + K5 * ta[p.r] + K6 * tb[p.r];
+            F[6 + p.m] += c + K6 * ta[p.r] + K5 * tb[p.r];
+        } else if (!(rel_a && rel_b)) {  // one end released: a propped cantilever's stiffness, Kr
+            const double th = rel_b ? ta[p.r] : tb[p.r];  // the rotation of the end that keeps its moment
+            const double f = Kr * (u[p.t] + sg * L0 * th);
+            F[p.t] += f;
+            F[6 + p.t] -= f;
+            F[rel_b ? p.m : 6 + p.m] += sg * L0 * f;
+        }
+    }
+}
+
 // Step 5: failure mode of a bond whose stresses are st (0: holds). Strict: ties keep the earlier
 // mode (tensile, compressive, shear).
 inline int failureMode(const BondStresses& st, const double* S) noexcept {
@@ -312,6 +351,9 @@ inline void updateAxisAndFrame(const double* xa, const double* wa, const double*
 // Steps 3-6: increments read in the mean frame Qmean of steps 1-2, forces carried in the new frame.
 // Returns 0 for an intact bond (loads written), the failure mode if it fails now (loads zero,
 // stresses of the step stored).
+// Released: the bond has released end moments (a hinge); the intact instantiation is the code of a bond
+// without them, so its cost and its rounding (FMA contraction follows inlining) stay those of that code.
+template <bool Released>
 inline int loadBond(const double* va, const double* wa, const double* vb, const double* wb, double dt,
                     bool breakable, const double Qmean[9], double* props, BondLoads& out) noexcept {
     const double* Q = props + TimoshenkoBeamBond::kFrame;
@@ -327,8 +369,12 @@ inline int loadBond(const double* va, const double* wa, const double* vb, const 
     toLocal(Qmean, wa, dt, du + 3);
     toLocal(Qmean, wb, dt, du + 6);
 
-    // Step 4: dF = K du, F <- F + dF (eqs 3, 24).
-    addStiffnessIncrement(K, du, F);
+    // Step 4: dF = K du, F <- F + dF (eqs 3, 24); a bond with hinges has its bending blocks condensed.
+    if constexpr (Released)
+        addReleasedStiffnessIncrement(K, props[TimoshenkoBeamBond::kReleaseStiffness], props[TimoshenkoBeamBond::kLength0],
+                                      static_cast<int>(props[TimoshenkoBeamBond::kRelease]), du, F);
+    else
+        addStiffnessIncrement(K, du, F);
 
     // Step 5: stresses and failure (eqs 26-30), only where a strength is finite: an unbreakable
     // scene skips the two square roots and the checks (hosts get stresses from bondStresses).
@@ -351,6 +397,18 @@ inline int loadBond(const double* va, const double* wa, const double* vb, const 
     return 0;
 }
 
+// Steps 3-6 of any bond: a bond with released end moments through the (rare) out-of-line instantiation.
+[[gnu::noinline, gnu::cold]] int loadReleasedBond(const double* va, const double* wa, const double* vb, const double* wb,
+                                                  double dt, bool breakable, const double Qmean[9], double* props,
+                                                  BondLoads& out) noexcept {
+    return loadBond<true>(va, wa, vb, wb, dt, breakable, Qmean, props, out);
+}
+inline int loadAnyBond(const double* va, const double* wa, const double* vb, const double* wb, double dt, bool breakable,
+                       const double Qmean[9], double* props, BondLoads& out) noexcept {
+    if (props[TimoshenkoBeamBond::kRelease] != 0) return loadReleasedBond(va, wa, vb, wb, dt, breakable, Qmean, props, out);
+    return loadBond<false>(va, wa, vb, wb, dt, breakable, Qmean, props, out);
+}
+
 // Steps 1-6 of one bond in canonical order (a = smaller id). Returns -1 for a bond that takes no
 // part (loads zero), else as loadBond.
 inline int stepBond(const double* xa, const double* va, const double* wa, const double* xb, const double* vb,
@@ -362,10 +420,43 @@ inline int stepBond(const double* xa, const double* va, const double* wa, const 
     }
     double Qmean[9];
     updateAxisAndFrame(xa, wa, xb, wb, dt, rule, props, Qmean);
-    return loadBond(va, wa, vb, wb, dt, breakable, Qmean, props, out);
+    return loadAnyBond(va, wa, vb, wb, dt, breakable, Qmean, props, out);
 }
 
 }  // namespace
+
+void releaseBondEnd(double* props, char end, int axis) {
+    if (end != 'a' && end != 'b') throw ParameterError("end", std::string(1, end), "must be 'a' (the smaller id) or 'b'");
+    if (axis != 2 && axis != 3) throw ParameterError("axis", double(axis), "must be 2 or 3 (local e2 or e3, a bending axis)");
+    if (!active(props))
+        throw std::invalid_argument("releaseBondEnd: the property block is no intact bond (never initialised or broken)");
+    const int moment = TimoshenkoBeamBond::kForceLocal + (end == 'a' ? 3 : 9) + (axis - 1);
+    if (props[moment] != 0)
+        throw std::invalid_argument("releaseBondEnd: the bond carries a moment " + formatNumber(props[moment]) + " N m at end " +
+                                    std::string(1, end) + " about e" + std::to_string(axis) +
+                                    ": release an end before the bond is loaded");
+    const double* K = props + TimoshenkoBeamBond::kStiffness;
+    // K2 - K3^2/K5 of the condensed eq 3 in closed form, Kr = 12 k/(L0^2 (4 + Phi)), from the stored terms:
+    // K5 - K6 = 2 k and K2 L0^2 (4 + Phi) = 12 K5 give Kr = K2 (K5 - K6)/(2 K5) (docs/bond-algorithm.md)
+    props[TimoshenkoBeamBond::kReleaseStiffness] = K[1] * (K[4] - K[5]) / (2.0 * K[4]);
+    const int bit = end == 'a' ? (axis == 2 ? ReleaseAE2 : ReleaseAE3) : (axis == 2 ? ReleaseBE2 : ReleaseBE3);
+    props[TimoshenkoBeamBond::kRelease] = static_cast<double>(static_cast<int>(props[TimoshenkoBeamBond::kRelease]) | bit);
+}
+
+int bondBendingAxis(const double* props, const Vec3& axis) {
+    const double n = norm(axis);
+    const std::string text = "(" + formatNumber(axis[0]) + ", " + formatNumber(axis[1]) + ", " + formatNumber(axis[2]) + ")";
+    if (!(n > 0) || !std::isfinite(n)) throw ParameterError("axis", text, "must be a non-zero, finite direction");
+    const double* Q = props + TimoshenkoBeamBond::kFrame;
+    for (int c = 2; c <= 3; ++c) {
+        const double* e = Q + 3 * (c - 1);
+        if (std::abs(std::abs((e[0] * axis[0] + e[1] * axis[1] + e[2] * axis[2]) / n) - 1.0) < 1e-9) return c;
+    }
+    throw ParameterError("axis", text,
+                         "must be a bending axis of the bond, along its e2 (" + formatNumber(Q[3]) + ", " + formatNumber(Q[4]) + ", " +
+                             formatNumber(Q[5]) + ") or e3 (" + formatNumber(Q[6]) + ", " + formatNumber(Q[7]) + ", " +
+                             formatNumber(Q[8]) + ")");
+}
 
 BondStresses bondStresses(const double* props) noexcept {
     const double* F = props + TimoshenkoBeamBond::kForceLocal;
@@ -448,7 +539,7 @@ std::size_t TimoshenkoBeamBond::calculateForces(const BodyState* bodies, const B
             if (!live[k - k0]) continue;
             const BodyState& a = bodies[list.end_a[k]];
             const BodyState& b = bodies[list.end_b[k]];
-            const int res = loadBond(a.velocity, a.angular_velocity, b.velocity, b.angular_velocity, dt, breakable,
+            const int res = loadAnyBond(a.velocity, a.angular_velocity, b.velocity, b.angular_velocity, dt, breakable,
                                      qmean[k - k0], list.props + k * kPropertySize, list.loads[k]);
             if (res > 0) {
                 ++n_failed;

@@ -204,12 +204,15 @@ static Vec3 toGlobal(const Props& pr, const Vec3& l) {
     return vadd(vadd(vscale(frameRow(pr, 0), l[0]), vscale(frameRow(pr, 1), l[1])), vscale(frameRow(pr, 2), l[2]));
 }
 
-// Column j of the core's K: one calculateForce from creation with a unit local increment in DOF j.
-static Mat extractK(const TimoshenkoBeamBond& m, const ElementData& a0, const ElementData& b0) {
+// Column j of the core's K: one calculateForce from creation with a unit local increment in DOF j;
+// `releases` (end, local axis) are released right after creation.
+static Mat extractK(const TimoshenkoBeamBond& m, const ElementData& a0, const ElementData& b0,
+                    const std::vector<std::pair<char, int>>& releases = {}) {
     Mat K(144);
     for (int j = 0; j < 12; ++j) {
         Props pr(TimoshenkoBeamBond::propertySize());
         m.initialiseBond(a0, b0, pr.data());
+        for (const auto& [end, axis] : releases) releaseBondEnd(pr.data(), end, axis);
         ElementData a = a0, b = b0;
         Vec3 l{0, 0, 0};
         l[j % 3] = 1.0;
@@ -268,6 +271,144 @@ static void testStiffnessMatrix() {
     }
     CHECK(zeros == 6);
     CHECK(positives == 6);
+}
+
+// Static condensation of DOF k, as tbbm.reference.bond.release_end_moments writes it: K - K[:, k] K[k, :] / K[k, k],
+// row and column k zero (a numerical reference for the core's closed form).
+static Mat condense(Mat K, int k) {
+    const double kk = K[k * 12 + k];
+    Mat C(144);
+    for (int i = 0; i < 12; ++i)
+        for (int j = 0; j < 12; ++j) C[i * 12 + j] = (i == k || j == k) ? 0.0 : K[i * 12 + j] - K[i * 12 + k] * K[k * 12 + j] / kk;
+    return C;
+}
+
+static void testReleasedEndMoments() {
+    // Tolerance 1e-12 (of the largest entry, or relative): the closed form Kr v v^T and the numerical
+    // condensation are a handful of operations apart (K2 - K3^2/K5 loses at most 2 bits: 3/(4 + Phi) <= 3/4).
+    BondParameters p{200e9, 0.3};
+    p.radius = 0.1;
+    const TimoshenkoBeamBond m = model(p);
+    const double E = 200e9, G = E / 2.6, r = 0.1, A = M_PI * r * r, I = M_PI * std::pow(r, 4) / 4, fs = 10.0 / 9.0;
+    for (const double L : {3.0, 0.3}) {  // Phi = 0.0096 (slender) and 0.96 (deep)
+        const double Phi = 12 * E * I * fs / (G * A * L * L);
+        const Vec3 dir = vunit({1, 2, 3});
+        const ElementData a = element(2, {0.1, -0.2, 0.3}, 0.5), b = element(5, vadd({0.1, -0.2, 0.3}, vscale(dir, L)), 0.5);
+        // Given each release alone and two pairs (two planes; both ends of one plane: a mechanism in it),
+        const std::vector<std::vector<std::pair<char, int>>> cases = {
+            {{'a', 2}}, {{'a', 3}}, {{'b', 2}}, {{'b', 3}}, {{'a', 2}, {'b', 3}}, {{'a', 3}, {'b', 3}}};
+        for (const auto& rel : cases) {
+            // when K is read back through calculateForce,
+            Props pr(TimoshenkoBeamBond::propertySize());
+            m.initialiseBond(a, b, pr.data());
+            const Mat K = extractK(m, a, b, rel);
+            // then it is the printed matrix (eq 3) condensed numerically for each released end rotation,
+            Mat T = tableK(pr.data() + TimoshenkoBeamBond::kStiffness);
+            double kmax = 0;
+            for (double v : T) kmax = std::max(kmax, std::abs(v));
+            for (const auto& [end, axis] : rel) T = condense(T, (end == 'a' ? 3 : 9) + axis - 1);
+            for (int i = 0; i < 12; ++i)
+                for (int j = 0; j < 12; ++j) CHECK_CLOSE(K[i * 12 + j], T[i * 12 + j], 0, 1e-12 * kmax);
+            // and a released moment stays zero under any increment (its row is empty), the loads balanced.
+            Rng rng;
+            m.initialiseBond(a, b, pr.data());
+            for (const auto& [end, axis] : rel) releaseBondEnd(pr.data(), end, axis);
+            ElementData aa = a, bb = b;
+            aa.velocity = rng.vec(); bb.velocity = rng.vec(); aa.angular_velocity = rng.vec(); bb.angular_velocity = rng.vec();
+            const ContactResult res = m.calculateForce(aa, bb, 1e-6, pr.data());
+            const double* F = pr.data() + kF;
+            for (const auto& [end, axis] : rel) CHECK(F[(end == 'a' ? 3 : 9) + axis - 1] == 0.0);
+            double scale = 0;
+            for (int i = 0; i < 12; ++i) scale = std::max(scale, std::abs(F[i]) * ((i / 3) % 2 ? 1.0 : L));
+            CHECK_CLOSE(F[4] + F[10] - L * F[8], 0.0, 0, 1e-12 * scale);
+            CHECK_CLOSE(F[5] + F[11] + L * F[7], 0.0, 0, 1e-12 * scale);
+            const Vec3 d = vsub(bb.position, aa.position);
+            const Vec3 mom = vadd(vadd(res.element1.torque, res.element2.torque), vcross(d, res.element2.force));
+            for (int c = 0; c < 3; ++c) CHECK_CLOSE(mom[c], 0.0, 0, 1e-12 * scale);
+        }
+        // A propped cantilever of one bond: end a clamped, end b released about e3 and pushed along e2 by
+        // delta (dt = 1 s, one step from creation), turning about e3 as it likes: the tip stiffness is
+        // 3 E I/L^3 (1 + Phi/4)^-1 (Timoshenko's cantilever, rotation free), no moment at the pin, and the
+        // energy U(F) of step 7 is the stiffness's K delta^2/2 (the released moment's complementary energy is zero).
+        for (const int axis : {2, 3}) {
+            Props pr(TimoshenkoBeamBond::propertySize());
+            m.initialiseBond(a, b, pr.data());
+            releaseBondEnd(pr.data(), 'b', axis);
+            const double delta = 1e-6;
+            ElementData bb = b;
+            const int t = axis == 3 ? 1 : 2;  // the transverse direction bent about the released axis: e2 about e3, e3 about e2
+            bb.velocity = vscale(frameRow(pr, t), delta);
+            bb.angular_velocity = vscale(frameRow(pr, axis - 1), 0.37 * delta / L);
+            const ContactResult res = m.calculateForce(a, bb, 1.0, pr.data());
+            const double kTip = 3 * E * I / (L * L * L) / (1 + Phi / 4);
+            CHECK_CLOSE(-vdot(res.element2.force, frameRow(pr, t)) / delta, kTip, 1e-12, 0);
+            CHECK_CLOSE(pr[TimoshenkoBeamBond::kReleaseStiffness], kTip, 1e-12, 0);
+            const double* F = pr.data() + kF;
+            CHECK(std::abs(F[9 + axis - 1]) <= 1e-15 * L * kTip * delta);
+            CHECK_CLOSE(std::abs(F[3 + axis - 1]), L * kTip * delta, 1e-12, 0);  // the clamp's moment P L
+            for (int c = 0; c < 3; ++c) CHECK(F[c] + F[6 + c] == 0.0);
+            CHECK_CLOSE(res.energy.total, 0.5 * kTip * delta * delta, 1e-12, 0);
+        }
+    }
+    // The batch kernel and the single call share the law: the same bits for a released bond beside an intact one.
+    {
+        const TimoshenkoBeamBond mc = model(concreteLike());
+        Rng rng;
+        std::vector<BodyState> bodies(3);
+        std::vector<ElementData> el(3);
+        for (int i = 0; i < 3; ++i) {
+            el[i] = element(i, vscale(rng.vec(), 1e-3), 1e-3);
+            el[i].position = vadd(el[i].position, {2.1e-3 * i, 0, 0});
+        }
+        const std::int32_t ea[2] = {0, 1}, eb[2] = {1, 2};
+        Props single(2 * TimoshenkoBeamBond::propertySize()), batch;
+        for (int k = 0; k < 2; ++k) mc.initialiseBond(el[ea[k]], el[eb[k]], single.data() + k * TimoshenkoBeamBond::kPropertySize);
+        releaseBondEnd(single.data(), 'b', 3);
+        releaseBondEnd(single.data(), 'a', 2);
+        batch = single;
+        std::vector<BondLoads> loads(2);
+        BondList list{ea, eb, batch.data(), loads.data()};
+        for (int step = 0; step < 20; ++step) {
+            for (int i = 0; i < 3; ++i) {
+                el[i].velocity = vscale(rng.vec(), 1e-2);
+                el[i].angular_velocity = vscale(rng.vec(), 10.0);
+                el[i].position = vadd(el[i].position, vscale(el[i].velocity, 1e-7));
+                for (int c = 0; c < 3; ++c) {
+                    bodies[i].position[c] = el[i].position[c];
+                    bodies[i].velocity[c] = el[i].velocity[c];
+                    bodies[i].angular_velocity[c] = el[i].angular_velocity[c];
+                }
+            }
+            for (int k = 0; k < 2; ++k) mc.calculateForce(el[ea[k]], el[eb[k]], 1e-7, single.data() + k * TimoshenkoBeamBond::kPropertySize);
+            mc.calculateForces(bodies.data(), list, 0, 2, 1e-7);
+        }
+        CHECK(std::memcmp(single.data(), batch.data(), single.size() * sizeof(double)) == 0);
+        CHECK(single[kF + 11] == 0.0 && single[kF + 4] == 0.0 && single[kF + 10] != 0.0);
+    }
+    // Bad input names the argument; a loaded end cannot be released; the bending axis of a global direction.
+    {
+        Props pr(TimoshenkoBeamBond::propertySize());
+        CHECK_THROWS(std::invalid_argument, releaseBondEnd(pr.data(), 'a', 2));  // never initialised
+        m.initialiseBond(element(1, {0, 0, 0}, 0.5), element(2, {1, 0, 0}, 0.5), pr.data());
+        auto key = [&](auto fn) {
+            try {
+                fn();
+            } catch (const ParameterError& e) {
+                return e.key() + " = " + e.value();
+            }
+            return std::string("no error");
+        };
+        CHECK(key([&] { releaseBondEnd(pr.data(), 'c', 2); }) == "end = c");
+        CHECK(key([&] { releaseBondEnd(pr.data(), 'b', 1); }) == "axis = 1");
+        CHECK(key([&] { bondBendingAxis(pr.data(), {1, 0, 0}); }) == "axis = (1, 0, 0)");
+        CHECK(key([&] { bondBendingAxis(pr.data(), {0, 0, 0}); }) == "axis = (0, 0, 0)");
+        CHECK(bondBendingAxis(pr.data(), {0, -2, 0}) == 2 && bondBendingAxis(pr.data(), {0, 0, 1}) == 3);  // e2 = Z x e1 = y
+        pr[kF + 10] = 1.0;
+        CHECK_THROWS(std::invalid_argument, releaseBondEnd(pr.data(), 'b', 2));
+        releaseBondEnd(pr.data(), 'b', 3);
+        releaseBondEnd(pr.data(), 'b', 3);  // again: no change
+        CHECK(pr[TimoshenkoBeamBond::kRelease] == ReleaseBE3);
+    }
 }
 
 static void testEquilibrium() {
@@ -1370,6 +1511,8 @@ static void testPropertiesAndLifeCycle() {
     CHECK(TimoshenkoBeamBond::offset("overlap0") == TimoshenkoBeamBond::kOverlap0);
     CHECK(TimoshenkoBeamBond::offset("failure") == TimoshenkoBeamBond::kFailure);
     CHECK(TimoshenkoBeamBond::offset("stress") == TimoshenkoBeamBond::kStress);
+    CHECK(TimoshenkoBeamBond::offset("release") == TimoshenkoBeamBond::kRelease);
+    CHECK(TimoshenkoBeamBond::offset("release_stiffness") == TimoshenkoBeamBond::kReleaseStiffness);
     CHECK_THROWS(std::out_of_range, TimoshenkoBeamBond::offset("forces"));
     TimoshenkoBeamBond m;
     CHECK_THROWS(std::logic_error, m.starting());
@@ -1719,6 +1862,7 @@ int main() {
     const Case cases[] = {
         {"stiffness matrix: eqs 3-14, symmetric, six rigid modes", testStiffnessMatrix},
         {"equilibrium: end forces and moments balance", testEquilibrium},
+        {"released end moments: condensed eq 3, propped cantilever 3EI/L^3 (1 + Phi/4)^-1", testReleasedEndMoments},
         {"axial tension/compression F = EA/L0 dL", testAxial},
         {"twist M = GJ/L0 dtheta", testTwist},
         {"cantilever and simply supported beam (28.7169 mm)", testBeamClosedForms},

@@ -2,6 +2,7 @@
 // stdin, one command per line (blank lines and lines starting with '#' are ignored):
 //   params E nu fs radius lambda eta ST SC SS covC covT covS seed frame_rule(carried|paper) [clip|truncate]
 //   bond ida idb xa(3) xb(3) ra rb      -> prints "bond L0 K1..K6 ST SC SS"
+//   release end(a|b) axis(2|3)          -> the bond's moment at that end about local e2/e3 released (a hinge)
 //   step dt xa(3) xb(3) va(3) vb(3) wa(3) wb(3)
 //                                       -> prints "result fa(3) ma(3) fb(3) mb(3) energy failure F_local(12)"
 // Elements are in the order of the bond line; F_local is in canonical order (a = smaller id).
@@ -115,6 +116,11 @@ int main() {
                 for (int i = 0; i < 3; ++i) print(S[i]);
                 std::printf("\n");
                 have_bond = true;
+            } else if (cmd == "release") {
+                need(2);
+                if (!have_bond) throw SyntaxError("line " + std::to_string(lineno) + ": 'release' before 'bond'");
+                if (tok[1].size() != 1) throw tbbm::ParameterError("end", tok[1], "must be 'a' or 'b'");
+                tbbm::releaseBondEnd(props.data(), tok[1][0], static_cast<int>(integer(tok[2])));
             } else if (cmd == "step") {
                 need(19);
                 if (!have_bond) throw SyntaxError("line " + std::to_string(lineno) + ": 'step' before 'bond'");

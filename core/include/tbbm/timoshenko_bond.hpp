@@ -59,6 +59,22 @@ struct BondEnergy {
 // Elastic energy as a function of the local end forces alone (bond-algorithm.md step 7).
 BondEnergy bondEnergy(const double F[12], const double K[6]) noexcept;
 
+// Released end moments (hinges): bits of the "release" property, one per (end, local bending axis).
+enum ReleaseBits : int { ReleaseAE2 = 1, ReleaseAE3 = 2, ReleaseBE2 = 4, ReleaseBE3 = 8 };
+
+// Releases the bending moment of an initialised bond at one end about one of its local bending axes (a
+// hinge: the bending-plane block of eq 3 condensed for that end rotation, docs/bond-algorithm.md "Released
+// end moments"). From then on the bond carries no moment there and that end turns freely about the axis,
+// which turns with the bond. end: 'a' (the smaller id) or 'b'; axis: 2 or 3 (local e2 or e3). Releasing
+// the same end and axis again changes nothing. Throws ParameterError naming the argument ("end", "axis")
+// for another value, and std::invalid_argument for a block that is no intact bond or that already carries
+// a moment at that end about that axis (release before the bond is loaded).
+void releaseBondEnd(double* props, char end, int axis);
+
+// The local bending axis (2: e2, 3: e3) of a bond's frame along the global direction `axis` (either sense,
+// within 1e-9 of parallel); throws ParameterError("axis", ...) for a direction along neither.
+int bondBendingAxis(const double* props, const Vec3& axis);
+
 // Bond stresses of eqs 26-30 from a bond's properties (its local end forces and section).
 struct BondStresses {
     double tensile = 0;      // sigma_T, Pa
@@ -141,7 +157,7 @@ class TimoshenkoBeamBond {
 public:
     // Fixed property layout (offsets into the host's per-bond array). What a step of an
     // unbreakable bond reads and writes (frame, forces, L0, K, failure) comes first: 29 doubles,
-    // four cache lines of the 40.
+    // four cache lines; of the rest, a step reads only "release" (0 for a bond without hinges).
     static constexpr int kFrame = 0;        // 9: rows e1, e2, e3 of Q (also the frame before the next step)
     static constexpr int kForceLocal = 9;   // 12: F_a M_a F_b M_b, local, on the bond ends
     static constexpr int kLength0 = 21;     // 1
@@ -151,7 +167,9 @@ public:
     static constexpr int kStrength = 33;    // 3: tensile, compressive, shear
     static constexpr int kOverlap0 = 36;    // 1
     static constexpr int kStress = 37;      // 3: sigma_T, sigma_C, tau that broke the bond (0 while intact)
-    static constexpr int kPropertySize = 40;
+    static constexpr int kRelease = 40;     // 1: ReleaseBits of the released end moments (0: none)
+    static constexpr int kReleaseStiffness = 41;  // 1: Kr = 12 E I / (L0^3 (4 + Phi)) of a released plane, N/m
+    static constexpr int kPropertySize = 42;
 
     // Validates and stores the parameters (throws ParameterError); not allowed while running.
     void setup(const BondParameters& parameters);
