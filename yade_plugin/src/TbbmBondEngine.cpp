@@ -284,6 +284,25 @@ long TbbmBondEngine::pyCreateBonds(const boost::python::object& pairs, const boo
 	return long(todo.size());
 }
 
+void TbbmBondEngine::pyReleaseEndMoment(Body::id_t id1, Body::id_t id2, Body::id_t atBody, const Vector3r& axis)
+{
+	// the hinge itself is the core's (releaseBondEnd); here only which bond, which end, which local axis
+	const std::string name = "releaseEndMoment(" + std::to_string(id1) + ", " + std::to_string(id2) + ")";
+	const long        k    = indexOf(id1, id2);
+	if (k < 0) refuse(name + ": bodies " + std::to_string(id1) + " and " + std::to_string(id2) + " are not bonded (createBonds first)");
+	if (atBody != id1 && atBody != id2) refuse(name + ": atBody = " + std::to_string(atBody) + ": must be " + std::to_string(id1) + " or " + std::to_string(id2));
+	if (!intactAt(k)) refuse(name + ": the bond is broken");
+	Real* props = state.data() + slotOf(std::size_t(k)) * P;
+	try {
+		const int local = tbbm::bondBendingAxis(props, tbbm::Vec3 { double(axis[0]), double(axis[1]), double(axis[2]) });
+		tbbm::releaseBondEnd(props, atBody == std::min(id1, id2) ? 'a' : 'b', local);
+	} catch (const tbbm::ParameterError& e) {
+		refuse(name + ": " + e.what());
+	} catch (const std::invalid_argument& e) {
+		refuse(name + ": " + e.what());
+	}
+}
+
 long TbbmBondEngine::pyBondInRange()
 {
 	if (scene->isPeriodic) refuse("bondInRange: periodic scenes are not supported (use the Law2 route)");
@@ -370,6 +389,13 @@ long TbbmBondEngine::pyBondInRange()
 void TbbmBondEngine::postLoad(TbbmBondEngine&)
 {
 	const std::size_t n = id1.size();
+	constexpr std::size_t before = kBondPropertiesBeforeReleases;
+	if (n > 0 && state.size() == n * before) {
+		std::vector<Real> widened(n * P, Real(0));
+		for (std::size_t k = 0; k < n; ++k)
+			std::copy(state.begin() + long(k * before), state.begin() + long((k + 1) * before), widened.begin() + long(k * P));
+		state.swap(widened);
+	}
 	if (id2.size() != n || state.size() != n * P || failureTime.size() != n || failureIter.size() != n || failurePosition.size() != n
 	    || failureOrder.size() > n || contactState.size() != failureOrder.size() * std::size_t(tbbm::HertzMindlinContact::kPropertySize))
 		refuse("state: inconsistent saved arrays (" + std::to_string(n) + " bonds, " + std::to_string(state.size()) + " properties)");

@@ -98,6 +98,7 @@ public:
 
 	long                 pyCreateBonds(const boost::python::object& pairs, const boost::python::object& materials);
 	long                 pyBondInRange();
+	void                 pyReleaseEndMoment(Body::id_t id1, Body::id_t id2, Body::id_t atBody, const Vector3r& axis);
 	long                 pyIndex(Body::id_t a, Body::id_t b) const { return indexOf(a, b); }
 	boost::python::dict  pyBond(long k) const;
 	boost::python::dict  pyArrays() const;
@@ -164,6 +165,15 @@ public:
 		     "Bond every pair of TimoshenkoBondMat spheres within $\\eta(r_1+r_2)$ (eqs 1-2; $\\eta$ of the body with the smaller id), "
 		     "found by a cell list. Returns the number of bonds created. Raises ValueError if $\\eta<1$ (the bonding range starts at touching "
 		     "spheres) or a material attribute is out of range.")
+		.def("releaseEndMoment", &TbbmBondEngine::pyReleaseEndMoment,
+		     (boost::python::arg("id1"), boost::python::arg("id2"), boost::python::arg("atBody"), boost::python::arg("axis")),
+		     "Release the bending moment of the bond id1-id2 at its end on body atBody about axis (a hinge): a global direction [-] "
+		     "along one of the bond's bending axes now (its local e2 or e3, perpendicular to the bond; the release then turns with the "
+		     "bond). From then on the bond carries no moment there about that axis and atBody turns freely about it relative to the "
+		     "bond: the core condenses that end rotation out of the bond's bending stiffness (the propped cantilever's "
+		     "$3EI/L^3\\,(1+\\Phi/4)^{-1}$ in that plane). Call it after createBonds, before the bond is loaded. Saved with the "
+		     "simulation. Raises ValueError naming the argument for a pair that is not bonded, atBody not in the pair, an axis that is "
+		     "not a bending axis of the bond, or a bond already loaded at that end.")
 		.def("index", &TbbmBondEngine::pyIndex, (boost::python::arg("id1"), boost::python::arg("id2")),
 		     "Index of the bond joining bodies id1 and id2 (either order) in the arrays, or -1.")
 		.def("bond", &TbbmBondEngine::pyBond, (boost::python::arg("k")),

@@ -502,6 +502,7 @@ bool Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam::go(shared_ptr<IGeom>& ig, sh
 			phys->bondModel = modelOrStop<tbbm::TimoshenkoBeamBond>(scene, [&] { return pairMaterial(b1, b2)->bondModel(); });
 			if (!phys->bondModel) return true;
 		}
+		if (phys->bondState.size() == kBondPropertiesBeforeReleases) phys->bondState.resize(size_t(tbbm::TimoshenkoBeamBond::kPropertySize), Real(0));
 		const tbbm::ContactResult res = phys->bondModel->calculateForce(pr.a, pr.b, dt, phys->bondState.data());
 		if (!res.failed_now) {
 			apply(res.element1, res.element2);
@@ -547,6 +548,27 @@ bool Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam::go(shared_ptr<IGeom>& ig, sh
 	}
 	apply(hm.element1, hm.element2);
 	return true;
+}
+
+void Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam::releaseEndMoment(Body::id_t id1, Body::id_t id2, Body::id_t atBody, const Vector3r& axis)
+{
+	// the hinge itself is the core's (releaseBondEnd); here only which bond, which end, which local axis
+	const std::string name = "Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam.releaseEndMoment(" + std::to_string(id1) + ", " + std::to_string(id2) + ")";
+	const shared_ptr<Scene>& scene = Omega::instance().getScene();
+	const shared_ptr<Interaction> I = scene->interactions->find(id1, id2);
+	auto* phys = I && I->isReal() ? dynamic_cast<TimoshenkoBondPhys*>(I->phys.get()) : nullptr;
+	if (!phys || !phys->isBonded || phys->bondState.size() != size_t(tbbm::TimoshenkoBeamBond::kPropertySize))
+		throw std::invalid_argument(name + ": bodies " + std::to_string(id1) + " and " + std::to_string(id2)
+		                            + " have no bond (make it first: utils.createInteraction with the Ip2's setBonds on)");
+	if (atBody != id1 && atBody != id2)
+		throw std::invalid_argument(name + ": atBody = " + std::to_string(atBody) + ": must be " + std::to_string(id1) + " or " + std::to_string(id2));
+	if (!phys->intact) throw std::invalid_argument(name + ": the bond is broken");
+	try {
+		const int local = tbbm::bondBendingAxis(phys->bondState.data(), tbbm::Vec3 { double(axis[0]), double(axis[1]), double(axis[2]) });
+		tbbm::releaseBondEnd(phys->bondState.data(), atBody == std::min(id1, id2) ? 'a' : 'b', local);
+	} catch (const std::invalid_argument& e) {
+		throw std::invalid_argument(name + ": " + e.what());
+	}
 }
 
 Real Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam::totalBondEnergy()

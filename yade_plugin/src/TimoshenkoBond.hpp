@@ -23,6 +23,10 @@
 
 namespace yade {
 
+// Properties per bond in files saved before the core had released end moments (kPropertySize then): the
+// same 40 first properties; both routes widen such a saved state, with nothing released.
+constexpr std::size_t kBondPropertiesBeforeReleases = 40;
+
 // The same contact parameters (Hertz-Mindlin of TimoshenkoBondMat) in both.
 bool sameContactMaterial(const tbbm::ContactMaterial& a, const tbbm::ContactMaterial& b);
 
@@ -204,6 +208,7 @@ public:
 	Real                       getBondEnergy() const { return energyAcc.get(); }
 	Real                       getNBroken() const { return brokenAcc.get(); }
 	static Real                totalBondEnergy();
+	static void                releaseEndMoment(Body::id_t id1, Body::id_t id2, Body::id_t atBody, const Vector3r& axis);
 	static boost::python::dict criticalTimeStep(bool contacts, double damping);
 	// clang-format off
 	YADE_CLASS_BASE_DOC_ATTRS_CTOR_PY(Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam, LawFunctor,
@@ -223,6 +228,12 @@ public:
 		/*py*/
 		.add_property("bondEnergy", &Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam::getBondEnergy, "Total elastic energy of the intact bonds in the last step the law ran [J], summed thread-safely during the step.")
 		.add_property("nBroken", &Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam::getNBroken, "Number of bonds this law has broken [-].")
+		.def("releaseEndMoment", &Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam::releaseEndMoment,
+		     (boost::python::arg("id1"), boost::python::arg("id2"), boost::python::arg("atBody"), boost::python::arg("axis")),
+		     "Release the bending moment of the bond of interaction (id1, id2) of the current scene at its end on body atBody about "
+		     "axis (a hinge; a global direction along the bond's local e2 or e3 now), as :yref:`TbbmBondEngine.releaseEndMoment`: the "
+		     "core condenses that end rotation out of the bond's bending stiffness. Call it once the bond exists, before it is loaded; "
+		     "kept in :yref:`bondState<TimoshenkoBondPhys.bondState>` (saved). Raises ValueError naming the argument.").staticmethod("releaseEndMoment")
 		.def("totalBondEnergy", &Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam::totalBondEnergy, "Sum of :yref:`TimoshenkoBondPhys.bondEnergy` over the interactions of the current scene [J] (serial; a cross-check of bondEnergy).").staticmethod("totalBondEnergy")
 		.def("criticalTimeStep", &Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam::criticalTimeStep, (boost::python::arg("contacts") = true, boost::python::arg("damping") = -1.0),
 		     "Critical time step of the current scene from the core (bond-algorithm.md section 3) as a dict: ``dtBond`` (paper's per-bond "
