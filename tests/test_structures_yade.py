@@ -1,8 +1,8 @@
 """Structures in YADE: every structure case of tbbm.cases.structures run by Debian's yade through the
 exported script (several bond sections as TimoshenkoBondMat's given to TbbmBondEngine.createBonds,
-supports as blockedDOFs, dead, ramped and follower loads as TbbmStructuralLoad engines, the static stop
-on the structures' unbalanced-load ratio), each at its goal, and beside the reference engine on the
-linear cases. Skipped when the plugin is not built.
+supports as blockedDOFs, dead, ramped and follower loads as TbbmStructuralLoad engines, hinges as
+releaseEndMoment calls, the static stop on the structures' unbalanced-load ratio), each at its goal, and
+beside the reference engine on the linear cases. Skipped when the plugin is not built.
 
 Tolerance of the cross-engine checks, 1e-9: both engines run the same leap-frog with the same damping,
 bond law (the same formulas, NumPy against the C++ core) and loads, to the same static stop (unbalanced
@@ -20,7 +20,6 @@ import numpy as np
 import pytest
 
 from tbbm.cases import structures as S
-from tbbm.hosts import EngineUnavailable
 from tbbm.hosts import yade as yade_engine
 from tbbm.reference import engine as reference
 from tbbm.scene import load_scene, scene_from_dict
@@ -183,11 +182,31 @@ def test_ramped_follower_line_load_work_balances_on_yade(tmp_path):
         assert abs(e[key] - ref[key]) <= CROSS_ENGINE * abs(ref[key]), (key, e[key], ref[key])
 
 
-def test_hinges_are_refused_on_yade_with_exit_4(tmp_path):
-    """Released end moments run on the reference engine only: YADE's prepare refuses them as unavailable
-    (EngineUnavailable, the command line's exit 4), naming [[hinges]], before anything runs."""
+@pytest.mark.parametrize("route", ["engine", "law2"])
+def test_hinged_cantilevers_agree_across_engines(tmp_path, route):
+    """The hinge scene of test_structures (two facing cantilevers joined by a bond whose moment about z is
+    released at the pin) on YADE, on either route (TbbmBondEngine.releaseEndMoment or the Law2's), and on
+    the reference, both run to an unbalanced ratio of 1e-13: a linear scene, so the final states agree to
+    round-off, within CROSS_ENGINE (1e-9) of the size, of the pin's deflection and of the largest bond load
+    (the module's tolerance: the same leap-frog, damping and condensed law, NumPy against the core); the
+    pin carries no moment on YADE either."""
     from test_structures import _hinged_beam
 
     data, *_ = _hinged_beam()
-    with pytest.raises(EngineUnavailable, match="hinges"):
-        yade_engine.prepare(scene_from_dict(data, name="hinged"))
+    data["simulation"]["static_tolerance"] = TIGHT_STATIC
+    scene = scene_from_dict(data, name="hinged")
+    y = yade_engine.run(scene, out=tmp_path / "yade", progress=False, route=route)
+    r = reference.run(scene, out=tmp_path / "reference", progress=False)
+    assert y["status"] == r["status"] == "static"
+    py = np.array([p["pos"] for p in y["particles"]])
+    pr = np.array([p["pos"] for p in r["particles"]])
+    size = float(np.max(np.ptp(pr, axis=0)))
+    assert np.max(np.abs(py - pr)) <= CROSS_ENGINE * size, np.max(np.abs(py - pr)) / size
+    w_y, w_r = y["records"]["w"]["final"], r["records"]["w"]["final"]
+    assert abs(w_y - w_r) <= CROSS_ENGINE * abs(w_r), (w_y, w_r)
+    fy = np.array([b["force_local"] for b in y["bonds"]])
+    fr = np.array([b["force_local"] for b in r["bonds"]])
+    assert np.max(np.abs(fy - fr)) <= CROSS_ENGINE * np.max(np.abs(fr)), np.max(np.abs(fy - fr)) / np.max(np.abs(fr))
+    link = y["bonds"][2]
+    assert (link["i"], link["j"]) == (2, 3) and link["force_local"][11] == 0.0  # the released moment: never incremented
+    assert abs(link["force_local"][5]) > 0.01 * np.max(np.abs(fr))  # the other end carries the link's shear times its length

@@ -29,14 +29,8 @@ class HostFailed(RuntimeError):
 def require_host_features(scene, engine: str = "liggghts") -> None:
     """What a host cannot run yet is refused as unavailable (exit 4) rather than run without it: LIGGGHTS
     runs no third-edition structures ([[members]] with their sections, supports, loads and hinges); YADE
-    runs them but for hinges (released end moments need the full bond matrix the reference condenses) and
-    contacts between members and other particles (docs/structures.md)."""
-    if not getattr(scene, "members", None):
-        return
-    if engine == "yade":
-        if scene.hinges:
-            raise EngineUnavailable("[[hinges]] run on the reference engine only in this build: the released end "
-                                    "moments condense the bond's full stiffness matrix (docs/structures.md)")
+    runs them, hinges included (the core's released end moments, docs/structures.md)."""
+    if not getattr(scene, "members", None) or engine == "yade":
         return
     raise EngineUnavailable("structures ([[members]], [[sections]], [[loads]], [[hinges]]) run on the reference "
                             "and YADE engines only in this build (docs/structures.md)")

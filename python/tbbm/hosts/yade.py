@@ -424,6 +424,12 @@ def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None,
         add("made = sum(1 for I in O.interactions if I.isReal and I.phys.isBonded)")
     add("if made != len(pairs):")
     add("    raise RuntimeError('%d of %d bonds were created' % (made, len(pairs)))")
+    if scene.hinges:
+        add("# [[hinges]]: the hinge bond carries no bending moment at its end on atBody about axis (which turns with the bond)")
+        release = ("bonds.releaseEndMoment" if route == "engine"
+                   else "Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam.releaseEndMoment")
+        for k, (i, j, _, node, axis) in enumerate(scene.hinges):
+            add(f"{release}({min(i, j)}, {max(i, j)}, atBody={int(node)}, axis={_vec(axis)})  # hinges[{k}]")
     add("")
     add("# ---------------------------------------------------------------- external loads")
     add("# (particle, force N, moment N m, until s): O.forces.setPermF / setPermT while t < until")
