@@ -1,7 +1,8 @@
 // The bond-engine route: YADE state in (gathered once per step), the core's batch kernel, summed
 // loads out. Formulas live in core/; this file only translates and books.
-#include "TbbmNumpy.hpp"
 #include "TbbmBondEngine.hpp"
+#include "TbbmEngineOrder.hpp"
+#include "TbbmNumpy.hpp"
 
 #include <core/Body.hpp>
 #include <core/Interaction.hpp>
@@ -283,6 +284,25 @@ long TbbmBondEngine::pyCreateBonds(const boost::python::object& pairs, const boo
 	return long(todo.size());
 }
 
+void TbbmBondEngine::pyReleaseEndMoment(Body::id_t id1, Body::id_t id2, Body::id_t atBody, const Vector3r& axis)
+{
+	// the hinge itself is the core's (releaseBondEnd); here only which bond, which end, which local axis
+	const std::string name = "releaseEndMoment(" + std::to_string(id1) + ", " + std::to_string(id2) + ")";
+	const long        k    = indexOf(id1, id2);
+	if (k < 0) refuse(name + ": bodies " + std::to_string(id1) + " and " + std::to_string(id2) + " are not bonded (createBonds first)");
+	if (atBody != id1 && atBody != id2) refuse(name + ": atBody = " + std::to_string(atBody) + ": must be " + std::to_string(id1) + " or " + std::to_string(id2));
+	if (!intactAt(k)) refuse(name + ": the bond is broken");
+	Real* props = state.data() + slotOf(std::size_t(k)) * P;
+	try {
+		const int local = tbbm::bondBendingAxis(props, tbbm::Vec3 { double(axis[0]), double(axis[1]), double(axis[2]) });
+		tbbm::releaseBondEnd(props, atBody == std::min(id1, id2) ? 'a' : 'b', local);
+	} catch (const tbbm::ParameterError& e) {
+		refuse(name + ": " + e.what());
+	} catch (const std::invalid_argument& e) {
+		refuse(name + ": " + e.what());
+	}
+}
+
 long TbbmBondEngine::pyBondInRange()
 {
 	if (scene->isPeriodic) refuse("bondInRange: periodic scenes are not supported (use the Law2 route)");
@@ -369,6 +389,13 @@ long TbbmBondEngine::pyBondInRange()
 void TbbmBondEngine::postLoad(TbbmBondEngine&)
 {
 	const std::size_t n = id1.size();
+	constexpr std::size_t before = kBondPropertiesBeforeReleases;
+	if (n > 0 && state.size() == n * before) {
+		std::vector<Real> widened(n * P, Real(0));
+		for (std::size_t k = 0; k < n; ++k)
+			std::copy(state.begin() + long(k * before), state.begin() + long((k + 1) * before), widened.begin() + long(k * P));
+		state.swap(widened);
+	}
 	if (id2.size() != n || state.size() != n * P || failureTime.size() != n || failureIter.size() != n || failurePosition.size() != n
 	    || failureOrder.size() > n || contactState.size() != failureOrder.size() * std::size_t(tbbm::HertzMindlinContact::kPropertySize))
 		refuse("state: inconsistent saved arrays (" + std::to_string(n) + " bonds, " + std::to_string(state.size()) + " properties)");
@@ -517,16 +544,16 @@ void TbbmBondEngine::scanInteractions(bool all)
 
 void TbbmBondEngine::checkEngineOrder() const
 {
-	bool seenSelf = false, warned = false;
-	for (const auto& e : scene->engines) {
-		if (e.get() == this) seenSelf = true;
-		else if (!warned && seenSelf && dynamic_cast<const Collider*>(e.get())) {
+	// loads to apply: the placement every load engine of the plugin needs (throws)
+	if (applyForces) tbbm_engine_order::requireBetweenResetterAndIntegrator(*scene, this, "TbbmBondEngine");
+	const std::size_t self = tbbm_engine_order::indexOf(*scene, this);
+	for (std::size_t i = self + 1; i < scene->engines.size(); ++i)
+		if (dynamic_cast<const Collider*>(scene->engines[i].get())) {
 			std::cerr << "TbbmBondEngine: a collider runs after this engine: the interactions it creates for bonded pairs reach the "
 			             "InteractionLoop (no force: held by the engine, but not free). Put TbbmBondEngine after the collider."
 			          << std::endl;
-			warned = true;
+			break;
 		}
-	}
 }
 
 bool TbbmBondEngine::newtonRunsNext() const
@@ -685,6 +712,7 @@ void TbbmBondEngine::action()
 		return;
 	}
 	const bool fresh = !rt.ready;
+	if (fresh) checkEngineOrder(); // throws before anything is applied, as the plugin's other load engines do
 	try {
 		ensureRuntime();
 		if (!fresh) buildModel(); // a material attribute may have changed (cheap: one look-up per material)
@@ -693,7 +721,6 @@ void TbbmBondEngine::action()
 		scene->stopAtIter = scene->iter + 1;
 		return;
 	}
-	if (fresh) checkEngineOrder();
 	if (!(farPairGap > 0) || !std::isfinite(double(farPairGap))) {
 		std::cerr << "TbbmBondEngine: farPairGap = " << farPairGap << ": must be > 0 -- stopping the simulation" << std::endl;
 		scene->stopAtIter = scene->iter + 1;

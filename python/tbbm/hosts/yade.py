@@ -243,12 +243,21 @@ def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None,
         add("")
         add("# [[sections]]: each a TimoshenkoBondMat whose bond attributes make the section of the bonds that name it")
         add("# (createBonds(pairs, materials) below); the particles' contact attributes as bondMat's")
+        add("")
+        add("")
+        add("def section(label, **bond):")
+        add("    \"\"\"A TimoshenkoBondMat that is bondMat but for the bond attributes given (a section).\"\"\"")
+        add("    attrs = bondMat.dict()")
+        add("    del attrs['id']  # given by O.materials.append")
+        add("    attrs.update(bond, label=label)")
+        add("    return TimoshenkoBondMat(**attrs)")
+        add("")
+        add("")
         add("sections = [bondMat]  # [bond] is section 0")
+        base = dict(_material_attributes(mat, bond, eta, seed))
         for sec in sections:
-            add("sections.append(TimoshenkoBondMat(")
-            for key, value in _material_attributes(mat, sec, eta, seed):
-                add(f"    {key}={value},")
-            add(f"    label={sec['name']!r}))")
+            differ = [f"{key}={value}" for key, value in _material_attributes(mat, sec, eta, seed) if base[key] != value]
+            add(f"sections.append(section({', '.join([repr(sec['name'])] + differ)}))")
             add("O.materials.append(sections[-1])")
     add("")
     add("# ---------------------------------------------------------------- particles (bodies 0 .. n-1)")
@@ -415,6 +424,12 @@ def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None,
         add("made = sum(1 for I in O.interactions if I.isReal and I.phys.isBonded)")
     add("if made != len(pairs):")
     add("    raise RuntimeError('%d of %d bonds were created' % (made, len(pairs)))")
+    if scene.hinges:
+        add("# [[hinges]]: the hinge bond carries no bending moment at its end on atBody about axis (which turns with the bond)")
+        release = ("bonds.releaseEndMoment" if route == "engine"
+                   else "Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam.releaseEndMoment")
+        for k, (i, j, _, node, axis) in enumerate(scene.hinges):
+            add(f"{release}({min(i, j)}, {max(i, j)}, atBody={int(node)}, axis={_vec(axis)})  # hinges[{k}]")
     add("")
     add("# ---------------------------------------------------------------- external loads")
     add("# (particle, force N, moment N m, until s): O.forces.setPermF / setPermT while t < until")
