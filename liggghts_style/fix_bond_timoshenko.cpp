@@ -1,7 +1,7 @@
 /* fix bond/timoshenko: see fix_bond_timoshenko.h and doc/fix_bond_timoshenko.md.
 
    Where the bond state lives: every bond is stored twice, once in the per-atom table of each of
-   its two atoms (record: partner tag, the core's 40 properties, failure time, failure position);
+   its two atoms (record: partner tag, the core's properties, failure time, failure position);
    the tables travel with the atoms (exchange, restart). The rank that owns an atom computes all
    of that atom's bonds, with the partner as a local or ghost atom, and applies only its own
    atoms' forces and torques: a bond between two local atoms once (both ends applied), a bond to
@@ -416,40 +416,55 @@ void FixBondTimoshenko::create_bonds() {
   std::vector<int> where(maxtag + 1, -1);
   for (int k = 0; k < natoms; k++) where[static_cast<int>(all[6 * k])] = k;
 
-  // partners of each local atom: (tag, section)
-  std::vector<std::vector<std::pair<int, int> > > partners(nlocal);
+  // partners of each local atom: tag, section, and a hinge's released end (its atom ID, 0: none) and axis
+  struct Partner {
+    int tag, section, released;
+    double axis[3];
+  };
+  std::vector<std::vector<Partner> > partners(nlocal);
+  const int W = 7;  // a pairs row as numbers: smaller ID, larger ID, section, released ID, axis (3)
   if (!pairs_file_.empty()) {
     const long long nsec = static_cast<long long>(sections_.size());
     std::string bad;
     const std::vector<double> rows = tbbm_rows::broadcast(pairs_file_, world,
         [&](const std::vector<std::string> &w, std::vector<double> &out) -> std::string {
-          long long a, b, sec = 0;
-          if (w.size() == 3 && (!parse_int(w[2].c_str(), sec) || sec < 0 || sec >= nsec))
+          long long a, b, sec = 0, released = 0;
+          double axis[3] = {0.0, 0.0, 0.0};
+          if (w.size() >= 3 && (!parse_int(w[2].c_str(), sec) || sec < 0 || sec >= nsec))
             return "section " + w[2] + " does not exist (sections 0 to " + std::to_string(nsec - 1) +
                    ": the fix's own and the sections file's)";
-          if ((w.size() != 2 && w.size() != 3) || !parse_int(w[0].c_str(), a) || !parse_int(w[1].c_str(), b))
-            return "expected two atom IDs and an optional section";
+          if ((w.size() != 2 && w.size() != 3 && w.size() != 7) || !parse_int(w[0].c_str(), a) ||
+              !parse_int(w[1].c_str(), b))
+            return "expected two atom IDs, an optional section and an optional hinge (released ID, axis)";
           if (a < 1 || b < 1 || a > maxtag || b > maxtag || where[a] < 0 || where[b] < 0)
             return "atom ID " + w[0] + " or " + w[1] + " does not exist";
           if (a == b) return "bonds atom " + w[0] + " to itself";
-          out.push_back(static_cast<double>(std::min(a, b)));
-          out.push_back(static_cast<double>(std::max(a, b)));
-          out.push_back(static_cast<double>(sec));
+          if (w.size() == 7) {
+            if (!parse_int(w[3].c_str(), released) || (released != a && released != b))
+              return "hinge: released end " + w[3] + " is neither " + w[0] + " nor " + w[1];
+            for (int c = 0; c < 3; c++)
+              if (!parse_double(w[4 + c].c_str(), false, axis[c])) return "hinge axis " + w[4 + c] + " is not a finite number";
+          }
+          const double row[W] = {static_cast<double>(std::min(a, b)), static_cast<double>(std::max(a, b)),
+                                 static_cast<double>(sec), static_cast<double>(released), axis[0], axis[1], axis[2]};
+          out.insert(out.end(), row, row + W);
           return "";
         }, bad);
     if (!bad.empty()) illegal("pairs " + bad);
-    const std::vector<int> flat(rows.begin(), rows.end());
-    const int nflat = static_cast<int>(flat.size());
+    const int nflat = static_cast<int>(rows.size());
     std::vector<long long> keys;
-    for (int k = 0; k < nflat; k += 3) keys.push_back(static_cast<long long>(flat[k]) * (maxtag + 1) + flat[k + 1]);
+    for (int k = 0; k < nflat; k += W)
+      keys.push_back(static_cast<long long>(rows[k]) * (maxtag + 1) + static_cast<long long>(rows[k + 1]));
     std::sort(keys.begin(), keys.end());
     if (std::adjacent_find(keys.begin(), keys.end()) != keys.end())
       illegal("pairs " + pairs_file_ + " repeats a bond");
-    for (int k = 0; k < nflat; k += 3) {
+    for (int k = 0; k < nflat; k += W) {
       for (int e = 0; e < 2; e++) {
-        int own = flat[k + e], other = flat[k + 1 - e];
-        int i = atom->map(own);
-        if (i >= 0 && i < nlocal) partners[i].push_back(std::make_pair(other, flat[k + 2]));
+        const int own = static_cast<int>(rows[k + e]), other = static_cast<int>(rows[k + 1 - e]);
+        const int i = atom->map(own);
+        if (i >= 0 && i < nlocal)
+          partners[i].push_back(Partner{other, static_cast<int>(rows[k + 2]), static_cast<int>(rows[k + 3]),
+                                        {rows[k + 4], rows[k + 5], rows[k + 6]}});
       }
     }
   } else {
@@ -462,7 +477,7 @@ void FixBondTimoshenko::create_bonds() {
         double dx = all[6 * k + 1] - xi[0], dy = all[6 * k + 2] - xi[1], dz = all[6 * k + 3] - xi[2];
         domain->minimum_image(dx, dy, dz);
         double reach = eta * (atom->radius[i] + all[6 * k + 4]);
-        if (dx * dx + dy * dy + dz * dz <= reach * reach) partners[i].push_back(std::make_pair(t, 0));
+        if (dx * dx + dy * dy + dz * dz <= reach * reach) partners[i].push_back(Partner{t, 0, 0, {0.0, 0.0, 0.0}});
       }
     }
   }
@@ -473,18 +488,18 @@ void FixBondTimoshenko::create_bonds() {
   std::string why;
   for (int i = 0; i < nlocal; i++) {
     tab_[i][0] = 0.0;
-    std::vector<std::pair<int, int> > &p = partners[i];
+    std::vector<Partner> &p = partners[i];
     const int own = atom->tag[i];
-    std::sort(p.begin(), p.end(), [own](const std::pair<int, int> &pu, const std::pair<int, int> &pv) {
-      const int u = pu.first, v = pv.first;
+    std::sort(p.begin(), p.end(), [own](const Partner &pu, const Partner &pv) {
+      const int u = pu.tag, v = pv.tag;
       bool au = u > own, av = v > own;
       if (au != av) return au;
       return u < v;
     });
     if (static_cast<int>(p.size()) > maxb_) { overflow = std::max(overflow, static_cast<int>(p.size())); continue; }
-    for (const std::pair<int, int> &partner : p) {
-      const int t = partner.first;
-      const TimoshenkoBeamBond &model = sections_[static_cast<size_t>(partner.second)];
+    for (const Partner &partner : p) {
+      const int t = partner.tag;
+      const TimoshenkoBeamBond &model = sections_[static_cast<size_t>(partner.section)];
       const int k = where[t];
       tbbm::ElementData ea, eb;
       ea.id = own + id_offset_;
@@ -505,6 +520,11 @@ void FixBondTimoshenko::create_bonds() {
         // canonical: smaller tag first (the core would swap anyway)
         if (own < t) model.initialiseBond(ea, eb, props);
         else model.initialiseBond(eb, ea, props);
+        if (partner.released) {  // a hinge: the released end moment, on both atoms' copies alike
+          const char end = partner.released == std::min(own, t) ? 'a' : 'b';
+          const tbbm::Vec3 axis{partner.axis[0], partner.axis[1], partner.axis[2]};
+          tbbm::releaseBondEnd(props, end, tbbm::bondBendingAxis(props, axis));
+        }
       } catch (const std::exception &e) {
         failed = 1;
         why = std::string("bond ") + std::to_string(std::min(own, t)) + " " + std::to_string(std::max(own, t)) +

@@ -2,8 +2,9 @@
 project's fixes (several bond sections through fix bond/timoshenko's sections file, supports as blocked
 components of fix tbbm/leapfrog, dead, ramped and follower loads as fix tbbm/load, the static stop on the
 structures' unbalanced-load ratio with moments, no contacts inside a member through fix tbbm/contacts's
-member_types), each at its goal; beside the reference engine on the linear cases; on 2 processors bit
-for bit as on 1 with a follower pressure; the committed portal deck. Skipped when the launcher is not built.
+member_types, hinges as released end moments named in the pairs file), each at its goal; beside the
+reference engine on the linear cases and the hinge; on 2 processors bit for bit as on 1 with a follower
+pressure; the committed portal deck. Skipped when the launcher is not built.
 
 Tolerance of the cross-engine checks, 1e-9, as for YADE (tests/test_structures_yade.py): the same
 leap-frog, damping, bond law (NumPy against the C++ core) and loads, to the same static stop (ratio 1e-13
@@ -20,7 +21,7 @@ import numpy as np
 import pytest
 
 from tbbm.cases import structures as S
-from tbbm.hosts import EngineUnavailable, HostFailed
+from tbbm.hosts import HostFailed
 from tbbm.hosts import liggghts as liggghts_engine
 from tbbm.reference import engine as reference
 from tbbm.scene import load_scene, scene_from_dict
@@ -205,14 +206,47 @@ def test_bad_sections_and_loads_name_the_keyword(tmp_path):
         liggghts_engine.run_deck(work / "in.tbbm", 1, timeout=120)
 
 
-def test_hinges_are_refused_on_liggghts_with_exit_4():
-    """Released end moments are not in the LIGGGHTS build: prepare refuses them as unavailable (exit 4),
-    naming [[hinges]], before anything runs."""
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_hinged_cantilevers_agree_across_engines(tmp_path, ranks):
+    """The hinge scene of test_structures (two facing cantilevers joined by a bond whose moment about z is
+    released at the pin: its pairs line names the released atom and the axis) on LIGGGHTS, on 1 and 2
+    processors, and on the reference, run to an unbalanced ratio of 1e-13: a linear scene, so the final
+    states agree within CROSS_ENGINE (1e-9) of the size, of the pin's deflection and of the largest bond load
+    (the module's tolerance); the pin carries no moment on LIGGGHTS either (never incremented: exactly 0)."""
     from test_structures import _hinged_beam
 
     data, *_ = _hinged_beam()
-    with pytest.raises(EngineUnavailable, match="hinges"):
-        liggghts_engine.prepare(scene_from_dict(data, name="hinged"))
+    data["simulation"]["static_tolerance"] = TIGHT_STATIC
+    scene = scene_from_dict(data, name="hinged")
+    g = liggghts_engine.run(scene, out=tmp_path / "liggghts", progress=False, np=ranks)
+    r = reference.run(scene, out=tmp_path / "reference", progress=False)
+    assert g["status"] == r["status"] == "static"
+    pg = np.array([p["pos"] for p in g["particles"]])
+    pr = np.array([p["pos"] for p in r["particles"]])
+    size = float(np.max(np.ptp(pr, axis=0)))
+    assert np.max(np.abs(pg - pr)) <= CROSS_ENGINE * size, np.max(np.abs(pg - pr)) / size
+    w_g, w_r = g["records"]["w"]["final"], r["records"]["w"]["final"]
+    assert abs(w_g - w_r) <= CROSS_ENGINE * abs(w_r), (w_g, w_r)
+    fg = np.array([b["force_local"] for b in g["bonds"]])
+    fr = np.array([b["force_local"] for b in r["bonds"]])
+    assert np.max(np.abs(fg - fr)) <= CROSS_ENGINE * np.max(np.abs(fr)), np.max(np.abs(fg - fr)) / np.max(np.abs(fr))
+    link = g["bonds"][2]
+    assert (link["i"], link["j"]) == (2, 3) and link["force_local"][11] == 0.0
+    assert "4 0 0 1" in (tmp_path / "liggghts" / "liggghts" / "tbbm_pairs.txt").read_text()
+
+
+def test_a_hinge_axis_off_the_bending_axes_is_refused(tmp_path):
+    """A pairs line whose hinge axis is no bending axis of its bond (here along the bond) stops LIGGGHTS at
+    bond creation, naming the bond and the axis."""
+    from test_structures import _hinged_beam
+
+    data, *_ = _hinged_beam()
+    work = tmp_path / "w"
+    liggghts_engine.export(scene_from_dict(data, name="hinged"), work, name="tbbm")
+    pairs = work / "tbbm_pairs.txt"
+    pairs.write_text(pairs.read_text().replace("4 0 0 1", "4 1 0 0"))
+    with pytest.raises(HostFailed, match=r"bond 3 4: .*axis"):
+        liggghts_engine.run_deck(work / "in.tbbm", 1, timeout=120)
 
 
 def test_ramped_follower_line_load_work_balances_on_liggghts(tmp_path):

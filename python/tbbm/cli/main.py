@@ -202,9 +202,6 @@ def cmd_export(args) -> int:
     scene = load_scene(args.scene)
     from tbbm.reference import engine as reference
     reference.prepare(scene)  # every scene error (SceneError: exit 2) before a file is written
-    from tbbm.hosts import require_host_features
-
-    require_host_features(scene, args.engine)
     export = getattr(engine, "export", None)
     if export is None:
         raise EngineUnavailable(f"{args.engine} engine: this build has no scene export "

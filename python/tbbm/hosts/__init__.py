@@ -26,26 +26,13 @@ class HostFailed(RuntimeError):
         super().__init__(f"{engine} engine: {message}" + (f" (its messages: {log})" if log else ""))
 
 
-def require_host_features(scene, engine: str = "liggghts") -> None:
-    """What a host cannot run yet is refused as unavailable (exit 4) rather than run without it: YADE runs
-    third-edition structures ([[members]] with their sections, supports, loads and hinges: the core's
-    released end moments); LIGGGHTS runs them but for hinges (docs/structures.md)."""
-    if not getattr(scene, "members", None) or engine == "yade":
-        return
-    if scene.hinges:
-        raise EngineUnavailable("[[hinges]] run on the reference and YADE engines only in this build "
-                                "(docs/structures.md)")
-
-
-def prepared_for(scene, prepared, available, engine: str = "liggghts"):
+def prepared_for(scene, prepared, available):
     """A host's prepared run: the reference's decisions (its prepare: the same validation, SceneError,
-    bonds and dt) unless given, after checking that the host is built (available() -> (ok, why)) and
-    runs what the scene calls for (require_host_features)."""
+    bonds and dt) unless given, after checking that the host is built (available() -> (ok, why))."""
     from tbbm.reference import engine as reference
 
     ok, why = available()
     prep = reference.prepare(scene) if prepared is None else prepared
-    require_host_features(scene, engine)
     if not ok:
         raise EngineUnavailable(why)
     return prep

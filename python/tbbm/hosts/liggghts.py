@@ -57,7 +57,8 @@ ramped; NAME_load<k>.txt) that fix tbbm/leapfrog adds to the particles' external
 stop on the structures' unbalanced-load ratio (moment_length = the mean bond length); one atom type
 per member (2 + k) with fix tbbm/contacts's member_types, so a member's own particles never touch;
 rotation and reaction records from fix tbbm/leapfrog's per-atom orientation and loads (dumped with the
-positions); OUT/member_forces.csv as the reference writes it. [[hinges]] are refused (exit 4).
+positions); OUT/member_forces.csv as the reference writes it; a [[hinges]] bond's released end and axis in
+its pairs line (fix bond/timoshenko releases that end moment through the core).
 
 A deck runs in chunks (the time-series and record rows, where it checks its stop rules); the chunks
 repeat with a period of lcm(every, record every) steps, which the deck runs as a LIGGGHTS loop, so a
@@ -308,6 +309,20 @@ def _load_text(load: dict) -> str:
     return "\n".join(rows) + "\n"
 
 
+def _pairs_text(scene: Scene, bonds, sectioned: bool) -> str:
+    """fix bond/timoshenko's pairs file (atom IDs = index + 1): each bond, with several sections its section
+    (0 the [bond] keywords of the fix, k line k of the sections file), and a hinge bond's released end and
+    axis (fix bond/timoshenko's Hinges)."""
+    hinge = {}
+    for i, j, _, node, axis in scene.hinges:
+        hinge[(min(i, j), max(i, j))] = f" {int(node) + 1} " + " ".join(_g(c) for c in axis)
+    rows = []
+    for a, b, k in zip(bonds.a, bonds.b, bonds.section):
+        release = hinge.get((int(a), int(b)), "")
+        rows.append(f"{a + 1} {b + 1}" + (f" {int(k)}" if sectioned or release else "") + release)
+    return "\n".join(rows) + ("\n" if rows else "")
+
+
 def _records_state(plan: dict) -> bool:
     """The records read rotations or reactions (so the dump carries fix tbbm/leapfrog's columns)."""
     return any(it["kind"] in ("node_rotation", "reaction") for it in plan["items"])
@@ -404,11 +419,7 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
     plan = prep.records
     sections = scene.sections or [scene.bond]
     if effects["bonds"] and bond_by == "pairs":
-        if len(sections) > 1:  # each bond's section, 0 the [bond] keywords of the fix, k line k of the sections file
-            (work / names["pairs"]).write_text("".join(f"{a + 1} {b + 1} {int(k)}\n"
-                                                      for a, b, k in zip(bonds.a, bonds.b, bonds.section)))
-        else:
-            (work / names["pairs"]).write_text("".join(f"{a + 1} {b + 1}\n" for a, b in zip(bonds.a, bonds.b)))
+        (work / names["pairs"]).write_text(_pairs_text(scene, bonds, len(sections) > 1))
     else:
         del names["pairs"]
     if effects["bonds"] and len(sections) > 1:

@@ -71,7 +71,7 @@ def plugin_available() -> tuple[bool, str]:
 
 def prepare(scene: Scene) -> _reference.Prepared:
     """Validate the scene exactly as the reference does (same SceneError), then the plugin."""
-    return prepared_for(scene, None, plugin_available, "yade")
+    return prepared_for(scene, None, plugin_available)
 
 
 #: members of a scene with contacts get a mask bit each (YADE's masks are 32-bit integers, bit 0 for all)
@@ -182,7 +182,7 @@ def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None,
         raise ValueError(f"route = {route!r}: must be 'engine' or 'law2'")
     if geometry not in ("lean", "scgeom"):
         raise ValueError(f"geometry = {geometry!r}: must be 'lean' or 'scgeom'")
-    prep = prepared_for(scene, prepared, lambda: (True, ""), "yade")
+    prep = prepared_for(scene, prepared, lambda: (True, ""))
     if scene.members and prep.effects["contacts"] and len(scene.members) > MAX_MEMBERS_WITH_CONTACTS:
         raise EngineUnavailable(f"YADE engine: {len(scene.members)} members with contacts: at most "
                                 f"{MAX_MEMBERS_WITH_CONTACTS} (one collider mask bit each)")
@@ -561,7 +561,7 @@ def run(scene: Scene, out: Path | None = None, prepared: _reference.Prepared | N
     summary dict with "_timeseries". Raises NumericalError when the run diverged, HostFailed when
     yade failed. progress: True (default) the script's progress lines on stderr while it runs, a stream
     for them, or False / None for none (OUT/progress.log is written either way)."""
-    prep = prepared_for(scene, prepared, plugin_available, "yade")
+    prep = prepared_for(scene, prepared, plugin_available)
     start = wallclock.perf_counter()
     stream = progress if hasattr(progress, "write") else (None if progress is True else False)
 
