@@ -22,6 +22,7 @@
 
 #include "fix_bond_timoshenko.h"
 #include "tbbm_rows.h"
+#include "tbbm_timer.h"
 
 #include <algorithm>
 #include <cerrno>
@@ -737,6 +738,7 @@ void FixBondTimoshenko::build_list() {
 ------------------------------------------------------------------------- */
 
 void FixBondTimoshenko::post_force(int) {
+  tbbm_timer::Scope timed(hook_seconds_);
   released_ = 0.0;
   version_++;
   if (!list_valid_ || list_nlocal_ != atom->nlocal || list_nghost_ != atom->nghost) build_list();

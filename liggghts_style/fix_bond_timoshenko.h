@@ -74,7 +74,10 @@ class FixBondTimoshenko : public Fix {
   // per-bond record in an atom's table: partner tag, core properties, failure time, failure position
   static const int REC = 1 + tbbm::TimoshenkoBeamBond::kPropertySize + 1 + 3;
 
+  double hook_seconds() const { return hook_seconds_; }  // s, this rank, in the per-step hook
+
  private:
+  double hook_seconds_ = 0.0;
   tbbm::TimoshenkoBeamBond bond_;
   tbbm::BondParameters params_;
   std::string pairs_file_, bond_file_, sections_file_;

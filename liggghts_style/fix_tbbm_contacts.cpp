@@ -21,6 +21,7 @@
    force in that step) gets its contact from step n + 1, as in the YADE plugin. */
 
 #include "fix_tbbm_contacts.h"
+#include "tbbm_timer.h"
 #include "tbbm_parse.h"
 
 #include <algorithm>
@@ -494,7 +495,10 @@ void FixTbbmContacts::step_energy(double &work, double &stored) const {
   stored = stored_;
 }
 
-void FixTbbmContacts::pre_force(int) { evaluate(true); }
+void FixTbbmContacts::pre_force(int) {
+  tbbm_timer::Scope timed(hook_seconds_);
+  evaluate(true);
+}
 
 double FixTbbmContacts::compute_vector(int n) {
   // collective: every rank evaluates the same variables at the same step

@@ -60,7 +60,10 @@ class FixTbbmContacts : public Fix {
   static const int NP = tbbm::HertzMindlinContact::kPropertySize;  // the core's per-contact properties
   static const int REC = 1 + NP;                                    // record: partner tag, properties
 
+  double hook_seconds() const { return hook_seconds_; }  // s, this rank, in the per-step hook
+
  private:
+  double hook_seconds_ = 0.0;
   tbbm::HertzMindlinContact law_;
   tbbm::ContactMaterial material_;
   std::string bonds_id_;

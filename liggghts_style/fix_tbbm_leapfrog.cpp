@@ -3,6 +3,7 @@
 #include "fix_tbbm_leapfrog.h"
 #include "tbbm_parse.h"
 #include "tbbm_rows.h"
+#include "tbbm_timer.h"
 
 #include <algorithm>
 #include <cerrno>
@@ -227,6 +228,7 @@ void FixTbbmLeapfrog::post_run() {
 
 void FixTbbmLeapfrog::final_integrate() {
   if (halted_) return;  // a static or diverged run does not move any more
+  tbbm_timer::Scope timed(hook_seconds_);
   const double dt = update->dt;
   const double t = (update->ntimestep - 1) * dt;  // constant dt (checked by tbbm/leapfrog)
   const double alpha = tbbm::dampingAt(alpha_, t, damping_until_);
@@ -381,6 +383,35 @@ double FixTbbmLeapfrog::compute_vector(int n) {
   return 0.0;
 }
 
+// timing file: the wall seconds of each tbbm fix's per-step hook so far, the largest and the mean over the
+// ranks (fix tbbm/load is evaluated inside this fix's hook); collective
+void FixTbbmLeapfrog::write_timing(const char *path) {
+  std::vector<std::string> names;
+  std::vector<double> mine;
+  if (bonds_) { names.push_back(std::string(bonds_->id) + " bond/timoshenko"); mine.push_back(bonds_->hook_seconds()); }
+  for (FixTbbmContacts *c : contacts_) { names.push_back(std::string(c->id) + " tbbm/contacts"); mine.push_back(c->hook_seconds()); }
+  for (FixTbbmPlane *p : planes_) { names.push_back(std::string(p->id) + " tbbm/plane"); mine.push_back(p->hook_seconds()); }
+  names.push_back(std::string(id) + " tbbm/leapfrog");
+  mine.push_back(hook_seconds_);
+  const int n = static_cast<int>(mine.size());
+  std::vector<double> most(n), sum(n);
+  MPI_Allreduce(mine.data(), most.data(), n, MPI_DOUBLE, MPI_MAX, world);
+  MPI_Allreduce(mine.data(), sum.data(), n, MPI_DOUBLE, MPI_SUM, world);
+  int ok = 1;
+  if (comm->me == 0) {
+    FILE *fp = fopen(path, "w");
+    if (!fp) ok = 0;
+    else {
+      fprintf(fp, "# fix style seconds_max seconds_mean (wall seconds in the per-step hook, over %d ranks, to step %lld)\n",
+              comm->nprocs, static_cast<long long>(update->ntimestep));
+      for (int k = 0; k < n; k++) fprintf(fp, "%s %.9g %.9g\n", names[k].c_str(), most[k], sum[k] / comm->nprocs);
+      fclose(fp);
+    }
+  }
+  MPI_Bcast(&ok, 1, MPI_INT, 0, world);
+  if (!ok) error->all(FLERR, (std::string("Fix tbbm/leapfrog: cannot write ") + path).c_str());
+}
+
 // state file: one line per atom, sorted by tag; collective
 void FixTbbmLeapfrog::write_state(const char *path) {
   const int W = 20;
@@ -433,6 +464,11 @@ int FixTbbmLeapfrog::modify_param(int narg, char **arg) {
   if (strcmp(arg[0], "write") == 0) {
     if (narg < 2) error->all(FLERR, "Illegal fix_modify command: write needs a file name");
     write_state(arg[1]);
+    return 2;
+  }
+  if (strcmp(arg[0], "timing") == 0) {
+    if (narg < 2) error->all(FLERR, "Illegal fix_modify command: timing needs a file name");
+    write_timing(arg[1]);
     return 2;
   }
   if (strcmp(arg[0], "row") == 0) {

@@ -52,7 +52,10 @@ class FixTbbmLeapfrog : public Fix {
   enum { Q = 0, MASS = 4, INERTIA = 5, BLOCKED = 6, FEXT = 7, MEXT = 10, LOAD_UNTIL = 13, FORCE = 14, MOMENT = 17,
          PA = 20 };
 
+  double hook_seconds() const { return hook_seconds_; }  // s, this rank, in the per-step hook
+
  private:
+  double hook_seconds_ = 0.0;
   double alpha_, damping_until_, gravity_[3], tolerance_;
   int every_;
   int stop_every_;               // steps at which a deck may end the run and ask for a row (fix_modify row)
@@ -79,6 +82,7 @@ class FixTbbmLeapfrog : public Fix {
   void read_particles();
   void row(bool first);
   void write_state(const char *path);
+  void write_timing(const char *path);
   [[noreturn]] void illegal(const std::string &what);
 };
 

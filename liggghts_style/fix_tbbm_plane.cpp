@@ -17,6 +17,7 @@
    Local indices change only at a neighbor build (exchange, sorting): the list is rebuilt then. */
 
 #include "fix_tbbm_plane.h"
+#include "tbbm_timer.h"
 #include "tbbm_parse.h"
 
 #include <algorithm>
@@ -350,7 +351,10 @@ void FixTbbmPlane::setup(int) {
   evaluate(false);
 }
 
-void FixTbbmPlane::post_force(int) { evaluate(true); }
+void FixTbbmPlane::post_force(int) {
+  tbbm_timer::Scope timed(hook_seconds_);
+  evaluate(true);
+}
 
 void FixTbbmPlane::end_of_step() {
   if (every_ > 0 && update->ntimestep % every_ == 0) write_row();

@@ -54,7 +54,10 @@ class FixTbbmPlane : public Fix {
 
   static const int NS = tbbm::PlaneContact::kPropertySize;  // per-atom contact state
 
+  double hook_seconds() const { return hook_seconds_; }  // s, this rank, in the per-step hook
+
  private:
+  double hook_seconds_ = 0.0;
   tbbm::PlaneContact law_;
   tbbm::PlaneMaterial material_;
   double point_[3];      // m, the plane's position for the next force evaluation
