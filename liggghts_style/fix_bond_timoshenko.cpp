@@ -654,6 +654,12 @@ void FixBondTimoshenko::build_list() {
   ends_.clear();
   ghost_src_.clear();
   slot_bond_.assign(static_cast<size_t>(nlocal) * maxb_, -1);
+  intact_bits_.assign(static_cast<size_t>(nlocal), 0);
+  for (int i = 0; i < nlocal; i++) {
+    const int n = static_cast<int>(tab_[i][0]);
+    for (int s = 0; s < n; s++)
+      if (record(i, s)[1 + TimoshenkoBeamBond::kFailure] == 0.0) intact_bits_[static_cast<size_t>(i)] |= std::uint64_t(1) << s;
+  }
   std::vector<int> ghost_dense(nghost, -1);
   auto dense = [&](int j) -> int {
     if (j < nlocal) return j;
@@ -790,6 +796,7 @@ void FixBondTimoshenko::post_force(int) {
       if (a < 0) continue;
       double *rec = record(a, sl);
       memcpy(rec + 1, p, sizeof(double) * P);
+      intact_bits_[static_cast<size_t>(a)] &= ~(std::uint64_t(1) << sl);
       rec[1 + P] = t;
       for (int c = 0; c < 3; c++) rec[2 + P + c] = 0.5 * (xa[c] + xb[c]);
     }

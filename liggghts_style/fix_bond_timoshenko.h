@@ -67,7 +67,10 @@ class FixBondTimoshenko : public Fix {
   // none; whether it is intact now; its overlap at bonding (m, where a later contact starts)
   int bond_slot(int i, int partner) const;
   bool bond_intact(int i, int slot) const {
-    return record(i, slot)[1 + tbbm::TimoshenkoBeamBond::kFailure] == 0.0;  // written at once on failure
+    // a bit per slot while the list holds (the tables' records are kilobytes apart: one cache miss per
+    // pair and step), else the record itself (written at once on failure)
+    if (list_valid_ && i < list_nlocal_) return (intact_bits_[static_cast<size_t>(i)] >> slot) & 1u;
+    return record(i, slot)[1 + tbbm::TimoshenkoBeamBond::kFailure] == 0.0;
   }
   double bond_overlap0(int i, int slot) const { return record(i, slot)[1 + tbbm::TimoshenkoBeamBond::kOverlap0]; }
 
@@ -107,6 +110,7 @@ class FixBondTimoshenko : public Fix {
   std::vector<tbbm::BodyState> bodies_;
   std::vector<int> inc_start_, inc_;          // per local atom, in record order: 2 bond + side (0: end a)
   std::vector<int> slot_bond_;                // scratch of build_list: bond of (atom, slot), -1 none
+  std::vector<std::uint64_t> intact_bits_;    // per local atom: bit s set while the bond of slot s is intact
   std::vector<std::size_t> failed_;
   int list_valid_;           // the list matches the current atom indices
   int dirty_;                // the list holds steps the per-atom tables do not have yet
