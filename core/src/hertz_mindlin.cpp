@@ -17,23 +17,59 @@ double restitutionBeta(double e) noexcept {
     return le / std::sqrt(le * le + M_PI * M_PI);
 }
 
+void HertzMindlinContact::check(const ContactMaterial& m, const char* prefix) {
+    const std::string p(prefix);
+    auto positive = [&](const char* key, double v) {
+        if (!(v > 0) || !std::isfinite(v)) throw ParameterError(p + key, v, "must be > 0 and finite");
+    };
+    auto nonNegative = [&](const char* key, double v) {
+        if (!(v >= 0) || !std::isfinite(v)) throw ParameterError(p + key, v, "must be >= 0 and finite");
+    };
+    positive("density", m.density);
+    positive("young", m.young);
+    if (!(m.poisson >= 0 && m.poisson < 0.5)) throw ParameterError(p + "poisson", m.poisson, "must be in [0, 0.5)");
+    nonNegative("friction", m.friction);
+    nonNegative("rolling_friction", m.rolling_friction);
+    if (!(m.restitution > 0 && m.restitution <= 1))
+        throw ParameterError(p + "restitution", m.restitution, "must be in (0, 1]");
+}
+
 void HertzMindlinContact::setup(const ContactMaterial& m) {
     if (running_) throw std::logic_error("HertzMindlinContact::setup called between starting() and stopping()");
-    auto positive = [](const char* key, double v) {
-        if (!(v > 0) || !std::isfinite(v)) throw ParameterError(key, v, "must be > 0 and finite");
-    };
-    auto nonNegative = [](const char* key, double v) {
-        if (!(v >= 0) || !std::isfinite(v)) throw ParameterError(key, v, "must be >= 0 and finite");
-    };
-    positive("contact.density", m.density);
-    positive("contact.young", m.young);
-    if (!(m.poisson >= 0 && m.poisson < 0.5)) throw ParameterError("contact.poisson", m.poisson, "must be in [0, 0.5)");
-    nonNegative("contact.friction", m.friction);
-    nonNegative("contact.rolling_friction", m.rolling_friction);
-    if (!(m.restitution > 0 && m.restitution <= 1))
-        throw ParameterError("contact.restitution", m.restitution, "must be in (0, 1]");
-    m_ = m;
+    check(m, "contact.");
+    m_ = mb_ = m;
+    mixed_ = false;
+    const double E = m.young, nu = m.poisson;  // for effectiveYoung/Shear only: the step has its own
+    estar_ = 1.0 / ((1.0 - nu * nu) / E + (1.0 - nu * nu) / E);
+    gstar_ = 1.0 / (2.0 * (2.0 - nu) * (1.0 + nu) / E + 2.0 * (2.0 - nu) * (1.0 + nu) / E);
+    friction_ = m.friction;
+    rolling_ = m.rolling_friction;
+    restitution_ = m.restitution;
     beta_ = restitutionBeta(m.restitution);  // EDEM damping ratio term
+    set_up_ = true;
+}
+
+void HertzMindlinContact::setup(const ContactMaterial& a, const ContactMaterial& b) {
+    if (running_) throw std::logic_error("HertzMindlinContact::setup called between starting() and stopping()");
+    check(a, "contact.");
+    check(b, "contact2.");
+    if (a.density == b.density && a.young == b.young && a.poisson == b.poisson && a.friction == b.friction &&
+        a.rolling_friction == b.rolling_friction && a.restitution == b.restitution) {
+        setup(a);  // one material: the one-material arithmetic, bit for bit
+        return;
+    }
+    m_ = a;
+    mb_ = b;
+    mixed_ = true;
+    // EDEM's two-material moduli (bond-algorithm.md section 6): the two particles' compliances add
+    estar_ = 1.0 / ((1.0 - a.poisson * a.poisson) / a.young + (1.0 - b.poisson * b.poisson) / b.young);
+    gstar_ = 1.0 / (2.0 * (2.0 - a.poisson) * (1.0 + a.poisson) / a.young +
+                    2.0 * (2.0 - b.poisson) * (1.0 + b.poisson) / b.young);
+    // the smaller coefficient of the two surfaces governs (YADE takes the smaller friction angle)
+    friction_ = std::min(a.friction, b.friction);
+    rolling_ = std::min(a.rolling_friction, b.rolling_friction);
+    restitution_ = std::min(a.restitution, b.restitution);
+    beta_ = restitutionBeta(restitution_);
     set_up_ = true;
 }
 
@@ -81,13 +117,15 @@ HertzMindlinResult HertzMindlinContact::calculateForce(const ElementData& a_in, 
     const Vec3 n = scale(dx, 1.0 / d);
 
     const double E = m_.young, nu = m_.poisson;  // one material: i and j terms are equal
-    const double Estar = 1.0 / ((1.0 - nu * nu) / E + (1.0 - nu * nu) / E);
-    const double Gstar = 1.0 / (2.0 * (2.0 - nu) * (1.0 + nu) / E + 2.0 * (2.0 - nu) * (1.0 + nu) / E);
+    const double Estar = mixed_ ? estar_ : 1.0 / ((1.0 - nu * nu) / E + (1.0 - nu * nu) / E);
+    const double Gstar = mixed_ ? gstar_ : 1.0 / (2.0 * (2.0 - nu) * (1.0 + nu) / E + 2.0 * (2.0 - nu) * (1.0 + nu) / E);
     const double Rstar = 1.0 / (1.0 / pi.radius + 1.0 / pj.radius);
-    auto massOf = [&](const ElementData& e) {
-        return e.mass > 0 ? e.mass : m_.density * 4.0 / 3.0 * M_PI * e.radius * e.radius * e.radius;
+    auto massOf = [&](const ElementData& e, double density) {
+        return e.mass > 0 ? e.mass : density * 4.0 / 3.0 * M_PI * e.radius * e.radius * e.radius;
     };
-    const double mstar = 1.0 / (1.0 / massOf(pi) + 1.0 / massOf(pj));
+    // materials follow the elements as passed: a is a_in's, b is b_in's
+    const double mstar = 1.0 / (1.0 / massOf(pi, swapped ? mb_.density : m_.density) +
+                                1.0 / massOf(pj, swapped ? m_.density : mb_.density));
     const double sqrtRd = std::sqrt(Rstar * delta);
     const double Sn = 2.0 * Estar * sqrtRd, St = 8.0 * Gstar * sqrtRd;
     const double cn = -2.0 * std::sqrt(5.0 / 6.0) * beta_ * std::sqrt(Sn * mstar);  // >= 0
@@ -115,8 +153,8 @@ HertzMindlinResult HertzMindlinContact::calculateForce(const ElementData& a_in, 
     Vec3 Ft_el = scale(s, -St), Ft_d = scale(ut, -ct);
     const Vec3 Ft = add(Ft_el, Ft_d);
     const double Ftn = norm(Ft);
-    if (Ftn > m_.friction * Fn) {  // Coulomb: slide, the spring holds the limit force (no damping while sliding)
-        Ft_el = scale(Ft, m_.friction * Fn / Ftn);
+    if (Ftn > friction_ * Fn) {  // Coulomb: slide, the spring holds the limit force (no damping while sliding)
+        Ft_el = scale(Ft, friction_ * Fn / Ftn);
         Ft_d = {0.0, 0.0, 0.0};
         s = scale(Ft_el, -1.0 / St);
         out.sliding = true;
@@ -137,7 +175,7 @@ HertzMindlinResult HertzMindlinContact::calculateForce(const ElementData& a_in, 
     for (auto [e, f] : {std::pair<const ElementData*, ElementForces*>{&pi, &fi}, {&pj, &fj}}) {
         const double wn = norm(e->angular_velocity);
         if (wn > 0) f->dissipative_torque = sub(f->dissipative_torque,
-                                                scale(e->angular_velocity, m_.rolling_friction * Fn * e->radius / wn));
+                                                scale(e->angular_velocity, rolling_ * Fn * e->radius / wn));
     }
     out.element1 = swapped ? fj : fi;
     out.element2 = swapped ? fi : fj;

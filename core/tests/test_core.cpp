@@ -1176,6 +1176,131 @@ static void testHertzMindlin() {
     h.stopping();
 }
 
+static void testHertzMindlinTwoMaterials() {
+    // A steel ball (i) on a rubber membrane particle (j): the moduli differ by 2e4, so the mixed E* is far
+    // from either one-material E* (a test with the wrong pairing misses by a factor of ~2 or more).
+    const ContactMaterial steel{7850, 200e9, 0.3, 0.6, 0.02, 0.8}, rubber{1100, 10e6, 0.45, 0.9, 0.1, 0.4};
+    HertzMindlinContact h;
+    h.setup(steel, rubber);
+    h.starting();
+    CHECK(h.mixed());
+    const double ri = 0.04, rj = 0.025, dt = 1e-6;
+    const double Estar = 1.0 / ((1 - 0.3 * 0.3) / 200e9 + (1 - 0.45 * 0.45) / 10e6);
+    const double Gstar = 1.0 / (2 * (2 - 0.3) * (1 + 0.3) / 200e9 + 2 * (2 - 0.45) * (1 + 0.45) / 10e6);
+    const double Rstar = ri * rj / (ri + rj);
+    const double rubberOnRubber = 10e6 / (2 * (1 - 0.45 * 0.45)), steelOnSteel = 200e9 / (2 * (1 - 0.3 * 0.3));
+    CHECK(Estar > 1.9 * rubberOnRubber && Estar < 1e-3 * steelOnSteel);
+    CHECK_CLOSE(h.effectiveYoung(), Estar, 1e-15, 0);
+    CHECK_CLOSE(h.effectiveShear(), Gstar, 1e-15, 0);
+    CHECK(h.friction() == 0.6 && h.rollingFriction() == 0.02 && h.restitution() == 0.4);
+    const Vec3 n = vunit({0.3, -0.2, 1.0});
+    auto pair = [&](double dlt) {
+        ElementData a = element(7, {0.1, 0.2, 0.3}, ri), b = element(2, {0, 0, 0}, rj);
+        b.position = vadd(a.position, vscale(n, ri + rj - dlt));
+        return std::make_pair(a, b);
+    };
+    // Hertz at rest: F = 4/3 E* sqrt(R*) delta^1.5 of the overlap the core measured (the positions' round-off
+    // stays out of it): a few roundings, 1e-12.
+    for (double delta : {1e-7, 3e-5, 4e-4}) {
+        auto [a, b] = pair(delta);
+        std::vector<double> pr(HertzMindlinContact::propertySize(), 0.0);
+        const HertzMindlinResult r = h.calculateForce(a, b, dt, pr.data());
+        CHECK(r.in_contact);
+        CHECK_CLOSE(r.overlap, delta, 1e-9, 0);
+        const double Fe = 4.0 / 3.0 * Estar * std::sqrt(Rstar) * std::pow(r.overlap, 1.5);
+        CHECK_CLOSE(r.normal_force, Fe, 1e-12, 0);
+        CHECK_CLOSE(vdot(r.element1.force, n), -Fe, 1e-12, 0);
+    }
+    // Symmetric in the two materials: setup(b, a) with the elements passed the other way round gives the
+    // same loads on the same bodies, bit for bit, also when sliding, damped and spinning.
+    {
+        HertzMindlinContact h2;
+        h2.setup(rubber, steel);
+        h2.starting();
+        auto [a, b] = pair(2e-5);
+        a.mass = b.mass = 0;  // masses from each element's own density
+        a.velocity = {0.01, -0.3, 0.02};
+        b.velocity = {-0.2, 0.1, 0.0};
+        a.angular_velocity = {1.0, 2.0, -3.0};
+        b.angular_velocity = {-0.5, 0.0, 4.0};
+        for (int step = 0; step < 2; ++step) {
+            std::vector<double> p1(HertzMindlinContact::propertySize(), 0.0), p2 = p1;
+            const HertzMindlinResult r1 = h.calculateForce(a, b, dt, p1.data());
+            const HertzMindlinResult r2 = h2.calculateForce(b, a, dt, p2.data());
+            CHECK(r1.element1.force == r2.element2.force && r1.element2.force == r2.element1.force);
+            CHECK(r1.element1.torque == r2.element2.torque && r1.element2.dissipative_torque == r2.element1.dissipative_torque);
+            CHECK(r1.element1.dissipative_force == r2.element2.dissipative_force && p1 == p2);
+            CHECK(r1.sliding == r2.sliding);
+            a.velocity = {0.0, -1e-4, 0.0};  // second pass: sticking
+        }
+        // each element keeps its own density: m* of 7850 and 1100 kg/m^3 in the normal dashpot (e = 0.4)
+        auto [c, d] = pair(2e-5);
+        c.mass = d.mass = 0;
+        d.velocity = vscale(n, -0.05);
+        std::vector<double> pr(HertzMindlinContact::propertySize(), 0.0);
+        const HertzMindlinResult r = h.calculateForce(c, d, dt, pr.data());
+        const double mi = 7850 * 4.0 / 3.0 * M_PI * ri * ri * ri, mj = 1100 * 4.0 / 3.0 * M_PI * rj * rj * rj;
+        const double beta = std::log(0.4) / std::sqrt(std::log(0.4) * std::log(0.4) + M_PI * M_PI);
+        const double Sn = 2 * Estar * std::sqrt(Rstar * r.overlap);
+        const double cn = -2 * std::sqrt(5.0 / 6.0) * beta * std::sqrt(Sn * mi * mj / (mi + mj));
+        CHECK_CLOSE(r.normal_force, 4.0 / 3.0 * Estar * std::sqrt(Rstar) * std::pow(r.overlap, 1.5) + cn * 0.05, 1e-12, 0);
+    }
+    // Sliding holds the smaller friction (0.6, steel's), the rolling torque the smaller mu_r (0.02).
+    {
+        auto [a, b] = pair(2e-5);
+        const Vec3 t = vunit(vcross(n, {0, 0, 1}));
+        b.velocity = vscale(t, 10.0);
+        a.angular_velocity = vscale(t, 5.0);
+        std::vector<double> pr(HertzMindlinContact::propertySize(), 0.0);
+        const HertzMindlinResult r = h.calculateForce(a, b, dt, pr.data());
+        CHECK(r.sliding);
+        const Vec3 Ft = vsub(vadd(r.element2.force, r.element2.dissipative_force), vscale(n, r.normal_force));
+        CHECK_CLOSE(vnorm(Ft), 0.6 * r.normal_force, 1e-12, 0);
+        const Vec3 elastic = vcross(vscale(n, ri - r.overlap / 2), vscale(Ft, -1.0));  // sliding: all of Ft is elastic
+        const Vec3 roll = vsub(vadd(r.element1.torque, r.element1.dissipative_torque), elastic);
+        CHECK_CLOSE(vnorm(roll), 0.02 * r.normal_force * ri, 1e-12, 0);
+    }
+    // Identical materials: exactly the one-material law, every bit, on a general state.
+    {
+        HertzMindlinContact one, two;
+        one.setup(rubber);
+        two.setup(rubber, rubber);
+        one.starting();
+        two.starting();
+        CHECK(!two.mixed());
+        auto [a, b] = pair(3e-5);
+        b.velocity = {0.1, -0.05, 0.2};
+        a.angular_velocity = {0.0, 1.0, 2.0};
+        std::vector<double> p1(HertzMindlinContact::propertySize(), 0.0), p2 = p1;
+        for (int step = 0; step < 3; ++step) {
+            const HertzMindlinResult r1 = one.calculateForce(a, b, dt, p1.data());
+            const HertzMindlinResult r2 = two.calculateForce(a, b, dt, p2.data());
+            CHECK(r1.element1.force == r2.element1.force && r1.element2.torque == r2.element2.torque);
+            CHECK(r1.element1.dissipative_torque == r2.element1.dissipative_torque && r1.normal_force == r2.normal_force);
+            CHECK(p1 == p2);
+        }
+    }
+    // Bad second material: named as contact2.<key>; bad first as contact.<key>.
+    {
+        HertzMindlinContact bad;
+        ContactMaterial slick = rubber;
+        slick.friction = -0.1;
+        try {
+            bad.setup(steel, slick);
+            CHECK(false);
+        } catch (const ParameterError& e) {
+            CHECK(e.key() == "contact2.friction");
+        }
+        try {
+            bad.setup(slick, steel);
+            CHECK(false);
+        } catch (const ParameterError& e) {
+            CHECK(e.key() == "contact.friction");
+        }
+    }
+    h.stopping();
+}
+
 static void testPlaneContact() {
     // Two materials (particle 70 GPa / 0.25, platen 200 GPa / 0.3), e = 1e-4 (the paper's platens).
     const double Ep = 70e9, np = 0.25, Ew = 200e9, nw = 0.3, mu = 1.0, e = 1e-4;
@@ -1760,6 +1885,7 @@ int main() {
         {"host pair order does not matter", testPairOrder},
         {"spatial storage order of a batch: same bits", testSpatialOrder},
         {"Hertz-Mindlin no-slip contact", testHertzMindlin},
+        {"Hertz-Mindlin of two materials: Hertz's closed form, symmetric, one material bit for bit", testHertzMindlinTwoMaterials},
         {"particle-platen contact (Hertz on a plane, incremental tangential force)", testPlaneContact},
         {"property table and life cycle", testPropertiesAndLifeCycle},
         {"harness: leap-frog free sphere under constant load (parabola, work = dK)", testLeapfrogFreeSphere},

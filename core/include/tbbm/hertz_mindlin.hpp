@@ -9,7 +9,7 @@
 
 namespace tbbm {
 
-// One particle material (both particles of a contact share it).
+// One particle material: both particles of a contact share it (setup(m)), or each has its own (setup(a, b)).
 struct ContactMaterial {
     double density;               // kg/m^3 (mass when ElementData::mass is 0)
     double young;                 // Pa
@@ -40,10 +40,23 @@ public:
     static constexpr int kPropertySize = 4;
 
     void setup(const ContactMaterial& material);  // throws ParameterError ("contact.young" ...)
+    // Two materials: a is the first element's as passed to calculateForce, b the second's. 1/E* and 1/G*
+    // sum the two particles' terms; friction, rolling friction and restitution are the smaller of the two
+    // (YADE's rule for the friction angle). Equal materials: exactly setup(a). Keys "contact.young" ...
+    // for a, "contact2.young" ... for b.
+    void setup(const ContactMaterial& a, const ContactMaterial& b);
     void starting();
     void stopping() noexcept;
     bool isSetUp() const noexcept { return set_up_; }
-    const ContactMaterial& material() const noexcept { return m_; }
+    const ContactMaterial& material() const noexcept { return m_; }          // a (the only one when one material)
+    const ContactMaterial& secondMaterial() const noexcept { return mb_; }   // b (= a when one material)
+    bool mixed() const noexcept { return mixed_; }
+    // Pair values of a two-material model (Pa, Pa, -, -, -): E*, G* and the smaller coefficients.
+    double effectiveYoung() const noexcept { return estar_; }
+    double effectiveShear() const noexcept { return gstar_; }
+    double friction() const noexcept { return friction_; }
+    double rollingFriction() const noexcept { return rolling_; }
+    double restitution() const noexcept { return restitution_; }
 
     static const std::vector<PropertyDeclaration>& contactProperties();
     static int propertySize() noexcept { return kPropertySize; }
@@ -53,7 +66,12 @@ public:
     HertzMindlinResult calculateForce(const ElementData& a, const ElementData& b, double dt, double* props) const noexcept;
 
 private:
+    static void check(const ContactMaterial& m, const char* prefix);
     ContactMaterial m_{1.0, 1.0, 0.0, 0.0};
+    ContactMaterial mb_{1.0, 1.0, 0.0, 0.0};
+    bool mixed_ = false;
+    double estar_ = 0, gstar_ = 0;  // mixed pair only; one material keeps its own arithmetic in the step
+    double friction_ = 0, rolling_ = 0, restitution_ = 1;
     double beta_ = 0;
     bool set_up_ = false;
     bool running_ = false;
