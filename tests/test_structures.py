@@ -499,3 +499,72 @@ def test_plate_circle_clamped():
     """Goal 5 % of 1/64 (clamped circle), lattice a/10 (a/6 misses: 8 %, the ring lattice's boundary error
     is first order in the spacing); about 40,000 steps, minutes."""
     check(S.plate(reference, shape="circle-clamped", divisions=10))
+
+
+# --- members with their own contact material -------------------------------------------------------------
+
+def _ball_scene(**member):
+    data = S.ball_on_member_data()
+    pad = {k: v for k, v in data["members"][0].items() if k not in S.PAD_MATERIAL}
+    data["members"] = [{**pad, **member}]
+    return data
+
+
+@pytest.mark.parametrize("key, value", [("friction", -0.1), ("contact_young", 0.0), ("contact_poisson", 0.5),
+                                        ("restitution", 0.0), ("rolling_friction", -1.0)])
+def test_bad_member_contact_material_names_the_key(key, value):
+    data = _ball_scene()
+    data["members"].append({**data["members"][0], "name": "pad2", "start": [-0.05, 1.0, 0.0],
+                            "end": [0.05, 1.0, 0.0], key: value})
+    with pytest.raises(SceneError) as err:
+        scene_from_dict(data)
+    assert err.value.key == f"members[1].{key}" and err.value.value == value
+
+
+def test_member_contact_material_defaults_and_indices():
+    """No contact key, or the [particle_material]'s own values: every particle keeps material 0 and the scene
+    runs as before (material_of None); two members of one new material share an index."""
+    assert scene_from_dict(_ball_scene()).material_of is None
+    assert scene_from_dict(_ball_scene(contact_young=1e8, friction=0.5)).material_of is None
+    data = _ball_scene(contact_young=1e7)
+    data["members"].append({**data["members"][0], "name": "pad2", "start": [-0.05, 1.0, 0.0], "end": [0.05, 1.0, 0.0]})
+    data["members"].append({**data["members"][0], "name": "pad3", "start": [-0.05, 2.0, 0.0], "end": [0.05, 2.0, 0.0],
+                            "restitution": 0.9})
+    scene = scene_from_dict(data)
+    assert scene.material_of.tolist() == [0, 1, 1, 1, 1, 1, 1, 2, 2, 2]
+    assert scene.contact_materials[1] == {**S.BALL_MATERIAL, "rolling_friction": 0.0, "young": 1e7}
+    assert scene.contact_materials[2]["restitution"] == 0.9 and scene.contact_materials[2]["young"] == 1e7
+
+
+def test_member_contact_material_beside_walls_is_refused():
+    data = _ball_scene(contact_poisson=0.4)
+    data["walls"] = [{"name": "floor", "normal": "+z", "point": [0.0, 0.0, -0.2]}]
+    with pytest.raises(SceneError) as err:
+        scene_from_dict(data)
+    assert err.value.key == "members[0].contact_poisson" and "walls" in err.value.why
+
+
+def test_pair_material_table_rule():
+    """Diagonal: the one-material moduli and coefficients; off the diagonal EDEM's summed compliances and the
+    smaller friction, rolling friction and restitution; symmetric."""
+    from tbbm.reference.contacts import effective_moduli, pair_material_table, restitution_beta
+
+    a = {"young": 1e8, "poisson": 0.3, "friction": 0.5, "rolling_friction": 0.1, "restitution": 0.5}
+    b = {"young": 1e7, "poisson": 0.45, "friction": 0.8, "rolling_friction": 0.02, "restitution": 0.3}
+    t = pair_material_table([a, b])
+    assert (t["e_star"][0, 0], t["g_star"][0, 0]) == effective_moduli(1e8, 0.3)
+    assert t["e_star"][0, 1] == pytest.approx(1 / ((1 - 0.09) / 1e8 + (1 - 0.2025) / 1e7), rel=1e-15)
+    assert t["g_star"][0, 1] == pytest.approx(1 / (2 * 1.7 * 1.3 / 1e8 + 2 * 1.55 * 1.45 / 1e7), rel=1e-15)
+    assert (t["friction"][0, 1], t["rolling_friction"][0, 1]) == (0.5, 0.02)
+    assert t["beta"][0, 1] == restitution_beta(0.3)
+    for name in t:
+        assert np.array_equal(t[name], t[name].T)
+
+
+def test_ball_rests_on_a_member_of_another_material():
+    """The ball's static overlap on the rubber pad is Hertz's with the two materials' E* to 1e-9 (measured
+    3.3e-12); one material on both sides would give a third of it, so the pairing is what is tested."""
+    result = S.run_case(reference, "ball-on-member")
+    print(result)
+    assert result["pass"] and result["status"] == "static"
+    assert result["one_material_overlap_m"] < 0.4 * result["overlap_m"]

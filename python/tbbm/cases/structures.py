@@ -23,7 +23,7 @@ E, NU, FS = 200e9, 0.3, 10.0 / 9.0
 G = E / (2.0 * (1.0 + NU))
 STATIC_TOLERANCE = 1e-10
 CASES = ("deep-cantilever", "elastica", "portal", "ring", "roll-up", "cantilever-vibration", "ring-buckling", "plate",
-         "membrane", "grains-on-beam")
+         "membrane", "grains-on-beam", "ball-on-member")
 #: case -> (relative tolerance of the goal, why)
 GOALS = {
     "deep-cantilever": (1e-6, "a Timoshenko bond is the exact element of a straight member under end loads, shear "
@@ -38,6 +38,8 @@ GOALS = {
     "membrane": (3e-2, "the same lattice section, w0/t = 10: Hencky's membrane with the lattice's in-plane nu"),
     "grains-on-beam": (1e-2, "at rest the contacts carry the grains' weight into the beam's supports (static to an "
                              "unbalanced ratio of 1e-5)"),
+    "ball-on-member": (1e-9, "the static stop at an unbalanced ratio of 1e-12 leaves the contact force within a few "
+                             "1e-12 of the weight, and delta ~ F^(2/3): 1e-9 is a hundred times that"),
 }
 
 
@@ -393,6 +395,63 @@ def grains_on_beam(engine, grains: int = 5, out=None) -> dict:
                    grains_above_beam=bool(min(heights) > 0.0))
 
 
+# --- a ball on a member of another contact material -----------------------------------------------------
+
+#: the ball's [particle_material] and the pad member's own contact material of ball_on_member_data
+BALL_MATERIAL = {"young": 1e8, "poisson": 0.3, "density": 2650.0, "friction": 0.5, "restitution": 0.5}
+PAD_MATERIAL = {"contact_young": 1e7, "contact_poisson": 0.45, "friction": 0.8, "restitution": 0.3}
+
+
+def ball_on_member_data(ball_radius: float = 0.04, node_radius: float = 0.025) -> dict:
+    """A ball of [particle_material] (a stiff grain, E = 1e8 Pa, nu = 0.3) resting under its weight on the
+    middle node of a clamped three-node member with its own contact material (a rubber pad, E = 1e7 Pa,
+    nu = 0.45): the ball starts 0.1 mm above it, only its vertical motion free (x, y and the rotations
+    blocked), damped until static (unbalanced ratio 1e-12). Records: the distance of the two centres."""
+    h = 2.0 * node_radius  # the member's nodes touch their neighbours, never the ball
+    return {
+        "simulation": {"duration": 1e6, "damping": 0.8, "dt_safety": 0.5, "static_tolerance": 1e-12,
+                       "contacts": "on"},
+        "bond": {**_bond(0.01), "pairs": []},
+        "particle_material": dict(BALL_MATERIAL),
+        "particles": [{"pos": [0.0, 0.0, node_radius + ball_radius + 1e-4], "radius": ball_radius,
+                       "fixed": "xyXYZ"}],
+        "members": [{"name": "pad", "kind": "chain", "start": [-h, 0.0, 0.0], "end": [h, 0.0, 0.0], "bonds": 2,
+                     "particle_radius": node_radius, **_node(0.01), **PAD_MATERIAL}],
+        "node_sets": [{"name": "ball", "indices": [0]}],
+        "loads": [{"node_set": "ball", "kind": "self_weight", "gravity": [0.0, 0.0, -GRAVITY]}],
+        "supports": [{"node_set": "pad.all", "type": "clamped"}],
+        "records": [{"name": "distance", "kind": "node_distance", "node_sets": ["ball", "pad.centre"]}],
+        "output": {"every": 200},
+    }
+
+
+def ball_on_member_closed_form(scene) -> dict:
+    """Hertz's static overlap of the ball (particle 0) on the pad's middle node: delta = (3 W/(4 E* sqrt(R*)))^(2/3),
+    E* of the two materials (1/E* = (1 - nu_b^2)/E_b + (1 - nu_p^2)/E_p) and, for comparison, what one
+    material (the ball's, on both sides) would give."""
+    b, p = BALL_MATERIAL, PAD_MATERIAL
+    e_mixed = 1.0 / ((1.0 - b["poisson"] ** 2) / b["young"] + (1.0 - p["contact_poisson"] ** 2) / p["contact_young"])
+    e_one = b["young"] / (2.0 * (1.0 - b["poisson"] ** 2))
+    ball, node = float(scene.radius[0]), float(scene.radius[1])
+    r_star = ball * node / (ball + node)
+    weight = float(scene.mass[0]) * GRAVITY
+    delta = lambda e_star: (3.0 * weight / (4.0 * e_star * math.sqrt(r_star))) ** (2.0 / 3.0)  # noqa: E731
+    return {"weight": weight, "e_star": e_mixed, "r_star": r_star, "delta": delta(e_mixed),
+            "delta_one_material": delta(e_one), "touch": ball + node}
+
+
+def ball_on_member(engine, out=None) -> dict:
+    """The ball's static overlap on a member of another contact material, over Hertz's with the two-material
+    E* (1 in closed form). Extras: the overlap (m), E* (Pa), and the overlap one material would give."""
+    scene = scene_from_dict(ball_on_member_data(), name="ball-on-member")
+    summary = engine.run(scene, out=out)
+    cf_ = ball_on_member_closed_form(scene)
+    delta = cf_["touch"] - _final(summary, "distance")
+    return _result("ball-on-member", {}, delta / cf_["delta"], 1.0, summary, abs(delta / cf_["delta"] - 1.0),
+                   overlap_m=delta, closed_form_overlap_m=cf_["delta"], e_star_pa=cf_["e_star"],
+                   one_material_overlap_m=cf_["delta_one_material"])
+
+
 # --- running a case by name ------------------------------------------------------------------------------
 
 #: case -> (function, {parameter: (default, lowest, highest or None)}) for `tbbm verify structure`
@@ -407,6 +466,7 @@ PARAMETERS = {
     "plate": {"shape": ("square-ss", None, None)},
     "membrane": {"shape": ("circle", None, None)},
     "grains-on-beam": {"grains": (5, 1, 9)},
+    "ball-on-member": {},
 }
 
 
@@ -440,7 +500,7 @@ def run_case(engine, case: str, out=None, **given) -> dict:
     function = {"deep-cantilever": deep_cantilever, "elastica": elastica, "portal": portal, "ring": ring,
                 "roll-up": roll_up, "cantilever-vibration": cantilever_vibration,
                 "ring-buckling": ring_buckling, "plate": plate, "membrane": membrane,
-                "grains-on-beam": grains_on_beam}[case]
+                "grains-on-beam": grains_on_beam, "ball-on-member": ball_on_member}[case]
     return function(engine, out=out, **params)
 
 
@@ -591,6 +651,15 @@ def structure_scenes() -> dict:
                         "(within 1 % of the balls' weight)"}]
     scenes["grains-on-beam"] = scene_text(gdata, "Five steel balls resting on a clamped-clamped steel beam: the "
                                           "structure next to grains\n(tbbm verify structure --case grains-on-beam).")
+    bdata = ball_on_member_data()
+    bcf = ball_on_member_closed_form(scene_from_dict(bdata))
+    bdata["expect"] = [{"quantity": "records.distance.final", "value": bcf["touch"] - bcf["delta"],
+                        "abs_tol": 1e-9 * bcf["delta"],
+                        "why": "Hertz's static overlap (3 W/(4 E* sqrt(R*)))^(2/3) with the two materials' E* "
+                        "(1/E* = (1 - nu_b^2)/E_b + (1 - nu_p^2)/E_p), within 1e-9 of it (static to 1e-12)"}]
+    scenes["ball-on-member"] = scene_text(bdata, "A ball resting on a clamped member of another contact material "
+                                          "(a grain on a rubber pad):\nthe member's own contact material "
+                                          "(tbbm verify structure --case ball-on-member).")
     scenes["ring"] = scene_text(data, "Pinched ring, 64 bonds, R/d = 10, two opposite loads "
                                 "(tbbm verify structure --case ring).\nslow: 18,600 steps, 40 s on the reference")
     return scenes

@@ -20,6 +20,35 @@ def effective_moduli(young: float, poisson: float) -> tuple[float, float]:
     return e_star, g_star
 
 
+def effective_moduli_pair(young_i: float, poisson_i: float, young_j: float, poisson_j: float) -> tuple[float, float]:
+    """E* and G* (Pa) of two particles of two materials: the two compliances add (EDEM's form,
+    docs/bond-algorithm.md section 6)."""
+    e_star = 1.0 / ((1.0 - poisson_i ** 2) / young_i + (1.0 - poisson_j ** 2) / young_j)
+    g_star = 1.0 / (2.0 * (2.0 - poisson_i) * (1.0 + poisson_i) / young_i
+                    + 2.0 * (2.0 - poisson_j) * (1.0 + poisson_j) / young_j)
+    return e_star, g_star
+
+
+def pair_material_table(materials: list) -> dict:
+    """(K, K) arrays of the contact of material k with material l (scene.contact_materials): e_star,
+    g_star (Pa), beta, friction, rolling_friction. k == l: the one-material values; k != l: the summed
+    compliances and the smaller friction, rolling friction and restitution (YADE's rule for the friction
+    angle)."""
+    K = len(materials)
+    table = {name: np.zeros((K, K)) for name in ("e_star", "g_star", "beta", "friction", "rolling_friction")}
+    for k, a in enumerate(materials):
+        for m, b in enumerate(materials):
+            if k == m:
+                e_star, g_star = effective_moduli(a["young"], a["poisson"])
+            else:
+                e_star, g_star = effective_moduli_pair(a["young"], a["poisson"], b["young"], b["poisson"])
+            table["e_star"][k, m], table["g_star"][k, m] = e_star, g_star
+            table["beta"][k, m] = restitution_beta(min(a["restitution"], b["restitution"]))
+            table["friction"][k, m] = min(a["friction"], b["friction"])
+            table["rolling_friction"][k, m] = min(a["rolling_friction"], b["rolling_friction"])
+    return table
+
+
 def hertz_mindlin_energy(e_star: float, g_star: float, r_star, delta, shear) -> float:
     """Elastic energy (J) stored in particle-particle contacts: Hertz's (8/15) E* sqrt(R*) delta^2.5
     plus the tangential spring's k_t |s|^2 / 2 with k_t = 8 G* sqrt(R* delta) (s: the shear
@@ -54,9 +83,11 @@ def candidate_pairs(pos: np.ndarray, radius: np.ndarray) -> np.ndarray:
 
 
 def contact_step(state: ContactState, pairs: np.ndarray, overlap0: np.ndarray, pos, vel, angvel, radius,
-                 mass, material: dict, dt: float, rolling: bool):
+                 mass, material: dict, dt: float, rolling: bool, table: dict | None = None, material_of=None):
     """Forces of all touching non-bonded pairs; returns (force, moment, sum of |force|, count). The
-    engine takes the energy the particles give the contacts from these loads at mid-step velocities."""
+    engine takes the energy the particles give the contacts from these loads at mid-step velocities.
+    Every pair has `material`, or with `table` (pair_material_table) and `material_of` (n,) int the pair
+    of its two particles' materials."""
     n = len(pos)
     force = np.zeros((n, 3))
     moment = np.zeros((n, 3))
@@ -79,10 +110,16 @@ def contact_step(state: ContactState, pairs: np.ndarray, overlap0: np.ndarray, p
         state.keys, state.shear, state.energy = keys, shear, 0.0
         return force, moment, 0.0, 0
     nrm = chord / d[:, None]
-    e_star, g_star = effective_moduli(material["young"], material["poisson"])
+    if table is None:
+        e_star, g_star = effective_moduli(material["young"], material["poisson"])
+        beta = restitution_beta(material["restitution"])
+        friction, rolling_friction = material["friction"], material["rolling_friction"]
+    else:  # per pair: the same arithmetic on arrays
+        ki, kj = material_of[i], material_of[j]
+        e_star, g_star, beta = table["e_star"][ki, kj], table["g_star"][ki, kj], table["beta"][ki, kj]
+        friction, rolling_friction = table["friction"][ki, kj], table["rolling_friction"][ki, kj]
     r_star = radius[i] * radius[j] / (radius[i] + radius[j])
     m_star = mass[i] * mass[j] / (mass[i] + mass[j])
-    beta = restitution_beta(material["restitution"])
     s_n = 2.0 * e_star * np.sqrt(r_star * delta)
     s_t = 8.0 * g_star * np.sqrt(r_star * delta)
     c_n = -2.0 * np.sqrt(5.0 / 6.0) * beta * np.sqrt(s_n * m_star)
@@ -101,7 +138,7 @@ def contact_step(state: ContactState, pairs: np.ndarray, overlap0: np.ndarray, p
     shear = shear + u_t * dt
     f_t = -s_t[:, None] * shear - c_t[:, None] * u_t
     f_t_len = np.linalg.norm(f_t, axis=1)
-    limit = material["friction"] * f_n
+    limit = friction * f_n
     slide = f_t_len > limit
     if slide.any():
         scale = limit[slide] / f_t_len[slide]
@@ -112,13 +149,14 @@ def contact_step(state: ContactState, pairs: np.ndarray, overlap0: np.ndarray, p
     scatter_add(force, i, -f_j)
     scatter_add(moment, i, cross(lever_i[:, None] * nrm, -f_t))
     scatter_add(moment, j, cross(-lever_j[:, None] * nrm, f_t))
-    if rolling and material["rolling_friction"] > 0:
+    if rolling and np.any(rolling_friction > 0):
+        mu_r = np.broadcast_to(rolling_friction, f_n.shape)
         for end in (i, j):
             w = angvel[end]
             w_len = np.linalg.norm(w, axis=1)
             spin = w_len > 0
             tau = np.zeros_like(w)
-            tau[spin] = -(material["rolling_friction"] * f_n[spin] * radius[end][spin] / w_len[spin])[:, None] * w[spin]
+            tau[spin] = -(mu_r[spin] * f_n[spin] * radius[end][spin] / w_len[spin])[:, None] * w[spin]
             scatter_add(moment, end, tau)
     state.keys, state.shear = keys, shear
     state.energy = hertz_mindlin_energy(e_star, g_star, r_star, delta, shear)

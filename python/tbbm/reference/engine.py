@@ -15,7 +15,8 @@ from tbbm.scene import Scene, SceneError
 from tbbm.reference.bond import (FAILURE_MODES, BondState, bond_energy, bond_energy_modes, bond_step, bond_stresses,
                                  apply_releases, create_section_bonds)
 from tbbm.reference.loads import structural_loads
-from tbbm.reference.contacts import ContactState, PlaneState, candidate_pairs, contact_step, plane_contact_step
+from tbbm.reference.contacts import (ContactState, PlaneState, candidate_pairs, contact_step, pair_material_table,
+                                     plane_contact_step)
 from tbbm.harness.progress import engine_progress, watched_columns
 from tbbm.harness.dynamics import (kinetic_energy, nonviscous_damping, row_dot as dot, turn_orientation, unbalanced_force_ratio,
                                    unbalanced_load_ratio)
@@ -43,7 +44,13 @@ def critical_time_steps(scene: Scene, bonds: BondState, effects: dict) -> dict:
     steps = {"rayleigh": math.inf, "paper_bond": math.inf, "network_bond": math.inf}
     if effects["contacts"]:
         mat = scene.material
-        steps["rayleigh"] = rayleigh_time_step(float(scene.radius.min()), mat["density"], mat["young"], mat["poisson"])
+        if scene.material_of is None:
+            steps["rayleigh"] = rayleigh_time_step(float(scene.radius.min()), mat["density"], mat["young"],
+                                                   mat["poisson"])
+        else:  # the smallest over the materials, each on its own smallest particle
+            steps["rayleigh"] = min(rayleigh_time_step(float(scene.radius[scene.material_of == k].min()),
+                                                       m["density"], m["young"], m["poisson"])
+                                    for k, m in enumerate(scene.contact_materials))
     if effects["bonds"]:
         steps["paper_bond"] = paper_bond_time_step(bonds.a, bonds.b, bonds.terms, scene.mass, scene.inertia)
         steps["network_bond"] = network_bond_time_step(bonds.a, bonds.b, bonds.terms, scene.mass, scene.inertia,
@@ -171,6 +178,7 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
     free_t, free_r = ~scene.blocked[:, :3], ~scene.blocked[:, 3:]
     gravity = np.array(sim["gravity"])
     contacts = ContactState()
+    table = pair_material_table(scene.contact_materials) if scene.material_of is not None else None
     bond_keys = bonds.a * n + bonds.b
     mean_length = float(np.mean(bonds.length0)) if len(bonds.a) else 1.0
     tracked = scene.output["track"]
@@ -260,7 +268,8 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
                     overlap0[was_bonded] = bonds.overlap0[np.searchsorted(bond_keys, keys[was_bonded])]
                 before = contacts.energy
                 fc, mc, mag, cnt = contact_step(contacts, cand, overlap0, pos, vel, angvel, scene.radius,
-                                                scene.mass, material, dt, effects["rolling_friction"])
+                                                scene.mass, material, dt, effects["rolling_friction"], table,
+                                                scene.material_of)
                 scale_sum += mag
                 scale_count += cnt
                 force += fc

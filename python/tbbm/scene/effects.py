@@ -45,7 +45,8 @@ def active_effects(scene: Scene, pairs: np.ndarray) -> dict[str, bool]:
         "bonds": len(pairs) > 0,
         "breakage": breakage,
         "contacts": contacts,
-        "rolling_friction": contacts and scene.material["rolling_friction"] > 0,
+        "rolling_friction": contacts and any(m["rolling_friction"] > 0
+                                             for m in (scene.contact_materials or [scene.material])),
         "damping": scene.simulation["damping"] > 0,
         "gravity": any(g != 0 for g in scene.simulation["gravity"]),
         "external_loads": bool(np.any(scene.force != 0) or np.any(scene.moment != 0) or scene.loads),

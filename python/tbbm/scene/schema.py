@@ -291,6 +291,16 @@ def _structure_schema(bond_keys: list) -> dict:
                 "length)", _positive),
             Key("density", "float", None, "kg/m^3", "density of its particles (default: particle_material's)",
                 _positive),
+            Key("contact_young", "float", None, "Pa", "Young's modulus of its particles' contact material "
+                "(Hertz-Mindlin against other bodies, Rayleigh step; default: particle_material's young)", _positive),
+            Key("contact_poisson", "float", None, "-", "Poisson's ratio of its particles' contact material (default: "
+                "particle_material's poisson)", _poisson),
+            Key("friction", "float", None, "-", "sliding friction coefficient of its particles (default: "
+                "particle_material's); a contact of two materials takes the smaller", _non_negative),
+            Key("rolling_friction", "float", None, "-", "rolling friction coefficient of its particles (default: "
+                "particle_material's); a contact of two materials takes the smaller", _non_negative),
+            Key("restitution", "float", None, "-", "coefficient of restitution of its particles (default: "
+                "particle_material's); a contact of two materials takes the smaller", _restitution),
             Key("node_mass", "float", None, "kg", "mass of each particle (default: density x 4/3 pi r^3)", _positive),
             Key("node_inertia", "float", None, "kg m^2", "moment of inertia of each particle (default: 2/5 m r^2)",
                 _positive),
@@ -508,6 +518,10 @@ class Scene:
     loads: list = field(default_factory=list)     # resolved [[loads]] (tbbm.reference.loads.structural_loads)
     member_of: np.ndarray | None = None           # (n,) int member index per particle, -1 explicit; None: no members
     hinges: list = field(default_factory=list)    # (i, j, section, released node, axis (3,)) of each [[hinges]] bond
+    #: contact materials: [0] is [particle_material] (density, young, poisson, friction, rolling_friction,
+    #: restitution), then the distinct member materials; material_of (n,) int per particle, None: all 0
+    contact_materials: list = field(default_factory=list)
+    material_of: np.ndarray | None = None
 
     @property
     def n_particles(self) -> int:
@@ -670,6 +684,34 @@ def _resolve_sections(tables: list, bond: dict) -> list:
     return sections
 
 
+#: a member's contact keys -> the [particle_material] key each defaults to
+MEMBER_CONTACT_KEYS = {"contact_young": "young", "contact_poisson": "poisson", "friction": "friction",
+                       "rolling_friction": "rolling_friction", "restitution": "restitution"}
+CONTACT_PARAMETERS = ("young", "poisson", "friction", "rolling_friction", "restitution")
+
+
+def _contact_materials(material: dict, members: list, n: int, walls: list) -> tuple:
+    """(materials, material_of) of the contacts: materials[0] is [particle_material], then each distinct
+    member contact material (a member whose contact parameters equal [particle_material]'s keeps 0, so
+    scenes without member materials run exactly as before); material_of (n,) indexes it per particle,
+    None when every particle has [particle_material]."""
+    materials = [dict(material)]
+    material_of = np.zeros(n, dtype=np.int64)
+    for m in members:
+        own = m["contact_material"]
+        if all(own[k] == material[k] for k in CONTACT_PARAMETERS):
+            continue
+        if walls:
+            raise SceneError(*m["contact_given"][0], "a member's own contact material meets [[walls]], whose contacts use "
+                             "[particle_material]: give one or the other")
+        if own not in materials:
+            materials.append(own)
+        material_of[m["first"]:m["first"] + m["count"]] = materials.index(own)
+    if len(materials) == 1:
+        return materials, None
+    return materials, material_of
+
+
 def _resolve_members(tables: list, sections: list, material: dict, offset: int) -> tuple:
     """Particles, bonds and node sets of the [[members]], numbered from `offset` on (after the explicit
     particles). Returns (rows, member info list, node_sets, bond triples (i, j, section))."""
@@ -690,7 +732,8 @@ def _resolve_members(tables: list, sections: list, material: dict, offset: int) 
                      "ring": {"centre", "arc_radius", "start_angle", "bonds", "axis", "imperfection"},
                      "polyline": {"points", "bonds_per_segment", "segment_sections", "axis"},
                      "lattice": {"surface", "spacing", "size", "surface_radius", "length", "centre", "axis", "edge_section"}}
-        common = {"name", "kind", "section", "particle_radius", "density", "node_mass", "node_inertia", "axis"}
+        common = {"name", "kind", "section", "particle_radius", "density", "node_mass", "node_inertia", "axis",
+                  *MEMBER_CONTACT_KEYS}
         for key in raw:
             if key not in common and key not in kind_keys[m["kind"]]:
                 raise SceneError(f"{label}.{key}", raw[key], f"is not used by kind {m['kind']!r}")
@@ -723,7 +766,11 @@ def _resolve_members(tables: list, sections: list, material: dict, offset: int) 
             bonds.append((base + int(i), base + int(j), sec))
         for suffix, local in geo["sets"].items():
             node_sets[f"{m['name']}.{suffix}"] = base + np.asarray(local, dtype=np.int64)
+        own_material = {"density": density, **{mkey: (m[key] if m[key] is not None else material[mkey])
+                                                for key, mkey in MEMBER_CONTACT_KEYS.items()}}
         members.append({"name": m["name"], "kind": m["kind"], "first": base, "count": len(geo["nodes"]),
+                        "contact_material": own_material,
+                        "contact_given": [(f"{label}.{key}", m[key]) for key in MEMBER_CONTACT_KEYS if m[key] is not None],
                         "segments": None if geo["segments"] is None else base + geo["segments"],
                         "triangles": base + geo["triangles"], "axis": geo["axis"],
                         "surface": m["surface"], "spacing": geo["spacing"]})
@@ -1039,6 +1086,7 @@ def scene_from_dict(data: dict, source: str = "", name: str = "scene") -> Scene:
     _check_stop(stop, records)
     _check_output_records(output, records)
     expect = _read_expect(data.get("expect", []), records)
+    contact_materials, material_of = _contact_materials(material, members, n, walls)
     return Scene(simulation=sim, bond=bond, material=material, output=output, pos=pos, radius=radius,
                  mass=mass, inertia=inertia, blocked=blocked,
                  velocity=np.array([r["velocity"] for r in rows], dtype=float).reshape(n, 3),
@@ -1049,7 +1097,8 @@ def scene_from_dict(data: dict, source: str = "", name: str = "scene") -> Scene:
                  pairs=pairs, source=source, name=name, walls=walls, groups=groups, records=records, stop=stop,
                  expect=expect, packing=packing_info, axis_center=center, sections=sections,
                  bond_section=bond_section, hinges=hinges, members=members, node_sets=node_sets, supports=supports, loads=loads,
-                 member_of=(np.array([r.get("member", -1) for r in rows], dtype=np.int64) if has_members else None))
+                 member_of=(np.array([r.get("member", -1) for r in rows], dtype=np.int64) if has_members else None),
+                 contact_materials=contact_materials, material_of=material_of)
 
 
 def _check_coincident(pos: np.ndarray, radius: np.ndarray) -> None:
