@@ -191,3 +191,23 @@ def test_hinges_are_refused_on_yade_with_exit_4(tmp_path):
     data, *_ = _hinged_beam()
     with pytest.raises(EngineUnavailable, match="hinges"):
         yade_engine.prepare(scene_from_dict(data, name="hinged"))
+
+
+def test_ball_on_a_member_of_another_material_agrees_across_engines(tmp_path):
+    """A member's own contact material in YADE (a TimoshenkoBondMat per member material, the law's model of
+    the pair's two materials): the ball's static overlap on the rubber pad meets the scene's [[expect]]
+    (Hertz's with the mixed E*, within 1e-9 of it; one material would be a third of it) and equals the
+    reference's to 1e-9 of the overlap (both static to 1e-12, which leaves the contact force a few 1e-12 of the
+    weight from it); the stored contact energy is Hertz's (8/15) E* sqrt(R*) delta^2.5 to 1e-8 on both."""
+    scene = load_scene(ROOT / "scenes" / "structures" / "ball-on-member.toml")
+    cf = S.ball_on_member_closed_form(scene)
+    y = yade_engine.run(scene, out=tmp_path / "yade", progress=False)
+    r = reference.run(scene, out=tmp_path / "reference", progress=False)
+    assert y["status"] == r["status"] == "static"
+    assert y["expect"] and all(e["ok"] for e in y["expect"]), y["expect"]
+    dy, dr = (cf["touch"] - s["records"]["distance"]["final"] for s in (y, r))
+    print(f"overlap: yade {dy!r}, reference {dr!r}, Hertz {cf['delta']!r}; yade/reference - 1 = {dy / dr - 1:.3g}")
+    assert abs(dy - dr) <= CROSS_ENGINE * cf["delta"]
+    hertz = 8.0 / 15.0 * cf["e_star"] * np.sqrt(cf["r_star"]) * cf["delta"] ** 2.5
+    for s in (y, r):
+        assert abs(s["energy"]["contact"] / hertz - 1.0) <= 1e-8, (s["engine"], s["energy"]["contact"], hertz)

@@ -41,7 +41,7 @@ from tbbm.harness.dynamics import (dissipated_remainder, kinetic_energy, leapfro
 from tbbm.harness.progress import Progress, default_period, watched_columns  # noqa: E402
 from tbbm.harness.vtk import write_vtk_series  # noqa: E402
 from tbbm.reference.bond import bond_energy_modes  # noqa: E402
-from tbbm.reference.contacts import effective_moduli, hertz_mindlin_energy  # noqa: E402
+from tbbm.reference.contacts import effective_moduli, hertz_mindlin_energy, pair_material_table  # noqa: E402
 
 import yade.wrapper as _w  # noqa: E402
 from yade import O  # noqa: E402
@@ -145,6 +145,14 @@ class SceneRecorder(object):
 		self.gravity = np.array(tuple(self._newton().gravity), dtype=float)
 		mat = O.bodies[0].material if n else None
 		self.eStar, self.gStar = effective_moduli(mat.young, mat.poisson) if mat is not None else (0.0, 0.0)
+		# bodies of several contact materials (members with their own): E*, G* per pair of materials
+		moduli = [(float(b.material.young), float(b.material.poisson)) for b in bodies]
+		distinct = sorted(set(moduli), key=moduli.index)
+		self.pairModuli = None
+		if len(distinct) > 1:
+			table = pair_material_table([{'young': E, 'poisson': nu, 'restitution': 1.0, 'friction': 0.0,
+			                              'rolling_friction': 0.0} for (E, nu) in distinct])
+			self.pairModuli = (np.array([distinct.index(m) for m in moduli]), table['e_star'], table['g_star'])
 		self.kinetic0 = kinetic_energy(self.mass, self.inertia, self.vel0, self.angvel0)
 		self.breakEnergy, self.brokenSeen = 0.0, set()
 		self.hostCritical = float(_w.Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam.criticalTimeStep(
@@ -279,7 +287,11 @@ class SceneRecorder(object):
 			i = np.array([c[0] for c in touching])
 			j = np.array([c[1] for c in touching])
 			r_star = self.radius[i] * self.radius[j] / (self.radius[i] + self.radius[j])
-			u_contact += hertz_mindlin_energy(self.eStar, self.gStar, r_star, np.array([c[2] for c in touching]),
+			eStar, gStar = self.eStar, self.gStar
+			if self.pairModuli is not None:
+				of, es, gs = self.pairModuli
+				eStar, gStar = es[of[i], of[j]], gs[of[i], of[j]]
+			u_contact += hertz_mindlin_energy(eStar, gStar, r_star, np.array([c[2] for c in touching]),
 			                                  np.array([c[3] for c in touching], dtype=float).reshape(-1, 3))
 		planes = self._planes()
 		if planes is not None:  # the platens' contacts: stored energy and force scale from the engine

@@ -88,6 +88,12 @@ namespace {
 	};
 	std::map<const TimoshenkoBondMat*, BondEntry>    bondModels;
 	std::map<const TimoshenkoBondMat*, ContactEntry> contactModels;
+	// contacts of two different contact materials, keyed by (first body's, second body's) material
+	struct MixedEntry {
+		tbbm::ContactMaterial                            first, second;
+		std::shared_ptr<const tbbm::HertzMindlinContact> model;
+	};
+	std::map<std::pair<const TimoshenkoBondMat*, const TimoshenkoBondMat*>, MixedEntry> mixedModels;
 
 	std::shared_ptr<const tbbm::TimoshenkoBeamBond> makeBondModel(const tbbm::BondParameters& p)
 	{
@@ -106,6 +112,18 @@ namespace {
 		auto m = std::make_shared<tbbm::HertzMindlinContact>();
 		try {
 			m->setup(c);
+		} catch (const tbbm::ParameterError& e) {
+			rethrowParameterError(e);
+		}
+		m->starting();
+		return m;
+	}
+
+	std::shared_ptr<const tbbm::HertzMindlinContact> makeContactModel(const tbbm::ContactMaterial& a, const tbbm::ContactMaterial& b)
+	{
+		auto m = std::make_shared<tbbm::HertzMindlinContact>();
+		try {
+			m->setup(a, b);
 		} catch (const tbbm::ParameterError& e) {
 			rethrowParameterError(e);
 		}
@@ -158,6 +176,26 @@ namespace {
 	{
 		const Body& first = b1.id < b2.id ? b1 : b2;
 		return static_cast<const TimoshenkoBondMat*>(first.material.get());
+	}
+
+	// The contact model of a pair without an intact bond: one material's when the two bodies' contact
+	// parameters are equal (the model of the smaller id's material, as ever), else a two-material model
+	// whose first material is b1's (the first element the law passes to the core).
+	std::shared_ptr<const tbbm::HertzMindlinContact> pairContactModel(const Body& b1, const Body& b2)
+	{
+		const auto* m1 = static_cast<const TimoshenkoBondMat*>(b1.material.get());
+		const auto* m2 = static_cast<const TimoshenkoBondMat*>(b2.material.get());
+		if (m1 == m2) return m1->contactModel();
+		const tbbm::ContactMaterial c1 = m1->contactMaterial(), c2 = m2->contactMaterial();
+		if (sameContactMaterial(c1, c2)) return pairMaterial(b1, b2)->contactModel();
+		std::lock_guard<std::mutex> lock(modelMutex);
+		const auto                  key = std::make_pair(m1, m2);
+		auto                        it  = mixedModels.find(key);
+		if (it != mixedModels.end() && sameContactMaterial(it->second.first, c1) && sameContactMaterial(it->second.second, c2))
+			return it->second.model;
+		auto m           = makeContactModel(c1, c2);
+		mixedModels[key] = MixedEntry { c1, c2, m };
+		return m;
 	}
 
 	void initialiseContactState(std::vector<Real>& v)
@@ -375,7 +413,7 @@ void Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys::go(
 	const TimoshenkoBondMat* mat  = pairMaterial(*b1, *b2);
 	auto                     phys = shared_ptr<TimoshenkoBondPhys>(new TimoshenkoBondPhys());
 	initialiseContactState(phys->contactState);
-	phys->contactModel = modelOrStop<tbbm::HertzMindlinContact>(scene, [&] { return mat->contactModel(); });
+	phys->contactModel = modelOrStop<tbbm::HertzMindlinContact>(scene, [&] { return pairContactModel(*b1, *b2); });
 
 	bool                  bondNow = false;
 	TbbmBondEngine* const engine  = TbbmBondEngine::inScene(scene);
@@ -533,7 +571,7 @@ bool Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam::go(shared_ptr<IGeom>& ig, sh
 	}
 	// no intact bond: Hertz-Mindlin while the particles touch
 	if (!phys->contactModel) {
-		phys->contactModel = modelOrStop<tbbm::HertzMindlinContact>(scene, [&] { return pairMaterial(b1, b2)->contactModel(); });
+		phys->contactModel = modelOrStop<tbbm::HertzMindlinContact>(scene, [&] { return pairContactModel(b1, b2); });
 		if (!phys->contactModel) return true;
 	}
 	if (phys->contactState.size() != size_t(tbbm::HertzMindlinContact::propertySize())) initialiseContactState(phys->contactState);

@@ -72,7 +72,9 @@ public:
 		"no-slip (EDEM's form) with the inherited :yref:`young<ElastMat.young>`, :yref:`poisson<ElastMat.poisson>`, "
 		":yref:`frictionAngle<FrictMat.frictionAngle>` ($\\mu=\\tan$), :yref:`density<Material.density>` and the "
 		"rolling friction and restitution below. Bond parameters are read when a bond is created; where two "
-		"different TimoshenkoBondMat meet, the material of the body with the smaller id is used.",
+		"different TimoshenkoBondMat meet, a bond takes the material of the body with the smaller id and a contact takes "
+		"both: with different contact parameters $1/E^*$ and $1/G^*$ sum the two bodies' terms and the friction angle, "
+		"rolling friction and restitution are the smaller of the two.",
 		((Real, bondYoung, -1, Attr::triggerPostLoad, "Bond Young's modulus $E_b$ [Pa]; negative: same as :yref:`young<ElastMat.young>`."))
 		((Real, bondPoisson, -1, Attr::triggerPostLoad, "Bond Poisson's ratio $\\nu_b$ [-], in [0, 0.5); negative: same as :yref:`poisson<ElastMat.poisson>`. $G_b=E_b/(2(1+\\nu_b))$."))
 		((Real, shearFormFactor, 10.0 / 9.0, Attr::triggerPostLoad, "Shear form factor $f_s$ of the bond section [-] (10/9 for a circle)."))

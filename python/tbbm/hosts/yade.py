@@ -250,6 +250,21 @@ def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None,
                 add(f"    {key}={value},")
             add(f"    label={sec['name']!r}))")
             add("O.materials.append(sections[-1])")
+    member_materials = scene.contact_materials[1:] if scene.material_of is not None else []
+    if member_materials:
+        add("")
+        add("# members' own contact materials: each a TimoshenkoBondMat with its young, poisson, friction,")
+        add("# rollingFriction, restitution and density (a contact of two materials uses both: E* and G* from the")
+        add("# two, the smaller friction angle, rolling friction and restitution); its bond attributes are [bond]'s")
+        add("contactMats = [bondMat]  # [particle_material] is contact material 0")
+        for k, cm in enumerate(member_materials, start=1):
+            names = sorted({scene.members[m]["name"] for m in range(len(scene.members))
+                            if scene.material_of[scene.members[m]["first"]] == k})
+            add("contactMats.append(TimoshenkoBondMat(")
+            for key, value in _material_attributes(cm, bond, eta, seed):
+                add(f"    {key}={value},")
+            add(f"    label={'contact:' + ','.join(names)!r}))")
+            add("O.materials.append(contactMats[-1])")
     add("")
     add("# ---------------------------------------------------------------- particles (bodies 0 .. n-1)")
     add("")
@@ -300,6 +315,17 @@ def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None,
         add(f"for (first, count, mask) in {ranges!r}:  # {', '.join(m['name'] for m in scene.members)}")
         add("    for i in range(first, first + count):")
         add("        O.bodies[i].mask = mask")
+    if member_materials:
+        add("")
+        add("# the members' particles take their member's contact material (bonds keep their sections' materials)")
+        ranges = []
+        for m in scene.members:
+            k = int(scene.material_of[m["first"]])
+            if k:
+                ranges.append((int(m["first"]), int(m["count"]), k))
+        add(f"for (first, count, k) in {ranges!r}:")
+        add("    for i in range(first, first + count):")
+        add("        O.bodies[i].material = contactMats[k]")
     wall_names = [w["name"] for w in scene.walls]
     if scene.walls:
         add("")
@@ -406,6 +432,9 @@ def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None,
             add(f"pairs, pairSection = tbbm_recorder.readPairSections(os.path.join(HERE, {data('bonds.txt')!r}))")
     if route == "engine" and section_of is not None:
         add("made = bonds.createBonds(pairs, materials=[sections[k] for k in pairSection])")
+    elif route == "engine" and member_materials:
+        add("made = bonds.createBonds(pairs, materials=[bondMat] * len(pairs))  # [bond]'s section, whatever the bodies' "
+            "materials")
     elif route == "engine":
         add("made = bonds.createBonds(pairs)")
     else:
