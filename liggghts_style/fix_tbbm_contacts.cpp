@@ -74,6 +74,26 @@ FixTbbmContacts::FixTbbmContacts(LAMMPS *lmp, int narg, char **arg)
   } catch (const tbbm::ParameterError &e) {
     illegal(keyword_of(e.key()) + " " + e.value() + " (" + e.what() + ")");
   }
+  if (!has_type_material_.empty()) {
+    // every type's material checked alone (its keyword named), then one model per ordered pair of types
+    const int nt = atom->ntypes;
+    for (int t = 1; t <= nt; t++) {
+      if (!has_type_material_[t]) {
+        type_material_[t] = material_;
+        continue;
+      }
+      tbbm::HertzMindlinContact probe;
+      try {
+        probe.setup(type_material_[t]);
+      } catch (const tbbm::ParameterError &e) {
+        illegal("type_material " + std::to_string(t) + " " + keyword_of(e.key()) + " " + e.value() + " (" + e.what() + ")");
+      }
+    }
+    laws_.resize(static_cast<size_t>(nt + 1) * static_cast<size_t>(nt + 1));
+    for (int ti = 1; ti <= nt; ti++)
+      for (int tj = 1; tj <= nt; tj++)
+        laws_[static_cast<size_t>(ti) * (nt + 1) + tj].setup(type_material_[ti], type_material_[tj]);
+  }
 
   restart_global = 1;
   restart_peratom = 1;
@@ -101,6 +121,7 @@ FixTbbmContacts::~FixTbbmContacts() {
   memory->destroy(tab_);
   memory->destroy(array_local);
   law_.stopping();
+  for (auto &l : laws_) l.stopping();
 }
 
 int FixTbbmContacts::setmask() { return PRE_EXCHANGE | PRE_NEIGHBOR | PRE_FORCE; }
@@ -130,6 +151,33 @@ void FixTbbmContacts::parse(int narg, char **arg) {
         member_type_[static_cast<size_t>(t)] = 1;
       }
       iarg += 2 + static_cast<int>(n);
+      continue;
+    }
+    if (k == "type_material") {
+      static const char *const names[5] = {"young", "poisson", "friction", "rolling_friction", "restitution"};
+      const std::string form = "type_material needs T young E poisson nu friction mu rolling_friction mr restitution e";
+      if (iarg + 12 > narg) illegal(form);
+      long long t;
+      if (!to_int(val, t) || t < 1 || t > atom->ntypes)
+        illegal("type_material " + std::string(val) + " is not an atom type (1 to " + std::to_string(atom->ntypes) + ")");
+      if (has_type_material_.empty()) {
+        has_type_material_.assign(static_cast<size_t>(atom->ntypes) + 1, 0);
+        type_material_.assign(static_cast<size_t>(atom->ntypes) + 1, material_);
+      }
+      if (has_type_material_[t]) illegal("type_material " + std::string(val) + " is given twice");
+      tbbm::ContactMaterial m = material_;
+      m.density = 1.0;  // the masses are the atoms' rmass
+      double *fields[5] = {&m.young, &m.poisson, &m.friction, &m.rolling_friction, &m.restitution};
+      for (int q = 0; q < 5; q++) {
+        const char *key = arg[iarg + 2 + 2 * q], *value = arg[iarg + 3 + 2 * q];
+        if (std::string(key) != names[q])
+          illegal("type_material " + std::string(val) + ": " + key + " where " + names[q] + " belongs (" + form + ")");
+        if (!to_number(value, *fields[q]))
+          illegal("type_material " + std::string(val) + " " + names[q] + " " + value + " is not a finite number");
+      }
+      type_material_[t] = m;
+      has_type_material_[t] = 1;
+      iarg += 12;
       continue;
     }
     if (k == "young" || k == "poisson" || k == "friction" || k == "rolling_friction" || k == "restitution") {
@@ -181,6 +229,10 @@ void FixTbbmContacts::init() {
   MPI_Allreduce(&r, &rmax_, 1, MPI_DOUBLE, MPI_MAX, world);
   law_.stopping();
   law_.starting();
+  for (auto &l : laws_) {  // type 0 does not exist: its row and column stay unset
+    l.stopping();
+    if (l.isSetUp()) l.starting();
+  }
   valid_ = 0;
 }
 
@@ -188,6 +240,7 @@ void FixTbbmContacts::post_run() {
   // between runs, commands may move or delete atoms: candidates are rebuilt at the next run
   valid_ = 0;
   law_.stopping();
+  for (auto &l : laws_) l.stopping();
 }
 
 void FixTbbmContacts::setup_pre_exchange() { valid_ = 0; }
@@ -329,10 +382,21 @@ void FixTbbmContacts::evaluate(bool stepping) {
   res_.resize(nc);
   for (int k = 0; k < 4; k++) counts_[k] = 0.0;
   std::vector<unsigned char> had(nc, 0);
-  // the reference's moduli (tbbm.reference.contacts), for the stored energy only
-  const double E = material_.young, nu = material_.poisson;
-  const double estar = 1.0 / (2.0 * (1.0 - nu * nu) / E);
-  const double gstar = 1.0 / (2.0 * 2.0 * (2.0 - nu) * (1.0 + nu) / E);
+  // the reference's moduli (tbbm.reference.contacts), for the stored energy only; a pair of two
+  // materials takes the core's E* and G*
+  auto moduli = [](const HertzMindlinContact &law, double &es, double &gs) {
+    if (law.mixed()) {
+      es = law.effectiveYoung();
+      gs = law.effectiveShear();
+      return;
+    }
+    const double E = law.material().young, nu = law.material().poisson;
+    es = 1.0 / (2.0 * (1.0 - nu * nu) / E);
+    gs = 1.0 / (2.0 * 2.0 * (2.0 - nu) * (1.0 + nu) / E);
+  };
+  double estar, gstar;
+  moduli(law_, estar, gstar);
+  const int *type = atom->type;
   if (stepping) {
     scale_ = tbbm::UnbalancedForce();
     work_ = stored_ = 0.0;
@@ -380,7 +444,8 @@ void FixTbbmContacts::evaluate(bool stepping) {
       ej.velocity[q] = v[j][q];
       ej.angular_velocity[q] = omega[j][q];
     }
-    const tbbm::HertzMindlinResult h = law_.calculateForce(ei, ej, dt, r.props);
+    const HertzMindlinContact &law = law_of(type[i], type[j]);  // materials follow the atoms as passed
+    const tbbm::HertzMindlinResult h = law.calculateForce(ei, ej, dt, r.props);
     r.in_contact = h.in_contact ? 1 : 0;
     r.kind = kind;
     r.sliding = h.sliding ? 1 : 0;
@@ -405,6 +470,7 @@ void FixTbbmContacts::evaluate(bool stepping) {
           power += li[q] * v[i][q] + li[3 + q] * omega[i][q] + lj[q] * v[j][q] + lj[3 + q] * omega[j][q];
         work_ -= power * dt;
         // Hertz (8/15) E* sqrt(R*) delta^(5/2) and the tangential spring S_t |s|^2 / 2
+        if (!laws_.empty()) moduli(law, estar, gstar);
         const double d = h.overlap, rstar = radius[i] * radius[j] / (radius[i] + radius[j]);
         const double st = 8.0 * gstar * std::sqrt(rstar * d);
         const double *sp = r.props + HertzMindlinContact::kShearDisplacement;

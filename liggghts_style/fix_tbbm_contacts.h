@@ -63,6 +63,14 @@ class FixTbbmContacts : public Fix {
  private:
   tbbm::HertzMindlinContact law_;
   tbbm::ContactMaterial material_;
+  // type_material: [type] its own material (has_type_material_[type] 1), others the fix's own; with any,
+  // a core model per pair of types, laws_[ti * (ntypes + 1) + tj] (ti the first atom's type)
+  std::vector<tbbm::ContactMaterial> type_material_;
+  std::vector<char> has_type_material_;
+  std::vector<tbbm::HertzMindlinContact> laws_;
+  const tbbm::HertzMindlinContact &law_of(int ti, int tj) const {
+    return laws_.empty() ? law_ : laws_[static_cast<size_t>(ti) * (type_material_.size()) + static_cast<size_t>(tj)];
+  }
   std::string bonds_id_;
   std::vector<char> member_type_;  // [type] 1: a structural member (no contacts between two of its atoms)
   FixBondTimoshenko *bonds_;

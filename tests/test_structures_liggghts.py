@@ -230,3 +230,55 @@ def test_ramped_follower_line_load_work_balances_on_liggghts(tmp_path):
     ref = reference.run(scene, progress=False)["energy"]
     for key in ("external_work", "kinetic", "bond"):
         assert abs(e[key] - ref[key]) <= CROSS_ENGINE * abs(ref[key]), (key, e[key], ref[key])
+
+
+def test_ball_on_a_member_of_another_material_agrees_across_engines(tmp_path):
+    """A member's own contact material in LIGGGHTS (fix tbbm/contacts's type_material for the member's atom
+    type, a core model per pair of types): the ball's static overlap on the rubber pad meets the scene's
+    [[expect]] (Hertz's with the mixed E*, within 1e-9 of it; one material would be a third of it) and equals
+    the reference's to 1e-9 of the overlap (both static to 1e-12); the stored contact energy is Hertz's
+    (8/15) E* sqrt(R*) delta^2.5 to 1e-8 on both."""
+    scene = load_scene(ROOT / "scenes" / "structures" / "ball-on-member.toml")
+    cf = S.ball_on_member_closed_form(scene)
+    g = liggghts_engine.run(scene, out=tmp_path / "liggghts", progress=False)
+    r = reference.run(scene, out=tmp_path / "reference", progress=False)
+    assert g["status"] == r["status"] == "static"
+    assert g["expect"] and all(e["ok"] for e in g["expect"]), g["expect"]
+    dg, dr = (cf["touch"] - s["records"]["distance"]["final"] for s in (g, r))
+    print(f"overlap: liggghts {dg!r}, reference {dr!r}, Hertz {cf['delta']!r}; liggghts/reference - 1 = {dg / dr - 1:.3g}")
+    assert abs(dg - dr) <= CROSS_ENGINE * cf["delta"]
+    hertz = 8.0 / 15.0 * cf["e_star"] * np.sqrt(cf["r_star"]) * cf["delta"] ** 2.5
+    for s in (g, r):
+        assert abs(s["energy"]["contact"] / hertz - 1.0) <= 1e-8, (s["engine"], s["energy"]["contact"], hertz)
+
+
+def test_type_material_errors_name_the_keyword(tmp_path):
+    """fix tbbm/contacts refuses a bad type_material naming it: the type, a misplaced or bad value, a value the
+    core refuses (its ParameterError text), a type given twice."""
+    scene = load_scene(ROOT / "scenes" / "structures" / "ball-on-member.toml")
+    deck_dir = tmp_path / "deck"
+    liggghts_engine.export(scene, deck_dir)
+    deck = (deck_dir / "in.tbbm").read_text()
+    line = next(ln for ln in deck.splitlines() if "tbbm/contacts" in ln)
+    good = "type_material 2 young 10000000 poisson 0.45000000000000001 friction 0.80000000000000004"
+    assert good in line
+    cases = {
+        "type_material 7 young": "type_material 7 is not an atom type",
+        "type_material 2 young 1e7 poisson 0.7 friction": "type_material 2 poisson 0.7 (contact.poisson = 0.7",
+        "type_material 2 young 1e7 friction 0.45 poisson": "type_material 2: friction where poisson belongs",
+        "type_material 2 young abc poisson": "type_material 2 young abc is not a finite number",
+    }
+    old = {"type_material 7 young": "type_material 2 young",
+           "type_material 2 young 1e7 poisson 0.7 friction": "type_material 2 young 10000000 poisson 0.45000000000000001 friction",
+           "type_material 2 young 1e7 friction 0.45 poisson": "type_material 2 young 10000000 poisson 0.45000000000000001 friction",
+           "type_material 2 young abc poisson": "type_material 2 young 10000000 poisson"}
+    twice = line + " " + line[line.index("type_material"):]
+    for bad, why in list(cases.items()) + [(None, "type_material 2 is given twice")]:
+        text = deck.replace(line, twice) if bad is None else deck.replace(old[bad], bad, 1)
+        if bad is not None:
+            assert text != deck
+        (deck_dir / "in.bad").write_text(text)
+        proc = subprocess.run([str(liggghts_engine.LAUNCHER), "-in", "in.bad"], cwd=deck_dir, capture_output=True,
+                              text=True, timeout=120)
+        out = proc.stdout + proc.stderr
+        assert proc.returncode != 0 and "Illegal fix tbbm/contacts command: " + why in out, (bad, out[-600:])

@@ -267,6 +267,13 @@ SECTION_FILE_KEYS = ("young", "poisson", "shear_form_factor", "radius", "radius_
                      "compressive_strength", "shear_strength")
 
 
+def _type_material(atom_type: int, m: dict) -> str:
+    """fix tbbm/contacts's keyword for a member's own contact material (atom type 2 + k of member k)."""
+    return (f" type_material {atom_type} young {_g(m['young'])} poisson {_g(m['poisson'])} "
+            f"friction {_g(m['friction'])} rolling_friction {_g(m['rolling_friction'])} "
+            f"restitution {_g(m['restitution'])}")
+
+
 def atom_types(scene: Scene) -> np.ndarray:
     """LIGGGHTS atom type of each particle: 1 outside members, 2 + k for member k (fix tbbm/contacts's
     member_types: no contacts between two particles of one member, bonded neighbours)."""
@@ -449,7 +456,10 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
                   f"friction {_g(mat['friction'])} rolling_friction {_g(mu_r)} restitution {_g(mat['restitution'])}"
                   + (" bonds b" if effects["bonds"] else "") + f" max_contacts {MAX_CONTACTS}"
                   + (f" member_types {len(scene.members)} " + " ".join(str(k + 2) for k in range(len(scene.members)))
-                     if scene.members else "")]
+                     if scene.members else "")
+                  + "".join(_type_material(k + 2, scene.contact_materials[int(scene.material_of[m["first"]])])
+                            for k, m in enumerate(scene.members)
+                            if scene.material_of is not None and scene.material_of[m["first"]] > 0)]
         if effects["bonds"]:
             cov = bond["strength_cov"]
             fb = (f"fix b all bond/timoshenko young {_g(bond['young'])} poisson {_g(bond['poisson'])} "
