@@ -282,3 +282,20 @@ def test_type_material_errors_name_the_keyword(tmp_path):
                               text=True, timeout=120)
         out = proc.stdout + proc.stderr
         assert proc.returncode != 0 and "Illegal fix tbbm/contacts command: " + why in out, (bad, out[-600:])
+
+
+def test_ball_impact_on_a_member_of_another_material_agrees_across_engines():
+    """The ball thrown at the rubber pad (S.ball_on_member_impact_data: sliding, bouncing and spinning, so the
+    pair's smaller friction, restitution and rolling friction all act) ends in the reference's state: position,
+    velocity and spin within 1e-9 of their scale, the kinetic energy within 1e-9 of itself (no static stop
+    here: the two run the same 1000 steps, round-off apart). The dissipated energy is not compared: LIGGGHTS
+    books 1.6e-3 more than the reference here and 3.7e-3 more on the same impact with one material, a
+    difference of the energy bookkeeping of contacts, not of their law."""
+    scene = scene_from_dict(S.ball_on_member_impact_data())
+    h = liggghts_engine.run(scene, progress=False)
+    r = reference.run(scene, progress=False)
+    ph, pr = h["particles"][0], r["particles"][0]
+    assert pr["velocity"][2] > 0 and pr["angular_velocity"][1] > 0  # bounced, spun up by the friction
+    for key, scale in (("pos", 0.065), ("velocity", 1.5), ("angular_velocity", 1.5 / 0.04)):
+        assert np.max(np.abs(np.array(ph[key]) - np.array(pr[key]))) <= CROSS_ENGINE * scale, (key, ph[key], pr[key])
+    assert abs(h["energy"]["kinetic"] - r["energy"]["kinetic"]) <= CROSS_ENGINE * r["energy"]["kinetic"]

@@ -211,3 +211,18 @@ def test_ball_on_a_member_of_another_material_agrees_across_engines(tmp_path):
     hertz = 8.0 / 15.0 * cf["e_star"] * np.sqrt(cf["r_star"]) * cf["delta"] ** 2.5
     for s in (y, r):
         assert abs(s["energy"]["contact"] / hertz - 1.0) <= 1e-8, (s["engine"], s["energy"]["contact"], hertz)
+
+
+def test_ball_impact_on_a_member_of_another_material_agrees_across_engines():
+    """The ball thrown at the rubber pad (S.ball_on_member_impact_data: sliding, bouncing and spinning, so the
+    pair's smaller friction, restitution and rolling friction all act) ends in the reference's state: position,
+    velocity and spin within 1e-9 of their scale, the dissipated energy within 1e-9 of itself (no static stop
+    here: the two run the same 1000 steps, round-off apart)."""
+    scene = scene_from_dict(S.ball_on_member_impact_data())
+    h = yade_engine.run(scene, progress=False)
+    r = reference.run(scene, progress=False)
+    ph, pr = h["particles"][0], r["particles"][0]
+    assert pr["velocity"][2] > 0 and pr["angular_velocity"][1] > 0  # bounced, spun up by the friction
+    for key, scale in (("pos", 0.065), ("velocity", 1.5), ("angular_velocity", 1.5 / 0.04)):
+        assert np.max(np.abs(np.array(ph[key]) - np.array(pr[key]))) <= CROSS_ENGINE * scale, (key, ph[key], pr[key])
+    assert abs(h["energy"]["dissipated"] - r["energy"]["dissipated"]) <= CROSS_ENGINE * r["energy"]["dissipated"]

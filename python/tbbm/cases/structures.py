@@ -425,6 +425,21 @@ def ball_on_member_data(ball_radius: float = 0.04, node_radius: float = 0.025) -
     }
 
 
+def ball_on_member_impact_data() -> dict:
+    """The ball of ball_on_member_data thrown at the pad (1.5 m/s along x, 0.2 m/s down, spin about y free),
+    undamped, weightless, 1000 steps: it slides over the middle node while it bounces, so the pair's friction,
+    restitution and rolling friction (the pad's 0.05 against the ball's 0.1) all act; for the engines' comparison."""
+    d = ball_on_member_data()
+    d["simulation"] = {"steps": 1000, "dt_safety": 0.5, "contacts": "on"}
+    d["particle_material"]["rolling_friction"] = 0.1
+    d["members"][0]["rolling_friction"] = 0.05
+    d["particles"][0]["pos"][0] = -0.009  # mid-impact above the node, clear of its neighbours
+    d["particles"][0].update({"fixed": "yXZ", "velocity": [1.5, 0.0, -0.2]})
+    for key in ("loads", "node_sets", "records"):
+        del d[key]
+    return d
+
+
 def ball_on_member_closed_form(scene) -> dict:
     """Hertz's static overlap of the ball (particle 0) on the pad's middle node: delta = (3 W/(4 E* sqrt(R*)))^(2/3),
     E* of the two materials (1/E* = (1 - nu_b^2)/E_b + (1 - nu_p^2)/E_p) and, for comparison, what one
