@@ -93,4 +93,56 @@ check(i.phys.inContact and O.forces.f(1)[0] > 0 and i.phys.contactOverlap > 0, '
 check(i.phys.contactOverlap < 2 * R - (b1.state.pos - b0.state.pos).norm(), 'overlap not measured from overlap0')
 print('broken bond -> contact from overlap0: overlap %.3e m, force %.3e N; save/load kept the bond state' %
       (i.phys.contactOverlap, O.forces.f(1)[0]))
+
+# two materials: a stiff sphere against a soft one, the law's pair model: 1/E* sums the two bodies' terms
+# (1e-12: the core's force at the law's own overlap); the same with the materials swapped between the bodies;
+# two material objects with equal contact attributes: the one-material law
+def pairForce(matA, matB):
+	O.reset()
+	a = O.materials.append(matA)
+	b = O.materials.append(matB) if matB is not matA else a
+	b0 = utils.sphere((0, 0, 0), R, material=a)
+	b1 = utils.sphere((2.02 * R, 0, 0), R, material=b)
+	O.bodies.append([b0, b1])
+	for body in (b0, b1):
+		body.state.blockedDOFs = 'xyzXYZ'
+	b1.state.vel = (-0.5, 0, 0)
+	O.engines = [
+	        ForceResetter(),
+	        InsertionSortCollider([Bo1_Sphere_Aabb()]),
+	        InteractionLoop([Ig2_Sphere_Sphere_ScGeom6D()], [Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys(setBonds=False)],
+	                        [Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam()]),
+	        NewtonIntegrator(damping=0.0, gravity=(0, 0, 0)),
+	]
+	O.dt = 1e-6
+	rows = []
+	for k in range(1200):
+		O.step()
+		i = O.interactions[0, 1] if O.interactions.has(0, 1) else None
+		if i is not None and i.isReal and i.phys.inContact:
+			rows.append((i.phys.contactOverlap, O.forces.f(1)[0]))
+	check(len(rows) > 10, 'the spheres never touched')
+	return rows
+
+
+def hard():
+	return TimoshenkoBondMat(young=E, poisson=nu, density=2000, frictionAngle=0.4)
+
+
+def soft():
+	return TimoshenkoBondMat(young=E / 20, poisson=0.45, density=1100, frictionAngle=0.7)
+
+
+EstarMixed = 1 / ((1 - nu**2) / E + (1 - 0.45**2) / (E / 20))
+for (name, rows) in (('hard-soft', pairForce(hard(), soft())), ('soft-hard', pairForce(soft(), hard()))):
+	for (delta, f) in rows:
+		Fn = 4.0 / 3.0 * EstarMixed * math.sqrt(Rstar) * delta**1.5
+		check(abs(f - Fn) <= 1e-12 * Fn, '%s: normal force %r, two-material Hertz %r at overlap %r' % (name, f, Fn, delta))
+same = pairForce(hard(), hard())
+for (delta, f) in same:
+	Fn = 4.0 / 3.0 * Estar * math.sqrt(Rstar) * delta**1.5
+	check(abs(f - Fn) <= 1e-9 * Fn, 'two objects of equal contact attributes: %r, one-material Hertz %r' % (f, Fn))
+shared = hard()
+check(same == pairForce(shared, shared), 'two equal materials differ from one shared material')
+print('two materials: Hertz with 1/E* = (1 - nu1^2)/E1 + (1 - nu2^2)/E2 in both orders; equal attributes = one material')
 print('checkTbbmContact: OK')

@@ -499,7 +499,7 @@ def run_case(engine, case: str, out=None, **given) -> dict:
             continue
         if name not in known:
             raise SceneError(f"--{name}", value, f"is not a parameter of case {case!r} (its: "
-                             f"{', '.join('--' + k for k in known)})")
+                             f"{', '.join('--' + k for k in known) or 'none'})")
         default, low, high = known[name]
         if name == "shape":
             shapes = PLATE_SHAPES if case == "plate" else ("circle",)
