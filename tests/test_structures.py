@@ -568,3 +568,20 @@ def test_ball_rests_on_a_member_of_another_material():
     print(result)
     assert result["pass"] and result["status"] == "static"
     assert result["one_material_overlap_m"] < 0.4 * result["overlap_m"]
+
+
+def test_rayleigh_step_is_the_smallest_over_the_materials():
+    """With member materials the Rayleigh step is the smallest over the materials, each on its own smallest
+    particle (a soft pad takes a longer step than the stiff ball); a scene of members of their own materials
+    only has no particle of [particle_material], which then does not count."""
+    from tbbm.reference.timestep import rayleigh_time_step
+
+    both = reference.prepare(scene_from_dict(S.ball_on_member_data())).time_steps["rayleigh"]
+    ball = rayleigh_time_step(0.04, 2650.0, 1e8, 0.3)
+    pad = rayleigh_time_step(0.025, 2650.0, 1e7, 0.45)
+    assert both == min(ball, pad) == ball
+    data = S.ball_on_member_data()
+    data.pop("particles")
+    data["node_sets"] = [{"name": "ball", "member": "pad", "indices": [1]}]
+    data["records"] = []
+    assert reference.prepare(scene_from_dict(data)).time_steps["rayleigh"] == pad

@@ -50,7 +50,8 @@ def critical_time_steps(scene: Scene, bonds: BondState, effects: dict) -> dict:
         else:  # the smallest over the materials, each on its own smallest particle
             steps["rayleigh"] = min(rayleigh_time_step(float(scene.radius[scene.material_of == k].min()),
                                                        m["density"], m["young"], m["poisson"])
-                                    for k, m in enumerate(scene.contact_materials))
+                                    for k, m in enumerate(scene.contact_materials)
+                                    if np.any(scene.material_of == k))  # [particle_material] may have none
     if effects["bonds"]:
         steps["paper_bond"] = paper_bond_time_step(bonds.a, bonds.b, bonds.terms, scene.mass, scene.inertia)
         steps["network_bond"] = network_bond_time_step(bonds.a, bonds.b, bonds.terms, scene.mass, scene.inertia,
