@@ -210,3 +210,38 @@ def test_hinged_cantilevers_agree_across_engines(tmp_path, route):
     link = y["bonds"][2]
     assert (link["i"], link["j"]) == (2, 3) and link["force_local"][11] == 0.0  # the released moment: never incremented
     assert abs(link["force_local"][5]) > 0.01 * np.max(np.abs(fr))  # the other end carries the link's shear times its length
+
+
+def test_ball_on_a_member_of_another_material_agrees_across_engines(tmp_path):
+    """A member's own contact material in YADE (a TimoshenkoBondMat per member material, the law's model of
+    the pair's two materials): the ball's static overlap on the rubber pad meets the scene's [[expect]]
+    (Hertz's with the mixed E*, within 1e-9 of it; one material would be a third of it) and equals the
+    reference's to 1e-9 of the overlap (both static to 1e-12, which leaves the contact force a few 1e-12 of the
+    weight from it); the stored contact energy is Hertz's (8/15) E* sqrt(R*) delta^2.5 to 1e-8 on both."""
+    scene = load_scene(ROOT / "scenes" / "structures" / "ball-on-member.toml")
+    cf = S.ball_on_member_closed_form(scene)
+    y = yade_engine.run(scene, out=tmp_path / "yade", progress=False)
+    r = reference.run(scene, out=tmp_path / "reference", progress=False)
+    assert y["status"] == r["status"] == "static"
+    assert y["expect"] and all(e["ok"] for e in y["expect"]), y["expect"]
+    dy, dr = (cf["touch"] - s["records"]["distance"]["final"] for s in (y, r))
+    print(f"overlap: yade {dy!r}, reference {dr!r}, Hertz {cf['delta']!r}; yade/reference - 1 = {dy / dr - 1:.3g}")
+    assert abs(dy - dr) <= CROSS_ENGINE * cf["delta"]
+    hertz = 8.0 / 15.0 * cf["e_star"] * np.sqrt(cf["r_star"]) * cf["delta"] ** 2.5
+    for s in (y, r):
+        assert abs(s["energy"]["contact"] / hertz - 1.0) <= 1e-8, (s["engine"], s["energy"]["contact"], hertz)
+
+
+def test_ball_impact_on_a_member_of_another_material_agrees_across_engines():
+    """The ball thrown at the rubber pad (S.ball_on_member_impact_data: sliding, bouncing and spinning, so the
+    pair's smaller friction, restitution and rolling friction all act) ends in the reference's state: position,
+    velocity and spin within 1e-9 of their scale, the dissipated energy within 1e-9 of itself (no static stop
+    here: the two run the same 1000 steps, round-off apart)."""
+    scene = scene_from_dict(S.ball_on_member_impact_data())
+    h = yade_engine.run(scene, progress=False)
+    r = reference.run(scene, progress=False)
+    ph, pr = h["particles"][0], r["particles"][0]
+    assert pr["velocity"][2] > 0 and pr["angular_velocity"][1] > 0  # bounced, spun up by the friction
+    for key, scale in (("pos", 0.065), ("velocity", 1.5), ("angular_velocity", 1.5 / 0.04)):
+        assert np.max(np.abs(np.array(ph[key]) - np.array(pr[key]))) <= CROSS_ENGINE * scale, (key, ph[key], pr[key])
+    assert abs(h["energy"]["dissipated"] - r["energy"]["dissipated"]) <= CROSS_ENGINE * r["energy"]["dissipated"]
