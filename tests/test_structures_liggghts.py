@@ -1,15 +1,12 @@
-"""Structures in LIGGGHTS: every structure case of tbbm.cases.structures run by Debian's LIGGGHTS with the
-project's fixes (several bond sections through fix bond/timoshenko's sections file, supports as blocked
-components of fix tbbm/leapfrog, dead, ramped and follower loads as fix tbbm/load, the static stop on the
-structures' unbalanced-load ratio with moments, no contacts inside a member through fix tbbm/contacts's
-member_types, hinges as released end moments named in the pairs file), each at its goal; beside the
-reference engine on the linear cases and the hinge; on 2 processors bit for bit as on 1 with a follower
-pressure; the committed portal deck. Skipped when the launcher is not built.
+"""Structures in LIGGGHTS, what only this host has: 2 processors giving 1 processor's result bit for bit
+under a follower pressure, the committed portal deck (liggghts_style/examples/in.portal) run by hand, hinges
+named in the pairs file on 1 and 2 processors, the fixes' error messages (sections, loads, hinge axes,
+type_material). The structure cases on YADE and on LIGGGHTS are test_structures_hosts.py. Skipped when the
+launcher is not built.
 
-Tolerance of the cross-engine checks, 1e-9, as for YADE (tests/test_structures_yade.py): the same
-leap-frog, damping, bond law (NumPy against the C++ core) and loads, to the same static stop (ratio 1e-13
-for the comparison); they differ by round-off (the core's fused multiply-adds, summation order) that the
-damping's sign switches turn into slightly different paths to the same fixed point.
+Tolerance of the cross-engine checks, 1e-9: the same leap-frog, damping, bond law (NumPy against the C++
+core) and loads, to the same static stop (ratio 1e-13 for the comparison); round-off apart
+(test_structures_hosts.py says more).
 """
 from __future__ import annotations
 
@@ -28,12 +25,8 @@ from tbbm.scene import load_scene, scene_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "liggghts_style" / "examples"
-SEED = 20140312
 CROSS_ENGINE = 1e-9
 TIGHT_STATIC = 1e-13
-# the plate's small membrane forces end 1.2e-9 of the largest bond load apart (path dependence of the
-# incremental law, as on YADE): bond loads to 1e-8
-BOND_FORCES = 1e-8
 _available, _why = liggghts_engine.launcher_available()
 pytestmark = [pytest.mark.liggghts,
               pytest.mark.skipif(not _available, reason=_why or "LIGGGHTS launcher not built (make -C liggghts_style)")]
@@ -42,98 +35,6 @@ pytestmark = [pytest.mark.liggghts,
 def check(result):
     assert result["engine"] == "liggghts"
     assert result["rel_error"] <= result["goal"], result
-
-
-# --- the linear cases: the goal on LIGGGHTS, and LIGGGHTS = reference to 1e-9 ---------------------------------
-
-@pytest.mark.parametrize("name", ["deep-cantilever", "portal", "ring", "plate-square-ss"])
-def test_linear_structure_scene_agrees_across_engines(tmp_path, name):
-    """The committed scene on LIGGGHTS and on the reference: LIGGGHTS meets the scene's [[expect]] (the
-    closed forms), and the final states agree: every position within 1e-9 of the structure's size, every
-    reaction record within 1e-9 of its value, every bond's local end loads within BOND_FORCES of the
-    largest; member_forces.csv has the reference's columns and rows."""
-    scene = load_scene(ROOT / "scenes" / "structures" / f"{name}.toml")
-    scene.simulation["static_tolerance"] = TIGHT_STATIC
-    g = liggghts_engine.run(scene, out=tmp_path / "liggghts", progress=False)
-    r = reference.run(scene, out=tmp_path / "reference", progress=False)
-    assert g["status"] == r["status"] == "static"
-    assert g["expect"] and all(e["ok"] for e in g["expect"]), g["expect"]
-    pg = np.array([p["pos"] for p in g["particles"]])
-    pr = np.array([p["pos"] for p in r["particles"]])
-    size = float(np.max(np.ptp(pr, axis=0)))
-    assert np.max(np.abs(pg - pr)) <= CROSS_ENGINE * size, np.max(np.abs(pg - pr)) / size
-    fg = np.array([b["force_local"] for b in g["bonds"]])
-    fr = np.array([b["force_local"] for b in r["bonds"]])
-    assert np.max(np.abs(fg - fr)) <= BOND_FORCES * np.max(np.abs(fr)), np.max(np.abs(fg - fr)) / np.max(np.abs(fr))
-    for rec in scene.records:
-        if rec["kind"] in ("reaction", "node_rotation"):
-            a, b = g["records"][rec["name"]]["final"], r["records"][rec["name"]]["final"]
-            assert abs(a - b) <= CROSS_ENGINE * max(abs(b), 1e-300), (rec["name"], a, b)
-    lg = (tmp_path / "liggghts" / "member_forces.csv").read_text().splitlines()
-    lr = (tmp_path / "reference" / "member_forces.csv").read_text().splitlines()
-    assert lg[0] == lr[0] and len(lg) == len(lr)
-
-
-@pytest.mark.parametrize("slenderness", [1.0, 2.0])
-def test_deep_cantilever_on_liggghts(slenderness):
-    """Goal 1e-6 (GOALS); the root reaction balances the load."""
-    result = S.deep_cantilever(liggghts_engine, slenderness=slenderness)
-    check(result)
-    assert abs(result["reaction_over_load"] - 1.0) < 1e-9
-
-
-def test_portal_random_k_two_sections_on_liggghts():
-    """Goal 0.5 %; k from [0.1, 10] (log-uniform): the beam's section (line 1 of the sections file)
-    differs from the columns'."""
-    k = float(10 ** np.random.default_rng(SEED + 7).uniform(-1, 1))
-    print(f"seed {SEED + 7}: k = {k:.6g}")
-    check(S.portal(liggghts_engine, k=k))
-
-
-@pytest.mark.parametrize("shape", ["square-ss", "circle-clamped", "circle-ss"])
-def test_plates_on_liggghts(shape):
-    """Goal 5 % of the plate series; the lattice section derived in closed form (docs/structures.md)."""
-    check(S.plate(liggghts_engine, shape=shape))
-
-
-# --- the large-deflection and dynamic cases ------------------------------------------------------------------------
-
-def test_elastica_random_alpha_on_liggghts():
-    """Goal: drop and shortening within 0.005 L, rotation 0.5 %; alpha from [0.5, 20], N = 20, L/d = 40."""
-    alpha = float(np.random.default_rng(SEED + 8).uniform(0.5, 20.0))
-    print(f"seed {SEED + 8}: alpha = {alpha:.6g}")
-    check(S.elastica(liggghts_engine, alpha=alpha))
-
-
-def test_roll_up_on_liggghts():
-    """Goal 1 % of L: 20 bonds close into a circle under a dead tip moment M = 2 pi EI/L (fix tbbm/load)."""
-    check(S.roll_up(liggghts_engine))
-
-
-def test_ring_buckling_follower_line_load_on_liggghts():
-    """Goal 2 % of 3 EI/R^3 (Southwell rule of the case): the follower line load as fix tbbm/load."""
-    check(S.ring_buckling(liggghts_engine))
-
-
-def test_membrane_follower_pressure_on_liggghts():
-    """Goal 3 % of Hencky's membrane: the follower pressure on the lattice's triangles."""
-    check(S.membrane(liggghts_engine))
-
-
-def test_cantilever_vibration_on_liggghts():
-    """Goal 0.5 % of Timoshenko beam theory's first frequency, undamped, L/d = 20."""
-    check(S.cantilever_vibration(liggghts_engine, slenderness=20.0))
-
-
-def test_grains_rest_on_the_beam_on_liggghts():
-    """Goal 1 %: balls (a random count in [1, 9]) resting on a clamped-clamped beam: fix tbbm/contacts
-    carries their weight into the supports (none among the beam's own particles: member_types), no ball
-    goes through."""
-    grains = int(np.random.default_rng(SEED + 9).integers(1, 10))
-    print(f"seed {SEED + 9}: grains = {grains}")
-    result = S.grains_on_beam(liggghts_engine, grains=grains)
-    check(result)
-    assert result["grains_above_beam"] and result["sag_m"] < 0
 
 
 # --- processors, the committed deck, bad input -------------------------------------------------------------------
@@ -249,43 +150,6 @@ def test_a_hinge_axis_off_the_bending_axes_is_refused(tmp_path):
         liggghts_engine.run_deck(work / "in.tbbm", 1, timeout=120)
 
 
-def test_ramped_follower_line_load_work_balances_on_liggghts(tmp_path):
-    """The undamped ring under a ramped follower line load (as on YADE and the reference): the load's work,
-    booked by fix tbbm/leapfrog at the mid-step velocities, equals kinetic plus bond energy within 1e-4 of
-    the work (leap-frog's own oscillating energy error), and each energy equals the reference's to 1e-9."""
-    data = S.ring_data(16, 1.0, 0.1)
-    data["simulation"] = {"steps": 6000, "dt_safety": 0.25}
-    data["loads"] = [{"node_set": "ring.all", "kind": "line", "value": 2e4, "ramp": 0.01}]
-    data["output"] = {"every": 100}
-    scene = scene_from_dict(data, name="ramped-ring")
-    e = liggghts_engine.run(scene, out=tmp_path / "g", progress=False)["energy"]
-    assert e["external_work"] > 0
-    assert abs(e["external_work"] - e["kinetic"] - e["bond"] - e["dissipated"]) <= 1e-4 * e["external_work"], e
-    ref = reference.run(scene, progress=False)["energy"]
-    for key in ("external_work", "kinetic", "bond"):
-        assert abs(e[key] - ref[key]) <= CROSS_ENGINE * abs(ref[key]), (key, e[key], ref[key])
-
-
-def test_ball_on_a_member_of_another_material_agrees_across_engines(tmp_path):
-    """A member's own contact material in LIGGGHTS (fix tbbm/contacts's type_material for the member's atom
-    type, a core model per pair of types): the ball's static overlap on the rubber pad meets the scene's
-    [[expect]] (Hertz's with the mixed E*, within 1e-9 of it; one material would be a third of it) and equals
-    the reference's to 1e-9 of the overlap (both static to 1e-12); the stored contact energy is Hertz's
-    (8/15) E* sqrt(R*) delta^2.5 to 1e-8 on both."""
-    scene = load_scene(ROOT / "scenes" / "structures" / "ball-on-member.toml")
-    cf = S.ball_on_member_closed_form(scene)
-    g = liggghts_engine.run(scene, out=tmp_path / "liggghts", progress=False)
-    r = reference.run(scene, out=tmp_path / "reference", progress=False)
-    assert g["status"] == r["status"] == "static"
-    assert g["expect"] and all(e["ok"] for e in g["expect"]), g["expect"]
-    dg, dr = (cf["touch"] - s["records"]["distance"]["final"] for s in (g, r))
-    print(f"overlap: liggghts {dg!r}, reference {dr!r}, Hertz {cf['delta']!r}; liggghts/reference - 1 = {dg / dr - 1:.3g}")
-    assert abs(dg - dr) <= CROSS_ENGINE * cf["delta"]
-    hertz = 8.0 / 15.0 * cf["e_star"] * np.sqrt(cf["r_star"]) * cf["delta"] ** 2.5
-    for s in (g, r):
-        assert abs(s["energy"]["contact"] / hertz - 1.0) <= 1e-8, (s["engine"], s["energy"]["contact"], hertz)
-
-
 def test_type_material_errors_name_the_keyword(tmp_path):
     """fix tbbm/contacts refuses a bad type_material naming it: the type, a misplaced or bad value, a value the
     core refuses (its ParameterError text), a type given twice."""
@@ -318,18 +182,3 @@ def test_type_material_errors_name_the_keyword(tmp_path):
         assert proc.returncode != 0 and "Illegal fix tbbm/contacts command: " + why in out, (bad, out[-600:])
 
 
-def test_ball_impact_on_a_member_of_another_material_agrees_across_engines():
-    """The ball thrown at the rubber pad (S.ball_on_member_impact_data: sliding, bouncing and spinning, so the
-    pair's smaller friction, restitution and rolling friction all act) ends in the reference's state: position,
-    velocity and spin within 1e-9 of their scale, the kinetic energy within 1e-9 of itself (no static stop
-    here: the two run the same 1000 steps, round-off apart). The dissipated energy is not compared: LIGGGHTS
-    books 1.6e-3 more than the reference here and 3.7e-3 more on the same impact with one material, a
-    difference of the energy bookkeeping of contacts, not of their law."""
-    scene = scene_from_dict(S.ball_on_member_impact_data())
-    h = liggghts_engine.run(scene, progress=False)
-    r = reference.run(scene, progress=False)
-    ph, pr = h["particles"][0], r["particles"][0]
-    assert pr["velocity"][2] > 0 and pr["angular_velocity"][1] > 0  # bounced, spun up by the friction
-    for key, scale in (("pos", 0.065), ("velocity", 1.5), ("angular_velocity", 1.5 / 0.04)):
-        assert np.max(np.abs(np.array(ph[key]) - np.array(pr[key]))) <= CROSS_ENGINE * scale, (key, ph[key], pr[key])
-    assert abs(h["energy"]["kinetic"] - r["energy"]["kinetic"]) <= CROSS_ENGINE * r["energy"]["kinetic"]
