@@ -185,6 +185,43 @@ def test_ramped_follower_line_load_work_balances(tmp_path, host):
         assert abs(e[key] - ref[key]) <= CROSS_ENGINE * abs(ref[key]), (key, e[key], ref[key])
 
 
+# --- hinges ---------------------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("host,options", [
+    pytest.param("yade", {"route": "engine"}, marks=[pytest.mark.yade, pytest.mark.skipif(not _yade, reason=_yade_why or "no plugin")]),
+    pytest.param("yade", {"route": "law2"}, marks=[pytest.mark.yade, pytest.mark.skipif(not _yade, reason=_yade_why or "no plugin")]),
+    pytest.param("liggghts", {"np": 1}, marks=[pytest.mark.liggghts, pytest.mark.skipif(not _liggghts, reason=_liggghts_why or "no launcher")]),
+    pytest.param("liggghts", {"np": 2}, marks=[pytest.mark.liggghts, pytest.mark.skipif(not _liggghts, reason=_liggghts_why or "no launcher")]),
+])
+def test_hinged_cantilevers_agree_across_engines(tmp_path, host, options):
+    """The hinge scene of test_structures (two facing cantilevers joined by a bond whose moment about z is
+    released at the pin: YADE's releaseEndMoment on either of its routes, the engine or the Law2; the hinge
+    columns of LIGGGHTS's pairs file, on 1 and 2 processors) and the reference, run to an unbalanced ratio of
+    1e-13: a linear scene, so the final states agree within CROSS_ENGINE (1e-9) of the size, of the pin's
+    deflection and of the largest bond load; the pin carries no moment on the host either (never
+    incremented: exactly 0), the bond's other end does (its shear times its length)."""
+    from test_structures import _hinged_beam
+
+    data, *_ = _hinged_beam()
+    data["simulation"]["static_tolerance"] = TIGHT_STATIC
+    scene = scene_from_dict(data, name="hinged")
+    h = engine_of(host).run(scene, out=tmp_path / host, progress=False, **options)
+    r = reference.run(scene, out=tmp_path / "reference", progress=False)
+    assert h["status"] == r["status"] == "static"
+    ph = np.array([p["pos"] for p in h["particles"]])
+    pr = np.array([p["pos"] for p in r["particles"]])
+    size = float(np.max(np.ptp(pr, axis=0)))
+    assert np.max(np.abs(ph - pr)) <= CROSS_ENGINE * size, np.max(np.abs(ph - pr)) / size
+    w_h, w_r = h["records"]["w"]["final"], r["records"]["w"]["final"]
+    assert abs(w_h - w_r) <= CROSS_ENGINE * abs(w_r), (w_h, w_r)
+    fh = np.array([b["force_local"] for b in h["bonds"]])
+    fr = np.array([b["force_local"] for b in r["bonds"]])
+    assert np.max(np.abs(fh - fr)) <= CROSS_ENGINE * np.max(np.abs(fr)), np.max(np.abs(fh - fr)) / np.max(np.abs(fr))
+    link = h["bonds"][2]
+    assert (link["i"], link["j"]) == (2, 3) and link["force_local"][11] == 0.0
+    assert abs(link["force_local"][5]) > 0.01 * np.max(np.abs(fr))
+
+
 # --- a member's own contact material ------------------------------------------------------------------------------
 
 @host_param

@@ -1,12 +1,7 @@
 """Structures in LIGGGHTS, what only this host has: 2 processors giving 1 processor's result bit for bit
-under a follower pressure, the committed portal deck (liggghts_style/examples/in.portal) run by hand, hinges
-named in the pairs file on 1 and 2 processors, the fixes' error messages (sections, loads, hinge axes,
-type_material). The structure cases on YADE and on LIGGGHTS are test_structures_hosts.py. Skipped when the
-launcher is not built.
-
-Tolerance of the cross-engine checks, 1e-9: the same leap-frog, damping, bond law (NumPy against the C++
-core) and loads, to the same static stop (ratio 1e-13 for the comparison); round-off apart
-(test_structures_hosts.py says more).
+under a follower pressure, the committed portal deck (liggghts_style/examples/in.portal) run by hand, the
+fixes' error messages (sections, loads, hinge axes, type_material). The structure cases, hinges and members'
+contact materials on YADE and on LIGGGHTS are test_structures_hosts.py. Skipped when the launcher is not built.
 """
 from __future__ import annotations
 
@@ -20,13 +15,10 @@ import pytest
 from tbbm.cases import structures as S
 from tbbm.hosts import HostFailed
 from tbbm.hosts import liggghts as liggghts_engine
-from tbbm.reference import engine as reference
 from tbbm.scene import load_scene, scene_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "liggghts_style" / "examples"
-CROSS_ENGINE = 1e-9
-TIGHT_STATIC = 1e-13
 _available, _why = liggghts_engine.launcher_available()
 pytestmark = [pytest.mark.liggghts,
               pytest.mark.skipif(not _available, reason=_why or "LIGGGHTS launcher not built (make -C liggghts_style)")]
@@ -107,35 +99,6 @@ def test_bad_sections_and_loads_name_the_keyword(tmp_path):
         liggghts_engine.run_deck(work / "in.tbbm", 1, timeout=120)
 
 
-@pytest.mark.parametrize("ranks", [1, 2])
-def test_hinged_cantilevers_agree_across_engines(tmp_path, ranks):
-    """The hinge scene of test_structures (two facing cantilevers joined by a bond whose moment about z is
-    released at the pin: its pairs line names the released atom and the axis) on LIGGGHTS, on 1 and 2
-    processors, and on the reference, run to an unbalanced ratio of 1e-13: a linear scene, so the final
-    states agree within CROSS_ENGINE (1e-9) of the size, of the pin's deflection and of the largest bond load
-    (the module's tolerance); the pin carries no moment on LIGGGHTS either (never incremented: exactly 0)."""
-    from test_structures import _hinged_beam
-
-    data, *_ = _hinged_beam()
-    data["simulation"]["static_tolerance"] = TIGHT_STATIC
-    scene = scene_from_dict(data, name="hinged")
-    g = liggghts_engine.run(scene, out=tmp_path / "liggghts", progress=False, np=ranks)
-    r = reference.run(scene, out=tmp_path / "reference", progress=False)
-    assert g["status"] == r["status"] == "static"
-    pg = np.array([p["pos"] for p in g["particles"]])
-    pr = np.array([p["pos"] for p in r["particles"]])
-    size = float(np.max(np.ptp(pr, axis=0)))
-    assert np.max(np.abs(pg - pr)) <= CROSS_ENGINE * size, np.max(np.abs(pg - pr)) / size
-    w_g, w_r = g["records"]["w"]["final"], r["records"]["w"]["final"]
-    assert abs(w_g - w_r) <= CROSS_ENGINE * abs(w_r), (w_g, w_r)
-    fg = np.array([b["force_local"] for b in g["bonds"]])
-    fr = np.array([b["force_local"] for b in r["bonds"]])
-    assert np.max(np.abs(fg - fr)) <= CROSS_ENGINE * np.max(np.abs(fr)), np.max(np.abs(fg - fr)) / np.max(np.abs(fr))
-    link = g["bonds"][2]
-    assert (link["i"], link["j"]) == (2, 3) and link["force_local"][11] == 0.0
-    assert "4 0 0 1" in (tmp_path / "liggghts" / "liggghts" / "tbbm_pairs.txt").read_text()
-
-
 def test_a_hinge_axis_off_the_bending_axes_is_refused(tmp_path):
     """A pairs line whose hinge axis is no bending axis of its bond (here along the bond) stops LIGGGHTS at
     bond creation, naming the bond and the axis."""
@@ -180,5 +143,3 @@ def test_type_material_errors_name_the_keyword(tmp_path):
                               text=True, timeout=120)
         out = proc.stdout + proc.stderr
         assert proc.returncode != 0 and "Illegal fix tbbm/contacts command: " + why in out, (bad, out[-600:])
-
-

@@ -1,10 +1,6 @@
 """Structures in YADE, what only this host has: the portal frame as a plain YADE script (the committed export,
-run by yade), hinges on both of the plugin's routes (TbbmBondEngine.releaseEndMoment and the Law2's). The
-structure cases on YADE and on LIGGGHTS are test_structures_hosts.py. Skipped when the plugin is not built.
-
-Tolerance of the cross-engine checks, 1e-9: the same leap-frog, damping, bond law (NumPy against the C++
-core) and loads, to the same static stop (ratio 1e-13 for the comparison); round-off apart
-(test_structures_hosts.py says more).
+run by yade). The structure cases, hinges and members' contact materials on YADE and on LIGGGHTS are
+test_structures_hosts.py. Skipped when the plugin is not built.
 """
 from __future__ import annotations
 
@@ -12,17 +8,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from tbbm.hosts import yade as yade_engine
-from tbbm.reference import engine as reference
-from tbbm.scene import scene_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 TBBM = [sys.executable, "-m", "tbbm.cli.main"]
-CROSS_ENGINE = 1e-9
-TIGHT_STATIC = 1e-13
 _available, _why = yade_engine.plugin_available()
 pytestmark = [pytest.mark.yade,
               pytest.mark.skipif(not _available, reason=_why or "YADE plugin not built (make -C yade_plugin)")]
@@ -49,35 +40,3 @@ def test_portal_script_is_the_export_of_its_scene(tmp_path):
     sway = summary["records"]["sway"]["final"]
     assert abs(sway / 5.952380952380953e-07 - 1.0) < 0.005  # portal_sway_ratio(1) H h^3/(E I_c)
     assert (run / "member_forces.csv").is_file()
-
-
-@pytest.mark.parametrize("route", ["engine", "law2"])
-def test_hinged_cantilevers_agree_across_engines(tmp_path, route):
-    """The hinge scene of test_structures (two facing cantilevers joined by a bond whose moment about z is
-    released at the pin) on YADE, on either route (TbbmBondEngine.releaseEndMoment or the Law2's), and on
-    the reference, both run to an unbalanced ratio of 1e-13: a linear scene, so the final states agree to
-    round-off, within CROSS_ENGINE (1e-9) of the size, of the pin's deflection and of the largest bond load
-    (the module's tolerance: the same leap-frog, damping and condensed law, NumPy against the core); the
-    pin carries no moment on YADE either."""
-    from test_structures import _hinged_beam
-
-    data, *_ = _hinged_beam()
-    data["simulation"]["static_tolerance"] = TIGHT_STATIC
-    scene = scene_from_dict(data, name="hinged")
-    y = yade_engine.run(scene, out=tmp_path / "yade", progress=False, route=route)
-    r = reference.run(scene, out=tmp_path / "reference", progress=False)
-    assert y["status"] == r["status"] == "static"
-    py = np.array([p["pos"] for p in y["particles"]])
-    pr = np.array([p["pos"] for p in r["particles"]])
-    size = float(np.max(np.ptp(pr, axis=0)))
-    assert np.max(np.abs(py - pr)) <= CROSS_ENGINE * size, np.max(np.abs(py - pr)) / size
-    w_y, w_r = y["records"]["w"]["final"], r["records"]["w"]["final"]
-    assert abs(w_y - w_r) <= CROSS_ENGINE * abs(w_r), (w_y, w_r)
-    fy = np.array([b["force_local"] for b in y["bonds"]])
-    fr = np.array([b["force_local"] for b in r["bonds"]])
-    assert np.max(np.abs(fy - fr)) <= CROSS_ENGINE * np.max(np.abs(fr)), np.max(np.abs(fy - fr)) / np.max(np.abs(fr))
-    link = y["bonds"][2]
-    assert (link["i"], link["j"]) == (2, 3) and link["force_local"][11] == 0.0  # the released moment: never incremented
-    assert abs(link["force_local"][5]) > 0.01 * np.max(np.abs(fr))  # the other end carries the link's shear times its length
-
-
