@@ -296,14 +296,16 @@ def ring_buckling(engine, segments: int = 64, radius_over_diameter: float = 20.0
 
 # --- cantilever vibration ---------------------------------------------------------------------------------
 
-def cantilever_vibration(engine, slenderness: float = 20.0, bonds: int = 20, periods: float = 3.0, out=None) -> dict:
+def cantilever_vibration(engine, slenderness: float = 20.0, bonds: int = 20, periods: float = 10.0, out=None) -> dict:
     """First bending frequency of a clamped-free beam, over timoshenko_cantilever_frequency.
 
     Mass model: node k carries the mass rho A h and the rotary inertia rho I h of its length of beam
     (h the bond length; half of each at the free tip; I the section's second moment, so the particle's
     moment of inertia is the slice's about the bending axis: rotary inertia included as in Timoshenko's
     beam). Started from rest in the static deflected shape of a tip load (mostly the first mode), free,
-    undamped; the frequency from the zero crossings of the tip deflection over `periods` periods."""
+    undamped; the frequency from the zero crossings of the tip deflection over `periods` periods (the time
+    series every 10 steps: some 800 rows a period at L/d = 20, where a linearly interpolated crossing of a
+    sine errs by far less than the goal)."""
     from tbbm.cases.verify import oscillation_frequency
 
     L, d, rho = 1.0, 1.0 / slenderness, 7850.0
@@ -318,7 +320,7 @@ def cantilever_vibration(engine, slenderness: float = 20.0, bonds: int = 20, per
     data = cantilever_data(L, d, bonds)
     data["members"][0].update(node_mass=rho * p["A"] * h, node_inertia=rho * p["I"] * h)
     data["simulation"] = {"duration": periods / f_ref, "dt_safety": 0.5}
-    data["output"] = {"every": 1, "track": [bonds]}
+    data["output"] = {"every": 10, "track": [bonds]}
     scene = scene_from_dict(data, name="cantilever-vibration")
     scene.mass[-1] *= 0.5  # the free tip carries half a bond length of beam
     scene.inertia[-1] *= 0.5
