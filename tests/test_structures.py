@@ -501,6 +501,13 @@ def test_plate_circle_clamped():
     check(S.plate(reference, shape="circle-clamped", divisions=10))
 
 
+@pytest.mark.slow
+def test_plate_circle_simply_supported():
+    """Goal 5 % of (5 + nu)/(64 (1 + nu)) with the lattice's bending Poisson's ratio, lattice a/10 (the case's
+    default; a/6 misses: 6.1 %); measured 7.1e-4 in 154,000 steps, about 5-7 minutes on the reference."""
+    check(S.plate(reference, shape="circle-ss"))
+
+
 # --- members with their own contact material -------------------------------------------------------------
 
 def _ball_scene(**member):
