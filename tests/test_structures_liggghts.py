@@ -140,6 +140,6 @@ def test_type_material_errors_name_the_keyword(tmp_path):
             assert text != deck
         (deck_dir / "in.bad").write_text(text)
         proc = subprocess.run([str(liggghts_engine.LAUNCHER), "-in", "in.bad"], cwd=deck_dir, capture_output=True,
-                              text=True, timeout=120)
+                              text=True, errors="replace", timeout=120)
         out = proc.stdout + proc.stderr
         assert proc.returncode != 0 and "Illegal fix tbbm/contacts command: " + why in out, (bad, out[-600:])
