@@ -3,13 +3,15 @@
 
 CXX      ?= g++
 CXXFLAGS ?= -O3
-# FMA and AVX2 where the processor has them (~15 % on the bond kernel), as one fixed instruction set
-# with generic tuning (x86-64-v3: Haswell, Zen and later), not -march=native: GCC's per-processor
-# tuning moves the rounding of the bond law, which the non-viscous damping amplifies after the first
-# failures (the tiny compression scene stopped at step 70500 built native on one server, 74875 on
-# another; x86-64-v3 gives 74875 on both). Without AVX2 or FMA: baseline x86-64. `make CORE_ARCH=` too.
+# AVX2 where the processor has it (the batch kernel steps four bonds in one register), as one fixed
+# instruction set with generic tuning (x86-64-v3: Haswell, Zen and later), not -march=native. No fused
+# multiply-add contraction (-ffp-contract=off): every operation is a rounded IEEE add, multiply, divide
+# or square root, so a bond's bits are those of the same bond stepped alone, of a vector lane or the
+# scalar path, on any x86-64 processor and with or without AVX2 (GCC's contraction and per-processor
+# tuning had moved the rounding: the tiny compression scene stopped at step 70500 built native on one
+# server, 74875 on another). Without AVX2: baseline x86-64, the same bits. `make CORE_ARCH=` too.
 CORE_ARCH ?= $(shell grep -qw avx2 /proc/cpuinfo && grep -qw fma /proc/cpuinfo && echo -march=x86-64-v3)
-CXXFLAGS += -std=c++17 -fPIC -Wall -Wextra -Wpedantic $(CORE_ARCH)
+CXXFLAGS += -std=c++17 -fPIC -Wall -Wextra -Wpedantic -ffp-contract=off $(CORE_ARCH)
 CPPFLAGS += -Iinclude
 AR       ?= ar
 
@@ -24,14 +26,10 @@ HDRS  := $(wildcard include/tbbm/*.hpp) src/vec3.hpp
 
 all: $(LIB) $(BUILD)/bond_driver $(BUILD)/test_core
 
-$(BUILD)/obj/%.o: src/%.cpp $(HDRS)
+$(BUILD)/obj/%.o: src/%.cpp $(HDRS) Makefile
 	@mkdir -p $(dir $@)
 	$(CXX) $(CPPFLAGS) $(CXXFLAGS) -c $< -o $@
 
-# The harness (leap-frog step, energies) and the structural loads without fused multiply-add: its results are those of the
-# same expressions in NumPy and in the hosts' own code, whatever processor built the library.
-$(BUILD)/obj/harness.o: CXXFLAGS += -ffp-contract=off
-$(BUILD)/obj/structural_loads.o: CXXFLAGS += -ffp-contract=off
 
 $(LIB): $(OBJS)
 	@mkdir -p $(dir $@)
@@ -41,7 +39,7 @@ $(LIB): $(OBJS)
 $(BUILD)/bond_driver: tools/bond_driver.cpp $(LIB) $(HDRS)
 	$(CXX) $(CPPFLAGS) $(CXXFLAGS) $< $(LIB) -o $@
 
-$(BUILD)/test_core: tests/test_core.cpp $(LIB) $(HDRS)
+$(BUILD)/test_core: tests/test_core.cpp $(LIB) $(HDRS) Makefile
 	$(CXX) $(CPPFLAGS) $(CXXFLAGS) $< $(LIB) -o $@
 
 test: $(BUILD)/test_core

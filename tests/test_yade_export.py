@@ -1,10 +1,11 @@
 """The YADE host as a YADE user meets it: `tbbm export yade` writes a plain script (run.py) that
 `yade_plugin/tbbm-yade run.py` runs; `tbbm run --engine yade` is that export plus that run.
 
-The stored files under tests/expected/yade/ are what the JSON-driven scene runner this script
-replaced wrote for the same scenes (beam-3, the tiny case-48 cylinder; 1 and 2 threads gave the same
-bits): the exported script must write them again bit for bit, since it builds the same bodies,
-engines and bonds in the same order and records at the same steps. A value edited in the script
+The stored files under tests/expected/yade/ are an earlier run of the same scenes (beam-3, the tiny
+case-48 cylinder; 1 and 2 threads give the same bits): first those of the JSON-driven scene runner
+this script replaced, rewritten only when the core's rounding changed (CHANGELOG.md). The exported
+script must write them again bit for bit, since it builds the same bodies, engines and bonds in the
+same order and records at the same steps. A value edited in the script
 must change the run (the script is the run, not a view of it). Skipped when the plugin is not built.
 """
 from __future__ import annotations

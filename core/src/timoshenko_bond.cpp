@@ -4,11 +4,16 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <type_traits>
 #include <string>
 #include <utility>
 
 #include "tbbm/strengths.hpp"
 #include "vec3.hpp"
+
+#ifdef __AVX__
+#include <immintrin.h>
+#endif
 
 namespace tbbm {
 
@@ -182,20 +187,71 @@ void TimoshenkoBeamBond::initialiseBond(const ElementData& a_in, const ElementDa
 
 namespace {
 
-// Step 2, rule carried: smallest rotation e1 -> n (Rodrigues), twist by the mean spin, re-orthonormalise.
-// Arithmetic regrouped for the hot loop, mathematically identical to docs/bond-algorithm.md step 2:
-// the twist is applied before the transport (Rodrigues is linear: R(ct e2 + st e3) = ct R e2 + st R e3),
-// and e2, a unit vector to round-off, is normalised by one Newton step of 1/sqrt (error O(eps^2)).
-inline void carryFrame(double Q[9], const Vec3& n, const double* wa, const double* wb, double dt) noexcept {
-    const Vec3 e1{Q[0], Q[1], Q[2]};
-    const double c = dot(e1, n);
-    if (!(1.0 + c > 1e-12)) {  // cannot happen (a bond never turns by pi in one step): rebuild
-        initialFrame(n, Q);
-        return;
-    }
-    const double tau = dt * (n[0] * (wa[0] + wb[0]) + n[1] * (wa[1] + wb[1]) + n[2] * (wa[2] + wb[2])) / 2.0;
-    double ct, st;
-    if (std::abs(tau) < 1e-4) {  // Taylor: the dropped terms tau^4/24, tau^5/120 are below round-off here
+// The step's arithmetic is written once, as templates on the lane type T: double for one bond (the
+// single call, hinges, the rare cases) and Lanes, four bonds in one AVX register, for the batch. Every
+// operation is an IEEE add, multiply, divide or square root (the core is built without fused
+// multiply-add), so each lane of Lanes gives the bits of the same bond stepped alone as a double.
+#pragma GCC diagnostic ignored "-Wpsabi"  // a baseline build passes Lanes in memory: internal functions only
+typedef double Lanes __attribute__((vector_size(32)));
+typedef long LaneMask __attribute__((vector_size(32)));
+constexpr int kLanes = 4;
+
+inline double sqrtOf(double x) noexcept { return std::sqrt(x); }
+inline Lanes sqrtOf(Lanes x) noexcept {
+#ifdef __AVX__
+    return _mm256_sqrt_pd(x);
+#else
+    for (int l = 0; l < kLanes; ++l) x[l] = std::sqrt(x[l]);
+    return x;
+#endif
+}
+inline double maxOf(double a, double b) noexcept { return std::max(a, b); }
+inline Lanes maxOf(Lanes a, Lanes b) noexcept {  // std::max's lane rule: a unless b > a
+#ifdef __AVX__
+    return _mm256_max_pd(b, a);
+#else
+    for (int l = 0; l < kLanes; ++l) a[l] = std::max(a[l], b[l]);
+    return a;
+#endif
+}
+inline double absOf(double x) noexcept { return std::abs(x); }
+inline Lanes absOf(Lanes x) noexcept { return (Lanes)((LaneMask)x & ~(LaneMask{} + std::numeric_limits<long>::min())); }
+inline bool anyLane(bool m) noexcept { return m; }
+inline bool anyLane(LaneMask m) noexcept { return (m[0] | m[1] | m[2] | m[3]) != 0; }
+
+// Rows r[0..3] of 4 doubles in, their columns out (and back: a transpose is its own inverse).
+inline void loadColumns(const double* const r[4], Lanes out[4]) noexcept {
+#ifdef __AVX__
+    const __m256d a = _mm256_loadu_pd(r[0]), b = _mm256_loadu_pd(r[1]), c = _mm256_loadu_pd(r[2]), d = _mm256_loadu_pd(r[3]);
+    const __m256d ab0 = _mm256_unpacklo_pd(a, b), ab1 = _mm256_unpackhi_pd(a, b);
+    const __m256d cd0 = _mm256_unpacklo_pd(c, d), cd1 = _mm256_unpackhi_pd(c, d);
+    out[0] = _mm256_permute2f128_pd(ab0, cd0, 0x20);
+    out[1] = _mm256_permute2f128_pd(ab1, cd1, 0x20);
+    out[2] = _mm256_permute2f128_pd(ab0, cd0, 0x31);
+    out[3] = _mm256_permute2f128_pd(ab1, cd1, 0x31);
+#else
+    for (int j = 0; j < 4; ++j)
+        for (int l = 0; l < kLanes; ++l) out[j][l] = r[l][j];
+#endif
+}
+inline void storeColumns(const Lanes in[4], double* const r[4]) noexcept {
+#ifdef __AVX__
+    const __m256d ab0 = _mm256_unpacklo_pd(in[0], in[1]), ab1 = _mm256_unpackhi_pd(in[0], in[1]);
+    const __m256d cd0 = _mm256_unpacklo_pd(in[2], in[3]), cd1 = _mm256_unpackhi_pd(in[2], in[3]);
+    _mm256_storeu_pd(r[0], _mm256_permute2f128_pd(ab0, cd0, 0x20));
+    _mm256_storeu_pd(r[1], _mm256_permute2f128_pd(ab1, cd1, 0x20));
+    _mm256_storeu_pd(r[2], _mm256_permute2f128_pd(ab0, cd0, 0x31));
+    _mm256_storeu_pd(r[3], _mm256_permute2f128_pd(ab1, cd1, 0x31));
+#else
+    for (int j = 0; j < 4; ++j)
+        for (int l = 0; l < kLanes; ++l) r[l][j] = in[j][l];
+#endif
+}
+
+// Step 2's twist, cos and sin of tau: Taylor for |tau| < 1e-4 (the dropped tau^4/24, tau^5/120 are
+// below round-off), libm otherwise; lane by lane the same choice as for one bond.
+inline void twistCosSin(double tau, double& ct, double& st) noexcept {
+    if (std::abs(tau) < 1e-4) {
         const double t2 = tau * tau;
         ct = 1.0 - 0.5 * t2;
         st = tau * (1.0 - t2 / 6.0);
@@ -203,30 +259,75 @@ inline void carryFrame(double Q[9], const Vec3& n, const double* wa, const doubl
         ct = std::cos(tau);
         st = std::sin(tau);
     }
-    const Vec3 v{ct * Q[3] + st * Q[6], ct * Q[4] + st * Q[7], ct * Q[5] + st * Q[8]};  // twisted e2, old frame
-    const Vec3 s = cross(e1, n);
-    const double sv = dot(s, v) / (1.0 + c);
-    const Vec3 sxv = cross(s, v);
-    Vec3 e2{c * v[0] + sxv[0] + s[0] * sv, c * v[1] + sxv[1] + s[1] * sv, c * v[2] + sxv[2] + s[2] * sv};
-    const double en = dot(e2, n);
+}
+inline void twistCosSin(Lanes tau, Lanes& ct, Lanes& st) noexcept {
+    const Lanes t2 = tau * tau;
+    ct = 1.0 - 0.5 * t2;
+    st = tau * (1.0 - t2 / 6.0);
+    for (int l = 0; l < kLanes; ++l)
+        if (!(std::abs(tau[l]) < 1e-4)) {  // a fast spin: rare
+            ct[l] = std::cos(tau[l]);
+            st[l] = std::sin(tau[l]);
+        }
+}
+
+template <class T>
+inline T dot3(const T* a, const T* b) noexcept { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+template <class T>
+inline void cross3(const T* a, const T* b, T* c) noexcept {
+    c[0] = a[1] * b[2] - a[2] * b[1];
+    c[1] = a[2] * b[0] - a[0] * b[2];
+    c[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+// Step 2, rule carried: smallest rotation e1 -> n (Rodrigues), twist by the mean spin, re-orthonormalise.
+// Arithmetic regrouped for the hot loop, mathematically identical to docs/bond-algorithm.md step 2:
+// the twist is applied before the transport (Rodrigues is linear: R(ct e2 + st e3) = ct R e2 + st R e3),
+// and e2, a unit vector to round-off, is normalised by one Newton step of 1/sqrt (error O(eps^2)).
+// Returns false, Q untouched, when lanes cannot take the step together (a frame to rebuild).
+template <class T>
+inline bool carryFrame(T* Q, const T* n, const T* wa, const T* wb, double dt) noexcept {
+    const T c = Q[0] * n[0] + Q[1] * n[1] + Q[2] * n[2];
+    if constexpr (std::is_same_v<T, double>) {
+        if (!(1.0 + c > 1e-12)) {  // cannot happen (a bond never turns by pi in one step): rebuild
+            initialFrame(Vec3{n[0], n[1], n[2]}, Q);
+            return true;
+        }
+    } else if (anyLane(~(1.0 + c > 1e-12))) {
+        return false;
+    }
+    const T tau = dt * (n[0] * (wa[0] + wb[0]) + n[1] * (wa[1] + wb[1]) + n[2] * (wa[2] + wb[2])) / 2.0;
+    T ct, st;
+    twistCosSin(tau, ct, st);
+    const T v[3] = {ct * Q[3] + st * Q[6], ct * Q[4] + st * Q[7], ct * Q[5] + st * Q[8]};  // twisted e2, old frame
+    T s[3], sxv[3];
+    cross3(Q, n, s);
+    const T sv = dot3(s, v) / (1.0 + c);
+    cross3(s, v, sxv);
+    T e2[3] = {c * v[0] + sxv[0] + s[0] * sv, c * v[1] + sxv[1] + s[1] * sv, c * v[2] + sxv[2] + s[2] * sv};
+    const T en = dot3(e2, n);
     for (int i = 0; i < 3; ++i) e2[i] -= en * n[i];
-    const double g = 1.5 - 0.5 * dot(e2, e2);  // 1/|e2| to O(eps^2): |e2| = 1 + O(1e-16)
+    const T g = 1.5 - 0.5 * dot3(e2, e2);  // 1/|e2| to O(eps^2): |e2| = 1 + O(1e-16)
     for (int i = 0; i < 3; ++i) e2[i] *= g;
-    const Vec3 e3 = cross(n, e2);
+    T e3[3];
+    cross3(n, e2, e3);
     for (int i = 0; i < 3; ++i) {
         Q[i] = n[i];
         Q[3 + i] = e2[i];
         Q[6 + i] = e3[i];
     }
+    return true;
 }
 
-inline void toLocal(const double Q[9], const double* v, double dt, double* out) noexcept {  // eqs 15-16
+template <class T>
+inline void toLocal(const T* Q, const T* v, double dt, T* out) noexcept {  // eqs 15-16
     out[0] = (Q[0] * v[0] + Q[1] * v[1] + Q[2] * v[2]) * dt;
     out[1] = (Q[3] * v[0] + Q[4] * v[1] + Q[5] * v[2]) * dt;
     out[2] = (Q[6] * v[0] + Q[7] * v[1] + Q[8] * v[2]) * dt;
 }
 
-inline void minusToGlobal(const double Q[9], const double* f, double* out) noexcept {  // -Q^T f: reaction on the particle
+template <class T>
+inline void minusToGlobal(const T* Q, const T* f, T* out) noexcept {  // -Q^T f: reaction on the particle
     out[0] = -(Q[0] * f[0] + Q[3] * f[1] + Q[6] * f[2]);
     out[1] = -(Q[1] * f[0] + Q[4] * f[1] + Q[7] * f[2]);
     out[2] = -(Q[2] * f[0] + Q[5] * f[1] + Q[8] * f[2]);
@@ -234,15 +335,16 @@ inline void minusToGlobal(const double Q[9], const double* f, double* out) noexc
 
 // dF = K du with the sparse 12x12 of eq 3 (tbbm-equations.md), added to the totals (eq 24). The
 // translations enter only as u_a - u_b, so the host passes that difference: du = [u_a - u_b, t_a, t_b].
-inline void addStiffnessIncrement(const double K[6], const double du[9], double F[12]) noexcept {
-    const double K1 = K[0], K2 = K[1], K3 = K[2], K4 = K[3], K5 = K[4], K6 = K[5];
-    const double *u = du, *ta = du + 3, *tb = du + 6;
-    const double fx = K1 * u[0];
-    const double fy = K2 * u[1] + K3 * (ta[2] + tb[2]);
-    const double fz = K2 * u[2] - K3 * (ta[1] + tb[1]);
-    const double mx = K4 * (ta[0] - tb[0]);
-    const double cy = -K3 * u[2];  // shear-bending coupling, plane x-z
-    const double cz = K3 * u[1];   // shear-bending coupling, plane x-y
+template <class T>
+inline void addStiffnessIncrement(const T* K, const T* du, T* F) noexcept {
+    const T K1 = K[0], K2 = K[1], K3 = K[2], K4 = K[3], K5 = K[4], K6 = K[5];
+    const T *u = du, *ta = du + 3, *tb = du + 6;
+    const T fx = K1 * u[0];
+    const T fy = K2 * u[1] + K3 * (ta[2] + tb[2]);
+    const T fz = K2 * u[2] - K3 * (ta[1] + tb[1]);
+    const T mx = K4 * (ta[0] - tb[0]);
+    const T cy = -K3 * u[2];  // shear-bending coupling, plane x-z
+    const T cz = K3 * u[1];   // shear-bending coupling, plane x-y
     F[0] += fx;  F[1] += fy;  F[2] += fz;
     F[3] += mx;
     F[4] += cy + K5 * ta[1] + K6 * tb[1];
@@ -317,96 +419,122 @@ inline bool active(const double* props) noexcept {
 // -r F_n + 4 M >= S_C A r and 2 |M_x| + (4/3) r |F_s| >= S_S A r (solid circle: r^2 A / I = 4,
 // r A / J = 2 / r); each side is compared squared, with a margin of 1e-9 that covers the round-off
 // of those identities, so a bond near its strength always gets the exact check of failureMode.
-inline bool mayFail(const double* props) noexcept {
-    const double* F = props + TimoshenkoBeamBond::kForceLocal;
-    const double* sec = props + TimoshenkoBeamBond::kSection;
-    const double* S = props + TimoshenkoBeamBond::kStrength;
-    const double r = sec[0], rA = sec[0] * sec[1];
-    const double M2 = std::max(F[4] * F[4] + F[5] * F[5], F[10] * F[10] + F[11] * F[11]);
-    const double bend2 = 16.0 * M2 * (1.0 + 1e-9);  // (4 M)^2, enlarged by the margin
-    const double rFn = r * F[6];
-    const double tT = S[0] * rA * (1.0 - 1e-9) - rFn, tC = S[1] * rA * (1.0 - 1e-9) + rFn;
-    if (tT <= 0 || bend2 >= tT * tT || tC <= 0 || bend2 >= tC * tC) return true;
-    const double tS = S[2] * rA * (1.0 - 1e-9) - 2.0 * std::abs(F[9]) * (1.0 + 1e-9);
-    return tS <= 0 || (16.0 / 9.0) * r * r * (F[7] * F[7] + F[8] * F[8]) * (1.0 + 1e-9) >= tS * tS;
+// F: the local end forces, r and A of the section, S the strengths.
+template <class T>
+inline auto mayFail(const T* F, T r, T A, const T* S) noexcept {
+    const T rA = r * A;
+    const T M2 = maxOf(F[4] * F[4] + F[5] * F[5], F[10] * F[10] + F[11] * F[11]);
+    const T bend2 = 16.0 * M2 * (1.0 + 1e-9);  // (4 M)^2, enlarged by the margin
+    const T rFn = r * F[6];
+    const T tT = S[0] * rA * (1.0 - 1e-9) - rFn, tC = S[1] * rA * (1.0 - 1e-9) + rFn;
+    const T tS = S[2] * rA * (1.0 - 1e-9) - 2.0 * absOf(F[9]) * (1.0 + 1e-9);
+    const T shear2 = (16.0 / 9.0) * r * r * (F[7] * F[7] + F[8] * F[8]) * (1.0 + 1e-9);
+    return (tT <= 0.0) | (bend2 >= tT * tT) | (tC <= 0.0) | (bend2 >= tC * tC) | (tS <= 0.0) | (shear2 >= tS * tS);
 }
 
-// Steps 1-2: new axis and frame (stored), and the mean of the frames before and after the step,
-// in which step 3 reads the increments (not stored).
-inline void updateAxisAndFrame(const double* xa, const double* wa, const double* xb, const double* wb, double dt,
-                               FrameRule rule, double* props, double Qmean[9]) noexcept {
-    double* Q = props + TimoshenkoBeamBond::kFrame;
-    double Qold[9];
+// Step 5's exact check of a bond whose screen fired: the failure mode (0: holds); a failing bond keeps
+// the stresses that broke it and its mode.
+inline int checkFailure(double* props) noexcept {
+    const BondStresses st = bondStresses(props);
+    const int mode = failureMode(st, props + TimoshenkoBeamBond::kStrength);
+    if (mode != NotFailed) {  // no force in the step it fails, nor ever again
+        double* stress = props + TimoshenkoBeamBond::kStress;
+        stress[0] = st.tensile; stress[1] = st.compressive; stress[2] = st.shear;
+        props[TimoshenkoBeamBond::kFailure] = mode;
+    }
+    return mode;
+}
+
+// Steps 1-2: new axis and frame Q, and the mean of the frames before and after the step, in which
+// step 3 reads the increments (not stored). Returns false, Q untouched, when lanes cannot take the
+// step together (a zero length or a frame to rebuild in some lane).
+template <class T>
+inline bool updateAxisAndFrame(const T* xa, const T* wa, const T* xb, const T* wb, double dt, FrameRule rule, T* Q,
+                               T* Qmean) noexcept {
+    T Qold[9];
     for (int i = 0; i < 9; ++i) Qold[i] = Q[i];
-    const Vec3 d{xb[0] - xa[0], xb[1] - xa[1], xb[2] - xa[2]};
-    const double len = norm(d);
-    const Vec3 n = len > 0 ? scale(d, 1.0 / len) : Vec3{Q[0], Q[1], Q[2]};
-    if (rule == FrameRule::Carried)
-        carryFrame(Q, n, wa, wb, dt);
-    else
-        initialFrame(n, Q);  // eqs 21-23 every step
+    const T d[3] = {xb[0] - xa[0], xb[1] - xa[1], xb[2] - xa[2]};
+    const T len = sqrtOf(dot3(d, d));
+    T n[3];
+    if constexpr (std::is_same_v<T, double>) {
+        if (len > 0) {
+            const double inv = 1.0 / len;
+            for (int i = 0; i < 3; ++i) n[i] = d[i] * inv;
+        } else {
+            for (int i = 0; i < 3; ++i) n[i] = Q[i];
+        }
+        if (rule == FrameRule::Paper)
+            initialFrame(Vec3{n[0], n[1], n[2]}, Q);  // eqs 21-23 every step
+        else
+            carryFrame(Q, n, wa, wb, dt);
+    } else {
+        if (anyLane(~(len > 0.0))) return false;
+        const T inv = 1.0 / len;
+        for (int i = 0; i < 3; ++i) n[i] = d[i] * inv;
+        if (!carryFrame(Q, n, wa, wb, dt)) return false;
+    }
     for (int i = 0; i < 9; ++i) Qmean[i] = 0.5 * (Qold[i] + Q[i]);
+    return true;
 }
 
-// Steps 3-6: increments read in the mean frame Qmean of steps 1-2, forces carried in the new frame.
-// Returns 0 for an intact bond (loads written), the failure mode if it fails now (loads zero,
-// stresses of the step stored).
-// Released: the bond has released end moments (a hinge); the intact instantiation is the code of a bond
-// without them, so its cost and its rounding (FMA contraction follows inlining) stay those of that code.
-template <bool Released>
-inline int loadBond(const double* va, const double* wa, const double* vb, const double* wb, double dt,
-                    bool breakable, const double Qmean[9], double* props, BondLoads& out) noexcept {
-    const double* Q = props + TimoshenkoBeamBond::kFrame;
-    double* F = props + TimoshenkoBeamBond::kForceLocal;
-    const double* K = props + TimoshenkoBeamBond::kStiffness;
-
-    // Step 3: local increments (eqs 15-16) read in the mean of the frames before and after the step,
-    // where the velocities of n-1/2 belong (a rigid rotation then gives no axial increment); the
-    // translations as Qmean (v_a - v_b) dt.
-    double du[9];
-    const double dv[3] = {va[0] - vb[0], va[1] - vb[1], va[2] - vb[2]};
+// Steps 3-4 and 6 of a bond without hinges: increments read in the mean frame Qmean of steps 1-2
+// (eqs 15-16; the velocities of n-1/2 belong there, so a rigid rotation gives no axial increment; the
+// translations as Qmean (v_a - v_b) dt), dF = K du added to F (eqs 3, 24), and the reactions on the
+// particles in the new frame Q; F_b = -F_a exactly, so -Q^T F_b = Q^T F_a and only end a's force is
+// returned. out: force on a, torque on a, torque on b.
+template <class T>
+inline void loadIntactBond(const T* va, const T* wa, const T* vb, const T* wb, double dt, const T* Qmean, const T* Q,
+                           T* F, const T* K, T* out) noexcept {
+    T du[9];
+    const T dv[3] = {va[0] - vb[0], va[1] - vb[1], va[2] - vb[2]};
     toLocal(Qmean, dv, dt, du);
     toLocal(Qmean, wa, dt, du + 3);
     toLocal(Qmean, wb, dt, du + 6);
+    addStiffnessIncrement(K, du, F);
+    minusToGlobal(Q, F, out);
+    minusToGlobal(Q, F + 3, out + 3);
+    minusToGlobal(Q, F + 9, out + 6);
+}
 
-    // Step 4: dF = K du, F <- F + dF (eqs 3, 24); a bond with hinges has its bending blocks condensed.
-    if constexpr (Released)
+// Steps 3-6 of one bond in canonical order. Returns 0 for an intact bond (loads written), the
+// failure mode if it fails now (loads zero, stresses of the step stored). A bond with hinges has its
+// bending blocks condensed (step 4).
+inline int loadBond(const double* va, const double* wa, const double* vb, const double* wb, double dt, bool breakable,
+                    const double Qmean[9], double* props, BondLoads& out) noexcept {
+    const double* Q = props + TimoshenkoBeamBond::kFrame;
+    double* F = props + TimoshenkoBeamBond::kForceLocal;
+    const double* K = props + TimoshenkoBeamBond::kStiffness;
+    double reaction[9];
+    if (props[TimoshenkoBeamBond::kRelease] == 0) {
+        loadIntactBond(va, wa, vb, wb, dt, Qmean, Q, F, K, reaction);
+    } else {  // a hinge: rare
+        double du[9];
+        const double dv[3] = {va[0] - vb[0], va[1] - vb[1], va[2] - vb[2]};
+        toLocal(Qmean, dv, dt, du);
+        toLocal(Qmean, wa, dt, du + 3);
+        toLocal(Qmean, wb, dt, du + 6);
         addReleasedStiffnessIncrement(K, props[TimoshenkoBeamBond::kReleaseStiffness], props[TimoshenkoBeamBond::kLength0],
                                       static_cast<int>(props[TimoshenkoBeamBond::kRelease]), du, F);
-    else
-        addStiffnessIncrement(K, du, F);
-
+        minusToGlobal(Q, F, reaction);
+        minusToGlobal(Q, F + 3, reaction + 3);
+        minusToGlobal(Q, F + 9, reaction + 6);
+    }
     // Step 5: stresses and failure (eqs 26-30), only where a strength is finite: an unbreakable
-    // scene skips the two square roots and the checks (hosts get stresses from bondStresses).
-    if (breakable && mayFail(props)) {
-        const BondStresses st = bondStresses(props);
-        const int mode = failureMode(st, props + TimoshenkoBeamBond::kStrength);
-        if (mode != NotFailed) {  // no force in the step it fails, nor ever again
-            double* stress = props + TimoshenkoBeamBond::kStress;  // kept: the stresses that broke it
-            stress[0] = st.tensile; stress[1] = st.compressive; stress[2] = st.shear;
-            props[TimoshenkoBeamBond::kFailure] = mode;
+    // scene skips the checks (hosts get stresses from bondStresses).
+    const double* sec = props + TimoshenkoBeamBond::kSection;
+    if (breakable && mayFail(F, sec[0], sec[1], props + TimoshenkoBeamBond::kStrength)) {
+        const int mode = checkFailure(props);
+        if (mode != NotFailed) {
             out = BondLoads{};
             return mode;
         }
     }
-
-    // Step 6: reactions on the particles; F_b = -F_a exactly (step 4), so -Q^T F_b = Q^T F_a.
-    minusToGlobal(Q, F, out.force_a);
-    minusToGlobal(Q, F + 3, out.torque_a);
-    minusToGlobal(Q, F + 9, out.torque_b);
+    for (int i = 0; i < 3; ++i) {
+        out.force_a[i] = reaction[i];
+        out.torque_a[i] = reaction[3 + i];
+        out.torque_b[i] = reaction[6 + i];
+    }
     return 0;
-}
-
-// Steps 3-6 of any bond: a bond with released end moments through the (rare) out-of-line instantiation.
-[[gnu::noinline, gnu::cold]] int loadReleasedBond(const double* va, const double* wa, const double* vb, const double* wb,
-                                                  double dt, bool breakable, const double Qmean[9], double* props,
-                                                  BondLoads& out) noexcept {
-    return loadBond<true>(va, wa, vb, wb, dt, breakable, Qmean, props, out);
-}
-inline int loadAnyBond(const double* va, const double* wa, const double* vb, const double* wb, double dt, bool breakable,
-                       const double Qmean[9], double* props, BondLoads& out) noexcept {
-    if (props[TimoshenkoBeamBond::kRelease] != 0) return loadReleasedBond(va, wa, vb, wb, dt, breakable, Qmean, props, out);
-    return loadBond<false>(va, wa, vb, wb, dt, breakable, Qmean, props, out);
 }
 
 // Steps 1-6 of one bond in canonical order (a = smaller id). Returns -1 for a bond that takes no
@@ -419,8 +547,87 @@ inline int stepBond(const double* xa, const double* va, const double* wa, const 
         return -1;
     }
     double Qmean[9];
-    updateAxisAndFrame(xa, wa, xb, wb, dt, rule, props, Qmean);
-    return loadAnyBond(va, wa, vb, wb, dt, breakable, Qmean, props, out);
+    updateAxisAndFrame(xa, wa, xb, wb, dt, rule, props + TimoshenkoBeamBond::kFrame, Qmean);
+    return loadBond(va, wa, vb, wb, dt, breakable, Qmean, props, out);
+}
+
+// Steps 1-6 of four active bonds without hinges at once (rule carried), each lane one bond: the
+// templates above on Lanes. The per-step part of a bond's record (frame, forces, L0, K: doubles 0-27)
+// and the bodies' states are read as rows of 4 doubles and transposed in registers. Writes the loads
+// and the records of bonds k[0..3] and sets mode[l] to the failure mode of lane l (0: holds); returns
+// false, nothing written, when the lanes cannot step together (the caller steps them one by one).
+static_assert(TimoshenkoBeamBond::kFrame == 0 && TimoshenkoBeamBond::kForceLocal == 9 &&
+                  TimoshenkoBeamBond::kLength0 == 21 && TimoshenkoBeamBond::kStiffness == 22 &&
+                  TimoshenkoBeamBond::kSection == 29 && TimoshenkoBeamBond::kStrength == 33,
+              "stepFourBonds reads the record as rows 0-27 (and 28-35 for the strength screen)");
+static_assert(sizeof(BodyState) == 9 * sizeof(double) && sizeof(BondLoads) == 9 * sizeof(double), "9 doubles each");
+inline bool stepFourBonds(const BodyState* bodies, const BondList& list, const std::size_t k[kLanes], double dt,
+                          bool breakable, int mode[kLanes]) noexcept {
+    double* props[kLanes];
+    const double* a[kLanes];
+    const double* b[kLanes];
+    for (int l = 0; l < kLanes; ++l) {
+        props[l] = list.props + k[l] * TimoshenkoBeamBond::kPropertySize;
+        a[l] = bodies[list.end_a[k[l]]].position;  // position, velocity, angular velocity: 9 doubles
+        b[l] = bodies[list.end_b[k[l]]].position;
+    }
+    auto rows = [](double* const* base, int offset, double* out[kLanes]) {
+        for (int l = 0; l < kLanes; ++l) out[l] = base[l] + offset;
+    };
+    auto constRows = [](const double* const* base, int offset, const double* out[kLanes]) {
+        for (int l = 0; l < kLanes; ++l) out[l] = base[l] + offset;
+    };
+    Lanes P[28];  // Q 0-8, F 9-20, L0 21, K 22-27
+    Lanes A[12], B[12];  // x v w of end a, of end b (9 used)
+    for (int g = 0; g < 7; ++g) {
+        const double* r[kLanes];
+        constRows(props, 4 * g, r);
+        loadColumns(r, P + 4 * g);
+    }
+    for (int g = 0; g < 2; ++g) {
+        const double* r[kLanes];
+        constRows(a, 4 * g, r);
+        loadColumns(r, A + 4 * g);
+        constRows(b, 4 * g, r);
+        loadColumns(r, B + 4 * g);
+    }
+    for (int l = 0; l < kLanes; ++l) {
+        A[8][l] = a[l][8];
+        B[8][l] = b[l][8];
+    }
+    Lanes Qmean[9];
+    if (!updateAxisAndFrame(A, A + 6, B, B + 6, dt, FrameRule::Carried, P, Qmean)) return false;
+    Lanes out[12];
+    loadIntactBond(A + 3, A + 6, B + 3, B + 6, dt, Qmean, P, P + 9, P + 22, out);
+    for (int g = 0; g < 6; ++g) {  // doubles 0-23: Q and F new, L0, K1, K2 written back as read
+        double* r[kLanes];
+        rows(props, 4 * g, r);
+        storeColumns(P + 4 * g, r);
+    }
+    double* loads[kLanes];
+    for (int l = 0; l < kLanes; ++l) loads[l] = list.loads[k[l]].force_a;
+    for (int g = 0; g < 2; ++g) {
+        double* r[kLanes];
+        rows(loads, 4 * g, r);
+        storeColumns(out + 4 * g, r);
+    }
+    for (int l = 0; l < kLanes; ++l) {
+        loads[l][8] = out[8][l];
+        mode[l] = NotFailed;
+    }
+    if (breakable) {
+        Lanes S[8];  // failure 28, r 29, A 30, I 31, J 32, strengths 33-35
+        for (int g = 0; g < 2; ++g) {
+            const double* r[kLanes];
+            constRows(props, 28 + 4 * g, r);
+            loadColumns(r, S + 4 * g);
+        }
+        const LaneMask screen = mayFail(P + 9, S[1], S[2], S + 5);
+        if (anyLane(screen))
+            for (int l = 0; l < kLanes; ++l)
+                if (screen[l] && (mode[l] = checkFailure(props[l])) != NotFailed) list.loads[k[l]] = BondLoads{};
+    }
+    return true;
 }
 
 }  // namespace
@@ -512,41 +719,51 @@ ContactResult TimoshenkoBeamBond::calculateForce(const ElementData& a_in, const 
 
 std::size_t TimoshenkoBeamBond::calculateForces(const BodyState* bodies, const BondList& list, std::size_t begin,
                                                 std::size_t end, double dt, std::vector<std::size_t>* failed) const {
-    // Blocks of bonds, each step run over the whole block before the next: one bond's steps form a
-    // long dependency chain (square root, divisions), and the bonds of a block are independent,
-    // so the processor overlaps them. Per bond, the arithmetic is stepBond's.
-    constexpr std::size_t kBlock = 8;
+    // Active bonds without hinges go four at a time through stepFourBonds (the same arithmetic per
+    // lane as stepBond's); the others, the last few and a group that cannot step together go one by
+    // one through stepBond. Bonds are independent, so the order in which they are stepped changes no
+    // bit; the failed indices are sorted at the end.
     std::size_t n_failed = 0;
+    const std::size_t first_failed = failed ? failed->size() : 0;
     const FrameRule rule = p_.frame_rule;
     const bool breakable = breakable_;
-    for (std::size_t k0 = begin; k0 < end; k0 += kBlock) {
-        const std::size_t k1 = std::min(end, k0 + kBlock);
-        bool live[kBlock];
-        double qmean[kBlock][9];  // step 3's frames of the block, not stored
-        for (std::size_t k = k0; k < k1; ++k) {
-            double* props = list.props + k * kPropertySize;
-            live[k - k0] = active(props);
-            if (!live[k - k0]) {
-                list.loads[k] = BondLoads{};
-                continue;
-            }
-            const BodyState& a = bodies[list.end_a[k]];
-            const BodyState& b = bodies[list.end_b[k]];
-            updateAxisAndFrame(a.position, a.angular_velocity, b.position, b.angular_velocity, dt, rule, props,
-                               qmean[k - k0]);
+    auto stepOne = [&](std::size_t k) {
+        const BodyState& a = bodies[list.end_a[k]];
+        const BodyState& b = bodies[list.end_b[k]];
+        if (stepBond(a.position, a.velocity, a.angular_velocity, b.position, b.velocity, b.angular_velocity, dt, rule,
+                     breakable, list.props + k * kPropertySize, list.loads[k]) > 0) {
+            ++n_failed;
+            if (failed) failed->push_back(k);
         }
-        for (std::size_t k = k0; k < k1; ++k) {
-            if (!live[k - k0]) continue;
-            const BodyState& a = bodies[list.end_a[k]];
-            const BodyState& b = bodies[list.end_b[k]];
-            const int res = loadAnyBond(a.velocity, a.angular_velocity, b.velocity, b.angular_velocity, dt, breakable,
-                                     qmean[k - k0], list.props + k * kPropertySize, list.loads[k]);
-            if (res > 0) {
+    };
+    std::size_t group[kLanes];
+    int pending = 0;
+    for (std::size_t k = begin; k < end; ++k) {
+        const double* props = list.props + k * kPropertySize;
+        if (!active(props)) {
+            list.loads[k] = BondLoads{};
+            continue;
+        }
+        if (rule != FrameRule::Carried || props[kRelease] != 0) {
+            stepOne(k);
+            continue;
+        }
+        group[pending++] = k;
+        if (pending < kLanes) continue;
+        pending = 0;
+        int mode[kLanes];
+        if (!stepFourBonds(bodies, list, group, dt, breakable, mode)) {
+            for (std::size_t g : group) stepOne(g);
+            continue;
+        }
+        for (int l = 0; l < kLanes; ++l)
+            if (mode[l] != NotFailed) {
                 ++n_failed;
-                if (failed) failed->push_back(k);
+                if (failed) failed->push_back(group[l]);
             }
-        }
     }
+    for (int l = 0; l < pending; ++l) stepOne(group[l]);
+    if (failed) std::sort(failed->begin() + std::ptrdiff_t(first_failed), failed->end());
     return n_failed;
 }
 

@@ -1858,6 +1858,95 @@ static void testUnbalancedLoad() {
     CHECK(none.ratio(L) == 0.0);
 }
 
+// The batch steps four bonds per vector register and the rest one by one; every bond's record, loads
+// and failure are those of calculateForce on it alone, bit for bit: bonds that fail in a lane, hinges,
+// broken bonds, a fast spin (libm's twist in one lane), a bond of zero length in a group (the group
+// steps one by one) and ranges that cut groups anywhere.
+static void testBatchLanesEqualSingle() {
+    BondParameters p{40e9, 0.2};
+    p.tensile_strength = 3e6;
+    p.compressive_strength = 3e7;
+    p.shear_strength = 4e6;
+    p.cov_tensile = p.cov_compressive = p.cov_shear = 0.8;
+    TimoshenkoBeamBond m;
+    m.setup(p);
+    m.starting();
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> u(-1, 1);
+    const int nb = 200;
+    const double r = 1e-3, dt = 1e-7;
+    std::vector<BodyState> bodies(nb);
+    for (int i = 0; i < nb; ++i)
+        for (int c = 0; c < 3; ++c) {
+            bodies[i].position[c] = 1.8e-3 * (c == 0 ? i % 10 : c == 1 ? (i / 10) % 10 : i / 100) + 1e-4 * u(rng);
+            bodies[i].velocity[c] = 0.01 * u(rng);
+            bodies[i].angular_velocity[c] = 1 * u(rng);
+        }
+    for (int c = 0; c < 3; ++c) bodies[17].angular_velocity[c] = 3e3;  // |tau| > 1e-4: libm's cos and sin
+    std::vector<std::int32_t> ea, eb;
+    for (int i = 0; i < nb; ++i)
+        for (int j = i + 1; j < nb; ++j) {
+            double s = 0;
+            for (int c = 0; c < 3; ++c) s += std::pow(bodies[j].position[c] - bodies[i].position[c], 2);
+            if (s < std::pow(2.2e-3, 2)) {
+                ea.push_back(i);
+                eb.push_back(j);
+            }
+        }
+    const int n = int(ea.size()), P = TimoshenkoBeamBond::kPropertySize;
+    std::vector<double> single(std::size_t(n) * P);
+    auto element_of = [&](int i) {
+        ElementData e{};
+        e.id = i;
+        e.radius = r;
+        for (int c = 0; c < 3; ++c) {
+            e.position[c] = bodies[i].position[c];
+            e.velocity[c] = bodies[i].velocity[c];
+            e.angular_velocity[c] = bodies[i].angular_velocity[c];
+        }
+        return e;
+    };
+    for (int k = 0; k < n; ++k) m.initialiseBond(element_of(ea[k]), element_of(eb[k]), single.data() + std::size_t(k) * P);
+    for (int k = 5; k < n; k += 37) releaseBondEnd(single.data() + std::size_t(k) * P, 'a', 2);  // hinges among the lanes
+    for (int k = 9; k < n; k += 23) single[std::size_t(k) * P + TimoshenkoBeamBond::kFailure] = ShearFailure;  // broken
+    std::vector<double> batch = single;
+    std::vector<BondLoads> loads(n);
+    BondList list{ea.data(), eb.data(), batch.data(), loads.data()};
+    std::size_t failures = 0;
+    bool libm_twist = false;
+    for (int step = 0; step < 60; ++step) {
+        for (int i = 0; i < nb; ++i)
+            for (int c = 0; c < 3; ++c) bodies[i].position[c] += bodies[i].velocity[c] * dt;
+        for (int k = 0; k < n; ++k)  // bonds of the fast-spinning body stepped intact
+            if ((ea[k] == 17 || eb[k] == 17) && single[std::size_t(k) * P + TimoshenkoBeamBond::kFailure] == NotFailed)
+                libm_twist = true;
+        if (step == 30) bodies[eb[40]] = bodies[ea[40]];  // a zero-length bond: its group steps one by one
+        std::vector<std::size_t> failed_single, failed_batch;
+        std::vector<BondLoads> single_loads(n);
+        for (int k = 0; k < n; ++k) {
+            const ContactResult res = m.calculateForce(element_of(ea[k]), element_of(eb[k]), dt, single.data() + std::size_t(k) * P);
+            if (res.failed_now) failed_single.push_back(std::size_t(k));
+            for (int c = 0; c < 3; ++c) {
+                single_loads[k].force_a[c] = res.element1.force[c];
+                single_loads[k].torque_a[c] = res.element1.torque[c];
+                single_loads[k].torque_b[c] = res.element2.torque[c];
+            }
+        }
+        const std::size_t cut1 = std::size_t(step % 7), cut2 = std::size_t(n / 2 + step % 5);  // groups cut anywhere
+        std::size_t nf = m.calculateForces(bodies.data(), list, 0, cut1, dt, &failed_batch);
+        nf += m.calculateForces(bodies.data(), list, cut1, cut2, dt, &failed_batch);
+        nf += m.calculateForces(bodies.data(), list, cut2, std::size_t(n), dt, &failed_batch);
+        CHECK(nf == failed_single.size() && failed_batch == failed_single);
+        failures += nf;
+        CHECK(std::memcmp(single.data(), batch.data(), single.size() * sizeof(double)) == 0);
+        CHECK(std::memcmp(single_loads.data(), loads.data(), loads.size() * sizeof(BondLoads)) == 0);
+        if (step == 30) bodies[eb[40]].position[0] += 1.8e-3;
+    }
+    std::printf("    %d bonds, %zu failed in 60 steps, batch = single bit for bit\n", n, failures);
+    CHECK(failures > 5 && failures < std::size_t(n) / 2);
+    CHECK(libm_twist);
+}
+
 // A host may store its bonds in a spatial order (spatialBondOrder) and sum each body's loads in
 // its users' order (BondIncidence's sum_order): every bit equals the unpermuted batch.
 static void testSpatialOrder() {
@@ -2028,6 +2117,7 @@ int main() {
         {"energy U(F) = 1/2 u^T K u", testEnergy},
         {"host pair order does not matter", testPairOrder},
         {"spatial storage order of a batch: same bits", testSpatialOrder},
+        {"batch in vector lanes = single calls, bit for bit", testBatchLanesEqualSingle},
         {"Hertz-Mindlin no-slip contact", testHertzMindlin},
         {"Hertz-Mindlin of two materials: Hertz's closed form, symmetric, one material bit for bit", testHertzMindlinTwoMaterials},
         {"particle-platen contact (Hertz on a plane, incremental tangential force)", testPlaneContact},
