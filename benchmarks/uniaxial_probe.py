@@ -1,5 +1,6 @@
-"""Cost per step of the real compression run (the scene of case 48 on the paper-size random packing,
-run in YADE by tbbm.hosts.yade) over a few hundred steps, and the time to strain 0.003 extrapolated.
+"""Cost per step of the real compression run (the scene of case 48 on the committed paper-size packing
+of Table 4, validation/results/packing_paper.csv.gz, run in YADE by tbbm.hosts.yade) over a few
+hundred steps, and the time to strain 0.003 extrapolated.
 
     .venv/bin/python benchmarks/uniaxial_probe.py [--threads 2] [--xi 0.8] [--steps 500] [--out results/uniaxial_probe.json]
 
@@ -23,6 +24,7 @@ from tbbm.harness.output import json_text  # noqa: E402
 from tbbm.hosts import yade as yade_engine
 from tbbm.cases.uniaxial import uniaxial_scene_text  # noqa: E402
 from tbbm.scene import scene_from_dict  # noqa: E402
+from tbbm.studies.table4 import PAPER_PACKING  # noqa: E402
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--threads", type=int, default=2)
@@ -30,9 +32,7 @@ ap.add_argument("--xi", type=float, default=0.8)
 ap.add_argument("--steps", type=int, default=500)
 ap.add_argument("--out", default=str(HERE / "results" / "uniaxial_probe.json"))
 a = ap.parse_args()
-if not Path(packings.RANDOM_FILE).exists():
-    sys.exit(f"uniaxial probe: the paper-size packing {packings.RANDOM_FILE} is missing (benchmarks/run.sh makes it)")
-data = tomllib.loads(uniaxial_scene_text(48, "custom", packing_file=packings.RANDOM_FILE, diameter=packings.DIAMETER,
+data = tomllib.loads(uniaxial_scene_text(48, "custom", packing_file=str(PAPER_PACKING), diameter=packings.DIAMETER,
                                          xi=a.xi))
 data["simulation"].pop("duration", None)
 data["simulation"]["steps"] = a.steps  # the probe's cut: the stop rule never fires this early
