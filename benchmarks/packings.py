@@ -5,13 +5,15 @@
   and the end planes). HCP_RADIUS = 2.2 mm: that is the reading of the benchmark's target "2.2 mm spheres,
   about 23,600 spheres and 134,000 bonds" that gives those counts (radius 1.1 mm, i.e. diameter
   2.2 mm, gives about 190,000 spheres; see benchmarks/README.md).
-* ``random``: the compression test's paper-size random packing (python/tbbm/scene/packing.py cache file,
-  ~/.cache/tbbm/packings/cyl_D100000um_H200000um_r1150-2710um_n0.3700_s1_fire-growth-1.csv).
+* ``random``: the compression test's paper-size random packing, the one committed beside Table 4
+  (validation/results/packing_paper.csv.gz, grown by python/tbbm/scene/packing.py): every clone has
+  it, where the generator's own cache file is grown per machine and differs by processor.
 
 Units: m.
 """
 import json
 import math
+import gzip
 import os
 
 import numpy as np
@@ -19,8 +21,9 @@ import numpy as np
 DIAMETER, HEIGHT = 0.100, 0.200
 HCP_RADIUS = 2.2e-3
 ETA = 1.1
-RANDOM_FILE = os.path.join(os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "tbbm", "packings",
-                           "cyl_D100000um_H200000um_r1150-2710um_n0.3700_s1_fire-growth-1.csv")
+#: the paper-size random packing: the one Table 4 runs on, committed (28,279 spheres, 115,745 bonds at eta 1.1)
+RANDOM_FILE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "validation", "results",
+                           "packing_paper.csv.gz")
 
 
 def hcp_cylinder(radius=HCP_RADIUS, diameter=DIAMETER, height=HEIGHT, gap=1e-9):
@@ -53,7 +56,7 @@ def hcp_cylinder(radius=HCP_RADIUS, diameter=DIAMETER, height=HEIGHT, gap=1e-9):
 
 def load_random(path=RANDOM_FILE):
     """The paper-size random packing: (pos, radius, meta) as tbbm.scene.packing.load_packing."""
-    with open(path) as f:
+    with (gzip.open(path, "rt") if str(path).endswith(".gz") else open(path)) as f:
         meta = json.loads(f.readline()[2:])
         f.readline()
         data = np.loadtxt(f, delimiter=",", ndmin=2)

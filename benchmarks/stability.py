@@ -22,7 +22,9 @@ from yade import utils  # noqa: E402
 
 out = sys.argv[1]
 damping = float(os.environ.get('DAMPING', '0'))
-path = sys.argv[2] if len(sys.argv) > 2 and sys.argv[2] != '-' else packings.RANDOM_FILE.replace("D100000um_H200000um", "D32000um_H64000um")
+SMALL_FILE = os.path.join(os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "tbbm", "packings",
+                          "cyl_D32000um_H64000um_r1150-2710um_n0.3700_s1_fire-growth-1.csv")  # the generator's cache
+path = sys.argv[2] if len(sys.argv) > 2 and sys.argv[2] != '-' else SMALL_FILE
 xis = [float(x) for x in sys.argv[3:]] or [0.5, 0.8, 1.0, 1.2, 1.5, 2.0, 3.0]
 pos, rad, meta = packings.load_random(path)
 with open(out, 'a') as f:
