@@ -37,6 +37,10 @@ YADE_PLUGIN((TbbmBondEngine));
 
 namespace {
 	constexpr std::size_t P = std::size_t(tbbm::TimoshenkoBeamBond::kPropertySize);
+	// chunks of the step's loops, handed out as threads come free: a few dozen per loop on the paper's scene
+	constexpr long        kGatherChunk = 2048; // bodies
+	constexpr std::size_t kKernelChunk = 4096; // bonds
+	constexpr std::size_t kSumChunk    = 1024; // bonded bodies
 
 	int threadNum()
 	{
@@ -485,6 +489,7 @@ void TbbmBondEngine::ensureRuntime()
 	for (std::size_t k = 0; k + 1 < parkedPairs.size(); k += 2)
 		rt.parkedSet.insert(pairKey(parkedPairs[k], parkedPairs[k + 1]));
 	rt.contactOverlap.assign(failureOrder.size(), std::numeric_limits<double>::quiet_NaN());
+	rt.contactsBySlot.clear();
 	rt.materials.clear();
 	for (std::size_t k = 0; k < n; ++k) {
 		const auto&    b  = (*scene->bodies)[id1[k]];
@@ -664,15 +669,15 @@ void TbbmBondEngine::recordFailures(const std::vector<std::size_t>& failed)
 	}
 }
 
-void TbbmBondEngine::brokenBondContacts(std::size_t first, std::size_t last, double dt)
+void TbbmBondEngine::brokenBondContact(std::size_t r, double dt)
 {
 	// The contact of a broken bond starts in the step after its failure (on the Law2 route the failing
 	// interaction turns into the contact for the next step); its loads go to the bond's slot, which
 	// the kernel zeroed, so they are summed in bond order with the rest.
 	const double                                       H = double(tbbm::HertzMindlinContact::kPropertySize);
-	for (std::size_t r = first; r < last; ++r) {
+	{
 		const std::size_t k = std::size_t(failureOrder[r]);
-		if (failureIter[k] >= scene->iter) continue;
+		if (failureIter[k] >= scene->iter) return;
 		const std::size_t     ia = std::size_t(id1[k]), ib = std::size_t(id2[k]);
 		const tbbm::BodyState& A = bodyState(long(ia));
 		const tbbm::BodyState& B = bodyState(long(ib));
@@ -694,7 +699,7 @@ void TbbmBondEngine::brokenBondContacts(std::size_t first, std::size_t last, dou
 		const tbbm::HertzMindlinResult hm = rt.contactModel->calculateForce(ea, eb, dt, contactState.data() + r * std::size_t(H));
 		rt.contactOverlap[r]              = hm.overlap;
 		tbbm::BondLoads& L                = rt.loads[slotOf(k)];
-		if (!hm.in_contact) continue; // the kernel left zeros
+		if (!hm.in_contact) return; // the kernel left zeros
 		for (int c = 0; c < 3; ++c) {
 			L.force_a[c]  = hm.element1.force[c] + hm.element1.dissipative_force[c];
 			L.torque_a[c] = hm.element1.torque[c] + hm.element1.dissipative_torque[c];
@@ -748,19 +753,62 @@ void TbbmBondEngine::action()
 	// Right before the integrator, the loads go from every thread into the summed forces (after the
 	// sync of what the other engines added); else through addForce from one thread.
 	const bool direct = applyForces && nb > 0 && newtonRunsNext();
+	// YADE's sync opens its own parallel region; inside this one it runs on its thread alone (no
+	// nested parallelism), which saves a fork and join, each a wait for a preempted thread on a busy machine
+#ifdef YADE_OPENMP
+	const bool syncInside = direct && omp_get_max_active_levels() <= 1;
+#else
+	const bool syncInside = false;
+#endif
 	if (direct) {
 		scene->forces.addForce(Body::id_t(nb - 1), Vector3r::Zero()); // the summed arrays cover every body
-		scene->forces.sync();
+		if (!syncInside) scene->forces.sync();
 	}
 	const double tSync = wallClock();
+	double       syncSeconds = syncInside ? 0.0 : tSync - tScan;
+	// the broken bonds' contacts by storage position: each runs right after the kernel chunk that zeroed its slot
+	if (!contacts) rt.contactsBySlot.clear();
+	else if (rt.contactsBySlot.size() != nContacts) {
+		rt.contactsBySlot.clear();
+		for (std::size_t r = 0; r < nContacts; ++r)
+			rt.contactsBySlot.emplace_back(slotOf(std::size_t(failureOrder[r])), r);
+		std::sort(rt.contactsBySlot.begin(), rt.contactsBySlot.end());
+	}
+	const long nKernelChunks = long((n + kKernelChunk - 1) / kKernelChunk);
+	const long nSumChunks    = long((nr + kSumChunk - 1) / kSumChunk);
+	// Every loop below hands out chunks as threads come free: a thread held up (by the sync, or by
+	// another process on its core) leaves its share to the others. No result depends on the split:
+	// each body and bond is written by one thread, failures are sorted after, vmax is a max.
 #ifdef YADE_OPENMP
 #pragma omp parallel
 #endif
 	{
-		const int   t = threadNum(), T = threadCount();
-		const long  b0 = nb * t / T, b1 = nb * (t + 1) / T;
-		double      vmax2 = 0;
-		for (long i = b0; i < b1; ++i) { // gather, in body id order: one 72-byte record per bonded body
+		const int t     = threadNum();
+		double    vmax2 = 0;
+		if (syncInside) {
+#ifdef YADE_OPENMP
+#pragma omp single nowait
+#endif
+			{
+				const double s0 = wallClock();
+				scene->forces.sync();
+				syncSeconds = wallClock() - s0;
+			}
+		}
+		// gather, in body id order: one 72-byte record per bonded body
+#ifdef YADE_OPENMP
+#pragma omp for schedule(dynamic, kGatherChunk) nowait
+#endif
+		for (long i = 0; i < nb; ++i) {
+			// bodies and states lie scattered on the heap, one pointer after the other: fetch them ahead
+			if (i + 16 < nb)
+				if (const Body* ahead = bodies[Body::id_t(i + 16)].get()) __builtin_prefetch(ahead);
+			if (i + 8 < nb)
+				if (const Body* ahead = bodies[Body::id_t(i + 8)].get())
+					if (const State* st = ahead->state.get()) {
+						__builtin_prefetch(&st->pos);
+						__builtin_prefetch(&st->angVel);
+					}
 			const std::int32_t r = rt.rank[std::size_t(i)];
 			if (r < 0) continue;
 			const shared_ptr<Body>& b = bodies[Body::id_t(i)];
@@ -784,33 +832,36 @@ void TbbmBondEngine::action()
 		if (t == 0) t1 = wallClock();
 		auto& failed = rt.failedPerThread[std::size_t(t)];
 		failed.clear();
-		rt.model->calculateForces(rt.bodies.data(), list, n * std::size_t(t) / std::size_t(T), n * std::size_t(t + 1) / std::size_t(T), dt, &failed);
-		if (contacts && nContacts) {
 #ifdef YADE_OPENMP
-#pragma omp barrier
+#pragma omp for schedule(dynamic, 1) nowait
 #endif
-			brokenBondContacts(nContacts * std::size_t(t) / std::size_t(T), nContacts * std::size_t(t + 1) / std::size_t(T), dt);
+		for (long c = 0; c < nKernelChunks; ++c) {
+			const std::size_t p0 = std::size_t(c) * kKernelChunk, p1 = std::min(n, p0 + kKernelChunk);
+			rt.model->calculateForces(rt.bodies.data(), list, p0, p1, dt, &failed);
+			for (auto e = std::lower_bound(rt.contactsBySlot.begin(), rt.contactsBySlot.end(), std::make_pair(p0, std::size_t(0)));
+			     e != rt.contactsBySlot.end() && e->first < p1; ++e)
+				brokenBondContact(e->second, dt);
 		}
 #ifdef YADE_OPENMP
 #pragma omp barrier
 #endif
 		if (t == 0) t2 = wallClock();
-		// each body's loads summed in increasing bond index: independent of T and of the storage order
-		const std::size_t r0 = nr * std::size_t(t) / std::size_t(T), r1 = nr * std::size_t(t + 1) / std::size_t(T);
-		rt.incidence.sumLoads(rt.loads.data(), r0, r1, rt.force.data(), rt.torque.data());
-		if (direct) {
+		// each body's loads summed in increasing bond index (independent of the thread count and the
+		// storage order) and added to its force while still in cache
 #ifdef YADE_OPENMP
-#pragma omp barrier
+#pragma omp for schedule(dynamic, 1) nowait
 #endif
-			// in body id order, as the force container lies in memory
-			for (long i = b0; i < b1; ++i) {
-				const std::int32_t r = rt.rank[std::size_t(i)];
-				if (r < 0) continue;
-				const double* f = &rt.force[3 * std::size_t(r)];
-				const double* m = &rt.torque[3 * std::size_t(r)];
-				scene->forces.addForceUnsynced(Body::id_t(i), Vector3r(f[0], f[1], f[2]));
-				scene->forces.addTorqueUnsynced(Body::id_t(i), Vector3r(m[0], m[1], m[2]));
-			}
+		for (long c = 0; c < nSumChunks; ++c) {
+			const std::size_t r0 = std::size_t(c) * kSumChunk, r1 = std::min(nr, r0 + kSumChunk);
+			rt.incidence.sumLoads(rt.loads.data(), r0, r1, rt.force.data(), rt.torque.data());
+			if (direct)
+				for (std::size_t r = r0; r < r1; ++r) {
+					const Body::id_t id = Body::id_t(rt.idOf[r]);
+					const double*    f  = &rt.force[3 * r];
+					const double*    m  = &rt.torque[3 * r];
+					scene->forces.addForceUnsynced(id, Vector3r(f[0], f[1], f[2]));
+					scene->forces.addTorqueUnsynced(id, Vector3r(m[0], m[1], m[2]));
+				}
 		}
 	}
 	// added by one thread: ForceContainer::addForce writes a shared flag on every call, so calls from
@@ -845,7 +896,8 @@ void TbbmBondEngine::action()
 	const double t5 = wallClock();
 	phaseSeconds[0] += t1 - tSync; // gather
 	phaseSeconds[1] += t2 - t1;
-	phaseSeconds[2] += (t3 - t2) + (tSync - tScan); // with the sync of the other engines' forces
+	phaseSeconds[2] += (t3 - t2) + (tSync - tScan); // with the sync of the other engines' forces when it runs before the gather
+	phaseSeconds[5] += syncSeconds;
 	phaseSeconds[3] += t4 - t3;
 	phaseSeconds[4] += (t5 - t4) + (tScan - t0); // holding and releasing pairs, with the scan of the container
 	directSteps += direct ? 1 : 0;
@@ -860,6 +912,7 @@ boost::python::dict TbbmBondEngine::pyTiming() const
 	d["sum"]         = phaseSeconds[2];
 	d["bookkeeping"] = phaseSeconds[3];
 	d["pairs"]       = phaseSeconds[4];
+	d["sync"]        = phaseSeconds[5];
 	d["steps"]       = timedSteps;
 	d["directForces"] = directSteps;
 	d["heldPairs"]   = long(parkedPairs.size() / 2);

@@ -42,6 +42,7 @@ class TbbmBondEngine : public GlobalEngine {
 		std::vector<std::vector<std::size_t>>           failedPerThread; // stored positions
 		std::vector<std::size_t>                        failedNow;       // bond indices failed this step
 		std::vector<double>                             speedPerThread; // largest body speed seen by each thread this step [m/s]
+		std::vector<std::pair<std::size_t, std::size_t>> contactsBySlot; // (stored position, failureOrder entry) of the broken bonds, sorted
 		std::unordered_set<std::uint64_t>               parkedSet;      // the pairs of parkedPairs, for look-up
 		std::vector<unsigned char>                      parkedAction;   // per parked pair this step: 0 keep, 1 back, 2 forget
 		double                                          rmin = 0, rmax = 0; // extreme radii of the bonded spheres [m]
@@ -51,8 +52,8 @@ class TbbmBondEngine : public GlobalEngine {
 	Runtime rt;
 	// Wall seconds spent in the phases of action() since the last resetTiming(): gather, bonds
 	// (kernel), sum (loads summed and added to the force container), bookkeeping (failures,
-	// interactions); and the number of steps.
-	double phaseSeconds[5] = { 0, 0, 0, 0, 0 };
+	// interactions), pairs, and the force container's sync (within gather or sum); and the number of steps.
+	double phaseSeconds[6] = { 0, 0, 0, 0, 0, 0 };
 	long   releasedPairs = 0, directSteps = 0; // since resetTiming(): held pairs put back, steps with loads written straight
 	long   timedSteps      = 0;
 	long    lastScanIter = -1; // iteration of the last scan: interactions born in it or later are checked against the bonds
@@ -62,7 +63,7 @@ class TbbmBondEngine : public GlobalEngine {
 	void                     appendBond(const Body& b1, const Body& b2, const TimoshenkoBondMat* section);
 	void                     storeSpatially(); // state in the spatial order of the bodies now (tbbm::spatialBondOrder)
 	void                     recordFailures(const std::vector<std::size_t>& failed);
-	void                     brokenBondContacts(std::size_t first, std::size_t last, double dt);
+	void                     brokenBondContact(std::size_t r, double dt); // the contact of failureOrder[r]
 	void                     scanInteractions(bool all);
 	void                     releaseHeldPairs(double vmax, double dt);
 	void                     releaseAllHeld();
@@ -190,7 +191,7 @@ public:
 		     "shear (m,3) [m], force (m,3) on body id1 [N]. Cheap: for recording during a run (arrays() copies every bond).")
 		.def("bodyPositions", &TbbmBondEngine::pyBodyPositions, (boost::python::arg("ids")),
 		     "Current positions of the bodies with the given ids as a numpy (n,3) array [m] (one call instead of n Python look-ups).").staticmethod("bodyPositions")
-		.def("timing", &TbbmBondEngine::pyTiming, "Wall seconds spent by this engine since resetTiming(), by phase: gather (body states, with the erasure of new interactions of bonded pairs), bonds (the core's kernel and the contacts of broken bonds), sum (each body's loads summed and added to the force container), bookkeeping (failures), pairs (holding and releasing far potential interactions); steps, directForces (steps whose loads went straight to the summed forces), heldPairs (pairs held now), released (pairs put back since resetTiming()).")
+		.def("timing", &TbbmBondEngine::pyTiming, "Wall seconds spent by this engine since resetTiming(), by phase: gather (body states; one thread meanwhile sums the other engines' forces, see sync), bonds (the core's kernel and the contacts of broken bonds), sum (each body's loads summed and added to the force container), bookkeeping (failures), pairs (holding and releasing far potential interactions), sync (the force container's sync of the other engines' forces, part of gather, or of sum when it runs before the gather); steps, directForces (steps whose loads went straight to the summed forces), heldPairs (pairs held now), released (pairs put back since resetTiming()).")
 		.def("resetTiming", &TbbmBondEngine::pyResetTiming, "Zero the counters of timing().")
 		.def("memory", &TbbmBondEngine::pyMemory, "Bytes per bond: saved state (properties and ids), step buffers (loads, incidence), body buffers per bond.")
 		.add_property("nBonds", &TbbmBondEngine::pyNBonds, "Number of bonds created (intact or broken) [-].")

@@ -290,44 +290,9 @@ bool TbbmPlaneEngine::rebuildList()
 	return true;
 }
 
-bool TbbmPlaneEngine::listStillValid(bool& stale) const
+bool TbbmPlaneEngine::criterionHolds(const double lo[3], const double hi[3]) const
 {
-	// the criterion above: one pass over every sphere's position (and the check that none was
-	// erased or given another material, as the core calls would find)
-	if (!rt.listed || double(skin) != rt.skinAttr) return false;
-	if (!(rt.skin > 0)) return true; // every pair is listed
-	const auto&       bodies = *scene->bodies;
-	const std::size_t n      = rt.spheres.size();
-	double            lo0 = 0, lo1 = 0, lo2 = 0, hi0 = 0, hi1 = 0, hi2 = 0; // extreme displacements per axis [m]
-	bool              bad = false, gone = false;
-#ifdef YADE_OPENMP
-#pragma omp parallel for schedule(static) reduction(min : lo0, lo1, lo2) reduction(max : hi0, hi1, hi2) reduction(|| : gone, bad) if (n >= kParallelScan)
-#endif
-	for (long si = 0; si < long(n); ++si) {
-		const std::size_t s = std::size_t(si);
-		// bodies and states lie scattered on the heap, one pointer after the other: fetch them ahead
-		if (s + 16 < n)
-			if (const Body* ahead = bodies[rt.spheres[s + 16]].get()) __builtin_prefetch(ahead);
-		if (s + 8 < n)
-			if (const Body* ahead = bodies[rt.spheres[s + 8]].get()) __builtin_prefetch(&ahead->state->pos);
-		const shared_ptr<Body>& b = bodies[rt.spheres[s]];
-		if (!b || b->material.get() != rt.material[s]) {
-			gone = true;
-			continue;
-		}
-		const Vector3r& x  = b->state->pos;
-		const double    d0 = double(x[0]) - rt.refPos[3 * s], d1 = double(x[1]) - rt.refPos[3 * s + 1], d2 = double(x[2]) - rt.refPos[3 * s + 2];
-		if (!std::isfinite(d0 + d1 + d2)) bad = true; // a NaN would slip through min and max
-		lo0 = std::min(lo0, d0);
-		lo1 = std::min(lo1, d1);
-		lo2 = std::min(lo2, d2);
-		hi0 = std::max(hi0, d0);
-		hi1 = std::max(hi1, d1);
-		hi2 = std::max(hi2, d2);
-	}
-	stale = gone;
-	if (gone || bad) return false;
-	const double lo[3] = { lo0, lo1, lo2 }, hi[3] = { hi0, hi1, hi2 };
+	// lo, hi: the extreme displacements of the spheres per axis since the rebuild [m]
 	for (std::size_t k = 0; k < walls.size(); ++k) {
 		const tbbm::Plane& p    = rt.planes[k];
 		const int          a    = p.normal[0] != 0 ? 0 : p.normal[1] != 0 ? 1 : 2;
@@ -338,6 +303,109 @@ bool TbbmPlaneEngine::listStillValid(bool& stale) const
 		if (!(towards + travel < rt.skin - rt.margin)) return false;
 	}
 	return true;
+}
+
+void TbbmPlaneEngine::pairStep(std::size_t pi, double dt, bool& stale)
+{
+	const auto&             bodies = *scene->bodies;
+	const std::size_t       n = rt.spheres.size(), M = rt.particleMats.size();
+	const Pair&             q = rt.pairs[pi];
+	const std::size_t       s = q.s, k = q.k;
+	const shared_ptr<Body>& b = bodies[rt.spheres[s]];
+	if (!b || b->material.get() != rt.material[s]) {
+		stale = true;
+		return;
+	}
+	const State&      st = *b->state;
+	tbbm::ElementData e;
+	e.id     = long(b->id);
+	e.radius = rt.radius[s];
+	e.mass   = double(st.mass);
+	for (int c = 0; c < 3; ++c) {
+		e.position[c]         = double(st.pos[c]);
+		e.velocity[c]         = double(st.vel[c]);
+		e.angular_velocity[c] = double(st.angVel[c]);
+	}
+	const std::size_t              slot = k * n + s;
+	const tbbm::PlaneContactResult r    = rt.laws[k * M + std::size_t(rt.kind[s])].calculateForce(e, rt.planes[k], dt, shearForce.data() + slot * S);
+	rt.touching[pi]                     = r.in_contact ? 1 : 0;
+	if (r.in_contact) rt.results[pi] = r;
+}
+
+bool TbbmPlaneEngine::computePairs(double dt)
+{
+	// false: a sphere was erased or given another material
+	const std::size_t P     = rt.pairs.size();
+	bool              stale = false;
+#ifdef YADE_OPENMP
+// a few hundred pairs take microseconds: threads would cost more than they save
+#pragma omp parallel for schedule(static) reduction(|| : stale) if (P >= kParallelPairs)
+#endif
+	for (long pi = 0; pi < long(P); ++pi)
+		pairStep(std::size_t(pi), dt, stale);
+	return !stale;
+}
+
+bool TbbmPlaneEngine::scanAndCompute(double dt, bool& stale)
+{
+	// The criterion's pass over every sphere and the core calls for the listed pairs in one parallel
+	// region (each fork and join waits for a preempted thread on a busy machine): the pairs are
+	// computed before the criterion is known, their tangential forces saved first and put back if the
+	// list turns out stale (a rebuild, rarely), so nothing changes then. The pass also checks that no
+	// sphere was erased or given another material, as the core calls would find.
+	const auto&       bodies = *scene->bodies;
+	const std::size_t n = rt.spheres.size(), P = rt.pairs.size();
+	rt.saved.resize(P * S);
+	double lo0 = 0, lo1 = 0, lo2 = 0, hi0 = 0, hi1 = 0, hi2 = 0; // extreme displacements per axis [m]
+	bool   bad = false, gone = false, goneInPairs = false;
+#ifdef YADE_OPENMP
+#pragma omp parallel if (n >= kParallelScan || P >= kParallelPairs)
+#endif
+	{
+#ifdef YADE_OPENMP
+#pragma omp for schedule(static) nowait reduction(min : lo0, lo1, lo2) reduction(max : hi0, hi1, hi2) reduction(|| : gone, bad)
+#endif
+		for (long si = 0; si < long(n); ++si) {
+			const std::size_t s = std::size_t(si);
+			// bodies and states lie scattered on the heap, one pointer after the other: fetch them ahead
+			if (s + 16 < n)
+				if (const Body* ahead = bodies[rt.spheres[s + 16]].get()) __builtin_prefetch(ahead);
+			if (s + 8 < n)
+				if (const Body* ahead = bodies[rt.spheres[s + 8]].get()) __builtin_prefetch(&ahead->state->pos);
+			const shared_ptr<Body>& b = bodies[rt.spheres[s]];
+			if (!b || b->material.get() != rt.material[s]) {
+				gone = true;
+				continue;
+			}
+			const Vector3r& x  = b->state->pos;
+			const double    d0 = double(x[0]) - rt.refPos[3 * s], d1 = double(x[1]) - rt.refPos[3 * s + 1], d2 = double(x[2]) - rt.refPos[3 * s + 2];
+			if (!std::isfinite(d0 + d1 + d2)) bad = true; // a NaN would slip through min and max
+			lo0 = std::min(lo0, d0);
+			lo1 = std::min(lo1, d1);
+			lo2 = std::min(lo2, d2);
+			hi0 = std::max(hi0, d0);
+			hi1 = std::max(hi1, d1);
+			hi2 = std::max(hi2, d2);
+		}
+#ifdef YADE_OPENMP
+#pragma omp for schedule(static) nowait reduction(|| : goneInPairs)
+#endif
+		for (long pi = 0; pi < long(P); ++pi) {
+			const Pair& q = rt.pairs[std::size_t(pi)];
+			const Real* f = shearForce.data() + (q.k * n + q.s) * S;
+			std::copy(f, f + S, rt.saved.begin() + std::ptrdiff_t(std::size_t(pi) * S));
+			pairStep(std::size_t(pi), dt, goneInPairs);
+		}
+	}
+	// the reductions are complete after the region's join
+	const double lo[3] = { lo0, lo1, lo2 }, hi[3] = { hi0, hi1, hi2 };
+	stale = gone || goneInPairs;
+	if (!stale && !bad && criterionHolds(lo, hi)) return true;
+	for (std::size_t pi = 0; pi < P; ++pi) {
+		Real* f = shearForce.data() + (rt.pairs[pi].k * n + rt.pairs[pi].s) * S;
+		std::copy(rt.saved.begin() + std::ptrdiff_t(pi * S), rt.saved.begin() + std::ptrdiff_t((pi + 1) * S), f);
+	}
+	return false;
 }
 
 void TbbmPlaneEngine::pyValidate()
@@ -372,38 +440,13 @@ void TbbmPlaneEngine::action()
 	const double      dt = double(scene->dt);
 	for (int pass = 0; pass < 2; ++pass) {
 		setUpLaws();
-		const std::size_t n = rt.spheres.size(), M = rt.particleMats.size();
-		bool              stale = false; // a sphere erased or given another material since the runtime was built
-		if (!listStillValid(stale) && !stale) stale = !rebuildList();
+		bool stale = false; // a sphere erased or given another material since the runtime was built
+		// the common step: the list built for this skin, checked by the criterion in the same pass
+		const bool listed = rt.listed && double(skin) == rt.skinAttr;
+		if (listed && rt.skin > 0 && scanAndCompute(dt, stale)) break;
 		if (!stale) {
-			const std::size_t P = rt.pairs.size();
-#ifdef YADE_OPENMP
-// a few hundred pairs take microseconds: threads would cost more than they save
-#pragma omp parallel for schedule(static) reduction(|| : stale) if (P >= kParallelPairs)
-#endif
-			for (long pi = 0; pi < long(P); ++pi) {
-				const Pair&             q = rt.pairs[std::size_t(pi)];
-				const std::size_t       s = q.s, k = q.k;
-				const shared_ptr<Body>& b = bodies[rt.spheres[s]];
-				if (!b || b->material.get() != rt.material[s]) {
-					stale = true;
-					continue;
-				}
-				const State&      st = *b->state;
-				tbbm::ElementData e;
-				e.id     = long(b->id);
-				e.radius = rt.radius[s];
-				e.mass   = double(st.mass);
-				for (int c = 0; c < 3; ++c) {
-					e.position[c]         = double(st.pos[c]);
-					e.velocity[c]         = double(st.vel[c]);
-					e.angular_velocity[c] = double(st.angVel[c]);
-				}
-				const std::size_t              slot = k * n + s;
-				const tbbm::PlaneContactResult r = rt.laws[k * M + std::size_t(rt.kind[s])].calculateForce(e, rt.planes[k], dt, shearForce.data() + slot * S);
-				rt.touching[std::size_t(pi)]     = r.in_contact ? 1 : 0;
-				if (r.in_contact) rt.results[std::size_t(pi)] = r;
-			}
+			if (!listed || rt.skin > 0) stale = !rebuildList(); // (skin 0: every pair is listed)
+			if (!stale) stale = !computePairs(dt);
 		}
 		if (!stale) break;
 		if (pass == 1) refuse("ids: the spheres changed while the step ran");

@@ -43,6 +43,7 @@ class TbbmPlaneEngine : public GlobalEngine {
 		std::vector<Pair>                      pairs;
 		std::vector<tbbm::PlaneContactResult>  results;   // per pair, written only in contact
 		std::vector<unsigned char>             touching;  // per pair: 1 in contact this step
+		std::vector<Real>                      saved;     // per pair, 3: its tangential force before this step's core call
 		std::vector<double>                    refPos;    // per sphere, 3: position at the last list rebuild [m]
 		std::vector<double>                    refPoint;  // per wall: its point along its axis at the rebuild [m]
 		std::vector<int>                       refNormal; // per wall: axis * 2 + (sense > 0) at the rebuild
@@ -62,8 +63,11 @@ class TbbmPlaneEngine : public GlobalEngine {
 	void                   checkEngineOrder() const;
 	void                   buildRuntime();
 	void                   setUpLaws();
-	bool                   listStillValid(bool& stale) const;
+	bool                   criterionHolds(const double lo[3], const double hi[3]) const;
 	bool                   rebuildList();
+	void                   pairStep(std::size_t pair, double dt, bool& stale); // the core call of one listed pair
+	bool                   computePairs(double dt);
+	bool                   scanAndCompute(double dt, bool& stale);
 	std::size_t            wallIndex(long k, const char* caller) const;
 	[[noreturn]] void      refuseParameter(const tbbm::ParameterError& e, std::size_t wall, Body::id_t body) const;
 
