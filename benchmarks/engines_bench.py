@@ -74,7 +74,7 @@ def make_scene(pos, rad, pairs, steps, dt):
 def write_deck(sc, lp, work, max_bonds):
     """tbbm.hosts.liggghts's deck, with max_bonds raised to the packing's largest bond count
     (the engine leaves the fix's default 16; the random paper packing has atoms with 18 bonds)."""
-    deck = liggghts_engine.write_inputs(sc, lp, work)
+    deck = liggghts_engine.write_inputs(sc, lp, work)[0]  # the written paths, the deck first
     lines = deck.read_text().splitlines()
     lines = [l + " max_bonds %d" % max_bonds if l.startswith("fix b all bond/timoshenko") and max_bonds > 16 else l
              for l in lines]

@@ -6,7 +6,8 @@ hundred steps, and the time to strain 0.003 extrapolated.
 
 The scene is the one `tbbm uniaxial` writes (tbbm.cases.uniaxial: platens, contacts, collider,
 records), cut to --steps steps. The rate is the run's steps over its wall time from the first step
-(the summary's wall_seconds: without the set-up), split by part with YADE's engine timing.
+(the summary's wall_seconds: without the set-up), split by part with YADE's engine timing, and the
+bond engine's share by its own phases (gather, bonds: the kernel and the broken bonds' contacts, sum).
 """
 import argparse
 import os
@@ -45,6 +46,7 @@ rate = s["steps"] / s["wall_seconds"]
 rec = {"threads": a.threads, "xi": a.xi, "steps_measured": s["steps"], "steps_per_s": rate, "dt": s["dt"],
        "particles": s["particles"], "bonds": s["bonds"], "process_seconds": total,
        "setup_seconds": total - s["wall_seconds"], "seconds_per_step_by_part": s["yade_time_split"],
+       "bond_engine_seconds_per_step_by_phase": s.get("yade_bond_phases", {}),
        "critical_time_steps": s["critical_time_steps"], "active_effects": s["active_effects"],
        "loadavg": os.getloadavg()}
 n = 0.003 / s["dt"]

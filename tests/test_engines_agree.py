@@ -127,7 +127,7 @@ def test_dynamic_chain_matches_reference(engine):
         assert "InsertionSortCollider" not in got["yade_engines"]
         assert set(ref) <= set(got) and set(got) - set(ref) <= {"yade_engines", "yade_threads", "yade_route",
                                                              "yade_geometry", "yade_time_split", "process_seconds",
-                                                             "yade_critical_time_step"}
+                                                             "yade_bond_phases", "yade_critical_time_step"}
 
 
 @pytest.mark.parametrize("variant", VARIANTS)

@@ -235,7 +235,7 @@ def test_output_files_have_the_reference_layout(tmp_path):
     ref = read_summary(tmp_path / "ref" / "summary.json")
     yade = read_summary(tmp_path / "yade" / "summary.json")
     assert set(yade) - set(ref) == {"yade_engines", "yade_threads", "yade_route", "yade_geometry", "yade_time_split",
-                                    "yade_critical_time_step"} and set(ref) <= set(yade)
+                                    "yade_bond_phases", "yade_critical_time_step"} and set(ref) <= set(yade)
     assert set(yade["particles"][0]) == set(ref["particles"][0])
     assert set(yade["bonds"][0]) == set(ref["bonds"][0])
     assert set(yade["energy"]) == set(ref["energy"])

@@ -520,6 +520,15 @@ class SceneRecorder(object):
 			per[part] += e.execTime * 1e-9 / max(steps_run, 1)
 		return per
 
+	def bondPhases(self, steps_run):
+		"""Seconds per step of the bond engine's phases (TbbmBondEngine.timing(): gather, bonds = the core's
+		kernel and the contacts of broken bonds, sync, sum, bookkeeping, pairs); {} without a bond engine."""
+		for e in O.engines:
+			if isinstance(e, _w.TbbmBondEngine):
+				t = e.timing()
+				return {k: float(t[k]) / max(steps_run, 1) for k in ('gather', 'sync', 'bonds', 'sum', 'bookkeeping', 'pairs')}
+		return {}
+
 	def finish(self, route='engine', geometry='lean'):
 		"""The last rows (the last step is always one) and summary.json."""
 		wall = wallclock.perf_counter() - self.start
@@ -559,6 +568,7 @@ class SceneRecorder(object):
 			'yade_engines': classNames(O.engines), 'yade_route': route, 'yade_threads': int(O.numThreads),
 			'yade_geometry': geometry,
 			'yade_time_split': dict(split, recording=max(wall / max(it, 1) - sum(split.values()), 0.0)),
+			'yade_bond_phases': self.bondPhases(it),
 		}
 		if self.plan:
 			points, forces = self._wallState()

@@ -13,7 +13,8 @@ threads=1)`` is that export (OUT/yade/run.py) plus
 with the script's progress lines streamed to stderr while it runs, and reads back OUT/summary.json
 and OUT/timeseries.csv (the reference's keys, columns and rows; engine "yade"; extra keys
 ``yade_engines``, the engine and functor classes in O.engines, ``yade_threads``, ``yade_route``,
-``yade_geometry``, ``yade_time_split``, ``yade_critical_time_step``). Returns the summary dict with
+``yade_geometry``, ``yade_time_split``, ``yade_bond_phases`` (the bond engine's own split of its share, s per
+step), ``yade_critical_time_step``). Returns the summary dict with
 "_timeseries" (a TimeSeries).
 """
 from __future__ import annotations
