@@ -578,7 +578,7 @@ inline bool stepFourBonds(const BodyState* bodies, const BondList& list, const s
         for (int l = 0; l < kLanes; ++l) out[l] = base[l] + offset;
     };
     Lanes P[28];  // Q 0-8, F 9-20, L0 21, K 22-27
-    Lanes A[12], B[12];  // x v w of end a, of end b (9 used)
+    Lanes A[9], B[9];  // x v w of end a, of end b
     for (int g = 0; g < 7; ++g) {
         const double* r[kLanes];
         constRows(props, 4 * g, r);
@@ -597,7 +597,7 @@ inline bool stepFourBonds(const BodyState* bodies, const BondList& list, const s
     }
     Lanes Qmean[9];
     if (!updateAxisAndFrame(A, A + 6, B, B + 6, dt, FrameRule::Carried, P, Qmean)) return false;
-    Lanes out[12];
+    Lanes out[9];  // force on a, torque on a, torque on b
     loadIntactBond(A + 3, A + 6, B + 3, B + 6, dt, Qmean, P, P + 9, P + 22, out);
     for (int g = 0; g < 6; ++g) {  // doubles 0-23: Q and F new, L0, K1, K2 written back as read
         double* r[kLanes];
