@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from tbbm.reference import bond as B
-from tbbm.reference.strengths import bond_standard_normal, bond_strengths, splitmix64
+from tbbm.reference.strengths import (bond_standard_normal, bond_strengths, nominal_cov_for_realised, realised_cov,
+                                     splitmix64, truncation_bound)
 from tbbm.reference.timestep import network_bond_time_step, paper_bond_time_step, rayleigh_time_step
 
 E, NU, FS = 200e9, 0.3, 10.0 / 9.0
@@ -122,6 +123,45 @@ def test_truncated_draws_are_a_truncated_normal():
     assert n.var() == pytest.approx(0.4210, abs=0.012) and abs(n.mean()) < 0.025
     s = bond_strengths([2e6, math.inf, 1e6], [0.8, 0.0, 0.8], n)
     assert s[:, 0].min() > 0.0 and s[:, 0].max() < 4e6  # no zero strength left
+
+
+def _sample_cov(cov, limit, n=200_000, seed=7):
+    """Covs of n drawn strengths (unit means) in the scene's order [compressive, tensile, shear]."""
+    i = np.arange(n)
+    bound = truncation_bound([1.0, 1.0, 1.0], cov) if limit == "truncate" else np.inf
+    s = bond_strengths([1.0, 1.0, 1.0], cov, bond_standard_normal(seed, i, i + n, bound))
+    return s.std(axis=0) / s.mean(axis=0)
+
+
+@pytest.mark.parametrize("limit, expected", [("truncate", 0.519), ("clip", 0.651)])
+def test_realised_cov_of_the_limited_draw(limit, expected):
+    # Table 3's nominal 0.8: the closed form (a truncated normal at |N| <= 1.25, or the clipped one)
+    # against 200,000 draws; a sample cov's standard error is about cov / sqrt(2 n) = 0.0008 here, so
+    # 0.004 is five of them. The 3-digit value is the formula's, rounded (docs/bond-algorithm.md section 5).
+    cov = [0.0, 0.8, 0.8]
+    got = realised_cov(cov, limit)
+    assert got[0] == 0.0 and abs(got[1] - expected) < 5e-4 and got[1] == got[2]
+    assert np.all(np.abs(_sample_cov(cov, limit)[1:] - got[1:]) < 0.004)
+
+
+@pytest.mark.parametrize("limit", ["truncate", "clip"])
+def test_nominal_cov_draws_the_realised_target(limit):
+    # the inverse: a realised target per mode gives nominal covs whose draw has it (to the bisection's
+    # 1e-12, checked at 1e-9 of the formula; the sample within the 5 standard errors above)
+    target = [0.2, 0.5, 0.45]
+    nominal = nominal_cov_for_realised(target, limit)
+    assert np.all(nominal >= np.array(target))  # the limits only ever narrow the spread
+    assert np.allclose(realised_cov(nominal, limit), target, rtol=1e-9, atol=0)
+    assert np.all(np.abs(_sample_cov(nominal, limit) - target) < 0.004)
+
+
+def test_a_realised_cov_beyond_the_reading_is_refused():
+    # the truncated normal on [0, 2 S_mean] tends to a uniform as cov grows: its cov never reaches 1/sqrt(3)
+    assert realised_cov([0.0, 1e6, 0.0], "truncate")[1] < 1.0 / math.sqrt(3.0)
+    with pytest.raises(ValueError, match="cannot be drawn"):
+        nominal_cov_for_realised([0.0, 0.8, 0.8], "truncate")
+    with pytest.raises(ValueError, match="cannot be drawn"):
+        nominal_cov_for_realised([0.0, 1.0, 0.0], "clip")
 
 
 def test_time_steps_for_two_particles():

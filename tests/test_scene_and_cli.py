@@ -65,6 +65,9 @@ def test_beam_scene_runs_and_writes_summary_and_timeseries(tmp_path, capsys):
     (("every = 100", "every = 0"), "output.every"),
     (("[output]", "[outptu]"), "outptu"),
     (("pos = [6.0, 0.0, 0.0]", "pos = [3.0, 0.0, 0.0]"), "particles[2].pos"),
+    (("young = 200e9", 'young = 200e9\ntensile_strength = 1e9\nstrength_cov = [0.0, 0.6, 0.0]\n'
+      'strength_cov_meaning = "realised"'), "bond.strength_cov"),  # above the truncated draw's 1/sqrt(3)
+    (("young = 200e9", 'young = 200e9\nstrength_cov_meaning = "drawn"'), "bond.strength_cov_meaning"),
 ])
 def test_bad_input_gets_one_error_naming_the_key_and_nothing_is_written(tmp_path, capsys, change, key):
     text = BEAM.replace(*change, 1)
@@ -74,6 +77,16 @@ def test_bad_input_gets_one_error_naming_the_key_and_nothing_is_written(tmp_path
     assert f"error: {key} = " in err
     assert len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_a_realised_strength_cov_reaches_the_engines_as_its_nominal_cov(tmp_path):
+    # the scene reader converts once; the engines (and sections that inherit [bond]) see the nominal cov
+    text = BEAM.replace("young = 200e9", 'young = 200e9\ntensile_strength = 1e9\nstrength_cov = [0.0, 0.5, 0.0]\n'
+                        'strength_cov_meaning = "realised"', 1)
+    scene = load_scene(write(tmp_path, text))
+    nominal = scene.bond["strength_cov"]
+    assert scene.bond["strength_cov_realised"] == [0.0, 0.5, 0.0] and scene.sections[0]["strength_cov"] == nominal
+    assert nominal[1] == pytest.approx(0.68895, abs=1e-5)  # realised_cov's inverse at 0.5 (bond-algorithm.md section 5)
 
 
 def test_mass_zero_is_refused(tmp_path):

@@ -399,7 +399,7 @@ inline int failureMode(const BondStresses& st, const double* S) noexcept {
     int mode = NotFailed;
     double worst = -std::numeric_limits<double>::infinity();
     for (int m = 0; m < 3; ++m) {
-        if (!(stresses[m] >= S[m])) continue;  // eqs 26-30: fails when the stress reaches the strength
+        if (!(stresses[m] >= S[m])) continue;  // eqs 26-30; >= so a zero (clipped) strength carries nothing (bond-algorithm.md step 5)
         const double ratio = S[m] > 0 ? stresses[m] / S[m] : std::numeric_limits<double>::infinity();
         if (ratio > worst) {
             worst = ratio;

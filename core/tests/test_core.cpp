@@ -852,7 +852,7 @@ static void testStrengths() {
     // clipped to [0, 2 S] (cov 3 makes both clips frequent),
     int low = 0, high = 0;
     for (int i = 0; i < 2000; ++i) {
-        const BondStrengths S = drawBondStrengths(9, i, 5000 + i, 1e6, 5e6, 1e6, 3.0, 3.0, 0.5);
+        const BondStrengths S = drawBondStrengths(9, i, 5000 + i, 1e6, 5e6, 1e6, 3.0, 3.0, 0.5, StrengthLimit::Clip);
         CHECK(S.tensile >= 0 && S.tensile <= 2e6 && S.compressive >= 0 && S.compressive <= 1e7);
         CHECK(S.shear >= 0.5e6 * 0 && S.shear <= 2e6);
         low += S.tensile == 0;
@@ -1035,8 +1035,8 @@ static void testTimeSteps() {
     CHECK_CLOSE(t.dt_bond, 0.2, 1e-14, 0);
     CHECK(bondedTimeStep(std::vector<BondStiffness>{}, {1.0}, {1.0}).dt_network == INFINITY);
     CHECK(bondedTimeStep(chain, {1, 1, 1}, {0.1, 0.1, 0.1}, {1, 1, 1}, {1, 1, 1}).dt_network == INFINITY);
-    CHECK(criticalTimeStep({0.2, 0.1}, 0.05, true) == 0.05);
-    CHECK(criticalTimeStep({0.2, 0.1}, 0.05, false) == 0.1);
+    CHECK(criticalTimeStep({0.2, 0.1}, 0.05, true, 0.0) == 0.05);
+    CHECK(criticalTimeStep({0.2, 0.1}, 0.05, false, 0.0) == 0.1);
     // Cundall damping alpha = 0.5 divides by sqrt(1.5) (tests/test_time_step_damping.py measures the limit)
     CHECK_CLOSE(criticalTimeStep({0.2, 0.1}, 0.05, true, 0.5), 0.05 / std::sqrt(1.5), 1e-15, 0);
     CHECK_CLOSE(dampingTimeStepFactor(0.0), 1.0, 0, 0);

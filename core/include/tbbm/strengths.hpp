@@ -30,10 +30,11 @@ struct BondStrengths {
     double shear;
 };
 
-// The three strengths of bond (a, b), sharing one N; the ids may be given in either order.
+// The three strengths of bond (a, b), sharing one N; the ids may be given in either order. The default
+// limit is the scene's (truncate), so a caller who omits it gets what every host draws.
 BondStrengths drawBondStrengths(std::uint64_t seed, long id_a, long id_b, double tensile_mean,
                                 double compressive_mean, double shear_mean, double cov_tensile,
                                 double cov_compressive, double cov_shear,
-                                StrengthLimit limit = StrengthLimit::Clip) noexcept;
+                                StrengthLimit limit = StrengthLimit::Truncate) noexcept;
 
 }  // namespace tbbm

@@ -41,6 +41,8 @@ double dampingTimeStepFactor(double alpha);
 
 // dt_crit = min(dt_b, dt_G, dt_R if non-bonded contacts are active) x dampingTimeStepFactor(damping):
 // the one critical step every host uses (the NumPy twin is tbbm.reference.timestep.critical_time_step).
-double criticalTimeStep(const BondedTimeStep& bonded, double dt_rayleigh, bool contacts, double damping = 0.0);
+// damping has no default: an undamped step is 22 % longer than a damped one at alpha 0.5, so a caller
+// must say which it runs (0 for none).
+double criticalTimeStep(const BondedTimeStep& bonded, double dt_rayleigh, bool contacts, double damping);
 
 }  // namespace tbbm

@@ -5,6 +5,8 @@ any pair order, host or parallel split draws the same strengths.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 MAX_DRAWS = 1000  # draws of one bond's chain before the clip takes over (a bound below ~0.003)
@@ -69,3 +71,98 @@ def bond_strengths(mean: np.ndarray, cov: np.ndarray, normal: np.ndarray) -> np.
     drawn = scale * (1.0 + cov * normal[:, None])
     drawn = np.clip(drawn, 0.0, 2.0 * scale)
     return np.where(finite, drawn, np.inf)
+
+
+# The draw's realised coefficient of variation. Eq 34 limits S to [0, 2 S_mean], so the cov a scene
+# gives (the normal's, "nominal") is not the cov of the strengths drawn: the truncated normal on
+# |N| <= 1/cov keeps a fraction of the spread, the clip moves the tails onto 0 and 2 S_mean.
+
+def _normal_pdf(x: float) -> float:
+    return math.exp(-0.5 * x * x) / math.sqrt(2.0 * math.pi)
+
+
+def _normal_mass(a: float) -> float:
+    """P(|N| <= a) = 2 Phi(a) - 1 = erf(a / sqrt 2) of a standard normal."""
+    return math.erf(a / math.sqrt(2.0))
+
+
+def truncated_normal_sd(bound: float) -> float:
+    """Standard deviation of a standard normal truncated to |N| <= bound [-]: sqrt(1 - 2 b phi(b) / P(|N| <= b));
+    1 for an infinite bound, b / sqrt(3) (the uniform's) as b -> 0."""
+    if not np.isfinite(bound):
+        return 1.0
+    if bound < 1e-4:  # the series' first terms: the closed form loses digits to cancellation
+        return bound / math.sqrt(3.0) * (1.0 - bound * bound / 15.0)
+    return math.sqrt(1.0 - 2.0 * bound * _normal_pdf(bound) / _normal_mass(bound))
+
+
+def realised_cov(cov, limit: str, mean=(1.0, 1.0, 1.0)) -> np.ndarray:
+    """Coefficient of variation of the strengths actually drawn [-], per mode, for nominal covs (3,)
+    under limit "truncate" (one N shared, |N| <= 1 / max cov over the finite means) or "clip"
+    (each mode S = clip(S_mean (1 + cov N), 0, 2 S_mean)); an infinite mean gives 0 (no spread).
+
+    Truncate: cov x truncated_normal_sd(1 / max cov); at 0.8, 0.519. Clip: the clipped variable
+    1 + cov N keeps mean 1 (symmetric limits) and has variance cov^2 (P - 2 a phi(a)) + (1 - P),
+    a = 1 / cov, P = P(|N| <= a); at 0.8, 0.651. The redraw chain's 1000-draw limit is ignored
+    (it matters below a bound of about 0.003)."""
+    cov = np.asarray(cov, dtype=float)
+    finite = np.isfinite(np.asarray(mean, dtype=float))
+    if limit == "truncate":
+        bound = truncation_bound(mean, cov)
+        return np.where(finite, cov * truncated_normal_sd(bound), 0.0)
+    if limit != "clip":
+        raise ValueError(f"strength_limit = {limit!r}: must be 'clip' or 'truncate'")
+    out = np.zeros(3)
+    for k in range(3):
+        c = float(cov[k])
+        if not finite[k] or c == 0.0:
+            continue
+        a = 1.0 / c
+        p = _normal_mass(a)
+        out[k] = math.sqrt(c * c * (p - 2.0 * a * _normal_pdf(a)) + (1.0 - p))
+    return out
+
+
+#: the largest realised cov each limit can draw: the truncated normal tends to a uniform on
+#: [0, 2 S_mean] (1 / sqrt 3), the clip to the two points 0 and 2 S_mean (1, never reached)
+REALISED_COV_LIMIT = {"truncate": 1.0 / math.sqrt(3.0), "clip": 1.0}
+
+
+def nominal_cov_for_realised(target, limit: str, mean=(1.0, 1.0, 1.0)) -> np.ndarray:
+    """The nominal covs (3,) whose draw under limit has the realised covs target (3,) [-] (the inverse of
+    realised_cov, by bisection on its monotone branch to 1e-12 relative). Raises ValueError for a
+    target at or above REALISED_COV_LIMIT[limit] (no draw limited to [0, 2 S_mean] reaches it)."""
+    target = np.asarray(target, dtype=float)
+    finite = np.isfinite(np.asarray(mean, dtype=float))
+    top = REALISED_COV_LIMIT[limit] if limit in REALISED_COV_LIMIT else None
+    if top is None:
+        raise ValueError(f"strength_limit = {limit!r}: must be 'clip' or 'truncate'")
+    live = finite & (target > 0)
+    if np.any(target[live] >= top):
+        raise ValueError(f"a realised cov of {float(np.max(target[live]))!r} cannot be drawn within [0, 2 S_mean] "
+                         f"by the {limit} reading (its realised cov stays below {top:.4f})")
+
+    def solve(f, t):  # f increasing from 0 towards top on (0, inf): bracket, then bisect
+        lo, hi = 0.0, max(t, 1e-300)
+        while f(hi) < t:
+            lo, hi = hi, 2.0 * hi
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            if f(mid) < t:
+                lo = mid
+            else:
+                hi = mid
+            if hi - lo <= 1e-12 * hi:
+                break
+        return 0.5 * (lo + hi)
+
+    out = np.where(live, 0.0, target)
+    if not live.any():
+        return out
+    if limit == "truncate":  # the largest target fixes the shared bound; the others scale by its sd
+        t_max = float(np.max(target[live]))
+        c_max = solve(lambda c: c * truncated_normal_sd(1.0 / c), t_max)
+        return np.where(live, target / truncated_normal_sd(1.0 / c_max), out)
+    for k in np.flatnonzero(live):
+        out[k] = solve(lambda c: realised_cov(np.where(np.arange(3) == k, c, 0.0), "clip")[k], float(target[k]))
+    return out

@@ -15,6 +15,7 @@ from typing import Any, Callable
 import numpy as np
 
 from tbbm.harness.records import radial_distance
+from tbbm.reference.strengths import nominal_cov_for_realised
 
 
 class SceneError(ValueError):
@@ -135,6 +136,11 @@ SCHEMA: dict[str, list[Key]] = {
         Key("strength_cov", "floats3", [0.0, 0.0, 0.0], "-",
             "coefficients of variation of the compressive, tensile and shear strengths",
             lambda v: None if min(v) >= 0 else "must all be >= 0"),
+        Key("strength_cov_meaning", "str", "nominal", "-",
+            '"nominal": strength_cov is the normal\'s cov before eq 34\'s limits (the paper\'s reading; at 0.8 the '
+            'truncated draw realises 0.52, the clipped one 0.65); "realised": the cov the drawn strengths have, '
+            'converted to the nominal one (below 0.577 when truncated, below 1 when clipped)',
+            _one_of("nominal", "realised")),
         Key("strength_limit", "str", "truncate", "-",
             'eq 34\'s limits [0, 2 S_mean]: "truncate" the normal (default: N redrawn until in range, no zero '
             'strength) or "clip" the drawn strength (at cov 0.8 a tenth of the bonds get S = 0)', _one_of("clip", "truncate")),
@@ -261,7 +267,8 @@ SCHEMA: dict[str, list[Key]] = {
 }
 
 SECTION_KEYS = ("young", "poisson", "shear_form_factor", "radius", "radius_multiplier", "tensile_strength",
-                "compressive_strength", "shear_strength", "strength_cov", "strength_limit", "frame_rule")
+                "compressive_strength", "shear_strength", "strength_cov", "strength_cov_meaning", "strength_limit",
+                "frame_rule")
 MEMBER_KINDS = ("chain", "arc", "ring", "polyline", "lattice")
 LOAD_KINDS = ("force", "moment", "self_weight", "line", "pressure")
 SUPPORT_TYPES = {"clamped": "xyzXYZ", "pinned": "xyz", "free": ""}
@@ -684,6 +691,20 @@ def _resolve_sections(tables: list, bond: dict) -> list:
     return sections
 
 
+def _nominal_strength_cov(sec: dict, label: str) -> dict:
+    """A section (or [bond]) whose strength_cov is "realised": its covs replaced by the nominal ones that draw
+    them (kept as strength_cov_realised); a nominal one unchanged. The engines only ever see nominal covs."""
+    if sec["strength_cov_meaning"] != "realised":
+        return sec
+    mean = [sec["compressive_strength"], sec["tensile_strength"], sec["shear_strength"]]  # strength_cov's order
+    try:
+        nominal = nominal_cov_for_realised(sec["strength_cov"], sec["strength_limit"], mean)
+    except ValueError as err:
+        raise SceneError(f"{label}.strength_cov", sec["strength_cov"], f"read as realised: {err}"
+                         + ('; strength_limit = "clip" draws realised covs up to 1' if sec["strength_limit"] == "truncate" else "")) from None
+    return {**sec, "strength_cov": [float(c) for c in nominal], "strength_cov_realised": list(sec["strength_cov"])}
+
+
 #: a member's contact keys -> the [particle_material] key each defaults to
 MEMBER_CONTACT_KEYS = {"contact_young": "young", "contact_poisson": "poisson", "friction": "friction",
                        "rolling_friction": "rolling_friction", "restitution": "restitution"}
@@ -1020,6 +1041,8 @@ def scene_from_dict(data: dict, source: str = "", name: str = "scene") -> Scene:
         radius = np.array([r["radius"] for r in rows], dtype=float)
     n_explicit = len(rows)
     sections = _resolve_sections(data.get("sections", []), bond)
+    bond = _nominal_strength_cov(bond, "bond")
+    sections = [_nominal_strength_cov(sec, "bond" if k == 0 else f"sections[{k - 1}]") for k, sec in enumerate(sections)]
     members, node_sets, member_bonds = [], {}, []
     if has_members:
         member_rows, members, node_sets, member_bonds = _resolve_members(data["members"], sections, material, n_explicit)
