@@ -1,4 +1,4 @@
-"""tbbm.studies.table4: band inclination of a point cloud (analytic planes) and a Table 4 from run folders."""
+"""tbbm.studies.table4: a Table 4 from run folders."""
 import csv
 import json
 
@@ -8,39 +8,6 @@ import pytest
 from tbbm.analysis import eurocode as ec
 from tbbm.studies import table4
 from tbbm.harness.output import read_summary
-@pytest.mark.parametrize("angle", [0.0, 30.0, 55.0, 90.0])
-def test_band_inclination_of_a_noisy_plane(angle):
-    # points spread 50 mm in the plane and 1 mm across it: the fit must find the plane within 1 degree
-    # (the across/in-plane spread ratio 0.02 bounds the error of the smallest principal axis far below that)
-    rng = np.random.default_rng(3)
-    a = np.radians(angle)
-    u = np.array([np.cos(a), 0.0, np.sin(a)])          # in-plane direction tilted by angle
-    v = np.array([0.0, 1.0, 0.0])
-    n = np.cross(u, v)
-    s, t, w = rng.uniform(-0.05, 0.05, 2000), rng.uniform(-0.05, 0.05, 2000), rng.normal(0, 0.001, 2000)
-    p = s[:, None] * u + t[:, None] * v + w[:, None] * n
-    assert table4.band_inclination_deg(p[:, 0], p[:, 1], p[:, 2]) == pytest.approx(angle, abs=1.0)
-    assert np.isnan(table4.band_inclination_deg(p[:5, 0], p[:5, 1], p[:5, 2]))
-
-
-def test_band_in_a_tall_cylinder_needs_the_cylinder_metric():
-    # uniform points in a 100 x 200 mm cylinder: plain PCA calls the shape itself a vertical band,
-    # the cylinder metric sees no band (concentration ~1: 20,000 points give a few % of noise)
-    rng = np.random.default_rng(5)
-    n = 20000
-    rad, phi = 0.05 * np.sqrt(rng.uniform(0, 1, n)), rng.uniform(0, 2 * np.pi, n)
-    x, y, z = rad * np.cos(phi), rad * np.sin(phi), rng.uniform(0, 0.2, n)
-    cyl = table4.cylinder_cov(0.1, 0.2)
-    assert table4.band_inclination_deg(x, y, z) == pytest.approx(90.0, abs=2.0)
-    assert table4.band_plane(x, y, z, cyl)[1] == pytest.approx(1.0, abs=0.05)
-    # the points within 3 mm of a plane at 50 degrees: found within 2 degrees, concentration << 1
-    a = np.radians(50.0)
-    normal = np.array([-np.sin(a), 0.0, np.cos(a)])
-    keep = np.abs((np.column_stack([x, y, z - 0.1])) @ normal) < 0.003
-    ang, conc = table4.band_plane(x[keep], y[keep], z[keep], cyl)
-    assert ang == pytest.approx(50.0, abs=2.0) and conc < 0.05
-
-
 def _fake_run(d, case, fc, Ec, eps_c):
     d.mkdir(parents=True)
     summary = {"fc_mpa": fc, "Ec_gpa": Ec, "eps_c": eps_c, "nu_c": 0.19, "particles": 100, "bonds": 400,

@@ -19,12 +19,14 @@ from pathlib import Path
 import numpy as np
 
 from tbbm.analysis import eurocode as ec
+from tbbm.analysis.band import band_plane, cylinder_cov, post_peak_band  # noqa: F401 (band_plane: the study's API)
 from tbbm.harness.output import read_summary
 CASES = (28, 48, 68)
 #: The columns of the paper's Table 4 first, then the comparison columns.
 COLUMNS = ["case", "fc_mpa", "Ec_gpa", "eps_c", "nu_c", "particles", "bonds", "strain_basis",
            "Ec_platen_gpa", "eps_c_platen", "nu_c_platen", "porosity", "broken_fraction", "zero_strength_bonds", "tensile_share",
-           "band_inclination_deg", "band_concentration", "paper_fc_mpa", "paper_Ec_gpa", "paper_eps_c", "paper_nu_c",
+           "band_inclination_deg", "band_concentration", "band_inclination_sd_deg", "band_flat_low_deg",
+           "band_flat_high_deg", "band_shape", "band_plane_enrichment", "paper_fc_mpa", "paper_Ec_gpa", "paper_eps_c", "paper_nu_c",
            "dev_fc_pct", "dev_Ec_pct", "dev_eps_c_pct", "eurocode_eps_c1", "eurocode_Ecm_gpa_0.3",
            "eurocode_Ecm_gpa_1/3", "xi", "dt", "steps", "threads", "wall_seconds",
            "steps_to_0.003", "wall_seconds_to_0.003"]
@@ -37,47 +39,6 @@ RUN_SETTINGS = {"xi": 0.8, "stop_drop": 0.8, "stop_strain_factor": 1.3}
 PAPER_PACKING = Path(__file__).resolve().parents[3] / "validation" / "results" / "packing_paper.csv.gz"
 LIGHT_FILES = ("summary.json", "run.json", "curves.csv", "broken_bonds.csv", "stress_strain.png",
                "broken_bonds.png", "failure_modes.png", "slice.png")
-
-
-def band_plane(x: np.ndarray, y: np.ndarray, z: np.ndarray, reference_cov: np.ndarray | None = None) -> tuple[float, float]:
-    """(inclination in degrees from the horizontal, concentration) of the plane best fitting points (m).
-
-    The normal n minimises the spread of the points along n relative to reference_cov, the
-    covariance of points spread uniformly over the specimen (n^T C n / n^T C_ref n, a generalised
-    eigenproblem): without it a tall cylinder's own shape would pass for a vertical band.
-    Concentration is that smallest ratio: 1 for points spread like the specimen, near 0 for a thin
-    band. 0 degrees is a horizontal band, 90 a vertical split. NaNs for fewer than 10 points.
-    """
-    pts = np.column_stack([x, y, z]).astype(float)
-    if len(pts) < 10:
-        return float("nan"), float("nan")
-    cov = np.cov((pts - pts.mean(axis=0)).T)
-    ref = np.eye(3) if reference_cov is None else np.asarray(reference_cov, dtype=float)
-    from scipy.linalg import eigh
-
-    w, v = eigh(cov, ref)
-    normal = v[:, 0] / np.linalg.norm(v[:, 0])
-    return float(np.degrees(np.arccos(min(1.0, abs(normal[2]))))), float(w[0])
-
-
-def band_inclination_deg(x, y, z, reference_cov=None) -> float:
-    """Inclination only of :func:`band_plane`."""
-    return band_plane(x, y, z, reference_cov)[0]
-
-
-def cylinder_cov(diameter: float, height: float) -> np.ndarray:
-    """Covariance (m^2) of points uniform in a cylinder with axis z: R^2/4, R^2/4, H^2/12."""
-    r2 = (0.5 * diameter) ** 2
-    return np.diag([r2 / 4.0, r2 / 4.0, height ** 2 / 12.0])
-
-
-def post_peak_band(broken_csv: Path, eps_c: float, diameter: float, height: float) -> tuple[float, float]:
-    """band_plane of the bonds that broke after the peak (from broken_bonds.csv), cylinder metric."""
-    if not Path(broken_csv).is_file():
-        return float("nan"), float("nan")
-    d = np.genfromtxt(broken_csv, delimiter=",", names=True, dtype=None, encoding="utf-8")
-    late = np.atleast_1d(d["strain"] > eps_c)
-    return band_plane(d["x"][late], d["y"][late], d["z"][late], cylinder_cov(diameter, height))
 
 
 def steps_to_strain(curves_csv: Path, strain: float = 0.003) -> float:
@@ -106,7 +67,10 @@ def case_row(case: int, run_dir: Path) -> dict:
         "porosity": s.get("porosity"), "broken_fraction": s.get("broken_fraction"),
         "zero_strength_bonds": s.get("zero_strength_bonds", 0),
         "tensile_share": bm.get("tensile", 0) / total,
-        "band_inclination_deg": band[0], "band_concentration": band[1],
+        "band_inclination_deg": band["inclination_deg"], "band_concentration": band["concentration"],
+        "band_inclination_sd_deg": band.get("inclination_sd_deg"), "band_flat_low_deg": band.get("inclination_flat_low_deg"),
+        "band_flat_high_deg": band.get("inclination_flat_high_deg"), "band_shape": band["shape"],
+        "band_plane_enrichment": band.get("plane_enrichment"),
         "paper_fc_mpa": paper["fc_mpa"], "paper_Ec_gpa": paper["Ec_gpa"], "paper_eps_c": paper["eps_c"],
         "paper_nu_c": paper["nu_c"],
         "dev_fc_pct": ec.deviation(s["fc_mpa"], paper["fc_mpa"]),
@@ -167,6 +131,9 @@ def markdown(rows: list[dict]) -> str:
                             ("tensile share of broken bonds (%)", "tensile_share", lambda v: f"{100 * v:.1f}"),
                             ("post-peak band inclination (deg from horizontal)", "band_inclination_deg", lambda v: f"{v:.0f}"),
                             ("post-peak band concentration (1 = diffuse)", "band_concentration", lambda v: f"{v:.2f}"),
+                            ("band inclination: bootstrap sd (deg)", "band_inclination_sd_deg", lambda v: f"{v:.1f}"),
+                            ("band inclination: fit within 5 % of its best (deg)", "band_flat_low_deg", None),
+                            ("band shape (densest plane's enrichment)", "band_shape", None),
                             ("Eurocode eps_c1", "eurocode_eps_c1", lambda v: f"{v:.6f}"),
                             ("Eurocode E_cm exp 0.3 / 1/3 (GPa)", None, None),
                             ("xi, steps, threads", None, None), ("wall time (min)", "wall_seconds", lambda v: f"{v / 60:.1f}"),
@@ -175,6 +142,11 @@ def markdown(rows: list[dict]) -> str:
             cells = [f"{r['eurocode_Ecm_gpa_0.3']:.1f} / {r['eurocode_Ecm_gpa_1/3']:.1f}" for r in rows]
         elif key is None:
             cells = [f"{r['xi']:.2f}, {r['steps']}, {r['threads']}" for r in rows]
+        elif key == "band_flat_low_deg":
+            cells = ["" if r.get(key) is None else f"{r[key]:.0f}-{r['band_flat_high_deg']:.0f}" for r in rows]
+        elif key == "band_shape":
+            cells = [f"{r[key]} ({r['band_plane_enrichment']:.1f})" if r.get("band_plane_enrichment") is not None
+                     else str(r.get(key, "")) for r in rows]
         else:
             cells = [fmt(r[key]) if r.get(key) is not None else "" for r in rows]
         extra.append(f"| {label} | " + " | ".join(cells) + " |")
