@@ -121,6 +121,8 @@ def cmd_table4(args) -> int:
     from tbbm.studies import table4
 
     from tbbm.studies import uniaxial
+    if args.seeds or args.packing_seeds:
+        return _table4_seeds(args)
     if args.run:
         if not uniaxial.plugin_built():
             print(f"tbbm table4: the YADE plugin is not built; run: make -C {uniaxial.ROOT / 'yade_plugin'}", file=sys.stderr)
@@ -145,6 +147,43 @@ def cmd_table4(args) -> int:
         return 3
     print(table4.markdown(rows))
     print(f"written: {Path(args.dest) / 'table4.csv'}, table4.md, stress_strain_cases.png, broken_bonds_cases.png")
+    return 0
+
+
+def _table4_seeds(args) -> int:
+    """tbbm table4 --seeds N [--packing-seeds M]: the cases over strength seeds 1..N (and packings 1..M)."""
+    import time
+    from pathlib import Path
+
+    from tbbm.studies import seeds, uniaxial
+
+    n_s, n_p = args.seeds or 1, args.packing_seeds or 1
+    for key, v in (("--seeds", n_s), ("--packing-seeds", n_p)):
+        if v < 1:
+            print(f"tbbm table4: {key} = {v}: must be >= 1", file=sys.stderr)
+            return 2
+    cases = [int(c) for c in args.cases]
+    bad = [c for c in cases if c not in (28, 48, 68)]
+    if bad:
+        print(f"tbbm table4: --cases {bad[0]}: must be 28, 48 or 68 (Table 3)", file=sys.stderr)
+        return 2
+    if args.engine == "yade" and not uniaxial.plugin_built():
+        print(f"tbbm table4: the YADE plugin is not built; run: make -C {uniaxial.ROOT / 'yade_plugin'}", file=sys.stderr)
+        return 4
+    runs, dest = Path(args.runs) / "seeds", Path(args.dest) / "seeds"
+    print(f"tbbm table4: cases {cases} at size {args.size}, strength seeds 1-{n_s}, packing seeds 1-{n_p}, "
+          f"{args.engine} with {args.threads} thread(s), settings {seeds.SEED_RUN_SETTINGS}; runs in {runs}",
+          file=sys.stderr, flush=True)
+    t0 = time.perf_counter()
+    try:
+        rows = seeds.run_seeds(runs, cases, range(1, n_s + 1), range(1, n_p + 1), size=args.size, engine=args.engine,
+                               threads=args.threads, quiet=True)
+    except UniaxialError as err:
+        print(f"tbbm table4: {err}", file=sys.stderr)
+        return 3
+    seeds.write(rows, dest)
+    print(seeds.markdown(seeds.spread(seeds.read_rows(dest / "seeds.csv"))))
+    print(f"written: {dest}/seeds.csv, spread.csv, seeds.md and seeds-<size>.png ({time.perf_counter() - t0:.0f} s)")
     return 0
 
 
@@ -192,4 +231,11 @@ def add_subcommands(subparsers) -> None:
                    "the committed validation/results/packing_paper.csv.gz, else the generated one")
     t.add_argument("--strength-limit", dest="strength_limit", choices=["clip", "truncate"],
                    help="for --run: eq 34 read as truncate or clip (default: truncate)")
+    t.add_argument("--seeds", type=int, help="run and collect strength seeds 1..N of each case into <dest>/seeds/ "
+                   "(runs in <runs>/seeds/<size>/; default: no seeds, Table 4 itself)")
+    t.add_argument("--packing-seeds", dest="packing_seeds", type=int,
+                   help="with --seeds: packing generator seeds 1..M at strength seed 1 (default: 1, the committed packing)")
+    t.add_argument("--cases", nargs="+", default=["28", "48", "68"], help="with --seeds: the cases (default: %(default)s)")
+    t.add_argument("--engine", default="yade", choices=["reference", "yade", "liggghts"],
+                   help="with --seeds: the engine (default: %(default)s)")
     t.set_defaults(func=cmd_table4)
