@@ -121,7 +121,7 @@ def cmd_table4(args) -> int:
     from tbbm.studies import table4
 
     from tbbm.studies import uniaxial
-    if args.seeds or args.packing_seeds:
+    if args.seeds is not None or args.packing_seeds is not None:
         return _table4_seeds(args)
     if args.run:
         if not uniaxial.plugin_built():
@@ -157,7 +157,8 @@ def _table4_seeds(args) -> int:
 
     from tbbm.studies import seeds, uniaxial
 
-    n_s, n_p = args.seeds or 1, args.packing_seeds or 1
+    n_s = 1 if args.seeds is None else args.seeds
+    n_p = 1 if args.packing_seeds is None else args.packing_seeds
     for key, v in (("--seeds", n_s), ("--packing-seeds", n_p)):
         if v < 1:
             print(f"tbbm table4: {key} = {v}: must be >= 1", file=sys.stderr)
