@@ -281,3 +281,16 @@ def test_verify_np_is_for_liggghts_only(capsys):
     err = capsys.readouterr().err
     assert code == 2
     assert "--np" in err and "liggghts" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("argv, key", [
+    (["table4", "--seeds", "0", "--size", "tiny"], "--seeds = 0"),
+    (["table4", "--seeds", "2", "--packing-seeds", "-1"], "--packing-seeds = -1"),
+    (["table4", "--seeds", "2", "--cases", "50"], "--cases 50"),
+])
+def test_table4_seeds_bad_input_names_the_option(argv, key, capsys, tmp_path):
+    # refused before any run: exit 2, one line naming the option, nothing written
+    assert cli(argv + ["--runs", str(tmp_path / "runs"), "--dest", str(tmp_path / "dest")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and key in err[0]
+    assert not (tmp_path / "runs").exists() and not (tmp_path / "dest").exists()
