@@ -290,7 +290,7 @@ def test_verify_np_is_for_liggghts_only(capsys):
 ])
 def test_table4_seeds_bad_input_names_the_option(argv, key, capsys, tmp_path):
     # refused before any run: exit 2, one line naming the option, nothing written
-    assert cli(argv + ["--runs", str(tmp_path / "runs"), "--dest", str(tmp_path / "dest")]) == 2
+    assert cli.main(argv + ["--runs", str(tmp_path / "runs"), "--dest", str(tmp_path / "dest")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and key in err[0]
     assert not (tmp_path / "runs").exists() and not (tmp_path / "dest").exists()
