@@ -770,18 +770,27 @@ def plate(engine, shape: str = "square-ss", divisions: int | None = None, a_over
                    abs(value / closed - 1.0), lattice=sec)
 
 
+def lattice_in_plane(young: float, poisson: float, radius: float, spacing: float,
+                     shear_form_factor: float = FS) -> dict:
+    """The in-plane constants of a regular triangular lattice of one bond section (docs/structures.md,
+    "Lattice section", K2 kept): C = (sqrt 3/4)(3 K1 + K2) (N/m), nu = (K1 - K2)/(3 K1 + K2) and the
+    membrane stiffness E t = C (1 - nu^2) (N/m)."""
+    from tbbm.reference.bond import bond_stiffness_terms
+
+    K1, K2 = bond_stiffness_terms(young, poisson, shear_form_factor, np.array([radius]), np.array([spacing]))[0, :2]
+    C = math.sqrt(3.0) / 4.0 * (3.0 * K1 + K2)
+    nu = (K1 - K2) / (3.0 * K1 + K2)
+    return {"C": float(C), "nu": float(nu), "Et": float(C * (1.0 - nu ** 2))}
+
+
 def membrane_data(divisions: int = 6, a_over_t: float = 100.0, w0_over_t: float = 10.5) -> tuple:
     """The membrane's scene data, its pressure q (Pa), the lattice's E t (N/m) and in-plane Poisson's ratio."""
     a = 1.0
     t = a / a_over_t
     s = a / divisions
     sec = lattice_section(E, NU, t, s)
-    from tbbm.reference.bond import bond_stiffness_terms
-
-    K1, K2 = bond_stiffness_terms(sec["young"], sec["poisson"], FS, np.array([sec["radius"]]), np.array([s]))[0, :2]
-    C = math.sqrt(3.0) / 4.0 * (3.0 * K1 + K2)
-    nu_l = (K1 - K2) / (3.0 * K1 + K2)
-    Et = C * (1.0 - nu_l ** 2)
+    lat = lattice_in_plane(sec["young"], sec["poisson"], sec["radius"], s)
+    nu_l, Et = lat["nu"], lat["Et"]
     w_target = w0_over_t * t
     q = Et / a * (w_target / (a * cf.hencky_membrane_centre(nu_l))) ** 3
     data = {

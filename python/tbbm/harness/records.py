@@ -40,6 +40,43 @@ def wall_closing(record: dict, walls: list) -> tuple[float, float]:
     return gap0, -float(np.dot(np.asarray(b["velocity"]) - np.asarray(a["velocity"]), a["normal"]))
 
 
+def enclosed_volume(pos: np.ndarray, triangles: np.ndarray, rings: list) -> float:
+    """Volume (m^3) of the closed surface made of triangles (k, 3) of particle indices, oriented outward,
+    and a fan from each ring's current centroid over its nodes (rings: index lists in the order that
+    makes the fan outward, as :func:`closed_surface` returns them): the divergence theorem,
+    V = (1/6) sum det(a, b, c) over the triangles, taken about the first ring's centroid for round-off."""
+    pos = np.asarray(pos, dtype=float)
+    origin = pos[rings[0]].mean(axis=0)
+    p = pos - origin
+    tri = np.asarray(triangles, dtype=np.int64)
+    volume = float(np.sum(np.einsum("ij,ij->i", p[tri[:, 0]], np.cross(p[tri[:, 1]], p[tri[:, 2]]))))
+    for ring in rings:
+        c = p[ring].mean(axis=0)
+        a, b = p[ring], p[np.roll(ring, -1)]
+        volume += float(np.sum(np.einsum("j,ij->i", c, np.cross(a, b))))
+    return volume / 6.0
+
+
+def closed_surface(pos0: np.ndarray, triangles: np.ndarray, start: list, end: list) -> tuple[np.ndarray, list]:
+    """A cylinder lattice's triangles turned outward (their normal away from the axis through the two end
+    rings' centroids at the start) and its end rings ordered so that their centroid fans point out of the
+    ends: (triangles, [start ring, end ring]) for :func:`enclosed_volume`."""
+    pos0 = np.asarray(pos0, dtype=float)
+    tri = np.array(triangles, dtype=np.int64)
+    c0, c1 = pos0[start].mean(axis=0), pos0[end].mean(axis=0)
+    axis = (c1 - c0) / np.linalg.norm(c1 - c0)
+    centre = pos0[tri].mean(axis=1)
+    radial = (centre - c0) - np.outer((centre - c0) @ axis, axis)
+    normal = np.cross(pos0[tri[:, 1]] - pos0[tri[:, 0]], pos0[tri[:, 2]] - pos0[tri[:, 0]])
+    inward = np.einsum("ij,ij->i", normal, radial) < 0
+    tri[inward] = tri[inward][:, ::-1]
+    rings = []
+    for ring, out in ((list(start), -axis), (list(end), axis)):
+        a, b = pos0[ring[0]] - pos0[ring].mean(axis=0), pos0[ring[1]] - pos0[ring].mean(axis=0)
+        rings.append(ring if float(np.cross(a, b) @ out) > 0 else ring[::-1])
+    return tri, rings
+
+
 def record_every_steps(output: dict, records: list, walls: list, dt: float) -> int:
     """Steps between record rows: record_every, or a time or a strain of a wall_strain record turned into
     steps (that strain is linear in time: the walls move at prescribed velocities), else output.every."""
@@ -91,6 +128,11 @@ def record_plan(scene, dt: float, strength: np.ndarray) -> dict:
                         start=np.mean(pos0[members], axis=0).tolist())
         elif r["kind"] == "node_distance":
             item.update(low=scene.node_sets[r["node_sets"][0]].tolist(), high=scene.node_sets[r["node_sets"][1]].tolist())
+        elif r["kind"] == "enclosed_volume":
+            member = next(m for m in scene.members if m["name"] == r["member"])
+            tri, rings = closed_surface(pos0, member["triangles"], scene.node_sets[r["member"] + ".start"].tolist(),
+                                        scene.node_sets[r["member"] + ".end"].tolist())
+            item.update(triangles=tri.tolist(), rings=[[int(k) for k in ring] for ring in rings])
         items.append(item)
     return {
         "columns": ["step", "time"] + [r["name"] for r in scene.records],
@@ -150,6 +192,8 @@ def sample(plan: dict, step: int, time: float, pos: np.ndarray, wall_point: np.n
             row.append(-float(np.sum(np.asarray(loads)[it["members"], it["axis"] % 3])))
         elif kind == "node_distance":
             row.append(float(np.linalg.norm(np.mean(pos[it["high"]], axis=0) - np.mean(pos[it["low"]], axis=0))))
+        elif kind == "enclosed_volume":
+            row.append(enclosed_volume(pos, it["triangles"], it["rings"]))
         elif kind == "broken_bonds":
             mode = it["mode"]
             row.append(float(np.count_nonzero(loaded > 0) if mode == "all"

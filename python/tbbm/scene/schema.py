@@ -96,6 +96,8 @@ RECORD_KINDS = {
     "node_distance": ("m: distance between the mean positions of two node sets", ("node_sets",), ()),
     "reaction": ("N (N m for axis X, Y, Z): the support's push on its nodes along the axis: minus the sum of the "
                  "applied and internal forces (moments) on the node set", ("node_set",), ("axis",)),
+    "enclosed_volume": ("m^3: the volume inside a lattice member on a cylinder, its two end rings closed by fans to "
+                        "their centroids (exact for the triangulated surface)", ("member",), ()),
 }
 
 SCHEMA: dict[str, list[Key]] = {
@@ -242,6 +244,7 @@ SCHEMA: dict[str, list[Key]] = {
             _one_of("all", *FAILURE_NAMES)),
         Key("node_set", "str", None, "-", "the node set of node_displacement, node_rotation, reaction"),
         Key("node_sets", "strs2", None, "-", "[a, b], the node sets of node_distance"),
+        Key("member", "str", None, "-", "the lattice member (surface cylinder) of enclosed_volume"),
     ],
     "stop": [
         Key("stress", "str", None, "-", "the record whose peak the drop rules watch"),
@@ -631,7 +634,8 @@ def _resolve_groups(tables: list, pos: np.ndarray, radius: np.ndarray, center: n
     return groups
 
 
-def _resolve_records(tables: list, walls: list, groups: dict, node_sets: dict | None = None) -> list:
+def _resolve_records(tables: list, walls: list, groups: dict, node_sets: dict | None = None,
+                     members: list | None = None) -> list:
     records, names = [], {"step", "time"}
     wall_names = {w["name"] for w in walls}
     for idx, raw in enumerate(tables):
@@ -648,7 +652,7 @@ def _resolve_records(tables: list, walls: list, groups: dict, node_sets: dict | 
             if (r["wall"] is None) == (r["walls"] is None):
                 raise SceneError(f"{label}.wall", r["wall"], f"kind {r['kind']!r} needs exactly one of wall and walls")
             needs = tuple(k for k in needs if k != "wall|walls") + (("wall",) if r["wall"] is not None else ("walls",))
-        for key in ("wall", "walls", "group", "groups", "axis", "area", "mode", "node_set", "node_sets"):
+        for key in ("wall", "walls", "group", "groups", "axis", "area", "mode", "node_set", "node_sets", "member"):
             if key in raw and key not in needs and key not in may:
                 raise SceneError(f"{label}.{key}", raw[key], f"is not used by kind {r['kind']!r}")
         for key in needs:
@@ -666,6 +670,11 @@ def _resolve_records(tables: list, walls: list, groups: dict, node_sets: dict | 
                     if ref not in references[key]:
                         raise SceneError(f"{label}.{key}", ref, f"names no {key[:-1] if key.endswith('s') else key} (known: "
                                          f"{', '.join(sorted(references[key])) or 'none'})")
+        if "member" in needs:
+            cylinders = {m["name"] for m in members or [] if m["kind"] == "lattice" and m["surface"] == "cylinder"}
+            if r["member"] not in cylinders:
+                raise SceneError(f"{label}.member", r["member"], "names no lattice member on a cylinder (known: "
+                                 f"{', '.join(sorted(cylinders)) or 'none'})")
         if "walls" in needs:
             a, b = (next(w for w in walls if w["name"] == nm) for nm in r["walls"])
             if r["walls"][0] == r["walls"][1] or a["axis"] != b["axis"] or a["sense"] == b["sense"]:
@@ -1104,7 +1113,7 @@ def scene_from_dict(data: dict, source: str = "", name: str = "scene") -> Scene:
     node_sets = _resolve_node_sets(data.get("node_sets", []), node_sets, members, pos)
     supports = _apply_supports(data.get("supports", []), node_sets, blocked)
     loads = _resolve_loads(data.get("loads", []), node_sets, members, mass, sim["gravity"])
-    records = _resolve_records(data.get("records", []), walls, groups, node_sets)
+    records = _resolve_records(data.get("records", []), walls, groups, node_sets, members)
     stop = _read_table("stop", data.get("stop", {}))
     _check_stop(stop, records)
     _check_output_records(output, records)
