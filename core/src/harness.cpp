@@ -43,7 +43,10 @@ void leapfrogSphere(double x[3], double v[3], double w[3], double q[4], const do
         const double vm = 0.5 * (v[c] + vn[c]), wm = 0.5 * (w[c] + wn[c]);
         power.work += (ext_force[c] * vm + ext_moment[c] * wm + mass * gravity[c] * vm) * dt;
         power.dissipated -= ((Fd[c] - force[c]) * vm + (Md[c] - moment[c]) * wm) * dt;
+        power.work_ahead += 0.5 * dt * (ext_force[c] * vn[c] + ext_moment[c] * wn[c] + mass * gravity[c] * vn[c]);
+        power.dissipated_ahead -= 0.5 * dt * ((Fd[c] - force[c]) * vn[c] + (Md[c] - moment[c]) * wn[c]);
     }
+    power.kinetic += kineticEnergyWholeStep(mass, inertia, v, vn, w, wn);
     for (int c = 0; c < 3; c++) {
         v[c] = vn[c];
         w[c] = wn[c];
@@ -71,6 +74,16 @@ void leapfrogSphere(double x[3], double v[3], double w[3], double q[4], const do
 
 double kineticEnergy(double mass, double inertia, const double v[3], const double w[3]) noexcept {
     return 0.5 * (mass * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) + inertia * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]));
+}
+
+double kineticEnergyWholeStep(double mass, double inertia, const double v_before[3], const double v_after[3],
+                              const double w_before[3], const double w_after[3]) noexcept {
+    double vm[3], wm[3];
+    for (int c = 0; c < 3; c++) {
+        vm[c] = 0.5 * (v_before[c] + v_after[c]);
+        wm[c] = 0.5 * (w_before[c] + w_after[c]);
+    }
+    return kineticEnergy(mass, inertia, vm, wm);
 }
 
 double kineticEnergy(std::size_t n, const double* mass, const double* inertia, const double* v, const double* w) noexcept {

@@ -1769,6 +1769,58 @@ static void testLeapfrogDamping() {
     }
 }
 
+// The energy columns' instant: a sphere under constant loads and gravity, damped (the damped load
+// switches as v changes sign) and undamped. The whole-step kinetic energy of the last step is that of
+// the exact parabola's velocity at the instant of its forces (1e-12); the work and dissipation up to
+// that instant (running sums less the last step's *_ahead parts) close the balance against the given
+// (n-1/2) velocities with the remainder -(m |a|^2 + I |alpha|^2) dt^2 / 8 of the last step's
+// accelerations, to 1e-6 of it (round-off): a bounded second-order term, not one that grows with the steps.
+static void testLeapfrogWholeStepEnergy() {
+    const double m = 2.5, I = 0.1, dt = 1e-3;
+    const double F[3] = {3.0, -1.0, 0.5}, M[3] = {0.2, 0.0, -0.4}, g[3] = {0.0, 0.0, -9.81};
+    for (double alpha : {0.0, 0.7}) {
+        double x[3] = {1.0, 2.0, 3.0}, v[3] = {-0.2, 0.3, 1.0}, w[3] = {0.5, -1.0, 0.0}, u0[3], s0[3];
+        for (int c = 0; c < 3; c++) {
+            u0[c] = v[c] + 0.5 * dt * (F[c] / m + g[c]);  // undamped: the velocity at the first forces
+            s0[c] = w[c] + 0.5 * dt * M[c] / I;
+        }
+        const double K0 = kineticEnergy(m, I, v, w);
+        StepPower total, last;
+        const int N = 1000;
+        double vb[3], wb[3];
+        for (int n = 1; n <= N; n++) {
+            for (int c = 0; c < 3; c++) {
+                vb[c] = v[c];
+                wb[c] = w[c];
+            }
+            last = StepPower();
+            leapfrogSphere(x, v, w, nullptr, F, M, F, M, m, I, 0, g, alpha, dt, last);
+            total.work += last.work;
+            total.dissipated += last.dissipated;
+        }
+        if (alpha == 0.0) {
+            double u[3], s[3];
+            for (int c = 0; c < 3; c++) {
+                u[c] = u0[c] + (N - 1) * dt * (F[c] / m + g[c]);
+                s[c] = s0[c] + (N - 1) * dt * M[c] / I;
+            }
+            CHECK_CLOSE(last.kinetic, kineticEnergy(m, I, u, s), 1e-12, 0.0);
+            CHECK(total.dissipated == 0.0 && last.dissipated_ahead == 0.0);
+        } else {
+            CHECK(total.dissipated > 0.0);
+        }
+        CHECK_CLOSE(last.kinetic, kineticEnergyWholeStep(m, I, vb, v, wb, w), 0.0, 0.0);
+        double a2 = 0.0, b2 = 0.0;
+        for (int c = 0; c < 3; c++) {
+            a2 += (v[c] - vb[c]) * (v[c] - vb[c]) / (dt * dt);
+            b2 += (w[c] - wb[c]) * (w[c] - wb[c]) / (dt * dt);
+        }
+        const double work = total.work - last.work_ahead, lost = total.dissipated - last.dissipated_ahead;
+        const double shadow = -(m * a2 + I * b2) * dt * dt / 8.0;
+        CHECK_CLOSE(work + K0 - last.kinetic - lost, shadow, 1e-6, 1e-12 * std::abs(work));
+    }
+}
+
 // Orientation: a constant spin w about z turns q by |w| dt per step about z (1e-12 after 1000
 // steps), stays a unit quaternion; no spin leaves q untouched.
 static void testLeapfrogOrientation() {
@@ -2124,6 +2176,7 @@ int main() {
         {"property table and life cycle", testPropertiesAndLifeCycle},
         {"harness: leap-frog free sphere under constant load (parabola, work = dK)", testLeapfrogFreeSphere},
         {"harness: non-viscous damping, gravity undamped, blocked DOFs, balance", testLeapfrogDamping},
+        {"harness: energy columns at the instant of the forces (whole-step kinetic, work up to it)", testLeapfrogWholeStepEnergy},
         {"harness: orientation quaternion under constant spin", testLeapfrogOrientation},
         {"harness: kinetic energy of known states", testKineticEnergy},
         {"harness: unbalanced-force ratio, hand-built", testUnbalancedForce},

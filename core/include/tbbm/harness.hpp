@@ -20,6 +20,12 @@ constexpr int kBlockedRotation = 0x38;
 struct StepPower {
     double work = 0.0;        // external loads and gravity on the mid-step velocities
     double dissipated = 0.0;  // removed by the non-viscous damping
+    // The parts of work and dissipated that lie after the instant of the step's forces (the same powers
+    // on v(n+1/2), times dt / 2): a host's energy columns are at that instant, so it reports its running
+    // sums less these of the last step (a trapezoid rule over whole steps, second order in dt).
+    double work_ahead = 0.0;
+    double dissipated_ahead = 0.0;
+    double kinetic = 0.0;  // kinetic energy at the whole-step velocities (kineticEnergyWholeStep)
 };
 
 // Section 4: Cundall's non-viscous damping of one load component, f (1 - alpha sign(f rate)),
@@ -36,15 +42,22 @@ inline double dampingAt(double alpha, double t, double until) noexcept { return 
 // Damping (alpha > 0) per component on force and moment; a = f_d/m + g (gravity after damping);
 // blocked components get a = 0 (keep their velocity); v, w, then x, then q <- quat(|w| dt, w/|w|) q.
 // power.work += (f_ext v_mid + m_ext w_mid + m g v_mid) dt, power.dissipated += -(f_d - f) v_mid dt
-// (and the moments'), v_mid = (v_n-1/2 + v_n+1/2) / 2: with these the balance closes exactly for a
-// sphere driven by external loads alone (tested).
+// (and the moments'), v_mid = (v_n-1/2 + v_n+1/2) / 2, their parts after the step's instant (the same
+// on v_n+1/2, times 1/2) in work_ahead and dissipated_ahead, and power.kinetic += the kinetic energy at
+// v_mid, w_mid: with these the balance at the step's instant closes to O(dt^2) for a sphere driven by
+// external loads alone, exactly for constant ones (tested).
 void leapfrogSphere(double x[3], double v[3], double w[3], double q[4], const double force[3], const double moment[3],
                     const double ext_force[3], const double ext_moment[3], double mass, double inertia, int blocked,
                     const double gravity[3], double alpha, double dt, StepPower& power) noexcept;
 
-// Kinetic energy of a sphere, translational plus rotational, (m |v|^2 + I |w|^2) / 2 [J] (the
-// time series' kinetic_energy; v and w are the leap-frog values the host holds).
+// Kinetic energy of a sphere, translational plus rotational, (m |v|^2 + I |w|^2) / 2 [J].
 double kineticEnergy(double mass, double inertia, const double v[3], const double w[3]) noexcept;
+// The same at the instant of a leap-frog step's forces (the time series' kinetic_energy), that of the
+// whole-step velocities (v_before + v_after) / 2 = v_n-1/2 + dt a_n / 2, the instant of the step's bond
+// and contact energies: their sum then errs by O(dt^2), not by the first-order m v . a dt / 2 of the
+// half-step velocities. v_before, w_before: the velocities the step starts with; v_after, w_after: ends with.
+double kineticEnergyWholeStep(double mass, double inertia, const double v_before[3], const double v_after[3],
+                              const double w_before[3], const double w_after[3]) noexcept;
 // Sum over n spheres: mass, inertia (n), v, w (3n, row-major), in index order.
 double kineticEnergy(std::size_t n, const double* mass, const double* inertia, const double* v, const double* w) noexcept;
 
