@@ -201,16 +201,11 @@ def end_force_jumps(summary: dict) -> dict:
 
 
 def whole_step_energy(summary: dict) -> np.ndarray:
-    """Energy at whole steps, E_n = (K_{n-1/2} + K_{n+1/2}) / 2 + U_n (+ contact), per row from row 1
-    on (output.every = 1). The engines report the kinetic energy K of the velocities they hold after
-    step n, those of n+1/2, beside the bond energy U of the positions of step n: that sum differs
-    from the conserved one by about m v . a dt / 2, an oscillation first order in dt that hides the
-    drift. Averaging the two half steps around n leaves a second-order difference."""
-    ts = summary["_timeseries"]
-    if not np.all(np.diff(ts.column("step")) == 1):
-        raise ValueError("whole_step_energy needs output.every = 1")
-    kinetic = ts.column("kinetic_energy")
-    return 0.5 * (kinetic[:-1] + kinetic[1:]) + ts.column("bond_energy")[1:] + ts.column("contact_energy")[1:]
+    """Energy at whole steps, kinetic + bond + contact, per row from row 1 on (docs/results.md: the energy
+    columns of a row are at the instant of its last step's forces, the kinetic energy that of the whole-step
+    velocities). Row 0 is left out: its kinetic energy is that of the given velocities, which the leap-frog
+    takes as those of half a step before the start."""
+    return total_energy(summary)[1:]
 
 
 def whole_step_drift(summary: dict) -> float:

@@ -1,5 +1,5 @@
-"""The NumPy harness around the laws: non-viscous damping, the orientation update, kinetic energy, the
-unbalanced-force ratio and the energy balance (docs/bond-algorithm.md section 4).
+"""The NumPy harness around the laws: non-viscous damping, the orientation update, kinetic energy (at the
+whole steps: whole_step_kinetic_energy), the unbalanced-force ratio and the energy balance (docs/bond-algorithm.md section 4).
 
 Written once for the two Python engines: the reference integrates with it, and the YADE host's recorder (yade_plugin/py/tbbm_recorder.py)
 (which has YADE's NewtonIntegrator) takes its energies and force ratio from it. Its C++ twin, for the
@@ -47,6 +47,22 @@ def kinetic_energy(mass: np.ndarray, inertia: np.ndarray, vel: np.ndarray, angve
     return 0.5 * float(np.sum(mass * row_dot(vel, vel)) + np.sum(inertia * row_dot(angvel, angvel)))
 
 
+def whole_step_velocity(before: np.ndarray, after: np.ndarray) -> np.ndarray:
+    """The velocity at the instant of a leap-frog step's forces, (v(n-1/2) + v(n+1/2)) / 2 = v(n-1/2) + dt a(n) / 2
+    with a(n) the damped acceleration the step used [m/s or rad/s]: before and after are the velocities the
+    step starts and ends with."""
+    return 0.5 * (before + after)
+
+
+def whole_step_kinetic_energy(mass: np.ndarray, inertia: np.ndarray, vel_before: np.ndarray, vel_after: np.ndarray,
+                              angvel_before: np.ndarray, angvel_after: np.ndarray) -> float:
+    """Kinetic energy at the instant of a leap-frog step's forces [J] (the time series' kinetic_energy): that of the
+    whole-step velocities (whole_step_velocity), the instant of the bond and contact energies of the same step, so
+    that their sum errs by O(dt^2) and not by the first-order m v . a dt / 2 of the half-step velocities."""
+    return kinetic_energy(mass, inertia, whole_step_velocity(vel_before, vel_after),
+                          whole_step_velocity(angvel_before, angvel_after))
+
+
 def unbalanced_force_ratio(net: np.ndarray, free: np.ndarray, scale_sum: float, scale_count: int) -> float:
     """YADE's unbalanced-force ratio (the static criterion): mean |net force| over the movable particles
     (some translation free) / mean interaction force magnitude scale_sum / scale_count [-]; 0 when
@@ -63,8 +79,20 @@ def leapfrog_work(load: np.ndarray, dx: np.ndarray, dv: np.ndarray, dt: float) -
     """Work of constant loads over leap-frog steps from the end states alone [J]: the sum over steps of
     v_mid dt is dx - dt dv / 2, so W = sum load . (dx - dt dv / 2). Exact for forces and gravity; for a
     moment pass the rotation vector as dx (exact about a fixed axis). For hosts that do not see each
-    step's mid-step velocities (YADE)."""
+    step's mid-step velocities (YADE). It counts every step whole; less step_work_ahead of the last
+    step it is the work up to the instant of the energy columns."""
     return float(np.sum(load * (dx - 0.5 * dt * dv)))
+
+
+def step_work_ahead(load: np.ndarray, vel_after: np.ndarray, dt: float) -> float:
+    """The part of a step's work that lies after the instant of its forces [J]: load . v(n+1/2) dt / 2.
+
+    A power booked over a step as P(v_mid) dt is half P(v(n-1/2)) dt / 2 before that instant and half
+    P(v(n+1/2)) dt / 2 after it; the energy columns of a row are at the instant of the last step's forces,
+    so the running sums of work and dissipation, less this part of the last step, are theirs (a trapezoid
+    rule over the whole steps, which keeps the balance second order in dt). For a power affine in the
+    velocity, P(v) = load . v + c, pass the constant part's half too (the caller's load . v_wall)."""
+    return 0.5 * dt * float(np.sum(load * vel_after))
 
 
 def dissipated_remainder(external_work: float, kinetic0: float, kinetic: float, bond_energy: float,

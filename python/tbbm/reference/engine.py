@@ -18,7 +18,8 @@ from tbbm.reference.loads import structural_loads
 from tbbm.reference.contacts import (ContactState, PlaneState, candidate_pairs, contact_step, pair_material_table,
                                      plane_contact_step)
 from tbbm.harness.progress import engine_progress, watched_columns
-from tbbm.harness.dynamics import (kinetic_energy, nonviscous_damping, row_dot as dot, turn_orientation, unbalanced_force_ratio,
+from tbbm.harness.dynamics import (kinetic_energy, nonviscous_damping, row_dot as dot, step_work_ahead, turn_orientation,
+                                   unbalanced_force_ratio, whole_step_kinetic_energy, whole_step_velocity,
                                    unbalanced_load_ratio)
 from tbbm.harness.vtk import write_vtk_series
 from tbbm.harness.records import StopWatch, check_expectations, record_plan, sample, summary_entries
@@ -187,6 +188,10 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
         out.mkdir(parents=True, exist_ok=True)
     series = TimeSeries(out / "timeseries.csv" if out is not None else None, tracked)
     dissipated = external_work = 0.0
+    # the energy columns' instant is that of the last step's forces: the part of that step's work and
+    # dissipation booked after it (step_work_ahead) is left out of the rows; row 0 has the given velocities
+    work_ahead = dissipated_ahead = 0.0
+    kinetic = kinetic_energy(scene.mass, scene.inertia, vel, angvel)
     alpha = sim["damping"]
     walls = [dict(w, point=np.array(w["point"], dtype=float)) for w in scene.walls]
     planes = [PlaneState(np.zeros((n, 3))) for _ in walls]
@@ -216,9 +221,9 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
     force = moment = np.zeros((n, 3))
 
     def row(step_no, unbalanced):
-        kinetic = kinetic_energy(scene.mass, scene.inertia, vel, angvel)
         stored = contacts.energy + sum(p.energy for p in planes)  # particle and platen contacts
-        values = [step_no, step_no * dt, kinetic, bond_energy(bonds), stored, dissipated, external_work,
+        values = [step_no, step_no * dt, kinetic, bond_energy(bonds), stored, dissipated - dissipated_ahead,
+                  external_work - work_ahead,
                   int(np.sum(~bonds.intact)), unbalanced]
         values += [float(pos[k, c]) for k in tracked for c in range(3)]
         if not all(math.isfinite(v) for v in values[:8]):
@@ -307,23 +312,32 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
             alpha_rot = damped_m * inv_inertia[:, None] * free_r
             vel_new = vel + acc * dt
             angvel_new = angvel + alpha_rot * dt
-            v_mid, w_mid = 0.5 * (vel + vel_new), 0.5 * (angvel + angvel_new)
-            external_work += float(np.sum(f_ext * v_mid) + np.sum(m_ext * w_mid)
-                                   + np.sum(scene.mass[:, None] * gravity * v_mid)) * dt
+            v_mid, w_mid = whole_step_velocity(vel, vel_new), whole_step_velocity(angvel, angvel_new)
+            kinetic = whole_step_kinetic_energy(scene.mass, scene.inertia, vel, vel_new, angvel, angvel_new)
+            weight = scene.mass[:, None] * gravity
+            external_work += float(np.sum(f_ext * v_mid) + np.sum(m_ext * w_mid) + np.sum(weight * v_mid)) * dt
+            work_ahead = (step_work_ahead(f_ext, vel_new, dt) + step_work_ahead(m_ext, angvel_new, dt)
+                          + step_work_ahead(weight, vel_new, dt))
             # damping work on free components only: a blocked one never feels its damped force
-            dissipated -= float(np.sum((damped_f - force) * v_mid * free_t)
-                                + np.sum((damped_m - moment) * w_mid * free_r)) * dt
+            lost_f, lost_m = (damped_f - force) * free_t, (damped_m - moment) * free_r
+            dissipated -= float(np.sum(lost_f * v_mid) + np.sum(lost_m * w_mid)) * dt
+            dissipated_ahead = -step_work_ahead(lost_f, vel_new, dt) - step_work_ahead(lost_m, angvel_new, dt)
             if effects["contacts"]:
                 # what the particles put into the contacts, at the mid-step velocities (the power of
                 # leap-frog; v(n-1/2) would bias it by |F|^2 dt^2 / 2m every step), less what they store
                 fc, mc, stored = contact_loads
                 dissipated += -float(np.sum(fc * v_mid) + np.sum(mc * w_mid)) * dt - stored
+                dissipated_ahead -= step_work_ahead(fc, vel_new, dt) + step_work_ahead(mc, angvel_new, dt)
             for wall, (fw, mw, stored) in zip(walls, plane_loads):
                 # the wall's push on its prescribed path is external work; what the particles and the wall
                 # put into the contact, less what it stores, the dashpot and sliding dissipated
-                external_work += float(np.dot(fw.sum(axis=0), wall["velocity"])) * dt
+                push = fw.sum(axis=0)
+                external_work += float(np.dot(push, wall["velocity"])) * dt
+                work_ahead += step_work_ahead(push, wall["velocity"], dt)
                 into = -float(np.sum(fw * (v_mid - wall["velocity"])) + np.sum(mw * w_mid)) * dt
                 dissipated += into - stored
+                dissipated_ahead -= (step_work_ahead(fw, vel_new - wall["velocity"], dt)
+                                     + step_work_ahead(mw, angvel_new, dt))
             vel, angvel = vel_new, angvel_new
             pos = pos + vel * dt
 
@@ -389,7 +403,7 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
                       for k, r in enumerate(rotation_vector(quat))],
         "bonds": bond_records(bonds),
         "energy": {"kinetic": series.rows[-1][2], "bond": series.rows[-1][3], "contact": series.rows[-1][4],
-                   "dissipated": dissipated, "external_work": external_work},
+                   "dissipated": series.rows[-1][5], "external_work": series.rows[-1][6]},
     }
     if plan is not None:
         summary.update(summary_entries(plan, record_rows, stop_reason, walls, wall_force))
