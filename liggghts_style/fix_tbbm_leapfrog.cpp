@@ -36,7 +36,7 @@ using tbbm_parse::to_number;
 FixTbbmLeapfrog::FixTbbmLeapfrog(LAMMPS *lmp, int narg, char **arg)
     : Fix(lmp, narg, arg), alpha_(0.0), damping_until_(INFINITY), tolerance_(0.0), every_(100), stop_every_(0),
       steps_(-1), bonds_(NULL), moment_length_(0.0), pa_(NULL), started_(0), restarted_(0), halted_(0), unbalanced_(NAN),
-      contact_energy_(0.0), plane_stored_(0.0), unbalanced_step_(-1), row_step_(-1), dt0_(0.0), ts_(NULL) {
+      contact_energy_(0.0), plane_stored_(0.0), work_ahead_(0.0), dissipated_ahead_(0.0), kinetic_(0.0), unbalanced_step_(-1), row_step_(-1), dt0_(0.0), ts_(NULL) {
   gravity_[0] = gravity_[1] = gravity_[2] = 0.0;
   parse(narg, arg);
   time_integrate = 1;
@@ -272,13 +272,16 @@ void FixTbbmLeapfrog::final_integrate() {
   }
   // the planes' and the contacts' energies of this step (the reference's bookkeeping): the walls' push on
   // their prescribed paths is external work; what went into a contact and is not stored now was dissipated
-  double loc[7] = {power.work, power.dissipated, 0.0, 0.0, 0.0, 0.0, 0.0}, glob[7];
+  double loc[10] = {power.work, power.dissipated, 0.0, 0.0, 0.0, 0.0, 0.0, power.work_ahead, power.dissipated_ahead,
+                    power.kinetic}, glob[10];
   for (FixTbbmPlane *p : planes_) {
-    double pw, pin, pst;
-    p->step_energy(pw, pin, pst);
+    double pw, pin, pst, pwa, pina;
+    p->step_energy(pw, pin, pst, pwa, pina);
     loc[2] += pw;
     loc[3] += pin;
     loc[4] += pst;
+    loc[7] += pwa;
+    loc[8] += pina;
   }
   for (FixTbbmContacts *c : contacts_) {
     double cw, cst;
@@ -286,7 +289,11 @@ void FixTbbmLeapfrog::final_integrate() {
     loc[5] += cw;
     loc[6] += cst;
   }
-  MPI_Allreduce(loc, glob, 7, MPI_DOUBLE, MPI_SUM, world);
+  // the particle contacts' power is on v(n-1/2): it already ends at the instant of the forces
+  MPI_Allreduce(loc, glob, 10, MPI_DOUBLE, MPI_SUM, world);
+  work_ahead_ = glob[7];
+  dissipated_ahead_ = glob[8];
+  kinetic_ = glob[9];
   balance_.addStep(glob[0] + glob[2], glob[1] + tbbm::EnergyBalance::storeLoss(glob[3], glob[4], plane_stored_) +
                                           tbbm::EnergyBalance::storeLoss(glob[5], glob[6], contact_energy_));
   plane_stored_ = glob[4];
@@ -337,7 +344,7 @@ void FixTbbmLeapfrog::final_integrate() {
 
 void FixTbbmLeapfrog::row(bool first) {
   double ke_loc = 0.0;
-  for (int i = 0; i < atom->nlocal; i++) {
+  for (int i = 0; first && i < atom->nlocal; i++) {  // row 0: the given velocities; then the last step's
     if (!(atom->mask[i] & groupbit)) continue;
     ke_loc += tbbm::kineticEnergy(pa_[i][MASS], pa_[i][INERTIA], atom->v[i], atom->omega[i]);
   }
@@ -350,21 +357,21 @@ void FixTbbmLeapfrog::row(bool first) {
       for (int c = 0; c < 3; c++) loc[1 + 3 * k + c] = atom->x[i][c];
   }
   MPI_Allreduce(loc.data(), glob.data(), 1 + 3 * nt, MPI_DOUBLE, MPI_SUM, world);
-  const double kinetic = glob[0];  // the sum of halves is half the sum, exactly
+  const double kinetic = first ? glob[0] : kinetic_;  // the sum of halves is half the sum, exactly
   const double benergy = bonds_ ? bonds_->energy_total() : 0.0;
   const int broken = bonds_ ? bonds_->broken_total() : 0;
   const bigint step = update->ntimestep;
   const double time = step * update->dt;
   const double stored = contact_energy_ + plane_stored_;  // particle and platen contacts, as the reference
-  const double vals[7] = {time, kinetic, benergy, stored, balance_.dissipated, balance_.external_work,
-                          static_cast<double>(broken)};
+  const double dissipated = balance_.dissipated - dissipated_ahead_, work = balance_.external_work - work_ahead_;
+  const double vals[7] = {time, kinetic, benergy, stored, dissipated, work, static_cast<double>(broken)};
   for (int c = 0; c < 7; c++)
     if (!std::isfinite(vals[c])) halted_ = 2;
   if (halted_ == 2) return;  // non-finite: the run is reported as diverged, the row is not written
   row_step_ = step;
   if (ts_) {
     fprintf(ts_, "%lld,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d,", static_cast<long long>(step), time, kinetic, benergy,
-            stored, balance_.dissipated, balance_.external_work, broken);
+            stored, dissipated, work, broken);
     if (std::isnan(unbalanced_)) fprintf(ts_, "nan"); else fprintf(ts_, "%.17g", unbalanced_);
     for (int k = 0; k < nt; k++)
       for (int c = 0; c < 3; c++) fprintf(ts_, ",%.17g", glob[1 + 3 * k + c]);
@@ -376,8 +383,8 @@ void FixTbbmLeapfrog::row(bool first) {
 double FixTbbmLeapfrog::compute_vector(int n) {
   switch (n) {
     case 0: return halted_;
-    case 1: return balance_.dissipated;
-    case 2: return balance_.external_work;
+    case 1: return balance_.dissipated - dissipated_ahead_;  // at the rows' instant
+    case 2: return balance_.external_work - work_ahead_;
     case 3: return unbalanced_;
   }
   return 0.0;
@@ -444,8 +451,8 @@ void FixTbbmLeapfrog::write_state(const char *path) {
     else {
       const char *status = halted_ == 1 ? "static" : (halted_ == 2 ? "diverged" : "completed");
       fprintf(fp, "# step %lld time %.17g status %s dissipated %.17g external_work %.17g unbalanced %.17g atoms %d\n",
-              static_cast<long long>(update->ntimestep), update->ntimestep * update->dt, status, balance_.dissipated,
-              balance_.external_work, unbalanced_, rows);
+              static_cast<long long>(update->ntimestep), update->ntimestep * update->dt, status,
+              balance_.dissipated - dissipated_ahead_, balance_.external_work - work_ahead_, unbalanced_, rows);
       fprintf(fp, "# tag x y z vx vy vz wx wy wz qw qx qy qz fx fy fz mx my mz\n");
       for (int r : order) {
         const double *row = &all[r * W];
@@ -524,11 +531,13 @@ int FixTbbmLeapfrog::maxsize_restart() { return PA + 1; }
 
 void FixTbbmLeapfrog::write_restart(FILE *fp) {
   if (comm->me == 0) {
-    double list[8] = {static_cast<double>(started_), static_cast<double>(halted_), balance_.dissipated,
-                      balance_.external_work, unbalanced_, dt0_, contact_energy_, plane_stored_};
+    // the last step's ahead parts and kinetic energy too: a row written right after a restart needs them
+    double list[11] = {static_cast<double>(started_), static_cast<double>(halted_), balance_.dissipated,
+                       balance_.external_work, unbalanced_, dt0_, contact_energy_, plane_stored_, work_ahead_,
+                       dissipated_ahead_, kinetic_};
     int size = sizeof(list);
     fwrite(&size, sizeof(int), 1, fp);
-    fwrite(list, sizeof(double), 8, fp);
+    fwrite(list, sizeof(double), 11, fp);
   }
 }
 
@@ -542,5 +551,8 @@ void FixTbbmLeapfrog::restart(char *buf) {
   dt0_ = list[5];
   contact_energy_ = list[6];
   plane_stored_ = list[7];
+  work_ahead_ = list[8];
+  dissipated_ahead_ = list[9];
+  kinetic_ = list[10];
   restarted_ = 1;
 }

@@ -73,6 +73,9 @@ class FixTbbmLeapfrog : public Fix {
   double unbalanced_;
   double contact_energy_;        // J, stored in the particle contacts after the last step (all ranks)
   double plane_stored_;          // J, stored in the plane contacts after the last step (all ranks)
+  // the last step's work and dissipation after the instant of its forces, and its kinetic energy at the
+  // whole-step velocities (all ranks): the rows' energy columns are at that instant
+  double work_ahead_, dissipated_ahead_, kinetic_;
   long long unbalanced_step_;    // step of unbalanced_
   long long row_step_;           // step of the last time-series row
   double dt0_;                   // timestep of the first run

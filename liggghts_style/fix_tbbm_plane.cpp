@@ -367,22 +367,25 @@ tbbm::UnbalancedForce FixTbbmPlane::step_scale() const {
   return scale;
 }
 
-void FixTbbmPlane::step_energy(double &work, double &into, double &stored) {
+void FixTbbmPlane::step_energy(double &work, double &into, double &stored, double &work_ahead, double &into_ahead) {
   // the reference engine's wall energies: the particles' loads F, M of this step at the mid-step
   // velocities; external work F . v_wall dt (the wall's push on its prescribed path), and what the
   // particles and the wall put into the contact, -(F . (v_mid - v_wall) + M . w_mid) dt
   const double dt = update->dt;
   double **v = atom->v, **omega = atom->omega;
-  work = into = 0.0;
+  work = into = work_ahead = into_ahead = 0.0;
   for (const Touch &t : touch_) {
-    double p = 0.0, q = 0.0;
+    double p = 0.0, q = 0.0, qa = 0.0;
     for (int c = 0; c < 3; c++) {
       const double vm = 0.5 * (t.v[c] + v[t.i][c]), wm = 0.5 * (t.v[3 + c] + omega[t.i][c]);
       p += t.load[c] * velocity_[c];
       q += t.load[c] * (vm - velocity_[c]) + t.load[3 + c] * wm;
+      qa += t.load[c] * (v[t.i][c] - velocity_[c]) + t.load[3 + c] * omega[t.i][c];
     }
     work += p * dt;
     into -= q * dt;
+    work_ahead += 0.5 * dt * p;
+    into_ahead -= 0.5 * dt * qa;
   }
   stored = stored_;
 }

@@ -36,8 +36,9 @@ class FixTbbmPlane : public Fix {
   tbbm::UnbalancedForce step_scale() const;
   // called after the particles have been moved (v, omega at n + 1/2): the wall's work on its
   // prescribed path, the energy particles and wall put into the contacts (at the mid-step
-  // velocities), the elastic energy the contacts store now (J)
-  void step_energy(double &work, double &into, double &stored);
+  // velocities), the elastic energy the contacts store now (J); work_ahead, into_ahead: the parts of
+  // work and into after the instant of the step's forces (the same on v(n+1/2), times 1/2)
+  void step_energy(double &work, double &into, double &stored, double &work_ahead, double &into_ahead);
 
   void grow_arrays(int);
   void copy_arrays(int, int, int);
