@@ -95,21 +95,21 @@ def test_spinning_chain_carried_frame_holds_and_paper_rule_jumps(engine):
     Carried rule:
     - no jump: change per row <= 0.15 of the largest force. A smooth force changes per step by at
       most omega_max dt <= 2 dt/dt_crit = 0.2 of its amplitude; measured 0.077 (all engines).
-    - energy at whole steps (hard_cases.whole_step_energy), max |E - E1| / E1 over the 2
-      revolutions: measured 3.03e-4, bound 4.5e-4 (1.5 x: the three engines agree to 4 digits, so
-      round-off does not move it; the old contract, increments read in the frame after the step,
-      gave 0.045 by its spurious stretch L (W dt)^2 / 2 per step). Second order: with dt / 2
-      (12566 steps) it falls to 7.65e-5, ratio 0.253, bound 0.2 .. 0.3 (0.25 for a pure dt^2 error;
-      the old contract gave 0.48).
-    - the energy as the engines report it (kinetic at n+1/2 + bond at n) carries a first-order
-      oscillation m v . a dt / 2 of the vibration: measured 4.25e-3, halving with dt (0.495);
-      bound 6.4e-3 (1.5 x; old contract 0.047).
+    - energy at whole steps (hard_cases.whole_step_energy: the time series' columns, at one instant,
+      from row 1), max |E - E1| / E1 over the 2 revolutions: measured 1.50e-4, bound 2.3e-4 (1.5 x:
+      the three engines agree to 4 digits, so round-off does not move it; the old contract,
+      increments read in the frame after the step, gave 0.045 by its spurious stretch L (W dt)^2 / 2
+      per step). Second order: with dt / 2 (12566 steps) it falls to 3.78e-5, ratio 0.253, bound
+      0.2 .. 0.3 (0.25 for a pure dt^2 error; the old contract gave 0.48).
+    - the energy as reported, every row from row 0 (the given velocities): measured 1.52e-4, ratio
+      0.250 at dt / 2; bound 2.3e-4 (1.5 x). With the kinetic energy of the half-step velocities it
+      carried a first-order oscillation m v . a dt / 2 of the vibration (4.25e-3, ratio 0.495).
     Paper rule (bond.frame_rule = "paper"): e2 = Z x n turns by pi within a few steps as the axis
     passes +-Z, reversing the stored shear: largest change per row of the transverse force >= 3x
     the carried rule's (measured 5.4x: 0.404), of the total force >= 2.5x (measured 3.3x: 0.254;
     in the step of the flip the mean of the two frames, in which the increments are read, has
     nearly cancelling e2, e3 rows, which softens the total jump). Its energy is not used to show
-    it (whole-step drift 1.4e-3, not asserted: the flips reverse stored shear and bending
+    it (whole-step drift 6.95e-4, not asserted: the flips reverse stored shear and bending
     together, leaving U unchanged)."""
     runs = {}
     for rule, dt_fraction in (("carried", 0.1), ("carried dt/2", 0.05), ("paper", 0.1)):
@@ -129,9 +129,9 @@ def test_spinning_chain_carried_frame_holds_and_paper_rule_jumps(engine):
     assert 0.15 <= 2.0 * carried["dt_ratio"]  # the bound sits below the smooth-motion limit
     assert carried["jumps"]["total"] <= 0.15
     assert carried["jumps"]["transverse"] <= 0.15
-    assert carried["whole"] <= 4.5e-4
+    assert carried["whole"] <= 2.3e-4
     assert 0.2 <= half["whole"] / carried["whole"] <= 0.3
-    assert carried["reported"] <= 6.4e-3
+    assert carried["reported"] <= 2.3e-4
     assert paper["jumps"]["total"] >= 2.5 * carried["jumps"]["total"]
     assert paper["jumps"]["transverse"] >= 3.0 * carried["jumps"]["transverse"]
 
@@ -148,14 +148,14 @@ def test_cluster_rigid_rotation_and_its_second_order_drift(engine):
     - shape: pair distances within 0.75 % (measured 0.487 % at both dt, bound 1.5 x), the same
       within 10 % at dt / 2 (measured ratio 1.001): the centripetal stretch, no longer a spurious
       contraction (the old contract: 1.27 %, 0.58 % at dt / 2);
-    - energy at whole steps (hard_cases.whole_step_energy): measured 8.52e-6, bound 1.3e-5
+    - energy at whole steps (hard_cases.whole_step_energy): measured 2.22e-6, bound 3.4e-6
       (1.5 x; the engines agree to 4 digits); second order: ratio 0.250 at dt / 2, bound
       0.2 .. 0.3. Every bond here has part of the spin along it: reading the increments in the
       frame after the step gave a first-order stretch and, with spin along the bond, a
       first-order transverse error (0.0185, ratio 0.493); the mean of the frames before and after
       the step gives neither (docs/bond-algorithm.md step 3);
-    - the energy as reported (kinetic at n+1/2): measured 1.49e-4, bound 2.2e-4 (1.5 x), first
-      order by the half-step kinetic energy (ratio 0.494, not asserted)."""
+    - the energy as reported, from row 0: measured 2.22e-6, bound 3.4e-6 (1.5 x), ratio 0.250 (not
+      asserted; with the half-step kinetic energy it was first order: 1.49e-4, ratio 0.494)."""
     d1 = hc.rotating_cluster_data(dt_fraction=0.2, every=1)
     d2 = hc.rotating_cluster_data(dt_fraction=0.1, spin=d1["_spin"], every=1)
     initial = hc.cluster_positions()
@@ -168,9 +168,9 @@ def test_cluster_rigid_rotation_and_its_second_order_drift(engine):
     for e in (e1, e2):
         assert e["bond_energy_max"] <= 1e-2
         assert e["shape"] <= 0.0075
-    assert e1["whole"] <= 1.3e-5
+    assert e1["whole"] <= 3.4e-6
     assert 0.2 <= e2["whole"] / e1["whole"] <= 0.3
-    assert e1["energy"] <= 2.2e-4
+    assert e1["energy"] <= 3.4e-6
     assert e2["shape"] / e1["shape"] == pytest.approx(1.0, abs=0.1)
     assert e2["bond_energy_max"] == pytest.approx(e1["bond_energy_max"], rel=0.1)
 
