@@ -84,6 +84,7 @@ nParticles = 4
 # active effects (what the scene calls for): bonds, damping, external_loads
 activeEffects = {'bonds': True, 'breakage': False, 'contacts': False, 'rolling_friction': False, 'damping': True, 'gravity': False, 'external_loads': True, 'walls': False}
 O.engines = [
+    PyRunner(command='recorder.beforeIntegrator()', iterPeriod=1, initRun=True, label='halfStep'),  # v(n-1/2), for the kinetic energy at the whole step
     ForceResetter(),
     TbbmStructuralLoad(kind='dead', ids=[1], force=[(0.015707963267948967, 0.0, 0.0)], ramp=0.0, label='load0'),  # frame.point1: force (dead: fixed direction)
     TbbmBondEngine(contacts=False, label='bonds'),  # every bond, one pass; right before the integrator
@@ -111,7 +112,7 @@ loads = []
 recorder = tbbm_recorder.SceneRecorder(RESULTS, scene='scenes/structures/portal.toml', nParticles=nParticles, pairs=pairs,
     steps=11904575662, tracked=[], loads=loads, wallIds=[], wallNames=[],
     recordPlan=tbbm_recorder.loadPlan(os.path.join(HERE, 'yade_portal.records.json')), activeEffects=activeEffects,
-    criticalTimeSteps={'rayleigh': float('inf'), 'paper_bond': 0.000252313252202016, 'network_bond': 0.00012522176575882225, 'damping_factor': 0.7453559924999299, 'critical': 9.33347934997607e-05}, damping=0.8,
+    criticalTimeSteps={'rayleigh': float('inf'), 'paper_bond': 0.000252313252202016, 'network_bond': 0.00012522176575882225, 'damping_factor': 0.7453559924999299, 'critical': 9.33347934997607e-05}, damping=0.8, rowEvery=200,
     structure=True, meanLength=1.0, memberBonds=tbbm_recorder.loadPlan(os.path.join(HERE, 'yade_portal.members.json')))
 recorder.applyLoads()
 

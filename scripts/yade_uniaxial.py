@@ -79,6 +79,7 @@ O.bodies[walls[-1]].state.vel = (0.0, 0.0, -0.022)
 # active effects (what the scene calls for): bonds, breakage, contacts, rolling_friction, damping, walls
 activeEffects = {'bonds': True, 'breakage': True, 'contacts': True, 'rolling_friction': True, 'damping': True, 'gravity': False, 'external_loads': False, 'walls': True}
 O.engines = [
+    PyRunner(command='recorder.beforeIntegrator()', iterPeriod=1, initRun=True, label='halfStep'),  # v(n-1/2), for the kinetic energy at the whole step
     ForceResetter(),
     InsertionSortCollider([Bo1_Sphere_Aabb()]),
     InteractionLoop([Ig2_Sphere_Sphere_TbbmGeom()], [Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys(setBonds=False, label='ip2')], [Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam(contacts=True, label='law')]),  # pairs without an intact bond
@@ -107,7 +108,7 @@ loads = []
 recorder = tbbm_recorder.SceneRecorder(RESULTS, scene='scenes/uniaxial/case48-tiny.toml', nParticles=nParticles, pairs=pairs,
     steps=262032, tracked=[], loads=loads, wallIds=walls, wallNames=['bottom', 'top'],
     recordPlan=tbbm_recorder.loadPlan(os.path.join(HERE, 'yade_uniaxial.records.json')), activeEffects=activeEffects,
-    criticalTimeSteps={'rayleigh': 1.232598505042234e-06, 'paper_bond': 8.929612500754584e-07, 'network_bond': 3.1160189090675887e-07, 'damping_factor': 0.8164965809277261, 'critical': 2.544218785359829e-07}, damping=0.5)
+    criticalTimeSteps={'rayleigh': 1.232598505042234e-06, 'paper_bond': 8.929612500754584e-07, 'network_bond': 3.1160189090675887e-07, 'damping_factor': 0.8164965809277261, 'critical': 2.544218785359829e-07}, damping=0.5, rowEvery=100000)
 recorder.applyLoads()
 
 

@@ -133,7 +133,8 @@ def test_breaking_cluster_matches_reference(route):
         assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max(), key
     assert yade["energy"]["contact"] == pytest.approx(ref["energy"]["contact"], rel=1e-8)
     assert yade["energy"]["dissipated"] == pytest.approx(ref["energy"]["dissipated"], rel=5e-2)
-    assert yade["yade_engines"][:3] == ["ForceResetter", "InsertionSortCollider", "Bo1_Sphere_Aabb"]
+    engines = [e for e in yade["yade_engines"] if e != "PyRunner"]  # the recorder's runners aside (one comes first)
+    assert engines[:3] == ["ForceResetter", "InsertionSortCollider", "Bo1_Sphere_Aabb"]
 
 
 def test_engine_and_law2_routes_agree_on_the_breaking_cluster():

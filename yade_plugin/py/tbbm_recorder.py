@@ -9,12 +9,15 @@ yade.plot and yade.export do. Its PyRunners sit after NewtonIntegrator, so a cal
 step that starts at O.iter = k sees the state after k + 1 steps: the recorder counts that as step
 k + 1 (``O.iter + 1``), the step count the files use.
 
-Energies (timeseries, summary["energy"]): kinetic exact; bond = the intact bonds' energy (the core's,
+Energies (timeseries, summary["energy"]), at the instant of the last step's forces (time - dt; row 0: the
+given state): kinetic of the whole-step velocities (v(n-1/2) + v(n+1/2)) / 2, v(n-1/2) kept by
+beforeIntegrator (a PyRunner at the start of the step); bond = the intact bonds' energy (the core's,
 from F); contact = (8/15) E* sqrt(R*) delta^2.5 + S_t |s|^2 / 2 over the particle contacts (the
 reference's formula on the plugin's overlap and shear spring) plus the platens' stored energy;
 external_work from the leap-frog identity sum_n v_mid dt = (x_N - x_0) - dt (v_N - v_0) / 2 for
 forces and gravity, with the rotation vector for moments (exact for a fixed axis), plus the walls'
-work (TbbmPlaneEngine.work). dissipated: without damping and contacts the energy released by broken
+work (TbbmPlaneEngine.work), each less the last step's part after its forces' instant
+(tbbm.harness.dynamics.step_work_ahead). dissipated: without damping and contacts the energy released by broken
 bonds (exact, from F at failure); otherwise the energy balance W_ext + K_0 - K - U_bond - U_contact
 (it then also holds the leap-frog energy error). A blocked particle that moves (prescribed velocity)
 does work through its constraint; the balance counts that work as dissipated.
@@ -36,8 +39,8 @@ if _python not in sys.path:
 	sys.path.insert(0, _python)
 from tbbm.harness.records import FAILURE_CODES, StopWatch, sample, summary_entries  # noqa: E402
 from tbbm.harness.output import TimeSeries, rotation_vector, write_snapshot, write_summary  # noqa: E402
-from tbbm.harness.dynamics import (dissipated_remainder, kinetic_energy, leapfrog_work, unbalanced_force_ratio,  # noqa: E402
-                                   unbalanced_load_ratio)
+from tbbm.harness.dynamics import (dissipated_remainder, kinetic_energy, leapfrog_work, step_work_ahead,  # noqa: E402
+                                   unbalanced_force_ratio, unbalanced_load_ratio, whole_step_kinetic_energy)
 from tbbm.harness.progress import Progress, default_period, watched_columns  # noqa: E402
 from tbbm.harness.vtk import write_vtk_series  # noqa: E402
 from tbbm.reference.bond import bond_energy_modes  # noqa: E402
@@ -99,7 +102,9 @@ class SceneRecorder(object):
 	scene's order; loads: (particle, force N, moment N m, until s); tracked: particles whose position
 	each timeseries row holds; steps: the run's step count; recordPlan: the harness's record plan
 	(tbbm.harness.records.record_plan as JSON) or None; activeEffects and criticalTimeSteps: what the
-	harness decided (reported); damping: the damping coefficient alpha of the scene (0 when off).
+	harness decided (reported); damping: the damping coefficient alpha of the scene (0 when off);
+	rowEvery: steps between timeseries rows (beforeIntegrator keeps the velocities of those steps, of the
+	record steps and of the last step).
 	Structures (structure=True): the unbalanced ratio counts moments over meanLength (m, the mean bond
 	length; tbbm.harness.dynamics.unbalanced_load_ratio), the TbbmStructuralLoad engines' loads and work
 	enter the ratio and the balance, and memberBonds (member, bond, i, j, section, s of each member's
@@ -107,12 +112,14 @@ class SceneRecorder(object):
 
 	def __init__(self, outdir, scene, nParticles, pairs, steps, tracked=(), loads=(), wallIds=(), wallNames=(),
 	             recordPlan=None, activeEffects=None, criticalTimeSteps=None, damping=0.0, engineName='yade',
-	             structure=False, meanLength=1.0, memberBonds=None):
+	             structure=False, meanLength=1.0, memberBonds=None, rowEvery=1):
 		self.outdir = outdir
 		if not os.path.isdir(outdir):
 			os.makedirs(outdir)
 		self.scene, self.n, self.steps = scene, int(nParticles), int(steps)
 		self.dt = float(O.dt)
+		self.rowEvery = max(int(rowEvery), 1)
+		self.before, self.warnedBefore = None, False  # (step, v(n-1/2), w(n-1/2)) of a step that ends in a row
 		self.bondIds = [(min(i, j), max(i, j)) for (i, j) in pairs]
 		self.tracked = list(tracked)
 		self.wallIds, self.wallNames = list(wallIds), list(wallNames)
@@ -217,6 +224,30 @@ class SceneRecorder(object):
 		self.applyLoads(it)
 
 	# ------------------------------------------------------------------ state
+	def beforeIntegrator(self):
+		"""Keep the velocities v(n-1/2), w(n-1/2) the step starts with, for the whole-step kinetic energy of its
+		row: called by a PyRunner at the start of every step (the first engine: anywhere before NewtonIntegrator
+		would do); it reads the bodies only in the steps that can end in a row (rows, records, where a stop
+		rule may end the run, and the last step)."""
+		it = O.iter + 1
+		if it % self.rowEvery and it != self.steps and not (self.plan and it % int(self.plan['every']) == 0):
+			return
+		vw = np.asarray(_w.TbbmBondEngine.bodyVelocities(self.particleIds), dtype=float).reshape(-1, 6)
+		self.before = (it, vw[:, :3].copy(), vw[:, 3:].copy())
+
+	def _kinetic(self, it, first, v, w):
+		"""Kinetic energy of the row after `it` steps: the given velocities before any step, else at the
+		whole-step velocities of the last step (the velocities the script's PyRunner kept before the integrator)."""
+		if first or it == 0:
+			return kinetic_energy(self.mass, self.inertia, v, w)
+		if self.before is not None and self.before[0] == it:
+			return whole_step_kinetic_energy(self.mass, self.inertia, self.before[1], v, self.before[2], w)
+		if not self.warnedBefore:  # a script without the PyRunner: the half-step energy, and say so once
+			print('tbbm_recorder: no velocities before the integrator for step %d (no PyRunner calling '
+			      'recorder.beforeIntegrator() before NewtonIntegrator): kinetic energy of v(n+1/2)' % it, file=sys.stderr)
+			self.warnedBefore = True
+		return kinetic_energy(self.mass, self.inertia, v, w)
+
 	def _bodiesState(self):
 		n = self.n
 		p = np.array([tuple(O.bodies[k].state.pos) for k in range(n)], dtype=float).reshape(-1, 3)
@@ -308,28 +339,44 @@ class SceneRecorder(object):
 				scale_count += len(c['id'])
 		return u_bond, u_contact, scale_sum, scale_count, broken
 
-	def _externalWork(self, p, v, w, q):
-		"""Work of the walls (from the plane engine) and of the loads and gravity (from the end states)."""
+	def _externalWork(self, p, v, w, q, first=False):
+		"""Work of the walls (from the plane engine) and of the loads and gravity (from the end states), up to
+		the instant of the last step's forces: each less that step's part after it (step_work_ahead)."""
 		planes = self._planes()
 		work = float(planes.work) if planes is not None else 0.0  # the walls' push on their paths
+		ahead = 0.0
+		if planes is not None and not first:  # the push -F_w . v_w of the last step
+			for k, b in enumerate(self.wallIds):
+				ahead -= step_work_ahead(np.array(tuple(planes.wallForce(k)), dtype=float),
+				                         np.array(tuple(O.bodies[b].state.vel), dtype=float), self.dt)
 		for k in self.loaded:
-			if k in self.loadEnd:
+			if k in self.loadEnd:  # ended: every step it acted in lies before the row's instant
 				x1, v1, th1, w1 = self.loadEnd[k]
 			else:
 				x1, v1, th1, w1 = p[k], v[k], rotation_vector(q[k:k + 1])[0], w[k]
+				ahead += step_work_ahead(self.fExt[k], v1, self.dt) + step_work_ahead(self.mExt[k], w1, self.dt)
 			work += leapfrog_work(self.fExt[k], x1 - self.pos0[k], v1 - self.vel0[k], self.dt)
 			work += leapfrog_work(self.mExt[k], th1, w1 - self.angvel0[k], self.dt)
 		if self.effects.get('gravity'):
-			work += leapfrog_work(self.mass[:, None] * self.gravity, p - self.pos0, v - self.vel0, self.dt)
+			weight = self.mass[:, None] * self.gravity
+			work += leapfrog_work(weight, p - self.pos0, v - self.vel0, self.dt)
+			ahead += step_work_ahead(weight, v, self.dt)
 		for e in self._structuralLoads():  # ramped and follower loads: booked step by step by the engine
 			work += float(e.externalWork())
-		return work
+			if not first:
+				last = e.lastLoads()
+				ids = np.asarray(last['ids'], dtype=np.int64)
+				keep = (ids >= 0) & (ids < self.n)
+				ahead += step_work_ahead(np.asarray(last['force'])[keep], v[ids[keep]], self.dt)
+				ahead += step_work_ahead(np.asarray(last['moment'])[keep], w[ids[keep]], self.dt)
+		return work - (0.0 if first else ahead)
 
-	def _energies(self):
+	def _energies(self, it, first=False):
 		p, v, w, q = self._bodiesState()
 		u_bond, u_contact, scale_sum, scale_count, broken = self._interactionsScan()
-		kinetic = kinetic_energy(self.mass, self.inertia, v, w)
-		w_ext = self._externalWork(p, v, w, q)
+		first = first or it == 0
+		kinetic = self._kinetic(it, first, v, w)
+		w_ext = self._externalWork(p, v, w, q, first)
 		if self.effects.get('contacts') or self.alpha > 0:
 			# damping, contact dissipation and released bond energy from the balance; YADE's own damping
 			# tracker counts blocked components too, which never feel their damped force
@@ -389,7 +436,7 @@ class SceneRecorder(object):
 		it = self.stepsDone(first)
 		if self.series.rows and self.series.rows[-1][0] == it:
 			return self.series.rows[-1][8]
-		e = self._energies()
+		e = self._energies(it, first)
 		ub = math.nan if first else self._unbalanced(e['scale_sum'], e['scale_count'], it)
 		values = [it, it * self.dt, e['kinetic'], e['u_bond'], e['u_contact'], e['dissipated'], e['w_ext'], e['broken'], ub]
 		values += [float(e['p'][k, c]) for k in self.tracked for c in range(3)]

@@ -1096,6 +1096,25 @@ boost::python::object TbbmBondEngine::pyBodyPositions(const boost::python::objec
 	return tbbm_numpy::array(out.data(), std::size_t(n), 3, "float64");
 }
 
+boost::python::object TbbmBondEngine::pyBodyVelocities(const boost::python::object& ids)
+{
+	namespace py = boost::python;
+	const shared_ptr<Scene>& scene = Omega::instance().getScene();
+	const auto&              bodies = *scene->bodies;
+	const long               n      = py::len(ids);
+	std::vector<double>      out(6 * std::size_t(n));
+	for (long r = 0; r < n; ++r) {
+		const long id = py::extract<long>(ids[r]);
+		if (id < 0 || std::size_t(id) >= bodies.size() || !bodies[Body::id_t(id)]) refuse("bodyVelocities: body " + std::to_string(id) + " does not exist");
+		const State& s = *bodies[Body::id_t(id)]->state;
+		for (int c = 0; c < 3; ++c) {
+			out[6 * std::size_t(r) + std::size_t(c)]     = double(s.vel[c]);
+			out[6 * std::size_t(r) + 3 + std::size_t(c)] = double(s.angVel[c]);
+		}
+	}
+	return tbbm_numpy::array(out.data(), std::size_t(n), 6, "float64");
+}
+
 boost::python::dict TbbmBondEngine::pyMemory() const
 {
 	boost::python::dict d;

@@ -358,7 +358,9 @@ def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None,
     loop = (f"InteractionLoop([{ig2}()], [Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys("
             f"setBonds={route == 'law2'}, label='ip2')], "
             f"[Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam(contacts={contacts}, label='law')])")
-    engines = ["ForceResetter()"]
+    # first, where the velocities are still v(n-1/2) (and not between the bond engine and the integrator)
+    engines = [f"PyRunner(command='recorder.beforeIntegrator()', {_runner_args(1, 1)}, label='halfStep'),  "
+               "# v(n-1/2), for the kinetic energy at the whole step", "ForceResetter()"]
     if contacts:
         engines.append("InsertionSortCollider([Bo1_Sphere_Aabb()]" + (f", avoidSelfInteractionMask={avoid}" if avoid else "")
                        + ")")
@@ -487,7 +489,7 @@ def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None,
         structure = (f",\n    structure=True, meanLength={_r(mean_length)}, "
                      f"memberBonds=tbbm_recorder.loadPlan(os.path.join(HERE, {data('members.json')!r}))")
     add("    criticalTimeSteps={" + ", ".join(f"{k!r}: {_r(v)}" for k, v in prep.time_steps.items())
-        + f"}}, damping={_r(alpha)}{structure})")
+        + f"}}, damping={_r(alpha)}, rowEvery={every}{structure})")
     add("recorder.applyLoads()")
     if plan:
         add("")
