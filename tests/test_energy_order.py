@@ -80,7 +80,7 @@ def test_energy_excursion_is_second_order_in_dt(engine):
         assert summary["energy"]["dissipated"] == 0.0 and summary["energy"]["external_work"] == 0.0
         runs[xi] = excursion(summary)
     ratio = runs[0.2] / runs[0.1]
-    name = engine.__name__.rsplit(".", 1)[-1]
+    name = {reference: "reference", yade_engine: "yade", liggghts_engine: "liggghts"}[engine]
     print(f"\nMEASURED energy excursion [{name}]: dt_safety 0.2 {runs[0.2]:.4g} J, 0.1 {runs[0.1]:.4g} J, "
           f"ratio {ratio:.4g}")
     assert ratio >= 3.2  # second order gives 4x; 3.2x leaves room for the higher-order terms
