@@ -3,7 +3,8 @@
 
 The stored files under tests/expected/yade/ are an earlier run of the same scenes (beam-3, the tiny
 case-48 cylinder; 1 and 2 threads give the same bits): first those of the JSON-driven scene runner
-this script replaced, rewritten only when the core's rounding changed (CHANGELOG.md). The exported
+this script replaced, rewritten only when the core's rounding or a column's definition changed
+(CHANGELOG.md). The exported
 script must write them again bit for bit, since it builds the same bodies, engines and bonds in the
 same order and records at the same steps. A value edited in the script
 must change the run (the script is the run, not a view of it). Skipped when the plugin is not built.
