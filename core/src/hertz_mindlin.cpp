@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <utility>
 #include <stdexcept>
 
 #include "vec3.hpp"
@@ -84,6 +83,7 @@ const std::vector<PropertyDeclaration>& HertzMindlinContact::contactProperties()
     static const std::vector<PropertyDeclaration> props = {
         {"shear_displacement", 3, "m", 0.0},
         {"overlap0", 1, "m", 0.0},
+        {"rolling_moment", 3, "N m", 0.0},
     };
     return props;
 }
@@ -97,6 +97,28 @@ int HertzMindlinContact::offset(const std::string& name) {
     throw std::out_of_range("HertzMindlinContact: unknown contact property '" + name + "'");
 }
 
+double HertzMindlinContact::rollingStiffness(double estar, double rstar, double delta, double mu_r) noexcept {
+    // Wensrich & Katterfeld (2012) eq. for k_r as LIGGGHTS's epsd2 uses it, with k_n the Hertz tangent stiffness S_n
+    const double Sn = 2.0 * estar * std::sqrt(rstar * delta);
+    return 2.25 * Sn * mu_r * mu_r * rstar * rstar;
+}
+
+namespace {
+
+// A stored tangent-plane vector carried with the pair: into the new tangent plane keeping its length,
+// then turned about n by phi, the pair's spin about n times dt (YADE's ScGeom twist term, here an exact
+// rotation so a rigid spin about n turns it without stretching it).
+Vec3 carry(const Vec3& v, const Vec3& n, double cphi, double sphi) {
+    const double len = norm(v);
+    const Vec3 proj = sub(v, scale(n, dot(v, n)));
+    const double plen = norm(proj);
+    if (!(plen > 0)) return {0.0, 0.0, 0.0};
+    const Vec3 p = scale(proj, len / plen);
+    return add(scale(p, cphi), scale(cross(n, p), sphi));
+}
+
+}  // namespace
+
 HertzMindlinResult HertzMindlinContact::calculateForce(const ElementData& a_in, const ElementData& b_in, double dt,
                                                        double* props) const noexcept {
     HertzMindlinResult out;
@@ -109,8 +131,10 @@ HertzMindlinResult HertzMindlinContact::calculateForce(const ElementData& a_in, 
     const double d = norm(dx);
     const double delta = pi.radius + pj.radius - d - props[kOverlap0];
     out.overlap = delta;
-    if (!(delta > 0) || !(d > 0)) {  // no contact: the tangential history ends with it
+    double* mr = props + kRollingMoment;
+    if (!(delta > 0) || !(d > 0)) {  // no contact: the tangential and rolling history ends with it
         sp[0] = sp[1] = sp[2] = 0.0;
+        mr[0] = mr[1] = mr[2] = 0.0;
         return out;
     }
     out.in_contact = true;
@@ -143,12 +167,12 @@ HertzMindlinResult HertzMindlinContact::calculateForce(const ElementData& a_in, 
     const double Fn = std::max(0.0, Fe - cn * un);
     out.normal_force = Fn;
 
-    // Tangential: turn the stored spring into the new tangent plane, keep its length, then add u_t dt.
-    Vec3 s{sp[0], sp[1], sp[2]};
-    const double slen = norm(s);
-    const Vec3 sproj = sub(s, scale(n, dot(s, n)));
-    const double plen = norm(sproj);
-    s = plen > 0 ? scale(sproj, slen / plen) : Vec3{0.0, 0.0, 0.0};
+    // The pair's rotation about n in this step: the mean spin of the two particles about n (ScGeom's rule).
+    const double phi = 0.5 * dot(add(pi.angular_velocity, pj.angular_velocity), n) * dt;
+    const double cphi = std::cos(phi), sphi = std::sin(phi);
+
+    // Tangential: carry the stored spring with the pair (new tangent plane, turned about n), then add u_t dt.
+    Vec3 s = carry(Vec3{sp[0], sp[1], sp[2]}, n, cphi, sphi);
     s = add(s, scale(ut, dt));
     Vec3 Ft_el = scale(s, -St), Ft_d = scale(ut, -ct);
     const Vec3 Ft = add(Ft_el, Ft_d);
@@ -171,12 +195,37 @@ HertzMindlinResult HertzMindlinContact::calculateForce(const ElementData& a_in, 
     fi.dissipative_torque = cross(scale(n, li), neg(Ft_d));
     fj.torque = cross(scale(n, -lj), Ft_el);
     fj.dissipative_torque = cross(scale(n, -lj), Ft_d);
-    // Rolling friction: EDEM's constant directional torque, dissipative.
-    for (auto [e, f] : {std::pair<const ElementData*, ElementForces*>{&pi, &fi}, {&pj, &fj}}) {
-        const double wn = norm(e->angular_velocity);
-        if (wn > 0) f->dissipative_torque = sub(f->dissipative_torque,
-                                                scale(e->angular_velocity, rolling_ * Fn * e->radius / wn));
+    // Rolling resistance, Ai et al. (2011) type C on the relative rolling w_r = (w_i - w_j)_t: a spring
+    // M_r -= k_r w_r dt carried with the pair, a dashpot -c_r w_r, the sum capped at mu_r R* F_n.
+    Vec3 M{0.0, 0.0, 0.0};
+    if (rolling_ > 0) {
+        const Vec3 wrel = sub(pi.angular_velocity, pj.angular_velocity);
+        const Vec3 wr = sub(wrel, scale(n, dot(wrel, n)));  // the twist part is not rolling
+        const double kr = rollingStiffness(Estar, Rstar, delta, rolling_);
+        out.rolling_stiffness = kr;
+        // Ai et al. (2011): inertia of the relative rolling, 1/I_r = 1/(I_i + m_i r_i^2) + 1/(I_j + m_j r_j^2),
+        // with the solid sphere's I = 2/5 m r^2 (the core knows masses, not the host's inertia)
+        const double mi = massOf(pi, swapped ? mb_.density : m_.density), mj = massOf(pj, swapped ? m_.density : mb_.density);
+        const double Ii = 1.4 * mi * pi.radius * pi.radius, Ij = 1.4 * mj * pj.radius * pj.radius;
+        const double Ir = Ii * Ij / (Ii + Ij);
+        // the damping ratio of the normal and tangential dashpots, sqrt(5/6) |beta| (0 for e = 1)
+        const double cr = -2.0 * std::sqrt(5.0 / 6.0) * beta_ * std::sqrt(kr * Ir);
+        M = sub(carry(Vec3{mr[0], mr[1], mr[2]}, n, cphi, sphi), scale(wr, kr * dt));
+        Vec3 Md = scale(wr, -cr);
+        const Vec3 Mt = add(M, Md);
+        const double Mtn = norm(Mt), cap = rolling_ * Rstar * Fn;
+        if (Mtn > cap) {  // full mobilisation: the spring holds the cap, no damping (Ai's f = 0)
+            M = Mtn > 0 ? scale(Mt, cap / Mtn) : Vec3{0.0, 0.0, 0.0};
+            Md = {0.0, 0.0, 0.0};
+            out.rolling_sliding = true;
+        }
+        // equal and opposite on the pair: M on i, -M on j
+        fi.torque = add(fi.torque, M);
+        fj.torque = sub(fj.torque, M);
+        fi.dissipative_torque = add(fi.dissipative_torque, Md);
+        fj.dissipative_torque = sub(fj.dissipative_torque, Md);
     }
+    mr[0] = M[0]; mr[1] = M[1]; mr[2] = M[2];
     out.element1 = swapped ? fj : fi;
     out.element2 = swapped ? fi : fj;
     return out;

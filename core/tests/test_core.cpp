@@ -1297,23 +1297,147 @@ static void testHertzMindlin() {
         const HertzMindlinResult r2 = h.calculateForce(a2, b2, dt, pr.data());
         CHECK(!r2.in_contact && pr[0] == 0 && pr[1] == 0 && pr[2] == 0);
     }
-    // Rolling friction: constant torque mu_r F_n r against the spin.
+    // Rolling without slip (w_j = -(l_i/l_j) w_i: the surfaces move together, no tangential force): the
+    // first step's moment on i is the spring's -k_r w_r dt plus the dashpot's -c_r w_r with
+    // w_r = w_i - w_j (well below the cap here), and j gets the opposite.
     {
         auto [a, b] = pair(delta);
-        a.angular_velocity = {0, 0, 3.0};
+        const Vec3 t = vunit(vcross(n, {0, 0, 1}));
+        const double li = ri - delta / 2, lj = rj - delta / 2;
+        a.angular_velocity = vscale(t, 3.0);
+        b.angular_velocity = vscale(t, -3.0 * li / lj);
+        const double wr = 3.0 * (1.0 + li / lj);
         std::vector<double> pr(HertzMindlinContact::propertySize(), 0.0);
         const HertzMindlinResult r = h.calculateForce(a, b, dt, pr.data());
-        // the spin also moves the contact point tangentially (l_i w x n), so check the z-part of the
-        // dissipative torque only through its rolling share: it equals -mu_r F_n r_i along z plus the
-        // tangential-damping torque, which lies in the plane normal to n.
-        const Vec3 roll = {0, 0, -mur * r.normal_force * ri};
-        const Vec3 rest = vsub(r.element1.dissipative_torque, roll);
-        CHECK_CLOSE(vdot(rest, n), 0.0, 0, 1e-12 * vnorm(roll));
-        CHECK(vnorm(r.element2.dissipative_torque) < vnorm(roll) * 10);  // j does not spin: no rolling torque on j beyond damping
+        // 1e-9: the overlap is recovered from positions ~1 mm apart (see the static case above)
+        const double kr = 2.25 * Sn * mur * mur * Rstar * Rstar;
+        CHECK_CLOSE(r.rolling_stiffness, kr, 1e-9, 0);
+        const double Ii = 1.4 * mi * ri * ri, Ij = 1.4 * mj * rj * rj, Ir = Ii * Ij / (Ii + Ij);
+        const double cr = -2 * std::sqrt(5.0 / 6.0) * beta * std::sqrt(kr * Ir);
+        CHECK(!r.rolling_sliding && cr > 0);
+        const double el = kr * wr * dt, dm = cr * wr;
+        for (int c = 0; c < 3; ++c) {
+            CHECK_CLOSE(r.element1.torque[c], -el * t[c], 1e-9, 1e-9 * el);
+            CHECK_CLOSE(r.element1.dissipative_torque[c], -dm * t[c], 1e-9, 1e-9 * dm);
+            CHECK_CLOSE(r.element2.torque[c], el * t[c], 1e-9, 1e-9 * el);
+            CHECK_CLOSE(r.element2.dissipative_torque[c], dm * t[c], 1e-9, 1e-9 * dm);
+            CHECK_CLOSE(pr[HertzMindlinContact::kRollingMoment + c], -el * t[c], 1e-9, 1e-9 * el);
+        }
     }
+    CHECK(HertzMindlinContact::offset("rolling_moment") == 4 && HertzMindlinContact::propertySize() == 7);
     CHECK(HertzMindlinContact::offset("shear_displacement") == 0 && HertzMindlinContact::offset("overlap0") == 3);
     CHECK_THROWS(std::out_of_range, HertzMindlinContact::offset("nope"));
     h.stopping();
+    h.stopping();
+}
+
+static void testHertzMindlinRollingAndTurning() {
+    const double E = 30e9, nu = 0.2, rho = 2600, mu = 0.5, mur = 0.5, e = 0.5;
+    HertzMindlinContact h;
+    h.setup({rho, E, nu, mu, mur, e});
+    h.starting();
+    const double r = 1e-3, delta = 1e-6;
+    const Vec3 n0 = vunit({0.2, 1.0, -0.4});
+    const Vec3 t0 = vunit(vcross(n0, {0, 0, 1}));
+    const Vec3 centre = {0.01, -0.02, 0.03};
+    // A touching pair turning rigidly at W about its centre: positions, velocities W x (x - c), both spins W.
+    auto rigid = [&](const Vec3& W, double time, ElementData& a, ElementData& b) {
+        const double w = vnorm(W);
+        const Vec3 k = w > 0 ? vscale(W, 1.0 / w) : Vec3{1, 0, 0};
+        const Vec3 half = vscale(rotate(n0, k, w * time), (r - delta / 2));
+        a = element(1, vsub(centre, half), r);
+        b = element(2, vadd(centre, half), r);
+        a.velocity = vcross(W, vsub(a.position, centre));
+        b.velocity = vcross(W, vsub(b.position, centre));
+        a.angular_velocity = b.angular_velocity = W;
+    };
+    const double dt = 1e-7;
+    const int steps = 2000;
+    // Rigid rotation about n, about a tangent and about a general axis: no rolling moment ever (w_i - w_j
+    // is exactly 0), and the tangential spring stays at the round-off of u = W x n (d - l_i - l_j), whose
+    // terms are ~|W| r: |s| < steps dt 1e-13 |W| r.
+    for (const Vec3& W : {vscale(n0, 400.0), vscale(t0, 400.0), Vec3{150.0, -300.0, 200.0}}) {
+        std::vector<double> pr(HertzMindlinContact::propertySize(), 0.0);
+        double worst = 0;
+        for (int k = 0; k < steps; ++k) {
+            ElementData a, b;
+            rigid(W, k * dt, a, b);
+            const HertzMindlinResult res = h.calculateForce(a, b, dt, pr.data());
+            CHECK(res.in_contact && !res.rolling_sliding);
+            for (int c = 0; c < 3; ++c) CHECK(pr[HertzMindlinContact::kRollingMoment + c] == 0.0);
+            worst = std::max(worst, vnorm({pr[0], pr[1], pr[2]}));
+        }
+        CHECK(worst < steps * dt * 1e-13 * vnorm(W) * r);
+    }
+    // Stored spring and rolling moment carried by a rigid turn: about n each step turns both exactly (the
+    // two carried vectors equal the vectors rotated by W dt k, to the round-off of k exact rotations: 1e-12);
+    // about a general axis their lengths hold (1e-12) and they follow the pair to the second-order error of
+    // the projection into the new tangent plane, steps (W dt)^2 = 3e-6 here: 1e-5.
+    for (const Vec3& W : {vscale(n0, 400.0), Vec3{150.0, -300.0, 200.0}}) {
+        const Vec3 s0 = vscale(t0, 1e-9), m0 = vscale(vcross(n0, t0), 1e-7);
+        std::vector<double> pr(HertzMindlinContact::propertySize(), 0.0);
+        for (int c = 0; c < 3; ++c) {
+            pr[c] = s0[c];
+            pr[HertzMindlinContact::kRollingMoment + c] = m0[c];
+        }
+        ElementData a, b;
+        for (int k = 1; k <= steps; ++k) {
+            rigid(W, k * dt, a, b);
+            const HertzMindlinResult res = h.calculateForce(a, b, dt, pr.data());
+            CHECK(!res.rolling_sliding && !res.sliding);  // 1e-7 N m is below the cap mu_r R* F_n (~1e-4 N m)
+        }
+        const double w = vnorm(W);
+        const Vec3 s = {pr[0], pr[1], pr[2]};
+        const Vec3 m = {pr[4], pr[5], pr[6]};
+        const Vec3 sTurned = rotate(s0, vscale(W, 1.0 / w), w * steps * dt), mTurned = rotate(m0, vscale(W, 1.0 / w), w * steps * dt);
+        const bool aboutN = vnorm(vcross(W, n0)) == 0;
+        const double tol = aboutN ? 1e-12 : 1e-5;
+        // the spring also takes u dt each step, u the round-off of terms ~|W| r (a few 1e-16 of them)
+        const double slip = steps * dt * 4e-16 * w * r;
+        CHECK_CLOSE(vnorm(s), vnorm(s0), 1e-12, slip);
+        CHECK_CLOSE(vnorm(m), vnorm(m0), 1e-12, 0);
+        CHECK(vnorm(vsub(s, sTurned)) < tol * vnorm(s0) + slip);
+        CHECK(vnorm(vsub(m, mTurned)) < tol * vnorm(m0));
+    }
+    // A pair with opposite spins about a tangent (pure relative rolling, no slip, centres held), both free
+    // to turn (leap-frog, I = 2/5 m r^2): the rolling moment decelerates the relative rolling at the cap, it
+    // stops, the spring unloads once (the elastic recovery of at most cap / k_r) and the dashpot damps the
+    // rocking. The moment never exceeds mu_r R* F_n (1e-12: a rounding of the scaling), the relative rolling
+    // changes sign only a rocking half-period (~290 steps here) or more apart, never from one step to the next
+    // (EDEM's constant torque flipped it every step once |w| < mu_r F_n r dt / I), and it ends below 1e-6 of its
+    // start (the rocking decays as exp(-zeta w t) with zeta w t ~ 40 by the end: far below 1e-6; the bound
+    // leaves room for the slower first, plastic phase).
+    {
+        ElementData a = element(1, vsub(centre, vscale(n0, r - delta / 2)), r), b = element(2, vadd(centre, vscale(n0, r - delta / 2)), r);
+        const double m = rho * 4.0 / 3.0 * M_PI * r * r * r, I = 0.4 * m * r * r, dt2 = 5e-8;
+        a.mass = b.mass = m;
+        a.angular_velocity = vscale(t0, 1000.0);
+        b.angular_velocity = vscale(t0, -1000.0);
+        std::vector<double> pr(HertzMindlinContact::propertySize(), 0.0);
+        const double w0 = 2000.0;
+        double previous = w0, worstRatio = 0, last = w0;
+        long lastFlip = -100000, closestFlips = 100000, flips = 0;
+        const long total = 60000;
+        for (long k = 0; k < total; ++k) {
+            const HertzMindlinResult res = h.calculateForce(a, b, dt2, pr.data());
+            const Vec3 Ti = vadd(res.element1.torque, res.element1.dissipative_torque);
+            const Vec3 Tj = vadd(res.element2.torque, res.element2.dissipative_torque);
+            worstRatio = std::max(worstRatio, vnorm(Ti) / (mur * r / 2 * res.normal_force));
+            a.angular_velocity = vadd(a.angular_velocity, vscale(Ti, dt2 / I));
+            b.angular_velocity = vadd(b.angular_velocity, vscale(Tj, dt2 / I));
+            const double wr = vdot(vsub(a.angular_velocity, b.angular_velocity), t0);
+            if (wr * previous < 0 && std::fabs(previous) > 1e-9 * w0) {
+                closestFlips = std::min(closestFlips, k - lastFlip);
+                lastFlip = k;
+                ++flips;
+            }
+            previous = wr;
+            last = vnorm(vsub(a.angular_velocity, b.angular_velocity));
+        }
+        CHECK(worstRatio <= 1.0 + 1e-12);
+        CHECK(flips >= 1 && closestFlips > 100);
+        CHECK(last < 1e-6 * w0);
+    }
     h.stopping();
 }
 
@@ -1386,20 +1510,20 @@ static void testHertzMindlinTwoMaterials() {
         const double cn = -2 * std::sqrt(5.0 / 6.0) * beta * std::sqrt(Sn * mi * mj / (mi + mj));
         CHECK_CLOSE(r.normal_force, 4.0 / 3.0 * Estar * std::sqrt(Rstar) * std::pow(r.overlap, 1.5) + cn * 0.05, 1e-12, 0);
     }
-    // Sliding holds the smaller friction (0.6, steel's), the rolling torque the smaller mu_r (0.02).
+    // Sliding holds the smaller friction (0.6, steel's), the rolling moment's cap the smaller mu_r (0.02).
     {
         auto [a, b] = pair(2e-5);
         const Vec3 t = vunit(vcross(n, {0, 0, 1}));
         b.velocity = vscale(t, 10.0);
-        a.angular_velocity = vscale(t, 5.0);
+        a.angular_velocity = vscale(t, 5e4);  // fast enough to take the rolling moment to its cap at once
         std::vector<double> pr(HertzMindlinContact::propertySize(), 0.0);
         const HertzMindlinResult r = h.calculateForce(a, b, dt, pr.data());
-        CHECK(r.sliding);
+        CHECK(r.sliding && r.rolling_sliding);
         const Vec3 Ft = vsub(vadd(r.element2.force, r.element2.dissipative_force), vscale(n, r.normal_force));
         CHECK_CLOSE(vnorm(Ft), 0.6 * r.normal_force, 1e-12, 0);
         const Vec3 elastic = vcross(vscale(n, ri - r.overlap / 2), vscale(Ft, -1.0));  // sliding: all of Ft is elastic
         const Vec3 roll = vsub(vadd(r.element1.torque, r.element1.dissipative_torque), elastic);
-        CHECK_CLOSE(vnorm(roll), 0.02 * r.normal_force * ri, 1e-12, 0);
+        CHECK_CLOSE(vnorm(roll), 0.02 * Rstar * r.normal_force, 1e-12, 0);
     }
     // Identical materials: exactly the one-material law, every bit, on a general state.
     {
@@ -2119,6 +2243,7 @@ int main() {
         {"spatial storage order of a batch: same bits", testSpatialOrder},
         {"batch in vector lanes = single calls, bit for bit", testBatchLanesEqualSingle},
         {"Hertz-Mindlin no-slip contact", testHertzMindlin},
+        {"Hertz-Mindlin: rigid turns carry the springs, relative rolling comes to rest", testHertzMindlinRollingAndTurning},
         {"Hertz-Mindlin of two materials: Hertz's closed form, symmetric, one material bit for bit", testHertzMindlinTwoMaterials},
         {"particle-platen contact (Hertz on a plane, incremental tangential force)", testPlaneContact},
         {"property table and life cycle", testPropertiesAndLifeCycle},

@@ -1,5 +1,6 @@
-// Hertz-Mindlin no-slip contact, EDEM's form (bond-algorithm.md section 6), for particles that
-// touch without an intact bond. Same life cycle and property mechanism as TimoshenkoBeamBond.
+// Hertz-Mindlin no-slip contact, EDEM's form, with an elastic-plastic rolling spring on the pair's
+// relative rolling (Ai et al. 2011 type C; bond-algorithm.md section 6), for particles that touch
+// without an intact bond. Same life cycle and property mechanism as TimoshenkoBeamBond.
 #pragma once
 
 #include <string>
@@ -29,15 +30,21 @@ struct HertzMindlinResult {
     ElementForces element2;  // on the second element as passed by the host
     double overlap = 0;      // m, delta = r_i + r_j - d - delta0
     double normal_force = 0; // N, Fn >= 0 (elastic plus damping)
+    double rolling_stiffness = 0;  // N m/rad, k_r = 2.25 S_n mu_r^2 R*^2 (0 without rolling friction)
     bool in_contact = false;
     bool sliding = false;
+    bool rolling_sliding = false;  // the rolling moment is at its cap mu_r R* F_n
 };
 
 class HertzMindlinContact {
 public:
     static constexpr int kShearDisplacement = 0;  // 3: global tangential spring s
     static constexpr int kOverlap0 = 3;           // 1: delta0 (copy the bond's overlap0 when a bond broke)
-    static constexpr int kPropertySize = 4;
+    static constexpr int kRollingMoment = 4;      // 3: global elastic rolling moment on the smaller id, N m
+    static constexpr int kPropertySize = 7;
+    // Properties per contact before the rolling moment (shear displacement, overlap0): a saved state of
+    // that size is this one with a zero rolling moment, appended last so the old offsets hold.
+    static constexpr int kPropertySizeBeforeRolling = 4;
 
     void setup(const ContactMaterial& material);  // throws ParameterError ("contact.young" ...)
     // Two materials: a is the first element's as passed to calculateForce, b the second's. 1/E* and 1/G*
@@ -61,6 +68,10 @@ public:
     static const std::vector<PropertyDeclaration>& contactProperties();
     static int propertySize() noexcept { return kPropertySize; }
     static int offset(const std::string& name);  // throws std::out_of_range
+
+    // Rolling stiffness (N m/rad) k_r = 2.25 S_n mu_r^2 R*^2 with S_n = 2 E* sqrt(R* delta) (Wensrich &
+    // Katterfeld 2012, LIGGGHTS's epsd2), for a host's stored energy |M_r|^2 / (2 k_r).
+    static double rollingStiffness(double estar, double rstar, double delta, double mu_r) noexcept;
 
     // One step of one pair. Mutates only props; thread-safe for distinct props.
     HertzMindlinResult calculateForce(const ElementData& a, const ElementData& b, double dt, double* props) const noexcept;
