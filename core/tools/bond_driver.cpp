@@ -6,7 +6,13 @@
 //   step dt xa(3) xb(3) va(3) vb(3) wa(3) wb(3)
 //                                       -> prints "result fa(3) ma(3) fb(3) mb(3) energy failure F_local(12)"
 // Elements are in the order of the bond line; F_local is in canonical order (a = smaller id).
+// The Hertz-Mindlin contact of a pair without a bond (one contact, its properties kept between steps):
+//   contact_params density E nu mu mu_r e
+//   contact_step dt ida idb xa(3) xb(3) va(3) vb(3) wa(3) wb(3) ra rb ma mb
+//                                       -> prints "contact fa(3) ma(3) fb(3) mb(3) props(7)", loads with
+//                                          their dissipative parts, props in the core's layout
 // Exit 2 with "error: <message>" on stderr for a bad parameter or bond; exit 1 for malformed input.
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
@@ -15,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "tbbm/hertz_mindlin.hpp"
 #include "tbbm/timoshenko_bond.hpp"
 
 namespace {
@@ -47,6 +54,8 @@ int main() {
     std::vector<double> props(tbbm::TimoshenkoBeamBond::propertySize(), 0.0);
     tbbm::ElementData ea, eb;
     bool have_bond = false;
+    tbbm::HertzMindlinContact contact;
+    std::vector<double> contact_props(tbbm::HertzMindlinContact::propertySize(), 0.0);
     std::string line;
     long lineno = 0;
     try {
@@ -139,6 +148,37 @@ int main() {
                 std::printf(" %d", r.failure);
                 for (int i = 0; i < 12; ++i) print(props[tbbm::TimoshenkoBeamBond::kForceLocal + i]);
                 std::printf("\n");
+            } else if (cmd == "contact_params") {
+                need(6);
+                contact.stopping();
+                contact.setup(tbbm::ContactMaterial{number(tok[1]), number(tok[2]), number(tok[3]), number(tok[4]),
+                                                    number(tok[5]), number(tok[6])});
+                contact.starting();
+                std::fill(contact_props.begin(), contact_props.end(), 0.0);
+            } else if (cmd == "contact_step") {
+                need(25);
+                if (!contact.isSetUp()) throw SyntaxError("line " + std::to_string(lineno) + ": 'contact_step' before 'contact_params'");
+                tbbm::ElementData a, b;
+                a.id = integer(tok[2]);
+                b.id = integer(tok[3]);
+                a.position = vec(4);
+                b.position = vec(7);
+                a.velocity = vec(10);
+                b.velocity = vec(13);
+                a.angular_velocity = vec(16);
+                b.angular_velocity = vec(19);
+                a.radius = number(tok[22]);
+                b.radius = number(tok[23]);
+                a.mass = number(tok[24]);
+                b.mass = number(tok[25]);
+                const tbbm::HertzMindlinResult r = contact.calculateForce(a, b, number(tok[1]), contact_props.data());
+                std::printf("contact");
+                for (const tbbm::ElementForces* e : {&r.element1, &r.element2}) {
+                    for (int c = 0; c < 3; ++c) print(e->force[c] + e->dissipative_force[c]);
+                    for (int c = 0; c < 3; ++c) print(e->torque[c] + e->dissipative_torque[c]);
+                }
+                for (double x : contact_props) print(x);
+                std::printf("\n");
             } else {
                 throw SyntaxError("line " + std::to_string(lineno) + ": unknown command '" + cmd + "'");
             }
@@ -157,5 +197,6 @@ int main() {
         return 1;
     }
     model.stopping();
+    contact.stopping();
     return 0;
 }

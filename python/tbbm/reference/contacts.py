@@ -1,7 +1,8 @@
-"""Hertz-Mindlin no-slip contacts with CDT rolling friction (docs/bond-algorithm.md section 6).
+"""Hertz-Mindlin no-slip contacts with an elastic-plastic rolling spring on the pair's relative rolling
+(Ai et al. 2011 type C; docs/bond-algorithm.md section 6).
 
-Vectorised over contacts; the tangential history (shear displacement) is carried from step to
-step by pair key i * n + j.
+Vectorised over contacts; the tangential and rolling history (shear displacement, rolling moment) is
+carried from step to step by pair key i * n + j.
 """
 from __future__ import annotations
 
@@ -49,12 +50,25 @@ def pair_material_table(materials: list) -> dict:
     return table
 
 
-def hertz_mindlin_energy(e_star: float, g_star: float, r_star, delta, shear) -> float:
+def rolling_stiffness(e_star, r_star, delta, rolling_friction):
+    """k_r = 2.25 S_n mu_r^2 R*^2 (N m/rad) with the Hertz normal stiffness S_n = 2 E* sqrt(R* delta):
+    Wensrich & Katterfeld (2012), the rolling spring of LIGGGHTS's epsd2."""
+    return 2.25 * (2.0 * e_star * np.sqrt(r_star * delta)) * rolling_friction ** 2 * r_star ** 2
+
+
+def hertz_mindlin_energy(e_star: float, g_star: float, r_star, delta, shear, rolling_moment=None,
+                         rolling_friction=0.0) -> float:
     """Elastic energy (J) stored in particle-particle contacts: Hertz's (8/15) E* sqrt(R*) delta^2.5
     plus the tangential spring's k_t |s|^2 / 2 with k_t = 8 G* sqrt(R* delta) (s: the shear
-    displacement, (k, 3) m; delta: the overlap, m)."""
+    displacement, (k, 3) m; delta: the overlap, m), plus the rolling spring's |M_r|^2 / (2 k_r)
+    (rolling_moment (k, 3) N m; rolling_friction mu_r, scalar or (k,); k_r of rolling_stiffness)."""
     s_t = 8.0 * g_star * np.sqrt(r_star * delta)
-    return float(np.sum((8.0 / 15.0) * e_star * np.sqrt(r_star) * delta ** 2.5 + 0.5 * s_t * dot(shear, shear)))
+    total = np.sum((8.0 / 15.0) * e_star * np.sqrt(r_star) * delta ** 2.5 + 0.5 * s_t * dot(shear, shear))
+    if rolling_moment is not None and np.any(np.asarray(rolling_friction) > 0):
+        k_r = np.broadcast_to(rolling_stiffness(e_star, r_star, delta, rolling_friction), np.shape(delta))
+        m2 = dot(rolling_moment, rolling_moment)
+        total += np.sum(np.where(k_r > 0, m2 / (2.0 * np.where(k_r > 0, k_r, 1.0)), 0.0))
+    return float(total)
 
 
 def restitution_beta(restitution: float) -> float:
@@ -66,7 +80,8 @@ def restitution_beta(restitution: float) -> float:
 @dataclass
 class ContactState:
     keys: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
-    shear: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    shear: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # m
+    rolling: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # N m, elastic rolling moment on i
     energy: float = 0.0  # elastic energy stored in the contacts now, J
 
 
@@ -101,13 +116,16 @@ def contact_step(state: ContactState, pairs: np.ndarray, overlap0: np.ndarray, p
     sel = np.flatnonzero(touch)[order]
     i, j, chord, d, delta, keys = i[sel], j[sel], chord[sel], d[sel], delta[sel], keys[order]
     shear = np.zeros((len(keys), 3))
+    held = np.zeros((len(keys), 3))
     if len(state.keys) and len(keys):
         where = np.searchsorted(state.keys, keys)
         where = np.minimum(where, len(state.keys) - 1)
         found = state.keys[where] == keys
         shear[found] = state.shear[where[found]]
+        if len(state.rolling) == len(state.keys):
+            held[found] = state.rolling[where[found]]
     if len(keys) == 0:
-        state.keys, state.shear, state.energy = keys, shear, 0.0
+        state.keys, state.shear, state.rolling, state.energy = keys, shear, held, 0.0
         return force, moment, 0.0, 0
     nrm = chord / d[:, None]
     if table is None:
@@ -130,12 +148,19 @@ def contact_step(state: ContactState, pairs: np.ndarray, overlap0: np.ndarray, p
     u_n = dot(u, nrm)
     u_t = u - u_n[:, None] * nrm
     f_n = np.maximum(0.0, (4.0 / 3.0) * e_star * np.sqrt(r_star) * delta ** 1.5 - c_n * u_n)
-    # turn the stored shear displacement into the new tangent plane, keeping its length
-    s_len = np.linalg.norm(shear, axis=1)
-    s_proj = shear - dot(shear, nrm)[:, None] * nrm
-    p_len = np.linalg.norm(s_proj, axis=1)
-    shear = np.where(p_len[:, None] > 0, s_proj * (s_len / np.where(p_len > 0, p_len, 1.0))[:, None], 0.0)
-    shear = shear + u_t * dt
+    # the pair's turn about n in this step: the two spins' mean about n, times dt (YADE ScGeom's twist)
+    turn = 0.5 * dot(angvel[i] + angvel[j], nrm) * dt
+    cos_t, sin_t = np.cos(turn)[:, None], np.sin(turn)[:, None]
+
+    def carried(vec):
+        """Stored tangent vectors into the new tangent plane at their length, then turned about n."""
+        length = np.linalg.norm(vec, axis=1)
+        flat = vec - dot(vec, nrm)[:, None] * nrm
+        flat_len = np.linalg.norm(flat, axis=1)
+        flat = np.where(flat_len[:, None] > 0, flat * (length / np.where(flat_len > 0, flat_len, 1.0))[:, None], 0.0)
+        return cos_t * flat + sin_t * cross(nrm, flat)
+
+    shear = carried(shear) + u_t * dt
     f_t = -s_t[:, None] * shear - c_t[:, None] * u_t
     f_t_len = np.linalg.norm(f_t, axis=1)
     limit = friction * f_n
@@ -149,17 +174,33 @@ def contact_step(state: ContactState, pairs: np.ndarray, overlap0: np.ndarray, p
     scatter_add(force, i, -f_j)
     scatter_add(moment, i, cross(lever_i[:, None] * nrm, -f_t))
     scatter_add(moment, j, cross(-lever_j[:, None] * nrm, f_t))
-    if rolling and np.any(rolling_friction > 0):
-        mu_r = np.broadcast_to(rolling_friction, f_n.shape)
-        for end in (i, j):
-            w = angvel[end]
-            w_len = np.linalg.norm(w, axis=1)
-            spin = w_len > 0
-            tau = np.zeros_like(w)
-            tau[spin] = -(mu_r[spin] * f_n[spin] * radius[end][spin] / w_len[spin])[:, None] * w[spin]
-            scatter_add(moment, end, tau)
-    state.keys, state.shear = keys, shear
-    state.energy = hertz_mindlin_energy(e_star, g_star, r_star, delta, shear)
+    held_now = np.zeros_like(held)
+    mu_r = np.broadcast_to(np.asarray(rolling_friction, dtype=float), f_n.shape)
+    if rolling and np.any(mu_r > 0):
+        # Ai et al. (2011) type C: spring on the relative rolling (w_i - w_j without its part along n), a
+        # dashpot at the damping ratio of the other two, their sum capped at mu_r R* F_n
+        w_rel = angvel[i] - angvel[j]
+        w_roll = w_rel - dot(w_rel, nrm)[:, None] * nrm
+        k_r = rolling_stiffness(e_star, r_star, delta, mu_r)
+        inertia_i = 1.4 * mass[i] * radius[i] ** 2  # I + m r^2 of a solid sphere about the contact point
+        inertia_j = 1.4 * mass[j] * radius[j] ** 2
+        inertia_r = inertia_i * inertia_j / (inertia_i + inertia_j)
+        c_r = -2.0 * np.sqrt(5.0 / 6.0) * beta * np.sqrt(k_r * inertia_r)
+        spring = carried(held) - (k_r * dt)[:, None] * w_roll
+        damper = -c_r[:, None] * w_roll
+        total = spring + damper
+        total_len = np.linalg.norm(total, axis=1)
+        cap = mu_r * r_star * f_n
+        full = total_len > cap
+        spring[full] = total[full] * (cap[full] / total_len[full])[:, None]
+        damper[full] = 0.0
+        spring[mu_r == 0] = 0.0
+        damper[mu_r == 0] = 0.0
+        held_now = spring
+        scatter_add(moment, i, spring + damper)
+        scatter_add(moment, j, -(spring + damper))
+    state.keys, state.shear, state.rolling = keys, shear, held_now
+    state.energy = hertz_mindlin_energy(e_star, g_star, r_star, delta, shear, held_now, mu_r)
     return force, moment, float(np.sum(np.sqrt(dot(f_j, f_j)))), len(keys)
 
 
