@@ -477,6 +477,10 @@ void FixTbbmContacts::evaluate(bool stepping) {
         const double *sp = r.props + HertzMindlinContact::kShearDisplacement;
         stored_ += (8.0 / 15.0) * estar * std::sqrt(rstar) * d * d * std::sqrt(d) +
                    0.5 * st * (sp[0] * sp[0] + sp[1] * sp[1] + sp[2] * sp[2]);
+        // and the rolling spring's |M_r|^2 / (2 k_r)
+        const double kr = HertzMindlinContact::rollingStiffness(estar, rstar, d, law.rollingFriction());
+        const double *mr = r.props + HertzMindlinContact::kRollingMoment;
+        if (kr > 0) stored_ += (mr[0] * mr[0] + mr[1] * mr[1] + mr[2] * mr[2]) / (2.0 * kr);
       }
     }
   }
@@ -638,8 +642,15 @@ void FixTbbmContacts::write_restart(FILE *fp) {
 
 void FixTbbmContacts::restart(char *buf) {
   const double *list = reinterpret_cast<const double *>(buf);
-  if (static_cast<int>(list[1]) != REC)
-    error->all(FLERR, "Fix tbbm/contacts: restart file written with another contact record layout");
+  const int rec = static_cast<int>(list[1]);
+  if (rec == 1 + HertzMindlinContact::kPropertySizeBeforeRolling)
+    error->all(FLERR, "Fix tbbm/contacts: restart file written before the contacts' rolling moment (contact records of "
+                      "5 values, this build's are 8): its contacts cannot be continued; start from the data file");
+  if (rec != REC) {
+    const std::string msg = "Fix tbbm/contacts: restart file written with another contact record layout (" +
+                            std::to_string(rec) + " values per contact, this build's are " + std::to_string(REC) + ")";
+    error->all(FLERR, msg.c_str());
+  }
   if (static_cast<int>(list[0]) > maxc_)
     illegal("max_contacts " + std::to_string(maxc_) + " is smaller than the restart file's " +
             std::to_string(static_cast<int>(list[0])));

@@ -230,6 +230,33 @@ def test_contacts_and_platens_restart_and_mpi_equal_the_straight_run(tmp_path):
         assert (deck.parent / "bonds.txt").read_text().splitlines()[1:] == ref_bonds, name
 
 
+def test_a_restart_of_the_contacts_before_the_rolling_moment_is_refused(tmp_path):
+    """A restart file whose fix tbbm/contacts records have the layout before the rolling moment (partner tag and
+    4 properties: 5 values per contact) stops read_restart's run with a message saying so, rather than reading
+    shifted records; another unknown size is refused naming both sizes. The old file is made from a new one by
+    setting the record size its global restart data states (max_contacts 16, record size 8)."""
+    import struct
+
+    first = _press_deck(tmp_path / "write", restart_at=None, steps=2500)
+    text = first.read_text().replace("fix_modify lf write state.txt", "write_restart press.restart")
+    first.write_text(text)
+    liggghts_engine.run_deck(first)
+    data = (first.parent / "press.restart").read_bytes()
+    layout = struct.pack("<dd", 16.0, 8.0)
+    assert data.count(layout) == 1
+    for size, message in ((5.0, "restart file written before the contacts' rolling moment"),
+                          (6.0, "another contact record layout (6 values per contact, this build's are 8)")):
+        work = tmp_path / f"read{int(size)}"
+        deck = _press_deck(work, restart_at=10, steps=20)
+        lines = deck.read_text().splitlines()
+        k = lines.index("write_restart press.restart")
+        deck.write_text("\n".join(lines[k + 2:]) + "\n")  # from `clear` on: read the edited file, continue
+        (work / "press.restart").write_bytes(data.replace(layout, struct.pack("<dd", 16.0, size)))
+        with pytest.raises(RuntimeError) as err:
+            liggghts_engine.run_deck(deck)
+        assert message in str(err.value)
+
+
 def test_stock_liggghts_with_preload_library(tmp_path):
     """The LD_PRELOAD variant: Debian's unmodified /usr/bin/liggghts knows the style."""
     if not liggghts_engine.PRELOAD.exists():
