@@ -145,14 +145,17 @@ class SceneRecorder(object):
 		self.gravity = np.array(tuple(self._newton().gravity), dtype=float)
 		mat = O.bodies[0].material if n else None
 		self.eStar, self.gStar = effective_moduli(mat.young, mat.poisson) if mat is not None else (0.0, 0.0)
-		# bodies of several contact materials (members with their own): E*, G* per pair of materials
-		moduli = [(float(b.material.young), float(b.material.poisson)) for b in bodies]
+		self.rollingFriction = float(getattr(mat, 'rollingFriction', 0.0)) if mat is not None else 0.0
+		# bodies of several contact materials (members with their own): E*, G*, mu_r per pair of materials
+		moduli = [(float(b.material.young), float(b.material.poisson), float(getattr(b.material, 'rollingFriction', 0.0)))
+		          for b in bodies]
 		distinct = sorted(set(moduli), key=moduli.index)
 		self.pairModuli = None
 		if len(distinct) > 1:
 			table = pair_material_table([{'young': E, 'poisson': nu, 'restitution': 1.0, 'friction': 0.0,
-			                              'rolling_friction': 0.0} for (E, nu) in distinct])
-			self.pairModuli = (np.array([distinct.index(m) for m in moduli]), table['e_star'], table['g_star'])
+			                              'rolling_friction': mr} for (E, nu, mr) in distinct])
+			self.pairModuli = (np.array([distinct.index(m) for m in moduli]), table['e_star'], table['g_star'],
+			                   table['rolling_friction'])
 		self.kinetic0 = kinetic_energy(self.mass, self.inertia, self.vel0, self.angvel0)
 		self.breakEnergy, self.brokenSeen = 0.0, set()
 		self.hostCritical = float(_w.Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam.criticalTimeStep(
@@ -269,13 +272,14 @@ class SceneRecorder(object):
 			if key not in self.brokenSeen:
 				self.brokenSeen.add(key)
 				self.breakEnergy += float(bond_energy_modes(F[k:k + 1], bonds['stiffness'][k:k + 1]).sum())
-		touching = []  # (id1, id2, overlap, shear displacement) of the particle contacts, energy summed once
+		touching = []  # (id1, id2, overlap, shear displacement, rolling moment) of the particle contacts, energy summed once
 		engine = self._bonds()
 		contacts = bool(self.effects.get('contacts'))
 		if engine is not None and contacts:  # the engine computes the contacts of broken bonds
 			log = engine.failureLog(0)
 			for k in np.flatnonzero(log['overlap'] > 0):
-				touching.append((int(log['id1'][k]), int(log['id2'][k]), float(log['overlap'][k]), tuple(log['shear'][k])[:3]))
+				touching.append((int(log['id1'][k]), int(log['id2'][k]), float(log['overlap'][k]), tuple(log['shear'][k])[:3],
+				                 tuple(log['rollingMoment'][k])[:3]))
 				scale_sum += float(np.linalg.norm(log['force'][k]))
 				scale_count += 1
 		for I in O.interactions:
@@ -285,7 +289,8 @@ class SceneRecorder(object):
 			if ph.heldByEngine or (ph.isBonded and ph.intact):
 				continue
 			if ph.inContact:
-				touching.append((I.id1, I.id2, ph.contactOverlap, tuple(ph.contactState)[:3]))  # shear x3 (then delta0)
+				state = tuple(ph.contactState)  # shear x3, delta0, rolling moment x3
+				touching.append((I.id1, I.id2, ph.contactOverlap, state[:3], state[4:7]))
 				fc = ph.normalForce + ph.shearForce
 				scale_sum += fc.norm()
 				scale_count += 1
@@ -293,12 +298,13 @@ class SceneRecorder(object):
 			i = np.array([c[0] for c in touching])
 			j = np.array([c[1] for c in touching])
 			r_star = self.radius[i] * self.radius[j] / (self.radius[i] + self.radius[j])
-			eStar, gStar = self.eStar, self.gStar
+			eStar, gStar, muR = self.eStar, self.gStar, self.rollingFriction
 			if self.pairModuli is not None:
-				of, es, gs = self.pairModuli
-				eStar, gStar = es[of[i], of[j]], gs[of[i], of[j]]
+				of, es, gs, mr = self.pairModuli
+				eStar, gStar, muR = es[of[i], of[j]], gs[of[i], of[j]], mr[of[i], of[j]]
 			u_contact += hertz_mindlin_energy(eStar, gStar, r_star, np.array([c[2] for c in touching]),
-			                                  np.array([c[3] for c in touching], dtype=float).reshape(-1, 3))
+			                                  np.array([c[3] for c in touching], dtype=float).reshape(-1, 3),
+			                                  np.array([c[4] for c in touching], dtype=float).reshape(-1, 3), muR)
 		planes = self._planes()
 		if planes is not None:  # the platens' contacts: stored energy and force scale from the engine
 			u_contact += float(planes.energy())

@@ -400,6 +400,15 @@ void TbbmBondEngine::postLoad(TbbmBondEngine&)
 			std::copy(state.begin() + long(k * before), state.begin() + long((k + 1) * before), widened.begin() + long(k * P));
 		state.swap(widened);
 	}
+	// a file saved before the contacts' rolling moment: each broken bond's contact widened with a zero moment
+	constexpr std::size_t H = std::size_t(tbbm::HertzMindlinContact::kPropertySize), H0 = std::size_t(tbbm::HertzMindlinContact::kPropertySizeBeforeRolling);
+	const std::size_t nc = failureOrder.size();
+	if (nc > 0 && contactState.size() == nc * H0) {
+		std::vector<Real> widened(nc * H, Real(0));
+		for (std::size_t r = 0; r < nc; ++r)
+			std::copy(contactState.begin() + long(r * H0), contactState.begin() + long((r + 1) * H0), widened.begin() + long(r * H));
+		contactState.swap(widened);
+	}
 	if (id2.size() != n || state.size() != n * P || failureTime.size() != n || failureIter.size() != n || failurePosition.size() != n
 	    || failureOrder.size() > n || contactState.size() != failureOrder.size() * std::size_t(tbbm::HertzMindlinContact::kPropertySize))
 		refuse("state: inconsistent saved arrays (" + std::to_string(n) + " bonds, " + std::to_string(state.size()) + " properties)");
@@ -664,7 +673,9 @@ void TbbmBondEngine::recordFailures(const std::vector<std::size_t>& failed)
                         (a.position[0] + b.position[0]) / 2, (a.position[1] + b.position[1]) / 2, (a.position[2] + b.position[2]) / 2);
 		failureOrder.push_back(int(k));
 		// Hertz-Mindlin state of its contact: no shear spring yet, overlap from the stress-free state of the bond
-		contactState.insert(contactState.end(), { 0.0, 0.0, 0.0, propsOf(k)[tbbm::TimoshenkoBeamBond::kOverlap0] });
+		// and no rolling moment
+		contactState.insert(contactState.end(), { 0.0, 0.0, 0.0, propsOf(k)[tbbm::TimoshenkoBeamBond::kOverlap0], 0.0, 0.0, 0.0 });
+		static_assert(tbbm::HertzMindlinContact::kPropertySize == 7 && tbbm::HertzMindlinContact::kOverlap0 == 3, "the contact layout written here");
 		rt.contactOverlap.push_back(std::numeric_limits<double>::quiet_NaN());
 	}
 }
@@ -1055,19 +1066,22 @@ boost::python::dict TbbmBondEngine::pyFailureLog(long start) const
 		for (int c = 0; c < 3; ++c)
 			pos[3 * r + std::size_t(c)] = double(failurePosition[k][c]);
 	}
-	std::vector<double> overlap(m), shear(3 * m), force(3 * m);
+	std::vector<double> overlap(m), shear(3 * m), force(3 * m), rolling(3 * m);
 	for (std::size_t r = 0; r < m; ++r) {
 		const std::size_t e = first + r, k = std::size_t(failureOrder[e]);
 		overlap[r]          = e < rt.contactOverlap.size() ? rt.contactOverlap[e] : std::numeric_limits<double>::quiet_NaN();
 		const bool touching = overlap[r] > 0 && slotOf(k) < rt.loads.size();
 		for (int c = 0; c < 3; ++c) {
 			shear[3 * r + std::size_t(c)] = double(contactState[e * std::size_t(tbbm::HertzMindlinContact::kPropertySize) + std::size_t(c)]);
+			rolling[3 * r + std::size_t(c)] = double(
+			        contactState[e * std::size_t(tbbm::HertzMindlinContact::kPropertySize) + std::size_t(tbbm::HertzMindlinContact::kRollingMoment + c)]);
 			force[3 * r + std::size_t(c)] = touching ? rt.loads[slotOf(k)].force_a[c] : 0.0;
 		}
 	}
 	boost::python::dict d;
 	d["overlap"]         = tbbm_numpy::array(overlap.data(), m, 1, "float64");
 	d["shear"]           = tbbm_numpy::array(shear.data(), m, 3, "float64");
+	d["rollingMoment"]   = tbbm_numpy::array(rolling.data(), m, 3, "float64");
 	d["force"]           = tbbm_numpy::array(force.data(), m, 3, "float64");
 	d["index"]           = tbbm_numpy::array(index.data(), m, 1, "int32");
 	d["id1"]             = tbbm_numpy::array(a.data(), m, 1, "int32");

@@ -149,7 +149,7 @@ public:
 		((vector<int>, failureIter, , Attr::hidden, "Iteration in which each bond failed [-]; -1 if intact."))
 		((vector<Vector3r>, failurePosition, , Attr::hidden, "Bond midpoint at failure [m]; NaN if intact."))
 		((vector<int>, failureOrder, , Attr::hidden, "Indices of the broken bonds in the order they failed (read with failureLog())."))
-		((vector<Real>, contactState, , Attr::hidden, "Hertz-Mindlin state of each broken bond, in failureOrder: shear displacement [m] x3, overlap at bonding [m]."))
+		((vector<Real>, contactState, , Attr::hidden, "Hertz-Mindlin state of each broken bond, in failureOrder: shear displacement [m] x3, overlap at bonding [m], rolling moment on the smaller id [N m] x3 (a file saved with the first four alone is widened with a zero moment)."))
 		((bool, holdAllowed, false, Attr::hidden, "Whether the last step's bodies were slow enough to hold far pairs in the next step (see holdFarPairs)."))
 		((Real, heldDrift, 0, Attr::hidden, "Bound on how much any pair closed since held pairs were last checked [m] (see holdFarPairs)."))
 		((vector<int>, parkedPairs, , Attr::hidden, "The far pairs held out of the interaction container (see holdFarPairs), id1 and id2 after each other, in the order they are checked.")),
@@ -188,7 +188,7 @@ public:
 		.def("failureLog", &TbbmBondEngine::pyFailureLog, (boost::python::arg("start") = 0),
 		     "The bonds that failed, in the order they failed, from the start-th on, as numpy arrays: index (into arrays()), id1, id2, "
 		     "failureMode, failureIter, failureTime [s], failurePosition (m,3) [m], and their contact: overlap (last step, m; <= 0 apart), "
-		     "shear (m,3) [m], force (m,3) on body id1 [N]. Cheap: for recording during a run (arrays() copies every bond).")
+		     "shear (m,3) [m], rollingMoment (m,3) elastic rolling moment on the smaller id [N m], force (m,3) on body id1 [N]. Cheap: for recording during a run (arrays() copies every bond).")
 		.def("bodyPositions", &TbbmBondEngine::pyBodyPositions, (boost::python::arg("ids")),
 		     "Current positions of the bodies with the given ids as a numpy (n,3) array [m] (one call instead of n Python look-ups).").staticmethod("bodyPositions")
 		.def("timing", &TbbmBondEngine::pyTiming, "Wall seconds spent by this engine since resetTiming(), by phase: gather (body states; one thread meanwhile sums the other engines' forces, see sync), bonds (the core's kernel and the contacts of broken bonds), sum (each body's loads summed and added to the force container), bookkeeping (failures), pairs (holding and releasing far potential interactions), sync (the force container's sync of the other engines' forces, part of gather, or of sum when it runs before the gather); steps, directForces (steps whose loads went straight to the summed forces), heldPairs (pairs held now), released (pairs put back since resetTiming()).")

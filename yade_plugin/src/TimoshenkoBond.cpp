@@ -575,6 +575,9 @@ bool Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam::go(shared_ptr<IGeom>& ig, sh
 		phys->contactModel = modelOrStop<tbbm::HertzMindlinContact>(scene, [&] { return pairContactModel(b1, b2); });
 		if (!phys->contactModel) return true;
 	}
+	// saved before the rolling moment: the same first four properties, no moment yet
+	if (phys->contactState.size() == size_t(tbbm::HertzMindlinContact::kPropertySizeBeforeRolling))
+		phys->contactState.resize(size_t(tbbm::HertzMindlinContact::kPropertySize), Real(0));
 	if (phys->contactState.size() != size_t(tbbm::HertzMindlinContact::propertySize())) initialiseContactState(phys->contactState);
 	const tbbm::HertzMindlinResult hm = phys->contactModel->calculateForce(pr.a, pr.b, dt, phys->contactState.data());
 	phys->inContact                   = hm.in_contact;

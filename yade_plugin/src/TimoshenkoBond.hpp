@@ -94,7 +94,7 @@ public:
 		((long, seed, 1, Attr::triggerPostLoad, "Seed of the per-bond strengths [-]: the same (seed, id1, id2) give the same strengths in every host."))
 		((string, strengthLimit, "truncate", Attr::triggerPostLoad, "Reading of the limits $[0,2S_{mean}]$ of eq. 34 [-]: ``'truncate'`` (default: $N$ is redrawn from a fixed per-bond hash chain until $|N|\\max(\\mathrm{cov})\\le1$: a truncated normal, no zero strength, as the paper's broken fraction suggests) or ``'clip'`` (the drawn strength is clipped; at cov 0.8 a tenth of the bonds get $S=0$ and fail at once)."))
 		((string, frameRule, "carried", Attr::triggerPostLoad, "Bond frame update [-]: ``'carried'`` (frame transported with the bond axis and twisted by the mean spin; continuous) or ``'paper'`` (rebuilt from the axis every step, eqs 21-23; jumps when the axis passes the global Z direction)."))
-		((Real, rollingFriction, 0, Attr::triggerPostLoad, "Rolling friction coefficient $\\mu_r$ [-] of the Hertz-Mindlin contact (EDEM's constant directional torque)."))
+		((Real, rollingFriction, 0, Attr::triggerPostLoad, "Rolling friction coefficient $\\mu_r$ [-] of the Hertz-Mindlin contact: the rolling spring $k_r = 2.25 S_n \\mu_r^2 R^{*2}$ [N m/rad] on the pair's relative rolling, its moment capped at $\\mu_r R^* F_n$."))
 		((Real, restitution, 1, Attr::triggerPostLoad, "Coefficient of restitution $e$ [-], in (0, 1], of the Hertz-Mindlin contact (1: no contact damping).")),
 		/*ctor*/ createIndex(); lastValid = snapshot();
 	);
@@ -152,7 +152,7 @@ public:
 		((bool, inContact, false, , "A Hertz-Mindlin contact was active in the last step [-]."))
 		((Real, contactOverlap, 0, , "Hertz-Mindlin overlap $\\delta=r_1+r_2-d-\\delta_0$ of the last step [m]."))
 		((vector<Real>, bondState, , , "Per-bond properties as the core lays them out (TimoshenkoBeamBond::contactProperties) [mixed units]; empty if not bonded. Saved with the simulation."))
-		((vector<Real>, contactState, , , "Per-contact properties of the Hertz-Mindlin contact (shear displacement [m] x3, $\\delta_0$ [m]).")),
+		((vector<Real>, contactState, , , "Per-contact properties of the Hertz-Mindlin contact (shear displacement [m] x3, $\\delta_0$ [m], rolling moment on the smaller id [N m] x3; a file saved with the first four alone is widened with a zero moment).")),
 		/*ctor*/ createIndex();,
 		/*py*/
 		.add_property("failureMode", &TimoshenkoBondPhys::getFailureMode, "Failure mode [-]: 0 not failed, 1 tensile, 2 compressive, 3 shear.")
