@@ -13,8 +13,9 @@ row every 131 steps):
   its sign(f (v + dt f / 2m)) switches on round-off once broken bonds leave loosely held
   particles (on another packing of the same statistics: the same scene with damping 0 agreed to 2.5e-16 over
   3300 steps through four failures);
-- fc' 30.27 MPa against the reference's 30.38 (-0.3 %), stop after 76635 steps (stress < 0.7 peak,
-  the reference's rule) against 79124; the reference takes 338 s for the whole curve, LIGGGHTS 8 s
+- fc' 34.00 MPa, stop after 79517 steps (stress < 0.7 peak, the reference's rule); the reference's
+  whole curve (30.38 MPa, 79124 steps, REFERENCE_FC below) predates the contacts' rolling spring
+  (CHANGELOG.md, 2026-12-21) and is to be remade; the reference takes 338 s for it, LIGGGHTS 8 s
   (np 1);
 - np 2 gives the np 1 records bit for bit over the whole curve (measured difference 0);
 - the bouncing sphere (walls only, restitution 1, friction, spin, a moving second wall that stops
