@@ -80,7 +80,7 @@ def test_uniaxial_case48_tiny_matches_the_stored_reference(engine, tmp_path):
     k = columns.index("stress")
     broken = expected[:, columns.index("broken")]
     first = int(np.argmax(broken > 0))  # the row of the first failure of a bond of non-zero strength
-    fc_low = 0.4 * 30.38e6  # 0.4 fc' of the full reference curve (fc' 30.38 MPa, tbbm analyse uniaxial)
+    fc_low = 0.4 * 32.87e6  # 0.4 fc' of the full reference curve (fc' 32.87 MPa, tbbm analyse uniaxial)
     upto = int(np.argmax(expected[:, k] > fc_low))
     rel = np.abs(got[:, k] - expected[:, k]) / np.maximum(np.abs(expected[:, k]), 1e-300)
     if engine == "reference":
