@@ -81,7 +81,9 @@ def test_uniaxial_case48_tiny_matches_the_stored_reference(engine, tmp_path):
     broken = expected[:, columns.index("broken")]
     first = int(np.argmax(broken > 0))  # the row of the first failure of a bond of non-zero strength
     fc_low = 0.4 * 32.87e6  # 0.4 fc' of the full reference curve (fc' 32.87 MPa, tbbm analyse uniaxial)
-    upto = int(np.argmax(expected[:, k] > fc_low))
+    # the stored rows end at step 24,000 (12.86 MPa, 0.39 fc'): then all of them
+    above = expected[:, k] > fc_low
+    upto = int(np.argmax(above)) if above.any() else len(expected) - 1
     rel = np.abs(got[:, k] - expected[:, k]) / np.maximum(np.abs(expected[:, k]), 1e-300)
     if engine == "reference":
         # The same code, but NumPy picks its vector kernels by processor at run time (AVX2 or AVX-512):
