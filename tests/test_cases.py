@@ -21,9 +21,9 @@ from tbbm.scene import scene_from_dict
 ROOT = Path(__file__).resolve().parents[1]
 EXPECTED = ROOT / "tests" / "expected"
 ENGINES = ("reference", "yade", "liggghts")
-#: The compression test cut at 24,000 steps, past 0.4 fc' (step 22,663 on the reference), so that
+#: The compression test cut at 26,000 steps, past 0.4 fc' (step 24,497 on the reference), so that
 #: the check covers the elastic start and the first failures (step 655) at about a minute.
-UNIAXIAL_STEPS = 24000
+UNIAXIAL_STEPS = 26000
 
 
 def scene_cut(path: Path, steps: int):
@@ -81,9 +81,8 @@ def test_uniaxial_case48_tiny_matches_the_stored_reference(engine, tmp_path):
     broken = expected[:, columns.index("broken")]
     first = int(np.argmax(broken > 0))  # the row of the first failure of a bond of non-zero strength
     fc_low = 0.4 * 32.87e6  # 0.4 fc' of the full reference curve (fc' 32.87 MPa, tbbm analyse uniaxial)
-    # the stored rows end at step 24,000 (12.86 MPa, 0.39 fc'): then all of them
-    above = expected[:, k] > fc_low
-    upto = int(np.argmax(above)) if above.any() else len(expected) - 1
+    upto = int(np.argmax(expected[:, k] > fc_low))
+    assert upto > 0, "the stored rows end before 0.4 fc': cut the scene later (UNIAXIAL_STEPS)"
     rel = np.abs(got[:, k] - expected[:, k]) / np.maximum(np.abs(expected[:, k]), 1e-300)
     if engine == "reference":
         # The same code, but NumPy picks its vector kernels by processor at run time (AVX2 or AVX-512):

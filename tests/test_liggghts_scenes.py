@@ -203,11 +203,11 @@ def test_compression_stops_in_the_deck(full):
 
 @pytest.mark.slow
 def test_compression_within_1_percent_up_to_0_4_fc(full, tmp_path):
-    """The reference cut to 25000 steps (about 65 s) against the whole LIGGGHTS curve: every row up to
-    0.4 fc' (fc' of the LIGGGHTS curve, within 1 % of the reference's)."""
+    """The reference cut to 27000 steps (about 70 s) against the whole LIGGGHTS curve: every row up to
+    0.4 fc' (fc' of the LIGGGHTS curve, reached at step 25,283 on the reference)."""
     out, _ = full
     cols, rl = _records(out)
-    ref = reference.run(_case48(25000), out=tmp_path / "ref")
+    ref = reference.run(_case48(27000), out=tmp_path / "ref")
     _, rr = _records(tmp_path / "ref")
     s = cols.index("stress")
     fc = rl[:, s].max()
@@ -217,7 +217,7 @@ def test_compression_within_1_percent_up_to_0_4_fc(full, tmp_path):
     rel = _rel(rr[1:k + 1, s], rl[1:k + 1, s])
     worst = int(np.argmax(rel))
     print(f"\nMEASURED stress up to 0.4 fc' (row {k}): largest relative difference {rel[worst]:.3e} at row "
-          f"{worst + 1}; reference {ref['wall_seconds']:.1f} s for 25000 steps")
+          f"{worst + 1}; reference {ref['wall_seconds']:.1f} s for 27000 steps")
     assert rel[worst] <= STRESS_TOL_04
 
 
