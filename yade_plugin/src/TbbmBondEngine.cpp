@@ -1093,40 +1093,40 @@ boost::python::dict TbbmBondEngine::pyFailureLog(long start) const
 	return d;
 }
 
+namespace {
+	// Rows of `width` doubles per body id, written by fill(state, row); a missing body is refused by name.
+	template <class Fill> boost::python::object bodyRows(const boost::python::object& ids, int width, const char* caller, Fill fill)
+	{
+		namespace py = boost::python;
+		const auto&         bodies = *Omega::instance().getScene()->bodies;
+		const long          n      = py::len(ids);
+		std::vector<double> out(std::size_t(width) * std::size_t(n));
+		for (long r = 0; r < n; ++r) {
+			const long id = py::extract<long>(ids[r]);
+			if (id < 0 || std::size_t(id) >= bodies.size() || !bodies[Body::id_t(id)])
+				refuse(std::string(caller) + ": body " + std::to_string(id) + " does not exist");
+			fill(*bodies[Body::id_t(id)]->state, out.data() + std::size_t(width) * std::size_t(r));
+		}
+		return tbbm_numpy::array(out.data(), std::size_t(n), std::size_t(width), "float64");
+	}
+} // namespace
+
 boost::python::object TbbmBondEngine::pyBodyPositions(const boost::python::object& ids)
 {
-	namespace py = boost::python;
-	const shared_ptr<Scene>& scene = Omega::instance().getScene();
-	const auto&              bodies = *scene->bodies;
-	const long               n      = py::len(ids);
-	std::vector<double>      out(3 * std::size_t(n));
-	for (long r = 0; r < n; ++r) {
-		const long id = py::extract<long>(ids[r]);
-		if (id < 0 || std::size_t(id) >= bodies.size() || !bodies[Body::id_t(id)]) refuse("bodyPositions: body " + std::to_string(id) + " does not exist");
-		const Vector3r& x = bodies[Body::id_t(id)]->state->pos;
+	return bodyRows(ids, 3, "bodyPositions", [](const State& s, double* row) {
 		for (int c = 0; c < 3; ++c)
-			out[3 * std::size_t(r) + std::size_t(c)] = double(x[c]);
-	}
-	return tbbm_numpy::array(out.data(), std::size_t(n), 3, "float64");
+			row[c] = double(s.pos[c]);
+	});
 }
 
 boost::python::object TbbmBondEngine::pyBodyVelocities(const boost::python::object& ids)
 {
-	namespace py = boost::python;
-	const shared_ptr<Scene>& scene = Omega::instance().getScene();
-	const auto&              bodies = *scene->bodies;
-	const long               n      = py::len(ids);
-	std::vector<double>      out(6 * std::size_t(n));
-	for (long r = 0; r < n; ++r) {
-		const long id = py::extract<long>(ids[r]);
-		if (id < 0 || std::size_t(id) >= bodies.size() || !bodies[Body::id_t(id)]) refuse("bodyVelocities: body " + std::to_string(id) + " does not exist");
-		const State& s = *bodies[Body::id_t(id)]->state;
+	return bodyRows(ids, 6, "bodyVelocities", [](const State& s, double* row) {
 		for (int c = 0; c < 3; ++c) {
-			out[6 * std::size_t(r) + std::size_t(c)]     = double(s.vel[c]);
-			out[6 * std::size_t(r) + 3 + std::size_t(c)] = double(s.angVel[c]);
+			row[c]     = double(s.vel[c]);
+			row[3 + c] = double(s.angVel[c]);
 		}
-	}
-	return tbbm_numpy::array(out.data(), std::size_t(n), 6, "float64");
+	});
 }
 
 boost::python::dict TbbmBondEngine::pyMemory() const
