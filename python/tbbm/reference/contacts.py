@@ -226,7 +226,7 @@ def plane_contact_step(state: PlaneState, wall: dict, pos, vel, angvel, radius, 
     """Hertz-Mindlin of every particle against one moving plane, incremental tangential force.
 
     wall: point (3,) m at this step, normal (3,) towards the particles, velocity (3,) m/s, young, poisson,
-    friction, restitution. Returns (force (n,3), moment (n,3), force on the wall (3,))."""
+    friction, restitution; optionally touch_mask (n,) bool, the particles it may touch. Returns (force (n,3), moment (n,3), force on the wall (3,))."""
     n = len(radius)
     force = np.zeros((n, 3))
     moment = np.zeros((n, 3))
@@ -234,6 +234,8 @@ def plane_contact_step(state: PlaneState, wall: dict, pos, vel, angvel, radius, 
     h = (pos - np.asarray(wall["point"])) @ nrm
     delta = radius - h
     touch = delta > 0
+    if wall.get("touch_mask") is not None:  # touches = "grains", carried particles: never in contact
+        touch &= wall["touch_mask"]
     state.shear_force[~touch] = 0.0  # the tangential history ends with the contact
     state.contacts = int(np.count_nonzero(touch))
     if not touch.any():

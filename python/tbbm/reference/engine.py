@@ -159,6 +159,26 @@ def snapshot_bonds(bonds: BondState) -> dict:
     return {"i": bonds.a, "j": bonds.b, "failure": bonds.failure, "force_local": bonds.force_local}
 
 
+def wall_velocity_step(wall: dict, force_on_wall: np.ndarray, t: float, dt: float, alpha: float) -> None:
+    """The velocity a wall moves with in this step (m/s), in place. A force-driven wall (`force` F until
+    `force_until`) is a rigid body of mass M free along its normal n: with the particles' push
+    P = -(f_w . n) of this step and R = F - P, Cundall's damping R (1 - alpha sign(R u')) at the
+    predicted speed u' = u + dt R / (2 M), its speed u += dt R / M; after force_until, and for every
+    other wall, the prescribed velocity."""
+    if wall.get("force") is None:
+        return
+    if t >= wall["force_until"]:
+        wall["velocity"] = wall["prescribed"]
+        return
+    push = -float(np.dot(force_on_wall, wall["normal"]))
+    resultant = wall["force"] - push
+    if alpha > 0:
+        predicted = wall["speed"] + 0.5 * dt * resultant / wall["mass"]
+        resultant = resultant * (1.0 - alpha * float(np.sign(resultant * predicted)))
+    wall["speed"] = wall["speed"] + dt * resultant / wall["mass"]
+    wall["velocity"] = wall["speed"] * np.asarray(wall["normal"], dtype=float)
+
+
 def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None, progress=True) -> dict:
     """Run the scene; write DIR/summary.json and DIR/timeseries.csv when `out` is given.
 
@@ -194,6 +214,15 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
     kinetic = kinetic_energy(scene.mass, scene.inertia, vel, angvel)
     alpha = sim["damping"]
     walls = [dict(w, point=np.array(w["point"], dtype=float)) for w in scene.walls]
+    for w in walls:
+        touching = w.get("touching")
+        if touching is not None and len(touching) < n:
+            w["touch_mask"] = np.zeros(n, dtype=bool)
+            w["touch_mask"][touching] = True
+        w["prescribed"] = np.array(w["velocity"], dtype=float)
+        if w.get("force") is not None:  # force-driven: free along its normal, from rest
+            w["speed"] = 0.0
+            w["velocity"] = np.zeros(3)
     planes = [PlaneState(np.zeros((n, 3))) for _ in walls]
     wall_force = np.zeros((len(walls), 3))
     plan = prep.records
@@ -291,6 +320,11 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
                 scale_sum += float(np.sum(np.sqrt(dot(fw, fw))))
                 scale_count += plane.contacts
                 plane_loads.append((fw, mw, plane.energy - before))
+            for k, wall in enumerate(walls):
+                wall_velocity_step(wall, wall_force[k], t, dt, alpha if t < sim["damping_until"] else 0.0)
+                carried = wall.get("carried")
+                if carried is not None and len(carried):  # sealed to the wall: its normal component is blocked
+                    vel[carried, wall["axis"]] = wall["velocity"][wall["axis"]]
             loaded = (t < scene.load_until)[:, None]
             f_ext = np.where(loaded, scene.force, 0.0)
             m_ext = np.where(loaded, scene.moment, 0.0)

@@ -216,6 +216,19 @@ SCHEMA: dict[str, list[Key]] = {
         Key("poisson", "float", 0.3, "-", "Poisson's ratio of the wall", _poisson),
         Key("friction", "float", 0.5, "-", "particle-wall friction coefficient mu", _non_negative),
         Key("restitution", "float", 0.5, "-", "particle-wall coefficient of restitution e", _restitution),
+        Key("force", "float", None, "N",
+            "a force pushing the wall along its normal: the wall is then free along its normal, a rigid body of "
+            "`mass` under this force and the particles' push (the scene's damping acting on it as on a particle), "
+            "until `force_until`; then it moves with its prescribed velocity (`velocity`, `closing_rate`)",
+            _non_negative),
+        Key("mass", "float", None, "kg", "mass of a force-driven wall (default: the particles' total mass)", _positive),
+        Key("force_until", "float", INF, "s", "the force drives the wall until this time, then its prescribed "
+            "velocity does", _non_negative),
+        Key("carries", "strs", [], "-",
+            "node sets moving with the wall along its normal (sealed to it: that component blocked and given the "
+            "wall's velocity every step); they touch no wall"),
+        Key("touches", "str", "all", "-",
+            '"all" particles, or "grains": only the particles of no member', _one_of("all", "grains")),
     ],
     "groups": [
         Key("name", "str", None, "-", "name, for records (required)"),
@@ -575,7 +588,29 @@ def _extent(pos: np.ndarray, radius: np.ndarray, axis: int, ends: tuple | None =
     return float(np.min(pos[:, axis] - radius)), float(np.max(pos[:, axis] + radius))
 
 
-def _resolve_walls(tables: list, pos: np.ndarray, radius: np.ndarray, ends: tuple | None) -> list:
+def _resolve_walls(tables: list, pos: np.ndarray, radius: np.ndarray, ends: tuple | None, node_sets: dict,
+                   member_of: np.ndarray | None, mass: np.ndarray, blocked: np.ndarray) -> list:
+    """The [[walls]]: their planes and prescribed velocities, the particles each carries and may touch
+    (`touch` and `closing_rate` read the extent of the particles it may touch), a force-driven wall's mass."""
+    walls = _read_walls(tables)
+    _resolve_wall_particles(walls, node_sets, member_of, mass, blocked)
+    for w in walls:
+        axis, sense = DIRECTIONS[w["direction"]]
+        normal = np.zeros(3)
+        normal[axis] = sense
+        touching = w["touching"]
+        lo, hi = _extent(pos[touching], radius[touching], axis, ends)
+        if w["point"] == "touch":
+            point = np.zeros(3)
+            point[axis] = lo if sense > 0 else hi
+        else:
+            point = np.array(w["point"], dtype=float)
+        velocity = np.array(w["velocity"], dtype=float) + normal * w["closing_rate"] * 0.5 * (hi - lo)
+        w.update(normal=normal, axis=axis, sense=sense, point=point, velocity=velocity)
+    return walls
+
+
+def _read_walls(tables: list) -> list:
     walls, names = [], set()
     for idx, raw in enumerate(tables):
         w = _read_table("walls", raw, label=f"walls[{idx}]")
@@ -585,19 +620,42 @@ def _resolve_walls(tables: list, pos: np.ndarray, radius: np.ndarray, ends: tupl
         if w["name"] in names:
             raise SceneError(f"walls[{idx}].name", w["name"], "repeats a wall name")
         names.add(w["name"])
-        axis, sense = DIRECTIONS[w["normal"]]
-        normal = np.zeros(3)
-        normal[axis] = sense
-        lo, hi = _extent(pos, radius, axis, ends)
-        if w["point"] == "touch":
-            point = np.zeros(3)
-            point[axis] = lo if sense > 0 else hi
-        else:
-            point = np.array(w["point"], dtype=float)
-        velocity = np.array(w["velocity"], dtype=float) + normal * w["closing_rate"] * 0.5 * (hi - lo)
-        walls.append({**w, "normal": normal, "axis": axis, "sense": sense, "point": point, "velocity": velocity,
-                      "direction": w["normal"]})
+        axis, _ = DIRECTIONS[w["normal"]]
+        walls.append({**w, "axis": axis, "direction": w["normal"], "label": f"walls[{idx}]"})
     return walls
+
+
+def _resolve_wall_particles(walls: list, node_sets: dict, member_of: np.ndarray | None, mass: np.ndarray,
+                            blocked: np.ndarray) -> None:
+    """Per wall: the particles it carries (their component along its normal blocked), the particles it
+    may touch (`touching`, increasing: all or the grains, less every carried particle) and the mass of a
+    force-driven wall; in place."""
+    n = len(mass)
+    carried_by = np.full(n, -1, dtype=np.int64)
+    for k, w in enumerate(walls):
+        label = w["label"]
+        nodes = []
+        for name in w["carries"]:
+            if name not in node_sets:
+                raise SceneError(f"{label}.carries", name, f"names no node set (known: {_known(node_sets)})")
+            nodes.append(node_sets[name])
+        carried = np.unique(np.concatenate(nodes)) if nodes else np.zeros(0, dtype=np.int64)
+        other = carried_by[carried]
+        if np.any((other >= 0) & (other != k)):
+            raise SceneError(f"{label}.carries", w["carries"],
+                             f"carries particle {int(carried[other >= 0][0])}, carried by another wall already")
+        carried_by[carried] = k
+        blocked[carried, w["axis"]] = True
+        w["carried"] = carried.astype(np.int64)
+        if w["mass"] is None and w["force"] is not None:
+            w["mass"] = float(np.sum(mass))
+    for w in walls:
+        keep = carried_by < 0
+        if w["touches"] == "grains" and member_of is not None:
+            keep &= member_of < 0
+        w["touching"] = np.flatnonzero(keep).astype(np.int64)
+        if len(w["touching"]) == 0:
+            raise SceneError(f"{w['label']}.touches", w["touches"], "leaves the wall no particle to touch")
 
 
 def _resolve_groups(tables: list, pos: np.ndarray, radius: np.ndarray, center: np.ndarray, ends: tuple | None) -> dict:
@@ -731,9 +789,10 @@ def _contact_materials(material: dict, members: list, n: int, walls: list) -> tu
         own = m["contact_material"]
         if all(own[k] == material[k] for k in CONTACT_PARAMETERS):
             continue
-        if walls:
+        if any(w["touches"] != "grains" for w in walls):
             raise SceneError(*m["contact_given"][0], "a member's own contact material meets [[walls]], whose contacts use "
-                             "[particle_material]: give one or the other")
+                             "[particle_material]: give one or the other, or let every wall touch only the grains "
+                             "(touches = \"grains\")")
         if own not in materials:
             materials.append(own)
         material_of[m["first"]:m["first"] + m["count"]] = materials.index(own)
@@ -1108,10 +1167,11 @@ def scene_from_dict(data: dict, source: str = "", name: str = "scene") -> Scene:
     center = pos.mean(axis=0)
     seat = packing_info.get("seating_result", {})
     ends = (seat["z_bottom"], seat["z_top"]) if seat.get("platen_seating") == "trim" else None
-    walls = _resolve_walls(data.get("walls", []), pos, radius, ends)
     groups = _resolve_groups(data.get("groups", []), pos, radius, center, ends)
     node_sets = _resolve_node_sets(data.get("node_sets", []), node_sets, members, pos)
     supports = _apply_supports(data.get("supports", []), node_sets, blocked)
+    member_of = np.array([r.get("member", -1) for r in rows], dtype=np.int64) if has_members else None
+    walls = _resolve_walls(data.get("walls", []), pos, radius, ends, node_sets, member_of, mass, blocked)
     loads = _resolve_loads(data.get("loads", []), node_sets, members, mass, sim["gravity"])
     records = _resolve_records(data.get("records", []), walls, groups, node_sets, members)
     stop = _read_table("stop", data.get("stop", {}))
@@ -1129,7 +1189,7 @@ def scene_from_dict(data: dict, source: str = "", name: str = "scene") -> Scene:
                  pairs=pairs, source=source, name=name, walls=walls, groups=groups, records=records, stop=stop,
                  expect=expect, packing=packing_info, axis_center=center, sections=sections,
                  bond_section=bond_section, hinges=hinges, members=members, node_sets=node_sets, supports=supports, loads=loads,
-                 member_of=(np.array([r.get("member", -1) for r in rows], dtype=np.int64) if has_members else None),
+                 member_of=member_of,
                  contact_materials=contact_materials, material_of=material_of)
 
 
