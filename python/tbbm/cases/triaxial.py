@@ -67,3 +67,100 @@ def empty_membrane_data(pressure: float, radius: float = 0.025, length: float = 
 def hoop_strain(pressure: float, radius: float, young_thickness: float) -> float:
     """Thin cylinder, ends free (no axial stress): eps_hoop = p R / (E t) [-]."""
     return pressure * radius / young_thickness
+
+
+# ----------------------------------------------------------------------------- the triaxial specimen
+
+#: sand grains: a quartz-like density, a Young's modulus reduced from quartz's 70 GPa to 1 GPa (the
+#: Hertz stiffness ratio E/sigma_3 stays above 5,000 at 200 kPa, and the critical step grows by 8x),
+#: sliding and rolling friction as DEM studies of sand use (Cil & Alshibli 2014: 0.5, 0.1)
+SAND = {"young": 1e9, "poisson": 0.25, "density": 2650.0, "friction": 0.5, "rolling_friction": 0.1,
+        "restitution": 0.5}
+#: sand specimens, D/H = 1/2, radii uniform in [1, 2] mm (a coarse sand): name -> (diameter, height) m;
+#: about 2.5k, 7.5k and 30k grains at the dense packing's porosity
+SAND_SIZES = {"tiny": (0.035, 0.070), "small": (0.050, 0.100), "medium": (0.080, 0.160)}
+SAND_RADII = (1.0e-3, 2.0e-3)
+#: the membrane nodes' contact with the grains: a rubber-like soft contact, ten times softer than the
+#: grains (the membrane's in-plane stiffness is the lattice's, not this), frictional as the grains
+MEMBRANE_CONTACT = {"contact_young": 1e8, "contact_poisson": 0.45, "friction": 0.5, "rolling_friction": 0.0,
+                    "restitution": 0.5}
+
+
+def membrane_geometry(specimen_radius: float, height: float, r_min: float) -> dict:
+    """The membrane lattice around a specimen of radius R (m) and height H (m) whose smallest grain has
+    radius r_min (m): spacing s = 3 r_min (the nodes of radius s/2 touch their neighbours, so the
+    largest hole, 0.155 s/2 = 0.23 r_min across, stops every grain), node centres on R_m = R + s/2 (the
+    nodes touch the outermost grains' surfaces). Returns spacing, node_radius, radius (R_m)."""
+    s = 3.0 * r_min
+    return {"spacing": s, "node_radius": 0.5 * s, "radius": specimen_radius + 0.5 * s}
+
+
+def triaxial_data(confining: float, packing_file: str, diameter: float, height: float, r_min: float,
+                  grains: dict = SAND, membrane: dict = LATEX, isotropic_time: float = 0.03,
+                  strain_rate: float = 0.5, max_strain: float = 0.15, dt_safety: float = 0.3,
+                  damping: float = 0.7, snapshot_strains=(0.0, 0.05, 0.10, 0.15)) -> tuple[dict, dict]:
+    """Scene data of a drained triaxial test on an unbonded packing (axis z, base z = 0) inside a TBBM
+    membrane, and a dict of what the analysis needs (areas, radii, stage times, the membrane section).
+
+    Stages: isotropic, 0 <= t < isotropic_time: the confining pressure on the membrane (a follower
+    pressure, ramped over a third of the stage) and the force sigma_3 A on the top platen (A = pi R^2
+    of the specimen), free to move (a force-driven wall), the bottom platen fixed, Cundall damping on;
+    shearing, from isotropic_time on: the top platen closes at strain_rate x H, the pressure held,
+    no damping beyond the contacts' own. The membrane's end rings are carried by the platens (sealed),
+    the platens touch only the grains. The pressure acts on the lattice at radius R_m > R, so it is
+    sigma_3 R / R_m there: the radial force per unit height, 2 pi R sigma_3, is the one a pressure
+    sigma_3 puts on the specimen's surface."""
+    for key, v in (("confining", confining), ("isotropic_time", isotropic_time), ("strain_rate", strain_rate),
+                   ("max_strain", max_strain)):
+        if not (v > 0 and math.isfinite(v)):
+            raise ValueError(f"triaxial.{key} = {v!r}: must be > 0 and finite")
+    R = 0.5 * diameter
+    geo = membrane_geometry(R, height, r_min)
+    s = geo["spacing"]
+    sec = membrane_section(membrane["young"], membrane["thickness"], s)
+    if sec["radius"] >= 0.5 * geo["node_radius"]:
+        raise ValueError(f"membrane.thickness = {membrane['thickness']!r}: its bonds (radius {sec['radius']:.3g} m) "
+                         f"must be thinner than half the lattice's node radius ({geo['node_radius']:.3g} m)")
+    area = math.pi * R * R
+    rate_velocity = strain_rate * height
+    shear_time = max_strain / strain_rate
+    duration = isotropic_time + 1.02 * shear_time
+    data = {
+        "simulation": {"duration": duration, "dt": "auto", "dt_safety": dt_safety, "damping": damping,
+                       "damping_until": isotropic_time, "contacts": "on"},
+        "bond": {"young": sec["young"], "poisson": sec["poisson"], "shear_form_factor": FS, "radius": sec["radius"],
+                 "pairs": []},
+        "sections": [{"name": "edge", "young": sec["edge_young"]}],
+        "particle_material": dict(grains),
+        "packing": {"file": packing_file, "seating": "none"},
+        "members": [{"name": "membrane", "kind": "lattice", "surface": "cylinder", "surface_radius": geo["radius"],
+                     "length": height, "spacing": s, "centre": [0.0, 0.0, 0.0], "axis": [0.0, 0.0, 1.0],
+                     "edge_section": "edge", "particle_radius": geo["node_radius"], **MEMBRANE_CONTACT}],
+        "walls": [
+            {"name": "bottom", "normal": "+z", "touches": "grains", "carries": ["membrane.start"],
+             "young": grains["young"], "poisson": grains["poisson"], "friction": grains["friction"],
+             "restitution": grains["restitution"]},
+            {"name": "top", "normal": "-z", "touches": "grains", "carries": ["membrane.end"],
+             "force": confining * area, "force_until": isotropic_time, "velocity": [0.0, 0.0, -rate_velocity],
+             "young": grains["young"], "poisson": grains["poisson"], "friction": grains["friction"],
+             "restitution": grains["restitution"]},
+        ],
+        "loads": [{"node_set": "membrane.all", "kind": "pressure", "value": -confining * R / geo["radius"],
+                   "ramp": isotropic_time / 3.0}],
+        "records": [
+            {"name": "stress_bottom", "kind": "wall_stress", "wall": "bottom", "area": area},
+            {"name": "stress_top", "kind": "wall_stress", "wall": "top", "area": area},
+            {"name": "gap", "kind": "wall_gap", "walls": ["bottom", "top"]},
+            {"name": "strain", "kind": "wall_strain", "walls": ["bottom", "top"]},
+            {"name": "volume", "kind": "enclosed_volume", "member": "membrane"},
+            {"name": "platen_contacts", "kind": "wall_contacts", "walls": ["bottom", "top"]},
+            # the force the top platen needs to carry the membrane's end ring: minus the membrane's axial force
+            {"name": "membrane_axial", "kind": "reaction", "node_set": "membrane.end", "axis": "z"},
+        ],
+        "output": {"every": 2000, "record_every_time": min(isotropic_time, shear_time) / 100.0,
+                   "snapshots": [isotropic_time + e / strain_rate for e in snapshot_strains]},
+    }
+    info = {"confining": confining, "area": area, "radius": R, "height": height, "membrane": geo, "section": sec,
+            "isotropic_time": isotropic_time, "strain_rate": strain_rate, "membrane_young": membrane["young"],
+            "membrane_thickness": membrane["thickness"]}
+    return data, info

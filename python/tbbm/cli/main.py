@@ -297,6 +297,9 @@ def build_parser() -> argparse.ArgumentParser:
     from tbbm.cli.study import add_subcommands as add_study_subcommands
 
     add_study_subcommands(sub)  # tbbm study accuracy-cost, tbbm study effects-cost
+    from tbbm.cli.triaxial import add_subcommands as add_triaxial_subcommands
+
+    add_triaxial_subcommands(sub)  # tbbm triaxial
     return parser
 
 

@@ -1,0 +1,79 @@
+"""The triaxial test's results from a run folder of a scene of :func:`tbbm.cases.triaxial.triaxial_data`.
+
+Pure functions on the records' columns (arrays); the stage split by the scene's isotropic time:
+
+* :func:`isotropic_state` -- the platens' stresses at the end of the isotropic stage;
+* :func:`shear_curves` -- axial strain (platen gap, from the start of shearing), volumetric strain
+  (the membrane's enclosed volume), the area-corrected axial stress and the deviator q;
+* :func:`membrane_correction` -- ASTM D4767's membrane share, 4 E_m t_m eps_a / D_c;
+* :func:`mohr_coulomb` -- friction angle and cohesion from the peak states of several pressures;
+* :func:`confined_strength_ratio` -- Eurocode 2's f_ck,c / f_ck and Richart's f_cc / f_c.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def isotropic_state(time: np.ndarray, stress_bottom: np.ndarray, stress_top: np.ndarray, isotropic_time: float) -> dict:
+    """The last record row before the shearing starts: the fixed (bottom) and the force-driven (top)
+    platen's stresses (Pa, compression positive, over the specimen's initial area)."""
+    before = np.flatnonzero(time < isotropic_time)
+    if len(before) == 0:
+        raise ValueError("triaxial: no record row in the isotropic stage")
+    k = int(before[-1])
+    return {"row": k, "time": float(time[k]), "axial_stress_bottom": float(stress_bottom[k]),
+            "axial_stress_top": float(stress_top[k])}
+
+
+def shear_curves(time: np.ndarray, gap: np.ndarray, volume: np.ndarray, stress_bottom: np.ndarray,
+                 confining: float, isotropic_time: float) -> dict:
+    """Curves of the shearing stage (rows from the last isotropic row on): eps_a = (h_0 - h)/h_0 from the
+    platen gap h (-), eps_v = (V_0 - V)/V_0 from the membrane's enclosed volume (-, compression
+    positive), the current area A_c = A_0 (1 - eps_v)/(1 - eps_a) (ASTM D4767's correction, as a
+    factor on the stress over A_0), sigma_1 = stress_bottom A_0/A_c (Pa) and q = sigma_1 - sigma_3 (Pa)."""
+    start = isotropic_state(time, stress_bottom, stress_bottom, isotropic_time)["row"]
+    h0, v0 = float(gap[start]), float(volume[start])
+    eps_a = (h0 - gap[start:]) / h0
+    eps_v = (v0 - volume[start:]) / v0
+    area_factor = (1.0 - eps_v) / (1.0 - eps_a)
+    sigma_1 = stress_bottom[start:] / area_factor
+    return {"time": time[start:], "eps_a": eps_a, "eps_v": eps_v, "area_factor": area_factor,
+            "sigma_1": sigma_1, "q": sigma_1 - confining}
+
+
+def membrane_correction(eps_a: float, young: float, thickness: float, diameter: float, eps_v: float) -> float:
+    """ASTM D4767's axial stress (Pa) a membrane of modulus E_m (Pa) and thickness t_m (m) carries at
+    axial strain eps_a: 4 E_m t_m eps_a / D_c, D_c = D_0 sqrt((1 - eps_v)/(1 - eps_a)) the current diameter."""
+    d_c = diameter * math.sqrt((1.0 - eps_v) / (1.0 - eps_a))
+    return 4.0 * young * thickness * eps_a / d_c
+
+
+def peak_state(curves: dict) -> dict:
+    """The row of the largest deviator: q (Pa), eps_a, eps_v (-)."""
+    k = int(np.argmax(curves["q"]))
+    return {"q": float(curves["q"][k]), "eps_a": float(curves["eps_a"][k]), "eps_v": float(curves["eps_v"][k]),
+            "sigma_1": float(curves["sigma_1"][k])}
+
+
+def mohr_coulomb(sigma_3: np.ndarray, sigma_1: np.ndarray) -> dict:
+    """Friction angle (deg) and cohesion (Pa) of the line sigma_1 = N sigma_3 + 2 c sqrt(N) through the
+    peak states (least squares), N = (1 + sin phi)/(1 - sin phi). One pressure: c = 0 assumed."""
+    s3, s1 = np.asarray(sigma_3, dtype=float), np.asarray(sigma_1, dtype=float)
+    if len(s3) == 1:
+        N, b = float(s1[0] / s3[0]), 0.0
+    else:
+        N, b = (float(v) for v in np.polyfit(s3, s1, 1))
+    sin_phi = (N - 1.0) / (N + 1.0)
+    return {"friction_angle_deg": math.degrees(math.asin(sin_phi)), "cohesion_pa": b / (2.0 * math.sqrt(N)),
+            "N": N}
+
+
+def confined_strength_ratio(sigma_2_over_fc: float) -> dict:
+    """Confined over unconfined strength at sigma_2/f: Eurocode 2 (EN 1992-1-1, 3.1.9), 1 + 5 s for
+    s <= 0.05, else 1.125 + 2.5 s; Richart, Brandtzaeg & Brown (1928), 1 + 4.1 s; and Eurocode's strain
+    ratio eps_c2,c / eps_c2 = (f_ck,c / f_ck)^2."""
+    s = float(sigma_2_over_fc)
+    ec2 = 1.0 + 5.0 * s if s <= 0.05 else 1.125 + 2.5 * s
+    return {"eurocode": ec2, "richart": 1.0 + 4.1 * s, "eurocode_strain": ec2 ** 2}

@@ -1,0 +1,58 @@
+"""`tbbm triaxial` (wired into tbbm.cli.main by ``add_subcommands``).
+
+    tbbm triaxial --material sand --confining 50e3 100e3 200e3 --size tiny --engine liggghts [--json]
+
+With --json stdout holds one JSON object (per pressure: confining_pa, isotropic_axial_stress_pa,
+peak_deviator_pa, axial_strain_at_peak, volumetric_strain_at_peak, membrane_share_pa, ...; over all:
+friction_angle_deg, cohesion_pa) and nothing else. Exit status as tbbm.cli.main lists it.
+"""
+from __future__ import annotations
+
+import sys
+
+from tbbm.cli import print_json
+
+
+def cmd_triaxial(args) -> int:
+    from tbbm.studies import triaxial
+
+    bad = [p for p in args.confining if not p > 0]
+    if bad:
+        print(f"tbbm: error: --confining = {bad[0]!r}: a confining pressure must be > 0 Pa", file=sys.stderr)
+        return 2
+    settings = {k: getattr(args, k) for k in ("isotropic_time", "strain_rate", "max_strain") if getattr(args, k)}
+    report = triaxial.run_triaxial(args.confining, size=args.size, engine=args.engine, threads=args.threads,
+                                   out=args.out, quiet=False, **settings)
+    if args.json:
+        print_json(args, report)
+    else:
+        for r in report["pressures"]:
+            print(f"sigma_3 {r['confining_pa'] / 1e3:7.1f} kPa: isotropic platen {r['isotropic_axial_stress_pa'] / 1e3:7.2f} kPa, "
+                  f"peak q {r['peak_deviator_pa'] / 1e3:8.2f} kPa at eps_a {r['axial_strain_at_peak']:.4f}, "
+                  f"eps_v {r['volumetric_strain_at_peak']:+.4f}, membrane {r['membrane_share_pa']:.0f} Pa "
+                  f"(ASTM {r['membrane_share_astm_pa']:.0f} Pa)")
+        print(f"Mohr-Coulomb: phi = {report['friction_angle_deg']:.2f} deg, c = {report['cohesion_pa'] / 1e3:.2f} kPa")
+    return 0
+
+
+def add_subcommands(subparsers) -> None:
+    """Register `triaxial` on an argparse subparsers object."""
+    t = subparsers.add_parser("triaxial", help="drained triaxial test of a specimen inside a TBBM membrane")
+    t.add_argument("--material", default="sand", choices=["sand"],
+                   help="the specimen: an unbonded sand packing (tbbm.cases.triaxial.SAND) (default: %(default)s)")
+    t.add_argument("--confining", type=float, nargs="+", required=True,
+                   help="confining pressures sigma_3 [Pa], one run each (required)")
+    t.add_argument("--size", default="tiny", choices=["tiny", "small", "medium"],
+                   help="specimen size (tbbm.cases.triaxial.SAND_SIZES: about 2.5k, 7.5k, 30k grains) (default: %(default)s)")
+    t.add_argument("--engine", default="liggghts", choices=["yade", "liggghts", "reference"],
+                   help="engine (the reference: small checks only, about 0.1 s per step here) (default: %(default)s)")
+    t.add_argument("--threads", type=int, default=1,
+                   help="OpenMP threads of yade or MPI ranks of liggghts (default: %(default)s)")
+    t.add_argument("--isotropic-time", dest="isotropic_time", type=float,
+                   help="duration of the isotropic stage [s] (default 0.03)")
+    t.add_argument("--strain-rate", dest="strain_rate", type=float, help="axial strain rate of the shearing [1/s] (default 0.5)")
+    t.add_argument("--max-strain", dest="max_strain", type=float, help="axial strain the shearing ends at [-] (default 0.15)")
+    t.add_argument("--out", help="output folder (default out/triaxial-sand-<size>)")
+    t.add_argument("--json", action="store_true",
+                   help="print the summary as JSON on stdout, every other line on stderr (default: text)")
+    t.set_defaults(func=cmd_triaxial)

@@ -1,0 +1,108 @@
+"""`tbbm triaxial`: the drained triaxial test of a sand specimen inside a TBBM membrane, at one or several
+confining pressures: writes the scenes (tbbm.cases.triaxial.triaxial_data), runs them on an engine and
+analyses them (tbbm.analysis.triaxial). Results per pressure in OUT/p<kPa>/ (the run folder, curves.csv),
+the summary in OUT/triaxial.json.
+"""
+from __future__ import annotations
+
+import csv
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tbbm.analysis import triaxial as ana
+from tbbm.cases.structures import scene_text
+from tbbm.cases.triaxial import SAND, SAND_RADII, SAND_SIZES, triaxial_data
+from tbbm.harness.output import json_text
+from tbbm.scene import packing as pk
+from tbbm.scene.schema import load_scene
+
+#: initial porosity target of the sand packings (the generator's dense random packing; the container's
+#: wall effect leaves the reached porosity in the packing's meta line)
+SAND_POROSITY = 0.37
+
+
+def sand_packing(size: str, seed: int = 1, quiet: bool = True) -> tuple[Path, dict]:
+    """The cached sand packing of a size (tbbm.scene.packing.cached_cylinder_packing): its path and meta."""
+    if size not in SAND_SIZES:
+        raise ValueError(f"--size {size!r}: unknown sand size (known: {', '.join(SAND_SIZES)})")
+    d, h = SAND_SIZES[size]
+    say = None if quiet else (lambda msg: print(f"tbbm triaxial: packing: {msg}", file=sys.stderr, flush=True))
+    _, _, meta, path = pk.cached_cylinder_packing(d, h, *SAND_RADII, porosity=SAND_POROSITY, seed=seed, progress=say)
+    return path, meta
+
+
+def analyse(run_dir: Path, info: dict) -> dict:
+    """One pressure's results from its run folder (the JSON entries `tbbm triaxial --json` prints)."""
+    rows = np.genfromtxt(run_dir / "records.csv", delimiter=",", names=True)
+    t = rows["time"]
+    iso = ana.isotropic_state(t, rows["stress_bottom"], rows["stress_top"], info["isotropic_time"])
+    curves = ana.shear_curves(t, rows["gap"], rows["volume"], rows["stress_bottom"], info["confining"],
+                              info["isotropic_time"])
+    start = iso["row"]
+    area_c = info["area"] * curves["area_factor"]
+    membrane_stress = -rows["membrane_axial"][start:] / area_c  # the membrane's own axial stress share (Pa)
+    peak = ana.peak_state(curves)
+    k = int(np.argmax(curves["q"]))
+    astm = ana.membrane_correction(peak["eps_a"], info["membrane_young"], info["membrane_thickness"],
+                                   2.0 * info["radius"], peak["eps_v"])
+    with open(run_dir.parent / "curves.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["time_s", "eps_a", "eps_v", "sigma_1_pa", "q_pa", "membrane_stress_pa"])
+        for row in zip(curves["time"], curves["eps_a"], curves["eps_v"], curves["sigma_1"], curves["q"],
+                       membrane_stress):
+            w.writerow([f"{v:.10g}" for v in row])
+    return {"confining_pa": info["confining"], "isotropic_axial_stress_pa": iso["axial_stress_bottom"],
+            "isotropic_top_stress_pa": iso["axial_stress_top"],
+            "peak_deviator_pa": peak["q"], "axial_strain_at_peak": peak["eps_a"],
+            "volumetric_strain_at_peak": peak["eps_v"], "sigma_1_at_peak_pa": peak["sigma_1"],
+            "membrane_share_pa": float(membrane_stress[k]), "membrane_share_astm_pa": astm,
+            "final_axial_strain": float(curves["eps_a"][-1]), "final_deviator_pa": float(curves["q"][-1])}
+
+
+def run_triaxial(confining: list, size: str = "tiny", engine: str = "liggghts", threads: int = 1, out=None,
+                 seed: int = 1, quiet: bool = False, **settings) -> dict:
+    """The sand specimen of `size` at each confining pressure (Pa); settings go to triaxial_data
+    (isotropic_time, strain_rate, max_strain, dt_safety, damping). Returns the summary dict."""
+    from tbbm.hosts import get_engine
+
+    bad = [p for p in confining if not (p > 0 and math.isfinite(p))]
+    if bad:
+        raise ValueError(f"--confining {bad[0]!r}: a confining pressure must be > 0 Pa")
+    out = Path(out) if out else Path("out") / f"triaxial-sand-{size}"
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.time()
+    packing_path, meta = sand_packing(size, seed, quiet)
+    d, h = SAND_SIZES[size]
+    eng = get_engine(engine)
+    results = []
+    for p in confining:
+        data, info = triaxial_data(p, str(packing_path.resolve()), d, h, SAND_RADII[0], grains=SAND, **settings)
+        run_dir = out / f"p{p / 1e3:g}kPa" / "run"
+        run_dir.mkdir(parents=True, exist_ok=True)
+        scene_path = run_dir / f"triaxial-sand-{size}-p{p / 1e3:g}kPa.toml"
+        scene_path.write_text(scene_text(data, f"Drained triaxial test, sand, {size}, sigma_3 = {p:g} Pa "
+                                         "(written by tbbm.cases.triaxial.triaxial_data)"))
+        scene = load_scene(scene_path)
+        prepared = eng.prepare(scene)
+        if not quiet:
+            print(f"tbbm triaxial: sand {size}, sigma_3 = {p / 1e3:g} kPa: {meta['spheres']} grains, "
+                  f"{scene.n_particles - meta['spheres']} membrane nodes, dt = {prepared.dt:.4g} s, "
+                  f"{prepared.steps} steps, {engine} -> {run_dir}", file=sys.stderr, flush=True)
+        kwargs = {"yade": {"threads": threads}, "liggghts": {"np": threads}}.get(engine, {})
+        summary = eng.run(scene, out=run_dir, prepared=prepared, progress=not quiet, **kwargs)
+        r = analyse(run_dir, info)
+        r.update(steps=summary["steps"], dt=summary["dt"], wall_seconds=summary.get("wall_seconds"))
+        results.append(r)
+    fit = ana.mohr_coulomb([r["confining_pa"] for r in results], [r["sigma_1_at_peak_pa"] for r in results])
+    d, h = SAND_SIZES[size]
+    report = {"material": "sand", "size": size, "engine": engine, "grains": meta["spheres"],
+              "porosity": meta.get("porosity_reached"), "grain_material": SAND, "radii_m": list(SAND_RADII),
+              "diameter_m": d, "height_m": h, "pressures": results,
+              "friction_angle_deg": fit["friction_angle_deg"], "cohesion_pa": fit["cohesion_pa"],
+              "wall_seconds_total": time.time() - t0}
+    (out / "triaxial.json").write_text(json_text(report, indent=1))
+    return report
