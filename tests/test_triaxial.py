@@ -1,0 +1,153 @@
+"""The triaxial test's pieces: its scene (membrane, sealed ends, force-driven platen), the wall keys' bad
+input, and the analysis formulas against their closed forms."""
+from __future__ import annotations
+
+import copy
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tbbm.analysis import triaxial as A
+from tbbm.cases import triaxial as T
+from tbbm.cli.main import main as tbbm_main
+from tbbm.reference import engine as reference
+from tbbm.scene import SceneError, scene_from_dict
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKING = str(ROOT / "scenes" / "uniaxial" / "packing-tiny.csv")  # 280 spheres, D 22 mm, H 44 mm
+R_MIN = 1.15e-3
+
+
+def _data(**kw):
+    return T.triaxial_data(1e5, PACKING, 0.022, 0.044, R_MIN, **kw)
+
+
+def test_triaxial_scene_seals_the_membrane_and_drives_the_top_platen():
+    data, info = _data(isotropic_time=0.01)
+    scene = scene_from_dict(copy.deepcopy(data), source=str(ROOT / "scenes" / "uniaxial" / "x.toml"))
+    grains = 280
+    membrane = scene.node_sets["membrane.all"]
+    assert membrane.min() == grains and len(membrane) == scene.n_particles - grains
+    bottom, top = scene.walls
+    # the platens touch the grains only, carry the end rings, and stand at the grains' extent
+    assert np.array_equal(bottom["touching"], np.arange(grains)) and np.array_equal(top["touching"], np.arange(grains))
+    assert np.array_equal(bottom["carried"], scene.node_sets["membrane.start"])
+    assert np.array_equal(top["carried"], scene.node_sets["membrane.end"])
+    assert scene.blocked[top["carried"], 2].all() and not scene.blocked[top["carried"], 0].any()
+    assert bottom["point"][2] == 0.0 and top["point"][2] == pytest.approx(0.044, abs=1e-12)
+    # the top platen's force is sigma_3 times the specimen's area, its mass the particles' total
+    assert top["force"] == pytest.approx(1e5 * math.pi * 0.011 ** 2, rel=1e-15)
+    assert top["mass"] == pytest.approx(float(scene.mass.sum()), rel=1e-15)
+    assert top["velocity"][2] == pytest.approx(-0.5 * 0.044, rel=1e-15)
+    # the pressure on the lattice at R_m puts 2 pi R sigma_3 per unit height on the specimen
+    p = scene.loads[0]["value"]
+    assert -p * 2 * math.pi * info["membrane"]["radius"] == pytest.approx(1e5 * 2 * math.pi * 0.011, rel=1e-14)
+    # the membrane's E t is latex's, exactly (membrane_section), its contact material its own
+    assert info["section"]["Et"] == pytest.approx(T.LATEX["young"] * T.LATEX["thickness"], rel=1e-12)
+    assert scene.material_of is not None and scene.material_of[membrane].min() == 1 and scene.material_of[:grains].max() == 0
+
+
+def _servo_scene(**wall):
+    """A bonded pair of spheres between a fixed wall and a force-driven one."""
+    top = {"name": "top", "normal": "-z", "force": 10.0, **wall}
+    return {"simulation": {"steps": 10}, "bond": {"radius": 0.002, "pairs": [[0, 1]]},
+            "particles": [{"pos": [0, 0, 0.005], "radius": 0.005}, {"pos": [0, 0, 0.015], "radius": 0.005}],
+            "walls": [{"name": "bottom", "normal": "+z"}, top]}
+
+
+@pytest.mark.parametrize("key, value, message", [
+    ("force", -1.0, "walls[1].force = -1.0: must be >= 0"),
+    ("mass", 0.0, "walls[1].mass = 0.0: must be > 0"),
+    ("force_until", -1.0, "walls[1].force_until = -1.0: must be >= 0"),
+    ("touches", "members", "walls[1].touches = 'members'"),
+])
+def test_bad_wall_keys_are_named(key, value, message):
+    with pytest.raises(SceneError) as err:
+        scene_from_dict(_servo_scene(**{key: value}))
+    assert str(err.value).startswith(message)
+
+
+def test_carries_needs_a_known_node_set_and_one_carrier():
+    data, _ = _data()
+    bad = copy.deepcopy(data)
+    bad["walls"][1]["carries"] = ["membrane.middle"]
+    with pytest.raises(SceneError, match=r"walls\[1\]\.carries = 'membrane\.middle': names no node set"):
+        scene_from_dict(bad, source=str(ROOT / "scenes" / "uniaxial" / "x.toml"))
+    twice = copy.deepcopy(data)
+    twice["walls"][1]["carries"] = ["membrane.start"]
+    with pytest.raises(SceneError, match=r"walls\[1\]\.carries .*carried by another wall"):
+        scene_from_dict(twice, source=str(ROOT / "scenes" / "uniaxial" / "x.toml"))
+
+
+def test_member_material_beside_walls_touching_all_is_refused():
+    data, _ = _data()
+    data["walls"][0]["touches"] = "all"
+    with pytest.raises(SceneError, match=r"members\[0\]\.contact_young .*touches"):
+        scene_from_dict(data, source=str(ROOT / "scenes" / "uniaxial" / "x.toml"))
+
+
+def test_bad_triaxial_parameters_are_named():
+    with pytest.raises(ValueError, match=r"triaxial\.confining = -1.0"):
+        T.triaxial_data(-1.0, PACKING, 0.022, 0.044, R_MIN)
+    with pytest.raises(ValueError, match=r"membrane\.thickness = 0\.002"):
+        T.triaxial_data(1e5, PACKING, 0.022, 0.044, R_MIN, membrane={**T.LATEX, "thickness": 2e-3})
+
+
+def test_cli_refuses_a_negative_pressure(capsys):
+    assert tbbm_main(["triaxial", "--confining", "-50000"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["tbbm: error: --confining = -50000.0: a confining pressure must be > 0 Pa"]
+
+
+def test_force_driven_wall_follows_newton_from_rest():
+    # with no contact the particles' push is 0: the wall accelerates at F/M along its normal, undamped,
+    # u_k = k dt F/M exactly as the leap-frog sums it, and from force_until on it takes its prescribed velocity
+    wall = {"force": 3.0, "mass": 2.0, "force_until": 4.5e-6, "velocity": [0.0, 0.0, -0.25], "normal": np.array([0, 0, -1.0]),
+            "prescribed": np.array([0.0, 0.0, -0.25]), "speed": 0.0}
+    dt = 1e-6
+    for k in range(1, 6):
+        reference.wall_velocity_step(wall, np.zeros(3), (k - 1) * dt, dt, 0.0)
+        assert wall["speed"] == pytest.approx(k * dt * 1.5, rel=1e-12)
+        assert np.allclose(wall["velocity"], [0, 0, -k * dt * 1.5], rtol=1e-12, atol=0)
+    reference.wall_velocity_step(wall, np.zeros(3), 5 * dt, dt, 0.0)
+    assert np.array_equal(wall["velocity"], [0.0, 0.0, -0.25])
+    # damped: the resultant's power opposes the motion by (1 - alpha) while it accelerates the wall
+    damped = dict(wall, speed=0.0)
+    reference.wall_velocity_step(damped, np.zeros(3), 0.0, dt, 0.5)
+    assert damped["speed"] == pytest.approx(0.5 * dt * 1.5, rel=1e-12)
+
+
+def test_mohr_coulomb_recovers_its_line():
+    phi, c = math.radians(33.0), 12e3
+    N = (1 + math.sin(phi)) / (1 - math.sin(phi))
+    s3 = np.array([50e3, 100e3, 200e3])
+    fit = A.mohr_coulomb(s3, N * s3 + 2 * c * math.sqrt(N))
+    assert fit["friction_angle_deg"] == pytest.approx(33.0, rel=1e-10)
+    assert fit["cohesion_pa"] == pytest.approx(c, rel=1e-8)
+
+
+def test_eurocode_confined_ratio_is_continuous_and_richart_steeper_below():
+    # EN 1992-1-1 3.1.9: both branches give 1.25 at 0.05; Richart's 4.1 lies between them above it
+    at = A.confined_strength_ratio(0.05)
+    assert at["eurocode"] == pytest.approx(1.25, rel=1e-15)
+    assert A.confined_strength_ratio(0.2)["eurocode"] == pytest.approx(1.625, rel=1e-15)
+    assert A.confined_strength_ratio(0.2)["richart"] == pytest.approx(1.82, rel=1e-15)
+    assert A.confined_strength_ratio(0.1)["eurocode_strain"] == pytest.approx(1.375 ** 2, rel=1e-15)
+
+
+def test_shear_curves_area_correction_on_a_synthetic_cylinder():
+    # a cylinder shortened by eps_a at constant volume: A_c = A_0/(1 - eps_a), so sigma_1 = F/A_c
+    t = np.array([0.0, 0.5, 1.0, 1.5, 2.0])
+    h0, v0 = 0.1, 1e-4
+    eps = np.array([0.0, 0.0, 0.0, 0.05, 0.10])
+    gap = h0 * (1 - eps)
+    volume = np.full(5, v0)
+    stress = np.array([0.0, 100e3, 100e3, 300e3, 400e3])  # F/A_0
+    c = A.shear_curves(t, gap, volume, stress, 100e3, isotropic_time=1.2)
+    assert np.allclose(c["eps_a"], [0.0, 0.05, 0.10], rtol=0, atol=1e-15)
+    assert np.allclose(c["sigma_1"], stress[2:] * (1 - eps[2:]), rtol=1e-14)
+    assert np.allclose(c["q"], stress[2:] * (1 - eps[2:]) - 100e3, rtol=1e-14, atol=1e-9)
+    assert A.membrane_correction(0.1, 1.4e6, 3e-4, 0.05, 0.0) == pytest.approx(
+        4 * 1.4e6 * 3e-4 * 0.1 / (0.05 * math.sqrt(1 / 0.9)), rel=1e-14)
