@@ -41,10 +41,13 @@ void leapfrogSphere(double x[3], double v[3], double w[3], double q[4], const do
         vn[c] = v[c] + a * dt;
         wn[c] = w[c] + b * dt;
         const double vm = 0.5 * (v[c] + vn[c]), wm = 0.5 * (w[c] + wn[c]);
+        // a blocked component never feels its damped load: no loss there, also when it moves (a
+        // node carried by a wall), as the reference counts it
+        const double lost_f = (Fd[c] - force[c]) * freet, lost_m = (Md[c] - moment[c]) * freer;
         power.work += (ext_force[c] * vm + ext_moment[c] * wm + mass * gravity[c] * vm) * dt;
-        power.dissipated -= ((Fd[c] - force[c]) * vm + (Md[c] - moment[c]) * wm) * dt;
+        power.dissipated -= (lost_f * vm + lost_m * wm) * dt;
         power.work_ahead += 0.5 * dt * (ext_force[c] * vn[c] + ext_moment[c] * wn[c] + mass * gravity[c] * vn[c]);
-        power.dissipated_ahead -= 0.5 * dt * ((Fd[c] - force[c]) * vn[c] + (Md[c] - moment[c]) * wn[c]);
+        power.dissipated_ahead -= 0.5 * dt * (lost_f * vn[c] + lost_m * wn[c]);
     }
     power.kinetic += kineticEnergyWholeStep(mass, inertia, v, vn, w, wn);
     for (int c = 0; c < 3; c++) {

@@ -1882,6 +1882,14 @@ static void testLeapfrogDamping() {
         CHECK(v[1] == 4.0 / m * dt && w[0] == 1.0 / I * dt);
         CHECK(x[0] == 0.3 * dt);
     }
+    {   // a blocked component that moves (a node a wall carries), damped: no loss booked on it
+        double x[3] = {0, 0, 0}, v[3] = {0, 0, -0.3}, w[3] = {0, 0, 0};
+        const double F[3] = {0, 0, 4.0}, Z[3] = {0, 0, 0};
+        StepPower p;
+        leapfrogSphere(x, v, w, nullptr, F, Z, Z, Z, m, I, 0x04, g0, 0.7, dt, p);
+        CHECK(v[2] == -0.3 && x[2] == -0.3 * dt);
+        CHECK(p.dissipated == 0.0 && p.dissipated_ahead == 0.0);
+    }
     {   // a damped sphere driven by a constant external force: measured loss closes the balance
         double x[3] = {0, 0, 0}, v[3] = {0.5, -0.2, 0}, w[3] = {0.1, 0, 0};
         const double F[3] = {-1.0, 2.0, 0.5}, M[3] = {0.3, 0, -0.2}, g[3] = {0, 0, -9.81};

@@ -42,7 +42,7 @@ inline double dampingAt(double alpha, double t, double until) noexcept { return 
 // Damping (alpha > 0) per component on force and moment; a = f_d/m + g (gravity after damping);
 // blocked components get a = 0 (keep their velocity); v, w, then x, then q <- quat(|w| dt, w/|w|) q.
 // power.work += (f_ext v_mid + m_ext w_mid + m g v_mid) dt, power.dissipated += -(f_d - f) v_mid dt
-// (and the moments'), v_mid = (v_n-1/2 + v_n+1/2) / 2, their parts after the step's instant (the same
+// (and the moments'; free components only), v_mid = (v_n-1/2 + v_n+1/2) / 2, their parts after the step's instant (the same
 // on v_n+1/2, times 1/2) in work_ahead and dissipated_ahead, and power.kinetic += the kinetic energy at
 // v_mid, w_mid: with these the balance at the step's instant closes to O(dt^2) for a sphere driven by
 // external loads alone, exactly for constant ones (tested).
