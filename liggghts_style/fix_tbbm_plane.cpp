@@ -3,7 +3,9 @@
    Each rank computes the contacts of its own atoms with the plane (no ghosts involved); the
    per-atom contact state travels with the atoms (exchange, restart). Timing as in YADE, whose
    NewtonIntegrator moves a wall after the forces of the step: step n evaluates the plane where it
-   is after n - 1 steps, then moves it by velocity x dt.
+   is after n - 1 steps (moving with the velocity of the last move), then (force-driven) updates its
+   velocity from the step's push summed over the processors, gives that velocity to the carried
+   atoms (before fix tbbm/leapfrog moves them) and moves the plane by velocity x dt.
 
    Candidate list: atom i (centre x, radius r) touches the plane (point p, unit normal n) when
    r - (x - p) . n > 0, i.e. when its gap g = (x - p) . n - r is below 0. A rebuild lists the local
@@ -33,6 +35,7 @@
 #include "comm.h"
 #include "domain.h"
 #include "error.h"
+#include "group.h"
 #include "memory.h"
 #include "neighbor.h"
 #include "update.h"
@@ -47,6 +50,11 @@ using tbbm_parse::to_number;
 
 const int NVEC = 11;  // force on the plane (3), contacts, point of the evaluation (3), point now (3), list rebuilds
 
+// global restart data: a NaN first (a point never is: the files before the speed held the point only),
+// this layout's number, point (3), velocity (3), speed
+const double RESTART_LAYOUT = 2.0;
+const int RESTART_SIZE = 9;
+
 
 // keyword of this fix for a key of the core's ParameterError ("plane.plane_young" -> young)
 std::string keyword_of(const std::string &key) {
@@ -59,10 +67,12 @@ std::string keyword_of(const std::string &key) {
 }  // namespace
 
 FixTbbmPlane::FixTbbmPlane(LAMMPS *lmp, int narg, char **arg)
-    : Fix(lmp, narg, arg), state_(NULL), eval_step_(-1), total_step_(-2), stored_(0.0), estar_(0.0),
-      shear_coef_(0.0), every_(0), fp_(NULL), row_step_(-1), restarted_(0), skin_arg_(-1.0), skin_(0.0),
+    : Fix(lmp, narg, arg), driven_(false), force_(0.0), mass_(NAN), force_until_(INFINITY), alpha_(0.0),
+      damping_until_(INFINITY), speed_(0.0), carrybit_(0), axis_(-1), state_(NULL), eval_step_(-1),
+      total_step_(-2), stored_(0.0), estar_(0.0), shear_coef_(0.0), every_(0), fp_(NULL), row_step_(-1), restarted_(0), skin_arg_(-1.0), skin_(0.0),
       margin_(0.0), listed_(false), at_build_(false), measured_(false), ncalls_(-1), nlocal_(-1), rebuilds_(0) {
-  for (int c = 0; c < 3; c++) point_[c] = normal_[c] = velocity_[c] = eval_point_[c] = ref_point_[c] = 0.0;
+  for (int c = 0; c < 3; c++)
+    point_[c] = normal_[c] = velocity_[c] = prescribed_[c] = eval_point_[c] = ref_point_[c] = 0.0;
   for (int c = 0; c < 5; c++) local_[c] = total_[c] = 0.0;
   material_.particle_young = material_.particle_poisson = NAN;
   material_.plane_young = material_.plane_poisson = material_.friction = NAN;
@@ -116,6 +126,7 @@ void FixTbbmPlane::illegal(const std::string &what) {
 
 void FixTbbmPlane::parse(int narg, char **arg) {
   bool have_point = false, have_normal = false;
+  std::vector<std::string> motion;  // the keywords of a force-driven plane given (they need force)
   int iarg = 3;
   while (iarg < narg) {
     const std::string k(arg[iarg]);
@@ -129,7 +140,7 @@ void FixTbbmPlane::parse(int narg, char **arg) {
     };
     if (k == "point" || k == "normal" || k == "velocity") {
       need(3);
-      double *dst = k == "point" ? point_ : (k == "normal" ? normal_ : velocity_);
+      double *dst = k == "point" ? point_ : (k == "normal" ? normal_ : prescribed_);
       for (int c = 0; c < 3; c++) dst[c] = num(iarg + 1 + c);
       if (k == "point") have_point = true;
       if (k == "normal") have_normal = true;
@@ -144,6 +155,36 @@ void FixTbbmPlane::parse(int narg, char **arg) {
       else if (k == "particle_poisson") material_.particle_poisson = v;
       else if (k == "friction") material_.friction = v;
       else material_.restitution = v;
+      iarg += 2;
+    } else if (k == "force" || k == "mass" || k == "force_until" || k == "damping" || k == "damping_until") {
+      need(1);
+      const std::string text(arg[iarg + 1]);
+      const bool inf = k == "force_until" || k == "damping_until";  // inf: never switched off
+      double v;
+      if (!to_number(arg[iarg + 1], v, inf))
+        illegal(k + " " + text + (inf ? " is not a number" : " is not a finite number"));
+      if (k == "force") {
+        if (!(v >= 0)) illegal("force " + text + " must be >= 0 (N)");
+        force_ = v;
+        driven_ = true;
+      } else if (k == "mass") {
+        if (!(v > 0)) illegal("mass " + text + " must be > 0 (kg)");
+        mass_ = v;
+      } else if (k == "damping") {
+        if (!(v >= 0 && v < 1)) illegal("damping " + text + " must be in [0, 1)");
+        alpha_ = v;
+      } else {
+        if (!(v >= 0)) illegal(k + " " + text + " must be >= 0 (s)");
+        (k == "force_until" ? force_until_ : damping_until_) = v;
+      }
+      if (k != "force") motion.push_back(k);
+      iarg += 2;
+    } else if (k == "carry") {
+      need(1);
+      const int g = group->find(arg[iarg + 1]);
+      if (g < 0) illegal("carry " + std::string(arg[iarg + 1]) + " is not a group ID");
+      carry_id_ = arg[iarg + 1];
+      carrybit_ = group->bitmask[g];
       iarg += 2;
     } else if (k == "skin") {
       need(1);
@@ -175,6 +216,18 @@ void FixTbbmPlane::parse(int narg, char **arg) {
   const double len = std::sqrt(normal_[0] * normal_[0] + normal_[1] * normal_[1] + normal_[2] * normal_[2]);
   if (!(len > 0)) illegal("normal 0 0 0 has no direction");
   for (int c = 0; c < 3; c++) normal_[c] /= len;
+  if (!driven_ && !motion.empty()) illegal(motion[0] + " needs force");  // it sets a force-driven motion only
+  if (driven_ && std::isnan(mass_)) illegal("force needs mass");
+  int along = 0;
+  for (int c = 0; c < 3; c++)
+    if (normal_[c] != 0.0) {
+      along++;
+      axis_ = c;
+    }
+  if (along != 1) axis_ = -1;
+  // a carried atom gets the plane's velocity component exactly: one coordinate, no projection's round-off
+  if (carrybit_ && axis_ < 0) illegal("carry " + carry_id_ + " needs a normal along x, y or z");
+  for (int c = 0; c < 3; c++) velocity_[c] = driven_ ? 0.0 : prescribed_[c];  // a driven plane starts at rest
 }
 
 void FixTbbmPlane::init() {
@@ -267,8 +320,47 @@ void FixTbbmPlane::evaluate(bool stepping) {
   local_[4] = static_cast<double>(rebuilds_);
   for (int c = 0; c < 3; c++) eval_point_[c] = point_[c];
   eval_step_ = update->ntimestep;
-  if (stepping)
-    for (int c = 0; c < 3; c++) point_[c] += velocity_[c] * update->dt;
+}
+
+/* ----------------------------------------------------------------------
+   the velocity of this step's move of a force-driven plane (the reference engine's
+   wall_velocity_step, its operations in its order): R = F - P with the particles' push
+   P = -(f . n) of this step, Cundall's damping R (1 - alpha sign(R u')) at u' = u + dt R / (2 M),
+   u += dt R / M; from force_until on the velocity keyword's
+------------------------------------------------------------------------- */
+
+void FixTbbmPlane::drive() {
+  const double dt = update->dt;
+  const double t = (update->ntimestep - 1) * dt;  // the start of the step, as fix tbbm/leapfrog's
+  if (t >= force_until_) {
+    for (int c = 0; c < 3; c++) velocity_[c] = prescribed_[c];
+    return;
+  }
+  // the push of every processor's atoms; compute_vector reads these totals at this step
+  MPI_Allreduce(local_, total_, 5, MPI_DOUBLE, MPI_SUM, world);
+  total_step_ = eval_step_;
+  const double push = -(total_[0] * normal_[0] + total_[1] * normal_[1] + total_[2] * normal_[2]);
+  double resultant = force_ - push;
+  const double alpha = tbbm::dampingAt(alpha_, t, damping_until_);
+  if (alpha > 0) {
+    const double predicted = speed_ + 0.5 * dt * resultant / mass_;
+    const double rate = resultant * predicted;
+    resultant = resultant * (1.0 - alpha * (rate > 0 ? 1.0 : (rate < 0 ? -1.0 : 0.0)));
+  }
+  speed_ = speed_ + dt * resultant / mass_;
+  for (int c = 0; c < 3; c++) velocity_[c] = speed_ * normal_[c];
+}
+
+// the carried local atoms move with the plane along its axis (fix tbbm/leapfrog keeps a blocked
+// component's velocity, so they travel velocity x dt in this step, as the plane's point)
+void FixTbbmPlane::carry() {
+  if (!carrybit_) return;
+  double **v = atom->v;
+  const int *mask = atom->mask;
+  const int nlocal = atom->nlocal;
+  const double u = velocity_[axis_];
+  for (int i = 0; i < nlocal; i++)
+    if (mask[i] & carrybit_) v[i][axis_] = u;
 }
 
 /* ----------------------------------------------------------------------
@@ -354,6 +446,9 @@ void FixTbbmPlane::setup(int) {
 void FixTbbmPlane::post_force(int) {
   tbbm_timer::Scope timed(hook_seconds_);
   evaluate(true);
+  if (driven_) drive();
+  carry();
+  for (int c = 0; c < 3; c++) point_[c] += velocity_[c] * update->dt;
 }
 
 void FixTbbmPlane::end_of_step() {
@@ -369,7 +464,8 @@ tbbm::UnbalancedForce FixTbbmPlane::step_scale() const {
 
 void FixTbbmPlane::step_energy(double &work, double &into, double &stored, double &work_ahead, double &into_ahead) {
   // the reference engine's wall energies: the particles' loads F, M of this step at the mid-step
-  // velocities; external work F . v_wall dt (the wall's push on its prescribed path), and what the
+  // velocities; external work F . v_wall dt (the wall's push on its path, v_wall the velocity of this
+  // step's move: a driven plane's after its update), and what the
   // particles and the wall put into the contact, -(F . (v_mid - v_wall) + M . w_mid) dt
   const double dt = update->dt;
   double **v = atom->v, **omega = atom->omega;
@@ -482,16 +578,34 @@ int FixTbbmPlane::maxsize_restart() { return NS + 1; }
 
 void FixTbbmPlane::write_restart(FILE *fp) {
   if (comm->me == 0) {
-    double list[3] = {point_[0], point_[1], point_[2]};
+    double list[RESTART_SIZE] = {NAN, RESTART_LAYOUT, point_[0], point_[1], point_[2],
+                                 velocity_[0], velocity_[1], velocity_[2], speed_};
     int size = sizeof(list);
     fwrite(&size, sizeof(int), 1, fp);
-    fwrite(list, sizeof(double), 3, fp);
+    fwrite(list, sizeof(double), RESTART_SIZE, fp);
   }
 }
 
 void FixTbbmPlane::restart(char *buf) {
   const double *list = reinterpret_cast<const double *>(buf);
-  for (int c = 0; c < 3; c++) point_[c] = eval_point_[c] = list[c];
+  if (!std::isnan(list[0])) {  // written before the speed: the point only, enough for a prescribed plane
+    if (driven_)
+      error->all(FLERR, "Fix tbbm/plane: restart file written before force-driven planes (the point only, no "
+                        "speed): a force-driven plane cannot continue from it; start from the data file");
+    for (int c = 0; c < 3; c++) point_[c] = eval_point_[c] = list[c];
+  } else {
+    if (list[1] != RESTART_LAYOUT) {
+      char msg[160];
+      snprintf(msg, sizeof msg, "Fix tbbm/plane: restart file written with another layout (%g, this build's is %g)",
+               list[1], RESTART_LAYOUT);
+      error->all(FLERR, msg);
+    }
+    for (int c = 0; c < 3; c++) point_[c] = eval_point_[c] = list[2 + c];
+    if (driven_) {  // a prescribed plane takes its velocity from the new command, as before
+      for (int c = 0; c < 3; c++) velocity_[c] = list[5 + c];
+      speed_ = list[8];
+    }
+  }
   restarted_ = 1;
 }
 

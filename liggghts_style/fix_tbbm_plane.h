@@ -1,6 +1,7 @@
-/* fix tbbm/plane: a planar platen for LIGGGHTS 3.8 that moves at constant velocity and touches
-   particles with the core's particle-platen law (tbbm::PlaneContact: Hertz on a plane, incremental
-   tangential force, the law of the YADE uniaxial script's platens). This class only translates:
+/* fix tbbm/plane: a planar platen for LIGGGHTS 3.8 that moves at constant velocity, or driven by a
+   force along its normal, and touches particles with the core's particle-platen law
+   (tbbm::PlaneContact: Hertz on a plane, incremental tangential force, the law of the YADE uniaxial
+   script's platens); it may carry a group of atoms along its normal. This class only translates:
    atom state in, the core's loads out, the plane's position and the force on it as output.
    See doc/fix_tbbm_plane.md. Registered at run time by the launcher or the LD_PRELOAD library. */
 
@@ -35,7 +36,7 @@ class FixTbbmPlane : public Fix {
   // the force scale: |load| on each touching particle
   tbbm::UnbalancedForce step_scale() const;
   // called after the particles have been moved (v, omega at n + 1/2): the wall's work on its
-  // prescribed path, the energy particles and wall put into the contacts (at the mid-step
+  // path (at the velocity it moved with in this step), the energy particles and wall put into the contacts (at the mid-step
   // velocities), the elastic energy the contacts store now (J); work_ahead, into_ahead: the parts of
   // work and into after the instant of the step's forces (the same on v(n+1/2), times 1/2)
   void step_energy(double &work, double &into, double &stored, double &work_ahead, double &into_ahead);
@@ -63,7 +64,17 @@ class FixTbbmPlane : public Fix {
   tbbm::PlaneMaterial material_;
   double point_[3];      // m, the plane's position for the next force evaluation
   double normal_[3];     // -, unit, towards the particles
-  double velocity_[3];   // m/s
+  double velocity_[3];   // m/s, the velocity of the last move (evaluations use it, then a drive updates it)
+  double prescribed_[3]; // m/s, the velocity keyword: always, or after force_until when driven
+  // force-driven (keyword force): a rigid body of mass_ free along normal_, pushed by force_ and the particles
+  bool driven_;
+  double force_, mass_, force_until_;  // N, kg, s
+  double alpha_, damping_until_;       // the damping of the plane's resultant, until that time (s)
+  double speed_;         // m/s along normal_, of the driven motion (0 at the start)
+  // carried atoms (keyword carry): their velocity component along the axis of normal_ is the plane's
+  std::string carry_id_;
+  int carrybit_;
+  int axis_;             // the coordinate axis of normal_ (carry needs one), -1 when oblique
   double **state_;       // per atom: the core's contact properties (elastic tangential force)
   double local_[5];      // this rank, last evaluation: force on the plane (3), contacts, list rebuilds
   double total_[5];      // summed over the ranks (when total_step_ == eval_step_)
@@ -100,6 +111,8 @@ class FixTbbmPlane : public Fix {
   bool list_valid();
   void write_row();
   void evaluate(bool stepping);
+  void drive();
+  void carry();
   void parse(int, char **);
   [[noreturn]] void illegal(const std::string &what);
 };
