@@ -37,7 +37,14 @@ gets its contact from step n + 1 (as in YADE), the reference's already in step n
 Walls: one fix tbbm/plane per [[walls]] entry (the core's tbbm::PlaneContact, the law the
 reference mirrors; the wall's young, poisson, friction, restitution; the particle side from
 [particle_material]), after the bonds in the deck, so each particle's loads add up in the
-reference's order.
+reference's order. The fix's group is the particles the wall may touch (the resolved `touching`:
+`all`, or a group `touch<k>` shared by the walls with the same set, for touches = "grains" or
+carried particles). A force-driven wall (`force`) gets the fix's keywords force, mass, force_until and
+the scene's damping and damping_until: after the step's contacts the fix sets its velocity from the
+particles' push summed over the ranks, as the reference's wall_velocity_step, and from force_until on
+the prescribed `velocity`. A wall that `carries` node sets gets `carry carry<k>` (a group of the
+carried particles): each step, before fix tbbm/leapfrog moves them, their velocity component along the
+wall's axis (blocked in the particles file) is set to the wall's, so they move with it exactly.
 
 Records ([[records]], walls): the deck writes what the records read at every record row
 (prep.records["every"] steps): the positions of the particles of the record groups
@@ -65,9 +72,10 @@ repeat with a period of lcm(every, record every) steps, which the deck runs as a
 static scene allowed 1e10 steps is a short deck.
 
 Energies: the time series and summary count what the reference counts: the walls' push on their
-prescribed paths in external_work, the elastic energy of the particle and platen contacts in contact_energy,
-and the contacts' and the walls' dissipation in dissipated (fix tbbm/leapfrog collects them from
-fix tbbm/contacts and fix tbbm/plane).
+paths (at the velocity each moves with in the step: a force-driven wall's after its update) in
+external_work (the carriers' work on carried particles nowhere, as in the reference), the elastic
+energy of the particle and platen contacts in contact_energy, and the contacts' and the walls'
+dissipation in dissipated (fix tbbm/leapfrog collects them from fix tbbm/contacts and fix tbbm/plane).
 """
 from __future__ import annotations
 
@@ -502,15 +510,33 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
             if kind == "line":
                 line += " axis " + " ".join(_g(c) for c in load["axis"])
             d += [line]
+        touch_groups: dict[bytes, str] = {}  # walls that may touch the same particles share a group
         for k, w in enumerate(scene.walls):
             # the core's tbbm::PlaneContact (the law the reference mirrors); after the bonds, so each
             # particle's loads add up as in the reference (bonds, contacts, walls in scene order)
             p, nrm, v = w["point"], w["normal"], w["velocity"]
-            line = (f"fix w{k} all tbbm/plane point {_g(p[0])} {_g(p[1])} {_g(p[2])} "
+            group = "all"
+            touching = w.get("touching")
+            if touching is not None and len(touching) < n:  # touches = "grains" or carried particles left out
+                key = np.asarray(touching, dtype=np.int64).tobytes()
+                if key not in touch_groups:
+                    touch_groups[key] = f"touch{k}"
+                    d += _id_group(touch_groups[key], touching)
+                group = touch_groups[key]
+            line = (f"fix w{k} {group} tbbm/plane point {_g(p[0])} {_g(p[1])} {_g(p[2])} "
                     f"normal {_g(nrm[0])} {_g(nrm[1])} {_g(nrm[2])} velocity {_g(v[0])} {_g(v[1])} {_g(v[2])} "
                     f"young {_g(w['young'])} poisson {_g(w['poisson'])} particle_young {_g(mat['young'])} "
                     f"particle_poisson {_g(mat['poisson'])} friction {_g(w['friction'])} "
                     f"restitution {_g(w['restitution'])}")
+            if w.get("force") is not None:
+                # free along its normal under the force and the particles' push, damped as the particles
+                # are; `velocity` is then the prescribed velocity after force_until
+                line += (f" force {_g(w['force'])} mass {_g(w['mass'])} force_until {_g(w['force_until'])} "
+                         f"damping {_g(sim['damping'])} damping_until {_g(sim['damping_until'])}")
+            carried = w.get("carried")
+            if carried is not None and len(carried):  # their component along the normal is blocked
+                d += _id_group(f"carry{k}", carried)
+                line += f" carry carry{k}"
             if plan is not None:
                 line += f" file wall{k}.txt every {rec_every}"
             d += [line]
