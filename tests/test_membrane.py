@@ -123,7 +123,10 @@ def test_membrane_section_stretches_like_the_membrane():
 def reference_membrane(tmp_path_factory):
     """The empty membrane on the reference engine, run once for the checks below (about a minute)."""
     scene, p, E_t, sec = _empty_membrane()
-    return scene, p, E_t, sec, reference.run(scene, out=tmp_path_factory.mktemp("membrane"))
+    out = tmp_path_factory.mktemp("membrane")
+    summary = reference.run(scene, out=out)
+    summary["out"] = out
+    return scene, p, E_t, sec, summary
 
 
 @pytest.mark.slow
@@ -152,3 +155,12 @@ def test_every_engine_gives_the_reference_membrane(host, reference_membrane, tmp
     assert got["steps"] == ref["steps"]
     for name in ("hoop_strain", "volume"):
         assert got["records"][name]["final"] == pytest.approx(ref["records"][name]["final"], rel=1e-9)
+    # every row, not only the last (which a host may read from its end state), samples the whole surface:
+    # within 1e-5 on the way (measured 4e-6 in hoop strain, 3e-9 in volume: where a component's force times
+    # its velocity crosses 0, Cundall's sign(f v) can switch one step apart on two hosts), a volume from
+    # stale positions of the nodes no other record reads would be off by the hoop strain, 1e-3
+    rows = np.genfromtxt(tmp_path / "host" / "records.csv", delimiter=",", names=True)
+    expected = np.genfromtxt(ref["out"] / "records.csv", delimiter=",", names=True)
+    assert np.array_equal(rows["step"], expected["step"])
+    assert np.allclose(rows["volume"], expected["volume"], rtol=1e-5, atol=0)
+    assert np.allclose(rows["hoop_strain"], expected["hoop_strain"], rtol=1e-5, atol=1e-15)

@@ -156,11 +156,16 @@ def _id_group(name: str, indices) -> list[str]:
 
 
 def _record_members(plan: dict) -> list[int]:
-    """The particles whose positions the records read (group_mean, group_strain, lateral strains)."""
+    """The particles whose positions the records read (group_mean, group_strain, lateral strains, node
+    records, and every node of an enclosed_volume's surface)."""
     members = set()
     for it in plan["items"]:
         for key in ("members", "low", "high"):
             members.update(it.get(key, []))
+        for tri in it.get("triangles", []):
+            members.update(int(k) for k in tri)
+        for ring in it.get("rings", []):
+            members.update(int(k) for k in ring)
     return sorted(members)
 
 
