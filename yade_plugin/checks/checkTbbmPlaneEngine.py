@@ -41,6 +41,15 @@
 #    outside the first lists touch (a criterion missing a sphere's approach would miss their
 #    contacts), and the lists are rebuilt (rebuilds > 1). The same with the spheres at rest and
 #    the walls coming at them at 2 m/s (a criterion missing the walls' travel would miss contacts).
+# g. A force-driven ceiling (force, wallMass, damping, forceUntil, thenVel) pressing a sphere onto a floor
+#    that moves sideways, carrying a sphere along its axis, while the floor carries another: each step
+#    the ceiling's vel is the formula of the force attribute evaluated here in the same operations on
+#    the step's wallForce (bit for bit), then thenVel from forceUntil on; the carried spheres' velocity
+#    along the axis is their wall's and they travel as far as it (an ulp of the coordinates per step:
+#    the same vel dt added to other positions); work grows by -F_w . v dt with the new velocity (bit for bit); the
+#    sphere comes to rest under the force (its push F to 1e-9, damped); O.save / O.load mid-servo
+#    continues bit for bit (the speed is saved); bad force, wallMass, forceUntil, thenVel, damping,
+#    carried and carriedBy input is refused with ValueError naming the attribute.
 # Run:  yade_plugin/tbbm-yade [-j2] yade_plugin/checks/checkTbbmPlaneEngine.py
 from __future__ import print_function
 import hashlib
@@ -398,6 +407,122 @@ def candidateLists():
 	      'the history of skin 0' % (rebuilds, len(far)))
 
 
+# ---------------------------------------------------------------- g. force-driven walls, carried bodies
+SERVO_F, SERVO_M, SERVO_ALPHA, SERVO_DT = 50.0, 2e-3, 0.6, 2e-7
+SERVO_STEPS = 8000  # steps the force drives the ceiling; then it moves with thenVel
+SERVO_UNTIL = SERVO_STEPS * SERVO_DT  # = O.iter O.dt at the first step after them, the engine's t
+
+
+def servoScene():
+	O.reset()
+	pm = O.materials.append(FrictMat(young=Ep, poisson=nup, density=rho, frictionAngle=0.5))
+	r = 5e-3
+	floor = O.bodies.append(utils.wall((0, 0, 0), axis=2, sense=1))
+	ceil = O.bodies.append(utils.wall((0, 0, 2 * r + 1e-6), axis=2, sense=-1))
+	O.bodies[floor].state.vel = Vector3(0.01, 0, 0)  # prescribed, sideways: the carried sphere keeps its z
+	s = O.bodies.append(utils.sphere((0, 0, r), r, material=pm))
+	up = O.bodies.append(utils.sphere((0.05, 0, 2 * r + 1e-6 - r), r, material=pm))  # carried by the ceiling
+	down = O.bodies.append(utils.sphere((0.1, 0, r), r, material=pm))  # carried by the floor
+	O.bodies[s].state.blockedDOFs = 'xyXYZ'
+	O.bodies[up].state.blockedDOFs = 'z'
+	O.bodies[down].state.blockedDOFs = 'z'
+	eng = planeEngine([floor, ceil], mu=0.5, e=0.5, ids=[s], force=[float('nan'), SERVO_F], wallMass=[float('nan'), SERVO_M],
+	                  forceUntil=[float('inf'), SERVO_UNTIL], thenVel=[Vector3.Zero, Vector3(0, 0, 0.002)], damping=SERVO_ALPHA,
+	                  carried=[up, down], carriedBy=[1, 0], label='planes')
+	O.engines = [ForceResetter(), eng, NewtonIntegrator(damping=SERVO_ALPHA, gravity=(0, 0, 0))]
+	O.dt = SERVO_DT
+	return eng, floor, ceil, s, up, down
+
+
+def servo():
+	eng, floor, ceil, s, up, down = servoScene()
+	sign = lambda x: (x > 0) - (x < 0)
+	u, dt = 0.0, SERVO_DT
+	z0 = {b: O.bodies[b].state.pos[2] for b in (ceil, up, down)}
+	worst = 0.0
+	for step in range(SERVO_STEPS + 500):
+		t = O.iter * dt
+		work = eng.work
+		O.step()
+		f = eng.wallForce(1)
+		if t < SERVO_UNTIL:
+			r = SERVO_F - (-(f[0] * 0.0 + f[1] * 0.0 + f[2] * -1.0))
+			predicted = u + 0.5 * dt * r / SERVO_M
+			r = r * (1.0 - SERVO_ALPHA * sign(r * predicted))
+			u = u + dt * r / SERVO_M
+			want = Vector3(u * 0.0, u * 0.0, u * -1.0)
+		else:
+			want = Vector3(0, 0, 0.002)
+		v = O.bodies[ceil].state.vel
+		check(v == want, 'step %d: ceiling vel %r, the formula gives %r' % (step + 1, v, want))
+		check(eng.speed[1] == u, 'step %d: speed %r, the formula %r' % (step + 1, eng.speed[1], u))
+		check(O.bodies[up].state.vel[2] == v[2] and O.bodies[down].state.vel[2] == 0, 'step %d: the carried spheres move along z at %r, %r'
+		      % (step + 1, O.bodies[up].state.vel[2], O.bodies[down].state.vel[2]))
+		fl = eng.wallForce(0)
+		vf = O.bodies[floor].state.vel
+		want = work - (fl[0] * vf[0] + fl[1] * vf[1] + fl[2] * vf[2]) * dt - (f[0] * v[0] + f[1] * v[1] + f[2] * v[2]) * dt  # walls in order
+		check(eng.work == want, 'step %d: work %r, with the new velocity %r' % (step + 1, eng.work, want))
+		travel = O.bodies[ceil].state.pos[2] - z0[ceil]
+		off = abs((O.bodies[up].state.pos[2] - z0[up]) - travel)
+		worst = max(worst, off)
+		# the same vel dt added each step to two other coordinates: an ulp of them per step at most
+		check(off <= (step + 1) * np.spacing(0.02) and O.bodies[down].state.pos[2] == z0[down], 'step %d: the carried spheres left their walls (%.3g m)'
+		      % (step + 1, off))
+		if step + 1 == SERVO_STEPS:
+			push = -f[2] * -1.0
+			check(abs(push - SERVO_F) <= 1e-9 * SERVO_F,  # measured 5e-12: damped to rest
+			      'the sphere pushes %r on the ceiling at rest, the force is %r' % (push, SERVO_F))
+	print('checkTbbmPlaneEngine g: force-driven ceiling: vel and speed are the formula bit for bit each step, at rest under %g N '
+	      '(push %.12g N), then thenVel; carried spheres with their walls (worst %.2g m); work with the new velocity' % (SERVO_F, push, worst))
+
+
+def servoSaveLoad():
+	eng, floor, ceil, s, up, down = servoScene()
+	O.run(700, True)  # mid-servo: the ceiling still moving
+	check(eng.speed[1] != 0 and eng.nContacts[1] == 1, 'no servo motion at the save: speed %r' % (eng.speed[1], ))
+	saved = os.path.join(tempfile.mkdtemp(), 'servo.yade.gz')
+	O.save(saved)
+
+	def run():
+		O.run(600, True)
+		e = [x for x in O.engines if isinstance(x, TbbmPlaneEngine)][0]
+		return [tuple(O.bodies[b].state.pos) + tuple(O.bodies[b].state.vel) for b in (ceil, s, up, down)], e.speed[1], e.work
+
+	cont = run()
+	O.load(saved)
+	loaded = run()
+	check(cont == loaded, 'O.load mid-servo did not continue bit for bit: %r / %r' % (cont[1:], loaded[1:]))
+	print('checkTbbmPlaneEngine g: O.save/O.load mid-servo continues bit for bit (speed, positions, velocities, work)')
+
+
+def servoBadInput():
+	eng, floor, ceil, s, up, down = servoScene()
+
+	def stepWith(**attrs):
+		e = planeEngine([floor, ceil], ids=[s], **dict(dict(force=[float('nan'), SERVO_F], wallMass=[1.0, SERVO_M]), **attrs))
+		O.engines = [ForceResetter(), e, NewtonIntegrator()]
+		O.step()
+
+	nan = float('nan')
+	raises('a negative force', lambda: stepWith(force=[nan, -1.0]), 'force[1]', '>= 0')
+	raises('an infinite force', lambda: stepWith(force=[float('inf'), nan]), 'force[0]', 'finite')
+	raises('no wallMass', lambda: stepWith(wallMass=[]), 'wallMass', '0 entries')
+	raises('wallMass 0', lambda: stepWith(wallMass=[nan, 0.0]), 'wallMass[1]', '> 0')
+	raises('forceUntil NaN', lambda: stepWith(forceUntil=[nan, 1.0]), 'forceUntil[0]')
+	raises('one thenVel for two walls', lambda: stepWith(thenVel=[Vector3.Zero]), 'thenVel', '1 entries')
+	raises('a NaN thenVel', lambda: stepWith(thenVel=[Vector3.Zero, Vector3(0, nan, 0)]), 'thenVel[1]', 'finite')
+	raises('damping 1', lambda: stepWith(damping=1.0), 'damping', '[0, 1)')
+	raises('carriedBy missing', lambda: stepWith(carried=[up]), 'carriedBy', '0 entries')
+	raises('carriedBy out of range', lambda: stepWith(carried=[up], carriedBy=[2]), 'carriedBy[0]', 'no such wall')
+	raises('a carried body free along the axis', lambda: stepWith(carried=[s], carriedBy=[1]), 'carried[0]', 'body %d' % s, 'blockedDOFs')
+	raises('a body carried twice', lambda: stepWith(carried=[up, up], carriedBy=[1, 0]), 'carried', 'twice')
+	raises('a carried wall', lambda: stepWith(carried=[floor], carriedBy=[1]), 'carried[0]', 'one of the walls')
+	O.bodies[ceil].state.blockedDOFs = 'xyXYZ'
+	raises('a force-driven wall free along its axis', lambda: stepWith(), 'force[1]', 'free')
+	check(O.iter == 0, 'bad servo input ran a step')
+	print('checkTbbmPlaneEngine g: bad force, wallMass, forceUntil, thenVel, damping, carried and carriedBy refused with ValueError naming the attribute')
+
+
 if sys.argv[1:] == ['fingerprint']:  # the 1-thread run of b for the comparison below
 	print('TBBM-PLANE-FINGERPRINT', drop(checks=False) + crowd()[0] + flyers(None)[0])
 	sys.exit(0)
@@ -421,4 +546,7 @@ saveLoad()
 badInput()
 helper()
 candidateLists()
+servo()
+servoSaveLoad()
+servoBadInput()
 print('checkTbbmPlaneEngine: OK')

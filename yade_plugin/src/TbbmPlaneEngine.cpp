@@ -80,6 +80,7 @@ void TbbmPlaneEngine::checkMaterials() const
 	size("friction", friction.size(), false);
 	size("restitution", restitution.size(), true);
 	if (!std::isfinite(double(skin))) refuse("skin = " + std::to_string(double(skin)) + ": must be finite (< 0: 0.5 times the smallest radius; 0: no list)");
+	checkMotion();
 	for (std::size_t k = 0; k < n; ++k) {
 		tbbm::PlaneMaterial m { 1.0, 0.0, double(young[k]), double(poisson[k]), double(friction[k]), restitution.empty() ? 1.0 : double(restitution[k]) };
 		tbbm::PlaneContact  law;
@@ -88,6 +89,67 @@ void TbbmPlaneEngine::checkMaterials() const
 		} catch (const tbbm::ParameterError& e) {
 			refuseParameter(e, k, -1);
 		}
+	}
+}
+
+void TbbmPlaneEngine::checkMotion() const
+{
+	const std::size_t n = walls.size();
+	auto              size = [&](const char* name, std::size_t m, const char* empty) {
+                if (m != n && !(empty && m == 0))
+                        refuse(std::string(name) + " has " + std::to_string(m) + " entries for " + std::to_string(n) + " walls (one per wall"
+                               + (empty ? std::string("; empty: ") + empty + ")" : std::string(")")));
+	};
+	size("force", force.size(), "every wall prescribed");
+	size("forceUntil", forceUntil.size(), "inf for every wall");
+	size("thenVel", thenVel.size(), "0 for every wall");
+	size("speed", speed.size(), "0 for every wall");
+	bool driven = false;
+	for (std::size_t k = 0; k < force.size(); ++k)
+		driven = driven || forceDriven(k);
+	size("wallMass", wallMass.size(), driven ? nullptr : "no force-driven wall");
+	const auto bad = [](const char* name, std::size_t k, double x, const char* rule) {
+		refuse(item(name, k) + " = " + std::to_string(x) + ": " + rule + " (wall " + std::to_string(k) + ")");
+	};
+	for (std::size_t k = 0; k < force.size(); ++k) {
+		const double f = double(force[k]);
+		if (std::isnan(f)) continue;
+		if (!(f >= 0) || !std::isfinite(f)) bad("force", k, f, "must be >= 0 and finite, or NaN for a wall on its prescribed vel");
+		const double m = double(wallMass[k]);
+		if (!(m > 0) || !std::isfinite(m)) bad("wallMass", k, m, "must be > 0 and finite (the mass of a force-driven wall)");
+	}
+	for (std::size_t k = 0; k < forceUntil.size(); ++k)
+		if (!(double(forceUntil[k]) >= 0)) bad("forceUntil", k, double(forceUntil[k]), "must be >= 0 (inf: the whole run)");
+	for (std::size_t k = 0; k < thenVel.size(); ++k)
+		for (int c = 0; c < 3; ++c)
+			if (!std::isfinite(double(thenVel[k][c]))) bad("thenVel", k, double(thenVel[k][c]), "must be finite");
+	for (std::size_t k = 0; k < speed.size(); ++k)
+		if (!std::isfinite(double(speed[k]))) bad("speed", k, double(speed[k]), "must be finite");
+	if (!(double(damping) >= 0 && double(damping) < 1)) refuse("damping = " + std::to_string(double(damping)) + ": must be in [0, 1)");
+	if (std::isnan(double(dampingUntil))) refuse("dampingUntil = nan: must be a time (inf: always)");
+	if (carriedBy.size() != carried.size())
+		refuse("carriedBy has " + std::to_string(carriedBy.size()) + " entries for " + std::to_string(carried.size())
+		       + " carried bodies (one wall index per carried body)");
+	for (std::size_t j = 0; j < carriedBy.size(); ++j)
+		if (carriedBy[j] < 0 || std::size_t(carriedBy[j]) >= n)
+			refuse(item("carriedBy", j) + " = " + std::to_string(carriedBy[j]) + ": no such wall (" + std::to_string(n) + " walls)");
+}
+
+void TbbmPlaneEngine::checkCarried() const
+{
+	// every step (a body may be erased or freed between steps); repeats are refused when the runtime is built
+	const auto& bodies = *scene->bodies;
+	for (std::size_t j = 0; j < carried.size(); ++j) {
+		const int         id   = carried[j];
+		const std::string name = item("carried", j) + " (body " + std::to_string(id) + ")";
+		if (id < 0 || std::size_t(id) >= bodies.size() || !bodies[id]) refuse(name + ": no such body");
+		if (std::find(walls.begin(), walls.end(), id) != walls.end()) refuse(name + " is one of the walls");
+		const std::size_t k    = std::size_t(carriedBy[j]);
+		const auto*       w    = static_cast<const Wall*>(bodies[walls[k]]->shape.get()); // checkWalls made sure
+		const char        axis = "xyz"[w->axis];
+		if (!(bodies[id]->state->blockedDOFs & State::axisDOF(w->axis)))
+			refuse(name + ": its DOF along the axis of its wall " + std::to_string(k) + " is free: block '" + axis
+			       + "' (blockedDOFs), so that NewtonIntegrator moves it with the velocity this engine gives it");
 	}
 }
 
@@ -109,6 +171,8 @@ void TbbmPlaneEngine::checkWalls()
 		if (w->sense != 1 && w->sense != -1)
 			refuse(name + ": Wall.sense = " + std::to_string(w->sense)
 			       + ": must be +1 or -1 (the side the particles are on; 0, both sides, is not a platen)");
+		if (forceDriven(k) && !(b.state->blockedDOFs & State::axisDOF(w->axis)))
+			refuse(item("force", k) + ": " + name + " has its DOF along its axis free: block it (blockedDOFs 'xyzXYZ'), this engine sets its velocity");
 		tbbm::Plane& p = rt.planes[k];
 		for (int c = 0; c < 3; ++c) {
 			p.point[c]    = double(b.state->pos[c]);
@@ -116,6 +180,7 @@ void TbbmPlaneEngine::checkWalls()
 			p.normal[c]   = c == w->axis ? double(w->sense) : 0.0;
 		}
 	}
+	checkCarried();
 }
 
 void TbbmPlaneEngine::checkEngineOrder() const
@@ -194,10 +259,27 @@ void TbbmPlaneEngine::buildRuntime()
 	rt.pairs.clear();
 	rt.results.clear();
 	rt.touching.clear();
+	std::vector<int> carriedSorted(carried.begin(), carried.end());
+	std::sort(carriedSorted.begin(), carriedSorted.end());
+	const auto twice = std::adjacent_find(carriedSorted.begin(), carriedSorted.end());
+	if (twice != carriedSorted.end()) refuse("carried: body " + std::to_string(*twice) + " is given twice (a body moves with one wall)");
 	rt.walls   = walls;
 	rt.ids     = ids;
+	rt.carried = carried;
 	rt.nBodies = bodies.size();
 	rt.ready   = true;
+	// the bond engine reads the velocities the step starts with: a carried body's new one, set here, would reach it a step early
+	if (!carried.empty()) {
+		const std::size_t self = tbbm_engine_order::indexOf(*scene, this);
+		for (std::size_t i = self + 1; i < scene->engines.size(); ++i) {
+			const Engine* e = scene->engines[i].get();
+			if (!e || e->dead) continue;
+			if (dynamic_cast<const NewtonIntegrator*>(e)) break;
+			if (e->getClassName() == "TbbmBondEngine")
+				std::cerr << "TbbmPlaneEngine: TbbmBondEngine runs after it and would read the carried bodies' velocities of the coming "
+				             "move instead of those the step starts with: put TbbmPlaneEngine after TbbmBondEngine" << std::endl;
+		}
+	}
 	// a sphere-wall functor in an InteractionLoop would add a second platen force
 	for (const auto& e : scene->engines)
 		if (const auto* loop = dynamic_cast<const InteractionLoop*>(e.get()))
@@ -435,7 +517,7 @@ void TbbmPlaneEngine::action()
 	checkEngineOrder();
 	checkWalls();
 	const auto& bodies = *scene->bodies;
-	if (!rt.ready || rt.walls != walls || rt.ids != ids || rt.nBodies != bodies.size()) buildRuntime();
+	if (!rt.ready || rt.walls != walls || rt.ids != ids || rt.carried != carried || rt.nBodies != bodies.size()) buildRuntime();
 	const std::size_t W = walls.size();
 	const double      dt = double(scene->dt);
 	for (int pass = 0; pass < 2; ++pass) {
@@ -487,15 +569,66 @@ void TbbmPlaneEngine::action()
 		scene->forces.addForce(rt.spheres[s], f);
 		scene->forces.addTorque(rt.spheres[s], m);
 	}
+	moveWalls(dt, rt.moving);
 	for (std::size_t k = 0; k < W; ++k) {
 		if (nContacts[k]) scene->forces.addForce(walls[k], wallForces[k]);
-		// the wall's push on the spheres along its prescribed path: external work for the energy balance
-		const tbbm::Vec3& v = rt.planes[k].velocity;
+		// the wall's push on the spheres along its path in this step: external work for the energy balance
+		const tbbm::Vec3& v = rt.moving[k];
 		work -= (wallForces[k][0] * v[0] + wallForces[k][1] * v[1] + wallForces[k][2] * v[2]) * dt;
 		for (std::size_t p = 0; p < P; ++p)
 			if (rt.touching[p] && rt.pairs[p].k == k) energy += rt.results[p].elastic_energy;
 	}
 	lastEnergy = energy;
+}
+
+// ================================================================ force-driven walls, carried bodies
+
+void TbbmPlaneEngine::moveWalls(double dt, std::vector<tbbm::Vec3>& moving)
+{
+	const auto&       bodies = *scene->bodies;
+	const std::size_t W      = walls.size();
+	moving.assign(rt.planes.size(), tbbm::Vec3 {});
+	for (std::size_t k = 0; k < W; ++k)
+		moving[k] = rt.planes[k].velocity; // a prescribed wall moves as its contacts saw it
+	if (!force.empty()) {
+		if (speed.size() != W) speed.assign(W, Real(0)); // empty: from rest (checkMotion refused other sizes)
+		// the start of the step as the reference counts it: O.time, a running sum of the dt's, drifts off iter dt by rounding
+		const double t = double(scene->iter) * dt;
+		for (std::size_t k = 0; k < W; ++k) {
+			if (!forceDriven(k)) continue;
+			const tbbm::Vec3& n = rt.planes[k].normal;
+			tbbm::Vec3        v {};
+			if (!forceUntil.empty() && !(t < double(forceUntil[k]))) {
+				if (!thenVel.empty())
+					for (int c = 0; c < 3; ++c)
+						v[c] = double(thenVel[k][c]);
+			} else {
+				// the operations in the reference's order (wall_velocity_step), for the same bits up to the force's sum
+				const Vector3r& f    = wallForces[k];
+				const double    push = -(double(f[0]) * n[0] + double(f[1]) * n[1] + double(f[2]) * n[2]);
+				const double    mass = double(wallMass[k]);
+				double          r    = double(force[k]) - push;
+				double          u    = double(speed[k]);
+				if (double(damping) > 0 && t < double(dampingUntil)) {
+					const double predicted = u + 0.5 * dt * r / mass;
+					const double x         = r * predicted;
+					r                      = r * (1.0 - double(damping) * double((x > 0) - (x < 0)));
+				}
+				u        = u + dt * r / mass;
+				speed[k] = Real(u);
+				for (int c = 0; c < 3; ++c)
+					v[c] = u * n[c];
+			}
+			bodies[walls[k]]->state->vel = Vector3r(v[0], v[1], v[2]);
+			moving[k]                    = v;
+		}
+	}
+	// sealed to the wall along its axis (that DOF blocked): NewtonIntegrator moves it by the wall's vel dt
+	for (std::size_t j = 0; j < carried.size(); ++j) {
+		const std::size_t k = std::size_t(carriedBy[j]);
+		const int         a = rt.planes[k].normal[0] != 0 ? 0 : rt.planes[k].normal[1] != 0 ? 1 : 2;
+		bodies[carried[j]]->state->vel[a] = Real(moving[k][a]);
+	}
 }
 
 // ================================================================ Python

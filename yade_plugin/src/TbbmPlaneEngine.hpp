@@ -15,7 +15,9 @@
 #include <boost/python/dict.hpp>
 #include <boost/python/object.hpp>
 
+#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -38,6 +40,7 @@ class TbbmPlaneEngine : public GlobalEngine {
 		std::vector<const ElastMat*>           particleMats; // distinct particle materials
 		std::vector<tbbm::PlaneContact>        laws;      // [wall * particleMats.size() + kind], set up every step
 		std::vector<tbbm::Plane>               planes;    // per wall, this step
+		std::vector<tbbm::Vec3>                moving;    // per wall: the velocity it moves with in this step
 		// the candidate list: the (wall, sphere) pairs the core is called for, in increasing sphere
 		// and, per sphere, wall order; every pair when skin is 0
 		std::vector<Pair>                      pairs;
@@ -52,7 +55,7 @@ class TbbmPlaneEngine : public GlobalEngine {
 		double                                 rmin    = 0; // smallest sphere radius [m]
 		double                                 margin  = 0; // round-off allowance of the criterion [m]
 		bool                                   listed  = false; // pairs is a valid list for rt.skin
-		std::vector<int>                       walls, ids; // the attributes it was built for
+		std::vector<int>                       walls, ids, carried; // the attributes it was built for
 		std::size_t                            nBodies = 0;
 		bool                                   ready   = false;
 	};
@@ -60,6 +63,10 @@ class TbbmPlaneEngine : public GlobalEngine {
 
 	void                   checkWalls(); // the wall bodies and per-wall attributes; fills rt.planes
 	void                   checkMaterials() const; // per-wall attributes alone (sizes, the core's set-up)
+	void                   checkMotion() const; // the force-driven walls' attributes alone
+	void                   checkCarried() const; // the carried bodies (needs the scene's bodies)
+	void                   moveWalls(double dt, std::vector<tbbm::Vec3>& moving); // servo, then carried bodies
+	bool                   forceDriven(std::size_t k) const { return k < force.size() && !std::isnan(double(force[k])); }
 	void                   checkEngineOrder() const;
 	void                   buildRuntime();
 	void                   setUpLaws();
@@ -95,8 +102,11 @@ public:
 		"opposite force (``O.forces.f(wallId)`` is the platen reaction). The pairs are computed in parallel into their own slots and the loads "
 		"added in increasing sphere id and wall order: 1 and 2 threads give the same bits. The tangential force of every (wall, sphere) pair is "
 		"saved with the simulation (``O.save``/``O.load`` continue bit for bit). Move a platen with ``blockedDOFs='xyzXYZ'`` and a prescribed "
-		":yref:`vel<State.vel>` (NewtonIntegrator moves it). Place this engine after :yref:`ForceResetter` and before :yref:`NewtonIntegrator` "
-		"(refused otherwise). Do not also give the walls a sphere-wall law in the InteractionLoop (the force would count twice; a warning says "
+		":yref:`vel<State.vel>` (NewtonIntegrator moves it), or let a force drive it (:yref:`force<TbbmPlaneEngine.force>`: this engine sets its "
+		":yref:`vel<State.vel>` each step right after the step's wall forces), and let walls carry bodies (:yref:`carried<TbbmPlaneEngine.carried>`: "
+		"their velocity along the wall's axis is the wall's, set right after). Place this engine after :yref:`ForceResetter` and before :yref:`NewtonIntegrator` "
+		"(refused otherwise), and after :yref:`TbbmBondEngine` when a carried body is bonded (the bond engine reads the velocities the step "
+		"starts with; a warning says so). Do not also give the walls a sphere-wall law in the InteractionLoop (the force would count twice; a warning says "
 		"so). Bad input raises ValueError naming the attribute: a per-wall material attribute on construction, the walls and spheres at the "
 		"first step or with ``validate()``. Cost: one pass over the spheres' positions each step (the rebuild criterion) plus the core for the "
 		"candidates.",
@@ -117,7 +127,23 @@ public:
 		((vector<int>, nContacts, , Attr::readonly, "Number of contacts of each wall in the last step [-]."))
 		((vector<Vector3r>, wallForces, , Attr::hidden, "Force on each wall in the last step [N] (read with wallForce(k))."))
 		((Real, lastEnergy, 0, Attr::hidden, "Elastic energy of the contacts in the last step [J] (read with energy())."))
-		((Real, work, 0, , "Work done on the spheres by the walls moving on their prescribed paths since the start [J]: the sum over steps of $-F_w\\cdot v_w\\,\\Delta t$ ($F_w$ the force on the wall, $v_w$ its velocity); the external work of an energy balance."))
+		((Real, work, 0, , "Work done on the spheres by the walls moving on their paths since the start [J]: the sum over steps of $-F_w\\cdot v_w\\,\\Delta t$ ($F_w$ the force on the wall, $v_w$ the velocity it moves with in that step: a force-driven wall's new one); the external work of an energy balance. The carriers' work on the carried bodies is not in it."))
+		((vector<Real>, force, , , "Force $F$ driving each wall along its normal $n$ (towards the particles) [N], one entry per wall: >= 0 and finite, or NaN for a wall on its prescribed "
+		":yref:`vel<State.vel>`; empty: every wall prescribed. A force-driven wall is a rigid body of mass $M$ (:yref:`wallMass<TbbmPlaneEngine.wallMass>`) free along $n$: "
+		"each step, at $t$ = O.iter O.dt (the step's start), right after this step's contacts, with the particles' push $P=-F_w\\cdot n$ ($F_w$ its force, as wallForce) and $R=F-P$, "
+		"while $t$ < :yref:`dampingUntil<TbbmPlaneEngine.dampingUntil>` and :yref:`damping<TbbmPlaneEngine.damping>` $\\alpha$ > 0 Cundall's damping "
+		"$R\\leftarrow R\\,(1-\\alpha\\,\\mathrm{sign}(R\\,u'))$ at $u'=u+(\\Delta t/2)R/M$, then $u\\leftarrow u+\\Delta t\\,R/M$ "
+		"(:yref:`speed<TbbmPlaneEngine.speed>`) and the wall's vel $=u\\,n$, which NewtonIntegrator moves it with (its DOF along the axis must be blocked, refused otherwise). "
+		"From :yref:`forceUntil<TbbmPlaneEngine.forceUntil>` on its vel is :yref:`thenVel<TbbmPlaneEngine.thenVel>`. Contacts always see the velocity the wall moved with in the previous step."))
+		((vector<Real>, wallMass, , , "Mass $M$ of each force-driven wall [kg], one entry per wall (> 0 and finite for a force-driven wall, not read for the others); empty only without force-driven walls."))
+		((vector<Real>, forceUntil, , , "Time up to which the force drives each wall [s], one entry per wall, >= 0 (inf: the whole run); the wall's vel is :yref:`thenVel<TbbmPlaneEngine.thenVel>` at steps starting at or after it; empty: inf for every wall."))
+		((vector<Vector3r>, thenVel, , , "Prescribed velocity of each force-driven wall from :yref:`forceUntil<TbbmPlaneEngine.forceUntil>` on [m/s], one entry per wall, finite; empty: 0 for every wall."))
+		((vector<Real>, speed, , , "Speed $u$ of each force-driven wall along its normal [m/s], the state of its motion, saved with the simulation; one entry per wall, finite; empty: 0 (from rest, as its vel should then be)."))
+		((Real, damping, 0, , "Cundall's damping coefficient $\\alpha$ of the force-driven walls' motion [-], in [0, 1) (the scene's, as NewtonIntegrator's damping for the particles)."))
+		((Real, dampingUntil, std::numeric_limits<Real>::infinity(), , "The force-driven walls' damping acts at steps starting before this time [s] (inf: always); not NaN."))
+		((vector<int>, carried, , , "Bodies the walls carry [-]: each moves along its wall's :yref:`axis<Wall.axis>` with the wall, its velocity component along it set to the wall's vel "
+		"right after the force-driven walls' update, each step (that DOF must be blocked, refused otherwise, so NewtonIntegrator moves it by the same vel dt as the wall); each body once."))
+		((vector<int>, carriedBy, , , "Wall of each :yref:`carried<TbbmPlaneEngine.carried>` body, an index into :yref:`walls<TbbmPlaneEngine.walls>` [-], one entry per carried body."))
 		((vector<int>, stateWalls, , Attr::hidden, "Wall ids the tangential state is laid out for."))
 		((vector<int>, stateSpheres, , Attr::hidden, "Sphere ids the tangential state is laid out for (increasing)."))
 		((vector<Real>, shearForce, , Attr::hidden, "Elastic tangential force F_s of every (wall, sphere) pair, global [N], 3 per pair, wall after wall (the core's PlaneContact property).")),
