@@ -16,6 +16,14 @@ and OUT/timeseries.csv (the reference's keys, columns and rows; engine "yade"; e
 ``yade_geometry``, ``yade_time_split``, ``yade_bond_phases`` (the bond engine's own split of its share, s per
 step), ``yade_critical_time_step``). Returns the summary dict with
 "_timeseries" (a TimeSeries).
+
+[[walls]] are Wall bodies (blockedDOFs 'xyzXYZ') whose sphere contacts are TbbmPlaneEngine's, with the
+particles they may touch as its ids (one list for every wall: a scene whose walls touch different
+particles, touches "all" beside "grains", is refused with EngineUnavailable naming the wall). A prescribed
+wall gets its velocity as state.vel; a force-driven one (force) starts from rest and the engine sets its
+velocity each step (force, wallMass, forceUntil, thenVel, and the scene's damping and damping_until);
+carried particles (their DOF along the wall's axis blocked in scene.blocked) are the engine's carried and
+carriedBy, and the engine then runs after TbbmBondEngine, which reads the velocities the step starts with.
 """
 from __future__ import annotations
 
@@ -91,6 +99,58 @@ def _r(x) -> str:
 
 def _vec(v) -> str:
     return "(" + ", ".join(_r(c) for c in v) + ")"
+
+
+def _id_list(ids, n: int) -> str:
+    """Python text of an increasing list of particle ids: its runs as ranges (the particles a wall may
+    touch are the grains, a few runs, however many)."""
+    ids = [int(i) for i in ids]
+    if ids == list(range(n)):
+        return "list(range(nParticles))"
+    runs, start = [], 0
+    for k in range(1, len(ids) + 1):
+        if k == len(ids) or ids[k] != ids[k - 1] + 1:
+            lo, hi = ids[start], ids[k - 1] + 1
+            runs.append(str(lo) if hi - lo == 1 else f"*range({lo}, {hi})")
+            start = k
+    if len(runs) == 1 and runs[0].startswith("*"):
+        return f"list({runs[0][1:]})"
+    return "[" + ", ".join(runs) + "]"
+
+
+def _wall_touching(scene: Scene) -> np.ndarray:
+    """The particles the walls may touch, one list for all walls (TbbmPlaneEngine has one ids list);
+    walls that touch different particles (touches "all" and "grains" in one scene) are refused."""
+    n = scene.n_particles
+    walls = scene.walls
+    touching = [np.asarray(w.get("touching", np.arange(n)), dtype=np.int64) for w in walls]
+    for k, t in enumerate(touching[1:], start=1):
+        if not np.array_equal(t, touching[0]):
+            raise EngineUnavailable(f"YADE engine: walls[{k}].touches = {walls[k].get('touches')!r} ({walls[k]['name']}) "
+                                    f"lets that wall touch other particles than walls[0] ({walls[0]['name']}, touches = "
+                                    f"{walls[0].get('touches')!r}): TbbmPlaneEngine takes one ids list for every wall; "
+                                    "give all walls the same touches")
+    return touching[0] if walls else np.arange(n)
+
+
+def _plane_engine(scene: Scene, alpha: float) -> str:
+    """The TbbmPlaneEngine of the scene's [[walls]]: the particles they may touch, their materials, the
+    force-driven walls' motion and the particles they carry."""
+    walls = scene.walls
+    parts = [f"walls=walls, ids={_id_list(_wall_touching(scene), scene.n_particles)}"]
+    for key in ("young", "poisson", "friction", "restitution"):
+        parts.append(f"{key}=[{', '.join(_r(w[key]) for w in walls)}]")
+    if any(w.get("force") is not None for w in walls):
+        driven = [w.get("force") is not None for w in walls]
+        parts.append(f"force=[{', '.join(_r(w['force'] if d else math.nan) for w, d in zip(walls, driven))}]")
+        parts.append(f"wallMass=[{', '.join(_r(w['mass'] if d else math.nan) for w, d in zip(walls, driven))}]")
+        parts.append(f"forceUntil=[{', '.join(_r(w['force_until'] if d else math.inf) for w, d in zip(walls, driven))}]")
+        parts.append(f"thenVel=[{', '.join(_vec(w['velocity'] if d else (0.0, 0.0, 0.0)) for w, d in zip(walls, driven))}]")
+        parts.append(f"damping={_r(alpha)}, dampingUntil={_r(scene.simulation['damping_until'])}")
+    carried = [(int(i), k) for k, w in enumerate(walls) for i in w.get("carried", ())]
+    if carried:
+        parts.append(f"carried={[i for i, _ in carried]!r}, carriedBy={[k for _, k in carried]!r}")
+    return f"TbbmPlaneEngine({', '.join(parts)}, label='planes')"
 
 
 def _runner_args(first: int, period: int | None = None) -> str:
@@ -187,6 +247,7 @@ def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None,
     if scene.members and prep.effects["contacts"] and len(scene.members) > MAX_MEMBERS_WITH_CONTACTS:
         raise EngineUnavailable(f"YADE engine: {len(scene.members)} members with contacts: at most "
                                 f"{MAX_MEMBERS_WITH_CONTACTS} (one collider mask bit each)")
+    _wall_touching(scene)  # refused before anything is written
     if route == "law2" and scene.sections and len(scene.sections) > 1:
         raise EngineUnavailable("YADE engine: --route law2 takes one bond section ([bond]); [[sections]] need the "
                                 "engine route (TbbmBondEngine.createBonds with materials)")
@@ -342,13 +403,20 @@ def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None,
         add("# ---------------------------------------------------------------- walls ([[walls]]: bodies n, n+1, ...)")
         add("# planes moving at a prescribed velocity (every DOF blocked: NewtonIntegrator moves them); their")
         add("# sphere contacts are TbbmPlaneEngine's (the core's PlaneContact), so they get no bound")
+        if any(w.get("force") is not None for w in scene.walls):
+            add("# a force-driven wall: TbbmPlaneEngine sets its velocity each step (force, wallMass, forceUntil, thenVel)")
+        if any(len(w.get("carried", ())) for w in scene.walls):
+            add("# carried particles (their DOF along the wall's axis blocked): TbbmPlaneEngine gives them the wall's velocity")
         add("wallMat = O.materials.append(FrictMat(label='walls'))  # read by nothing: TbbmPlaneEngine has their constants")
         add("walls = []")
         for w in scene.walls:
             add(f"walls.append(O.bodies.append(utils.wall({_vec(w['point'])}, axis={int(w['axis'])}, "
                 f"sense={int(w['sense'])}, material=wallMat)))  # {w['name']}")
             add("O.bodies[walls[-1]].state.blockedDOFs = 'xyzXYZ'")
-            add(f"O.bodies[walls[-1]].state.vel = {_vec(w['velocity'])}")
+            if w.get("force") is None:
+                add(f"O.bodies[walls[-1]].state.vel = {_vec(w['velocity'])}")
+            else:  # TbbmPlaneEngine sets its velocity each step
+                add(f"O.bodies[walls[-1]].state.vel = (0.0, 0.0, 0.0)  # force-driven ({_r(w['force'])} N): from rest")
     add("")
     add("# ---------------------------------------------------------------- engines")
     contacts = bool(effects["contacts"])
@@ -366,20 +434,20 @@ def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None,
                        + ")")
     for k, load in enumerate(scene.loads):
         engines.append(_structural_load(load, k))
-    planes = None
-    if scene.walls:
-        planes = ("TbbmPlaneEngine(walls=walls, ids=list(range(nParticles)), "
-                  f"young=[{', '.join(_r(w['young']) for w in scene.walls)}], "
-                  f"poisson=[{', '.join(_r(w['poisson']) for w in scene.walls)}], "
-                  f"friction=[{', '.join(_r(w['friction']) for w in scene.walls)}], "
-                  f"restitution=[{', '.join(_r(w['restitution']) for w in scene.walls)}], label='planes')")
+    planes = _plane_engine(scene, alpha) if scene.walls else None
+    # the bond engine reads the velocities the step starts with: the carried particles' new ones come after it
+    carries = any(len(w.get("carried", ())) for w in scene.walls)
     if route == "engine":
         if contacts:
             engines.append(loop + ",  # pairs without an intact bond")
-        if planes:
+        if planes and not carries:
             engines.append(planes)
-        engines.append(f"TbbmBondEngine(contacts={contacts}, label='bonds'),  # every bond, one pass; right before "
-                       "the integrator")
+        if carries:
+            engines.append(f"TbbmBondEngine(contacts={contacts}, label='bonds'),  # every bond, one pass")
+            engines.append(planes + ",  # after the bonds: it gives the carried particles the walls' velocities")
+        else:
+            engines.append(f"TbbmBondEngine(contacts={contacts}, label='bonds'),  # every bond, one pass; right before "
+                           "the integrator")
     else:
         engines.append(loop + ",  # every bond an interaction")
         if planes:
