@@ -40,7 +40,7 @@ def test_triaxial_scene_seals_the_membrane_and_drives_the_top_platen():
     # the top platen's force is sigma_3 times the specimen's area, its mass the particles' total
     assert top["force"] == pytest.approx(1e5 * math.pi * 0.011 ** 2, rel=1e-15)
     assert top["mass"] == pytest.approx(float(scene.mass.sum()), rel=1e-15)
-    assert top["velocity"][2] == pytest.approx(-0.5 * 0.044, rel=1e-15)
+    assert top["velocity"][2] == pytest.approx(-1.0 * 0.044, rel=1e-15)  # the default strain rate, 1/s
     # the pressure on the lattice at R_m puts 2 pi R sigma_3 per unit height on the specimen
     p = scene.loads[0]["value"]
     assert -p * 2 * math.pi * info["membrane"]["radius"] == pytest.approx(1e5 * 2 * math.pi * 0.011, rel=1e-14)

@@ -77,3 +77,22 @@ def confined_strength_ratio(sigma_2_over_fc: float) -> dict:
     s = float(sigma_2_over_fc)
     ec2 = 1.0 + 5.0 * s if s <= 0.05 else 1.125 + 2.5 * s
     return {"eurocode": ec2, "richart": 1.0 + 4.1 * s, "eurocode_strain": ec2 ** 2}
+
+
+def inertial_number(strain_rate: float, mean_diameter: float, density: float, pressure: float) -> float:
+    """I = eps_dot d sqrt(rho / p) (-): shearing is quasi-static below about 1e-3 (GDR MiDi 2004)."""
+    return strain_rate * mean_diameter * math.sqrt(density / pressure)
+
+
+def grains_outside(grains: np.ndarray, membrane: np.ndarray, band: float) -> int:
+    """Grains (centres (n, 3) m) whose distance from the z axis exceeds the mean distance of the membrane
+    nodes (k, 3) within `band` (m) of their height: the grains that went through the membrane."""
+    rho_m = np.hypot(membrane[:, 0], membrane[:, 1])
+    order = np.argsort(membrane[:, 2])
+    z, rho_sorted = membrane[order, 2], rho_m[order]
+    csum = np.concatenate([[0.0], np.cumsum(rho_sorted)])
+    lo = np.searchsorted(z, grains[:, 2] - band)
+    hi = np.searchsorted(z, grains[:, 2] + band, side="right")
+    count = np.maximum(hi - lo, 1)
+    local = np.where(hi > lo, (csum[hi] - csum[lo]) / count, np.inf)
+    return int(np.count_nonzero(np.hypot(grains[:, 0], grains[:, 1]) > local))

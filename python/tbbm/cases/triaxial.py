@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from tbbm.cases.structures import FS, lattice_in_plane, lattice_section
 
 #: a latex membrane of the laboratory's triaxial cell: about 1.4 MPa and 0.3 mm
@@ -97,7 +99,7 @@ def membrane_geometry(specimen_radius: float, height: float, r_min: float) -> di
 
 def triaxial_data(confining: float, packing_file: str, diameter: float, height: float, r_min: float,
                   grains: dict = SAND, membrane: dict = LATEX, isotropic_time: float = 0.03,
-                  strain_rate: float = 0.5, max_strain: float = 0.15, dt_safety: float = 0.3,
+                  strain_rate: float = 1.0, max_strain: float = 0.15, dt_safety: float = 0.4,
                   damping: float = 0.7, snapshot_strains=(0.0, 0.05, 0.10, 0.15)) -> tuple[dict, dict]:
     """Scene data of a drained triaxial test on an unbonded packing (axis z, base z = 0) inside a TBBM
     membrane, and a dict of what the analysis needs (areas, radii, stage times, the membrane section).
@@ -116,6 +118,8 @@ def triaxial_data(confining: float, packing_file: str, diameter: float, height: 
             raise ValueError(f"triaxial.{key} = {v!r}: must be > 0 and finite")
     R = 0.5 * diameter
     geo = membrane_geometry(R, height, r_min)
+    from tbbm.scene.packing import load_packing
+    mean_radius = float(np.mean(load_packing(packing_file)[1]))
     s = geo["spacing"]
     sec = membrane_section(membrane["young"], membrane["thickness"], s)
     if sec["radius"] >= 0.5 * geo["node_radius"]:
@@ -160,7 +164,7 @@ def triaxial_data(confining: float, packing_file: str, diameter: float, height: 
         "output": {"every": 2000, "record_every_time": min(isotropic_time, shear_time) / 100.0,
                    "snapshots": [isotropic_time + e / strain_rate for e in snapshot_strains]},
     }
-    info = {"confining": confining, "area": area, "radius": R, "height": height, "membrane": geo, "section": sec,
+    info = {"confining": confining, "area": area, "density": grains["density"], "mean_diameter": 2.0 * mean_radius, "radius": R, "height": height, "membrane": geo, "section": sec,
             "isotropic_time": isotropic_time, "strain_rate": strain_rate, "membrane_young": membrane["young"],
             "membrane_thickness": membrane["thickness"]}
     return data, info

@@ -50,7 +50,7 @@ def add_subcommands(subparsers) -> None:
                    help="OpenMP threads of yade or MPI ranks of liggghts (default: %(default)s)")
     t.add_argument("--isotropic-time", dest="isotropic_time", type=float,
                    help="duration of the isotropic stage [s] (default 0.03)")
-    t.add_argument("--strain-rate", dest="strain_rate", type=float, help="axial strain rate of the shearing [1/s] (default 0.5)")
+    t.add_argument("--strain-rate", dest="strain_rate", type=float, help="axial strain rate of the shearing [1/s] (default 1.0)")
     t.add_argument("--max-strain", dest="max_strain", type=float, help="axial strain the shearing ends at [-] (default 0.15)")
     t.add_argument("--out", help="output folder (default out/triaxial-sand-<size>)")
     t.add_argument("--json", action="store_true",

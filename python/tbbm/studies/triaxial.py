@@ -37,14 +37,22 @@ def sand_packing(size: str, seed: int = 1, quiet: bool = True) -> tuple[Path, di
 
 def analyse(run_dir: Path, info: dict) -> dict:
     """One pressure's results from its run folder (the JSON entries `tbbm triaxial --json` prints)."""
+    import json
+
     rows = np.genfromtxt(run_dir / "records.csv", delimiter=",", names=True)
+    final = np.array([p["pos"] for p in json.loads((run_dir / "summary.json").read_text())["particles"]])
+    grains = info["grains"]
+    outside = ana.grains_outside(final[:grains], final[grains:], info["membrane"]["spacing"])
     t = rows["time"]
     iso = ana.isotropic_state(t, rows["stress_bottom"], rows["stress_top"], info["isotropic_time"])
     curves = ana.shear_curves(t, rows["gap"], rows["volume"], rows["stress_bottom"], info["confining"],
                               info["isotropic_time"])
     start = iso["row"]
     area_c = info["area"] * curves["area_factor"]
-    membrane_stress = -rows["membrane_axial"][start:] / area_c  # the membrane's own axial stress share (Pa)
+    # the membrane's own share of the axial stress (Pa): the axial force its end ring puts on the platen,
+    # counted from the start of shearing as ASTM D4767's correction is (the isotropic stage's is not in q)
+    axial = rows["membrane_axial"][start:]
+    membrane_stress = -(axial - axial[0]) / area_c
     peak = ana.peak_state(curves)
     k = int(np.argmax(curves["q"]))
     astm = ana.membrane_correction(peak["eps_a"], info["membrane_young"], info["membrane_thickness"],
@@ -60,7 +68,10 @@ def analyse(run_dir: Path, info: dict) -> dict:
             "peak_deviator_pa": peak["q"], "axial_strain_at_peak": peak["eps_a"],
             "volumetric_strain_at_peak": peak["eps_v"], "sigma_1_at_peak_pa": peak["sigma_1"],
             "membrane_share_pa": float(membrane_stress[k]), "membrane_share_astm_pa": astm,
-            "final_axial_strain": float(curves["eps_a"][-1]), "final_deviator_pa": float(curves["q"][-1])}
+            "final_axial_strain": float(curves["eps_a"][-1]), "final_deviator_pa": float(curves["q"][-1]),
+            "grains_outside_membrane": outside, "membrane_nodes": int(len(final) - grains),
+            "inertial_number": ana.inertial_number(info["strain_rate"], info["mean_diameter"], info["density"],
+                                                   info["confining"])}
 
 
 def run_triaxial(confining: list, size: str = "tiny", engine: str = "liggghts", threads: int = 1, out=None,
@@ -81,6 +92,7 @@ def run_triaxial(confining: list, size: str = "tiny", engine: str = "liggghts", 
     results = []
     for p in confining:
         data, info = triaxial_data(p, str(packing_path.resolve()), d, h, SAND_RADII[0], grains=SAND, **settings)
+        info["grains"] = int(meta["spheres"])
         run_dir = out / f"p{p / 1e3:g}kPa" / "run"
         run_dir.mkdir(parents=True, exist_ok=True)
         scene_path = run_dir / f"triaxial-sand-{size}-p{p / 1e3:g}kPa.toml"
