@@ -27,6 +27,11 @@ HOSTS = [
 SIGMA_3 = 1e5
 
 
+def _two_cores(host) -> dict:
+    """The longer runs on two threads or ranks (about 12,000 steps of 3,757 bodies)."""
+    return {"threads": 2} if host is yade_engine else {"np": 2}
+
+
 @pytest.fixture(scope="module")
 def tiny_sand():
     """The tiny sand specimen's scene data at 100 kPa: the isotropic stage (0.03 s) and 0.2 % of shearing."""
@@ -56,7 +61,7 @@ def test_isotropic_stage_balances_the_confining_pressure(host, tiny_sand, tmp_pa
     # through the specimen, which the membrane's follower pressure holds laterally; no grain leaves the membrane
     data, info = tiny_sand
     scene = _scene(data, tmp_path / "run")
-    host.run(scene, out=tmp_path / "run", progress=False)
+    host.run(scene, out=tmp_path / "run", progress=False, **_two_cores(host))
     r = study.analyse(tmp_path / "run", info)
     assert r["isotropic_axial_stress_pa"] == pytest.approx(SIGMA_3, rel=0.02)
     assert r["isotropic_top_stress_pa"] == pytest.approx(SIGMA_3, rel=0.02)
