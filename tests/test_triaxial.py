@@ -151,3 +151,26 @@ def test_shear_curves_area_correction_on_a_synthetic_cylinder():
     assert np.allclose(c["q"], stress[2:] * (1 - eps[2:]) - 100e3, rtol=1e-14, atol=1e-9)
     assert A.membrane_correction(0.1, 1.4e6, 3e-4, 0.05, 0.0) == pytest.approx(
         4 * 1.4e6 * 3e-4 * 0.1 / (0.05 * math.sqrt(1 / 0.9)), rel=1e-14)
+
+
+def test_results_files_of_a_report(tmp_path):
+    # the results writer on two synthetic pressures: one CSV row each, their curves copied, the plots made
+    from tbbm.studies.triaxial import write_results
+
+    pressures = []
+    for p in (50e3, 100e3):
+        folder = tmp_path / "out" / f"p{p / 1e3:g}kPa"
+        folder.mkdir(parents=True)
+        eps = np.linspace(0, 0.15, 20)
+        q = 2 * p * eps / (0.01 + eps)
+        lines = ["time_s,eps_a,eps_v,sigma_1_pa,q_pa,membrane_stress_pa"]
+        lines += [f"{k * 1e-3},{e},{-0.5 * e},{p + qq},{qq},0.0" for k, (e, qq) in enumerate(zip(eps, q))]
+        (folder / "curves.csv").write_text("\n".join(lines) + "\n")
+        pressures.append({"confining_pa": p, "sigma_1_at_peak_pa": p + float(q.max()), "peak_deviator_pa": float(q.max())})
+    fit = A.mohr_coulomb([r["confining_pa"] for r in pressures], [r["sigma_1_at_peak_pa"] for r in pressures])
+    report = {"pressures": pressures, "friction_angle_deg": fit["friction_angle_deg"], "cohesion_pa": fit["cohesion_pa"]}
+    written = write_results(report, tmp_path / "out", tmp_path / "dest")
+    names = sorted(w.name for w in written)
+    assert names == ["curves_100kPa.csv", "curves_50kPa.csv", "mohr.png", "q_and_eps_v.png", "triaxial.csv", "triaxial.json"]
+    rows = (tmp_path / "dest" / "triaxial.csv").read_text().splitlines()
+    assert len(rows) == 3 and rows[0].startswith("confining_pa,")

@@ -23,6 +23,11 @@ def cmd_triaxial(args) -> int:
     settings = {k: getattr(args, k) for k in ("isotropic_time", "strain_rate", "max_strain") if getattr(args, k)}
     report = triaxial.run_triaxial(args.confining, size=args.size, engine=args.engine, threads=args.threads,
                                    out=args.out, quiet=False, **settings)
+    if args.dest:
+        from pathlib import Path
+
+        written = triaxial.write_results(report, Path(report["out"]), Path(args.dest))
+        print(f"tbbm triaxial: written {', '.join(str(w) for w in written)}", file=sys.stderr)
     if args.json:
         print_json(args, report)
     else:
@@ -53,6 +58,8 @@ def add_subcommands(subparsers) -> None:
     t.add_argument("--strain-rate", dest="strain_rate", type=float, help="axial strain rate of the shearing [1/s] (default 1.0)")
     t.add_argument("--max-strain", dest="max_strain", type=float, help="axial strain the shearing ends at [-] (default 0.15)")
     t.add_argument("--out", help="output folder (default out/triaxial-sand-<size>)")
+    t.add_argument("--dest", help="also write the results (CSV, curves, plots) here, e.g. validation/triaxial "
+                               "(default: not written)")
     t.add_argument("--json", action="store_true",
                    help="print the summary as JSON on stdout, every other line on stderr (default: text)")
     t.set_defaults(func=cmd_triaxial)

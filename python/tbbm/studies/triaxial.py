@@ -115,6 +115,68 @@ def run_triaxial(confining: list, size: str = "tiny", engine: str = "liggghts", 
               "porosity": meta.get("porosity_reached"), "grain_material": SAND, "radii_m": list(SAND_RADII),
               "diameter_m": d, "height_m": h, "pressures": results,
               "friction_angle_deg": fit["friction_angle_deg"], "cohesion_pa": fit["cohesion_pa"],
-              "wall_seconds_total": time.time() - t0}
+              "out": str(out), "wall_seconds_total": time.time() - t0}
     (out / "triaxial.json").write_text(json_text(report, indent=1))
     return report
+
+
+def write_results(report: dict, out: Path, dest: Path) -> list[Path]:
+    """validation/triaxial/-style results of a `run_triaxial` report whose runs are in `out`: triaxial.csv
+    (one row per pressure), the curves per pressure (curves_<kPa>kPa.csv), triaxial.json, and the plots
+    q-eps_a, eps_v-eps_a and the Mohr circles at the peaks with the fitted envelope."""
+    import shutil
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    dest.mkdir(parents=True, exist_ok=True)
+    written = []
+    keys = [k for k in report["pressures"][0] if not isinstance(report["pressures"][0][k], (dict, list))]
+    with open(dest / "triaxial.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(keys)
+        for r in report["pressures"]:
+            w.writerow([f"{r[k]:.8g}" if isinstance(r[k], float) else r[k] for k in keys])
+    written.append(dest / "triaxial.csv")
+    (dest / "triaxial.json").write_text(json_text(report, indent=1))
+    written.append(dest / "triaxial.json")
+    fig, (ax_q, ax_v) = plt.subplots(1, 2, figsize=(10, 4))
+    for r in report["pressures"]:
+        kpa = f"{r['confining_pa'] / 1e3:g}"
+        src = out / f"p{kpa}kPa" / "curves.csv"
+        shutil.copyfile(src, dest / f"curves_{kpa}kPa.csv")
+        written.append(dest / f"curves_{kpa}kPa.csv")
+        c = np.genfromtxt(src, delimiter=",", names=True)
+        ax_q.plot(100 * c["eps_a"], c["q_pa"] / 1e3, label=f"sigma_3 = {kpa} kPa")
+        ax_v.plot(100 * c["eps_a"], 100 * c["eps_v"], label=f"sigma_3 = {kpa} kPa")
+    ax_q.set(xlabel="axial strain eps_a (%)", ylabel="deviator q (kPa)", title="sand, TBBM membrane")
+    ax_v.set(xlabel="axial strain eps_a (%)", ylabel="volumetric strain eps_v (%, compression +)")
+    for ax in (ax_q, ax_v):
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(dest / "q_and_eps_v.png", dpi=120)
+    plt.close(fig)
+    written.append(dest / "q_and_eps_v.png")
+    fig, ax = plt.subplots(figsize=(6, 4))
+    top = 0.0
+    for r in report["pressures"]:
+        s3, s1 = r["confining_pa"] / 1e3, r["sigma_1_at_peak_pa"] / 1e3
+        theta = np.linspace(0, math.pi, 200)
+        centre, radius = 0.5 * (s1 + s3), 0.5 * (s1 - s3)
+        ax.plot(centre + radius * np.cos(theta), radius * np.sin(theta))
+        top = max(top, s1)
+    phi, c = math.radians(report["friction_angle_deg"]), report["cohesion_pa"] / 1e3
+    sigma = np.linspace(0, top, 50)
+    ax.plot(sigma, c + sigma * math.tan(phi), "k--",
+            label=f"phi = {report['friction_angle_deg']:.1f} deg, c = {c:.1f} kPa")
+    ax.set(xlabel="normal stress (kPa)", ylabel="shear stress (kPa)", title="Mohr circles at the peaks")
+    ax.set_aspect("equal")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(dest / "mohr.png", dpi=120)
+    plt.close(fig)
+    written.append(dest / "mohr.png")
+    return written
