@@ -161,7 +161,7 @@ def triaxial_data(confining: float, packing_file: str, diameter: float, height: 
             # the force the top platen needs to carry the membrane's end ring: minus the membrane's axial force
             {"name": "membrane_axial", "kind": "reaction", "node_set": "membrane.end", "axis": "z"},
         ],
-        "output": {"every": 2000, "record_every_time": min(isotropic_time, shear_time) / 100.0,
+        "output": {"every": 2000, "record_every_time": isotropic_time / 100.0,
                    "snapshots": [isotropic_time + e / strain_rate for e in snapshot_strains]},
     }
     info = {"confining": confining, "area": area, "density": grains["density"], "mean_diameter": 2.0 * mean_radius, "radius": R, "height": height, "membrane": geo, "section": sec,
