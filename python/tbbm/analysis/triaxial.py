@@ -84,15 +84,12 @@ def inertial_number(strain_rate: float, mean_diameter: float, density: float, pr
     return strain_rate * mean_diameter * math.sqrt(density / pressure)
 
 
-def grains_outside(grains: np.ndarray, membrane: np.ndarray, band: float) -> int:
-    """Grains (centres (n, 3) m) whose distance from the z axis exceeds the mean distance of the membrane
-    nodes (k, 3) within `band` (m) of their height: the grains that went through the membrane."""
-    rho_m = np.hypot(membrane[:, 0], membrane[:, 1])
-    order = np.argsort(membrane[:, 2])
-    z, rho_sorted = membrane[order, 2], rho_m[order]
-    csum = np.concatenate([[0.0], np.cumsum(rho_sorted)])
-    lo = np.searchsorted(z, grains[:, 2] - band)
-    hi = np.searchsorted(z, grains[:, 2] + band, side="right")
-    count = np.maximum(hi - lo, 1)
-    local = np.where(hi > lo, (csum[hi] - csum[lo]) / count, np.inf)
-    return int(np.count_nonzero(np.hypot(grains[:, 0], grains[:, 1]) > local))
+def grains_outside(grains: np.ndarray, membrane: np.ndarray, band: float | None = None) -> int:
+    """Grains (centres (n, 3) m) farther from the z axis than the mean of their three nearest membrane nodes
+    (k, 3): the grains that went through the membrane (an inside grain's centre lies a grain radius plus a
+    node radius inside the membrane's nodes). `band` is not used (kept for callers)."""
+    from scipy.spatial import cKDTree
+
+    _, near = cKDTree(membrane).query(grains, k=3)
+    rho_nodes = np.hypot(membrane[:, 0], membrane[:, 1])[near].mean(axis=1)
+    return int(np.count_nonzero(np.hypot(grains[:, 0], grains[:, 1]) > rho_nodes))

@@ -42,7 +42,7 @@ def analyse(run_dir: Path, info: dict) -> dict:
     rows = np.genfromtxt(run_dir / "records.csv", delimiter=",", names=True)
     final = np.array([p["pos"] for p in json.loads((run_dir / "summary.json").read_text())["particles"]])
     grains = info["grains"]
-    outside = ana.grains_outside(final[:grains], final[grains:], info["membrane"]["spacing"])
+    outside = ana.grains_outside(final[:grains], final[grains:])
     t = rows["time"]
     iso = ana.isotropic_state(t, rows["stress_bottom"], rows["stress_top"], info["isotropic_time"])
     curves = ana.shear_curves(t, rows["gap"], rows["volume"], rows["stress_bottom"], info["confining"],
