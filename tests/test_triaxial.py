@@ -174,3 +174,14 @@ def test_results_files_of_a_report(tmp_path):
     assert names == ["curves_100kPa.csv", "curves_50kPa.csv", "mohr.png", "q_and_eps_v.png", "triaxial.csv", "triaxial.json"]
     rows = (tmp_path / "dest" / "triaxial.csv").read_text().splitlines()
     assert len(rows) == 3 and rows[0].startswith("confining_pa,")
+
+
+def test_grains_outside_the_membrane_are_counted():
+    # nodes on a cylinder of radius 20 mm; grains at 15 mm are inside, one at 25 mm (between nodes) is out
+    ang = np.linspace(0, 2 * math.pi, 60, endpoint=False)
+    z = np.linspace(0, 0.05, 20)
+    a, zz = np.meshgrid(ang, z)
+    nodes = np.column_stack([0.02 * np.cos(a.ravel()), 0.02 * np.sin(a.ravel()), zz.ravel()])
+    grains = np.array([[0.015, 0.0, 0.02], [0.0, -0.015, 0.03], [0.025 * math.cos(0.05), 0.025 * math.sin(0.05), 0.026]])
+    assert A.grains_outside(grains, nodes) == 1
+    assert A.grains_outside(grains[:2], nodes) == 0
