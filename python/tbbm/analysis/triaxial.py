@@ -84,10 +84,10 @@ def inertial_number(strain_rate: float, mean_diameter: float, density: float, pr
     return strain_rate * mean_diameter * math.sqrt(density / pressure)
 
 
-def grains_outside(grains: np.ndarray, membrane: np.ndarray, band: float | None = None) -> int:
+def grains_outside(grains: np.ndarray, membrane: np.ndarray) -> int:
     """Grains (centres (n, 3) m) farther from the z axis than the mean of their three nearest membrane nodes
     (k, 3): the grains that went through the membrane (an inside grain's centre lies a grain radius plus a
-    node radius inside the membrane's nodes). `band` is not used (kept for callers)."""
+    node radius inside the membrane's nodes)."""
     from scipy.spatial import cKDTree
 
     _, near = cKDTree(membrane).query(grains, k=3)

@@ -110,7 +110,6 @@ def run_triaxial(confining: list, size: str = "tiny", engine: str = "liggghts", 
         r.update(steps=summary["steps"], dt=summary["dt"], wall_seconds=summary.get("wall_seconds"))
         results.append(r)
     fit = ana.mohr_coulomb([r["confining_pa"] for r in results], [r["sigma_1_at_peak_pa"] for r in results])
-    d, h = SAND_SIZES[size]
     report = {"material": "sand", "size": size, "engine": engine, "grains": meta["spheres"],
               "porosity": meta.get("porosity_reached"), "grain_material": SAND, "radii_m": list(SAND_RADII),
               "diameter_m": d, "height_m": h, "pressures": results,
