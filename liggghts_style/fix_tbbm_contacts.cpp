@@ -108,18 +108,29 @@ FixTbbmContacts::FixTbbmContacts(LAMMPS *lmp, int narg, char **arg)
   local_freq = local_every_ > 0 ? local_every_ : 1;
   array_local = NULL;
 
+  // per-atom output f_ID[1..3]: each atom's contact force of the step, for records that read the
+  // contacts' push on a node set (evaluated every step, so dumps may read it at any step)
+  peratom_flag = 1;
+  size_peratom_cols = 3;
+  peratom_freq = 1;
+  cf_ = NULL;
+
   width_ = 1 + maxc_ * REC;
   comm->maxexchange_fix += width_;
   grow_arrays(atom->nmax);
   atom->add_callback(0);
   atom->add_callback(1);
-  for (int i = 0; i < atom->nlocal; i++) tab_[i][0] = 0.0;
+  for (int i = 0; i < atom->nlocal; i++) {
+    tab_[i][0] = 0.0;
+    cf_[i][0] = cf_[i][1] = cf_[i][2] = 0.0;
+  }
 }
 
 FixTbbmContacts::~FixTbbmContacts() {
   atom->delete_callback(id, 0);
   atom->delete_callback(id, 1);
   memory->destroy(tab_);
+  memory->destroy(cf_);
   memory->destroy(array_local);
   law_.stopping();
   for (auto &l : laws_) l.stopping();
@@ -518,13 +529,16 @@ void FixTbbmContacts::evaluate(bool stepping) {
   for (int i = 0; i < nlocal; i++) {
     Share *b = share_.data() + share_start_[i], *e = share_.data() + share_start_[i + 1];
     if (e - b > 1) std::sort(b, e, [](const Share &u, const Share &w) { return u.partner < w.partner; });
+    double sum[3] = {0.0, 0.0, 0.0};
     for (Share *s = b; s != e; s++) {
       const double *l = s->side ? res_[s->k].load_j : res_[s->k].load_i;
       for (int q = 0; q < 3; q++) {
         f[i][q] += l[q];
         torque[i][q] += l[3 + q];
+        sum[q] += l[q];
       }
     }
+    for (int q = 0; q < 3; q++) cf_[i][q] = sum[q];
   }
   eval_step_ = update->ntimestep;
 
@@ -583,16 +597,22 @@ double FixTbbmContacts::compute_vector(int n) {
    per-atom tables: grow, copy, exchange, restart
 ------------------------------------------------------------------------- */
 
-void FixTbbmContacts::grow_arrays(int nmax) { memory->grow(tab_, nmax, width_, "tbbm/contacts:tab"); }
+void FixTbbmContacts::grow_arrays(int nmax) {
+  memory->grow(tab_, nmax, width_, "tbbm/contacts:tab");
+  memory->grow(cf_, nmax, 3, "tbbm/contacts:cf");
+  array_atom = cf_;
+}
 
 void FixTbbmContacts::copy_arrays(int i, int j, int) {
   valid_ = 0;
   memcpy(tab_[j], tab_[i], sizeof(double) * (1 + static_cast<int>(tab_[i][0]) * REC));
+  memcpy(cf_[j], cf_[i], sizeof(double) * 3);
 }
 
 void FixTbbmContacts::set_arrays(int i) {
   valid_ = 0;
   tab_[i][0] = 0.0;
+  cf_[i][0] = cf_[i][1] = cf_[i][2] = 0.0;
 }
 
 int FixTbbmContacts::pack_exchange(int i, double *buf) {
@@ -657,7 +677,7 @@ void FixTbbmContacts::restart(char *buf) {
 }
 
 double FixTbbmContacts::memory_usage() {
-  return static_cast<double>(atom->nmax) * width_ * sizeof(double) +
+  return static_cast<double>(atom->nmax) * (width_ + 3) * sizeof(double) +
          static_cast<double>(maxrows_) * NLOCALCOLS * sizeof(double) +
          static_cast<double>(cand_.capacity()) * sizeof(Candidate) + static_cast<double>(res_.capacity()) * sizeof(Result) +
          static_cast<double>(share_.capacity()) * sizeof(Share) + static_cast<double>(share_start_.capacity()) * sizeof(int);

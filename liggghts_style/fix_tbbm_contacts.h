@@ -61,6 +61,8 @@ class FixTbbmContacts : public Fix {
   static const int REC = 1 + NP;                                    // record: partner tag, properties
 
   double hook_seconds() const { return hook_seconds_; }  // s, this rank, in the per-step hook
+  // N, local atom i: the force of its particle contacts in the last evaluation (the per-atom array)
+  const double *contact_force(int i) const { return cf_[i]; }
 
  private:
   double hook_seconds_ = 0.0;
@@ -80,6 +82,7 @@ class FixTbbmContacts : public Fix {
   int maxc_;           // contact records per atom
   int width_;          // 1 + maxc_ * REC
   double **tab_;       // per atom: [0] count, then records sorted by partner tag
+  double **cf_;        // per atom: the contacts' force in the last evaluation (N), rebuilt every step
   int local_every_;    // local array every N steps (0: none)
   double rmax_;        // largest radius (all ranks), for the ghost cutoff
 

@@ -421,7 +421,7 @@ void FixTbbmLeapfrog::write_timing(const char *path) {
 
 // state file: one line per atom, sorted by tag; collective
 void FixTbbmLeapfrog::write_state(const char *path) {
-  const int W = 20;
+  const int W = 23;
   std::vector<double> mine;
   for (int i = 0; i < atom->nlocal; i++) {
     mine.push_back(atom->tag[i]);
@@ -431,6 +431,10 @@ void FixTbbmLeapfrog::write_state(const char *path) {
     for (int c = 0; c < 4; c++) mine.push_back(pa_[i][Q + c]);
     for (int c = 0; c < 3; c++) mine.push_back(pa_[i][FORCE + c]);
     for (int c = 0; c < 3; c++) mine.push_back(pa_[i][MOMENT + c]);
+    double contact[3] = {0.0, 0.0, 0.0};  // the particle contacts' part of the force (every fix tbbm/contacts)
+    for (FixTbbmContacts *fc : contacts_)
+      for (int c = 0; c < 3; c++) contact[c] += fc->contact_force(i)[c];
+    for (int c = 0; c < 3; c++) mine.push_back(contact[c]);
   }
   int n = static_cast<int>(mine.size());
   if (mine.empty()) mine.push_back(0.0);
@@ -453,7 +457,7 @@ void FixTbbmLeapfrog::write_state(const char *path) {
       fprintf(fp, "# step %lld time %.17g status %s dissipated %.17g external_work %.17g unbalanced %.17g atoms %d\n",
               static_cast<long long>(update->ntimestep), update->ntimestep * update->dt, status,
               balance_.dissipated - dissipated_ahead_, balance_.external_work - work_ahead_, unbalanced_, rows);
-      fprintf(fp, "# tag x y z vx vy vz wx wy wz qw qx qy qz fx fy fz mx my mz\n");
+      fprintf(fp, "# tag x y z vx vy vz wx wy wz qw qx qy qz fx fy fz mx my mz cx cy cz\n");
       for (int r : order) {
         const double *row = &all[r * W];
         fprintf(fp, "%d", static_cast<int>(row[0]));

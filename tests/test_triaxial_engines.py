@@ -66,6 +66,11 @@ def test_isotropic_stage_balances_the_confining_pressure(host, tiny_sand, tmp_pa
     assert r["isotropic_axial_stress_pa"] == pytest.approx(SIGMA_3, rel=0.02)
     assert r["isotropic_top_stress_pa"] == pytest.approx(SIGMA_3, rel=0.02)
     assert r["grains_outside_membrane"] == 0
+    # the grains' mean radial contact stress on the membrane is sigma_3 less the membrane's own hoop share
+    # (its lattice shortened hoopwise pushes outward itself), within 5 % (the issue's goal)
+    assert r["isotropic_radial_stress_pa"] == pytest.approx(SIGMA_3 - r["isotropic_hoop_share_pa"], rel=0.05)
+    # latex's E t = 420 N/m shortened about 3 % hoopwise: a small share (measured 1.05 kPa on YADE)
+    assert 0.0 < r["isotropic_hoop_share_pa"] < 0.02 * SIGMA_3, r
     # the shearing has begun: the deviator grows, the membrane's own share stays near ASTM's 4 E t eps_a / D
     assert r["peak_deviator_pa"] > 0.2 * SIGMA_3
     assert abs(r["membrane_share_pa"]) < 5.0 * r["membrane_share_astm_pa"] + 0.002 * SIGMA_3

@@ -468,6 +468,34 @@ class SceneRecorder(object):
 		else:
 			self.failure[:] = [FAILURE_CODES.get(m, 0) for m in self.bondTable()['mode']]  # 'none': intact
 
+	def _contactForces(self, it):
+		"""(n, 3) N: each particle's load from its particle contacts in the last step (walls and bonds not in
+		it): the engine's contacts of broken bonds and YADE's contact interactions (phys.normalForce +
+		shearForce is the force on id2, id1 takes its opposite). Zero before the first step, as the reference."""
+		f = np.zeros((self.n, 3))
+		if it == 0 or not self.effects.get('contacts'):
+			return f
+		engine = self._bonds()
+		if engine is not None:
+			log = engine.failureLog(0)
+			touching = np.flatnonzero(log['overlap'] > 0)
+			if len(touching):
+				force_a = np.asarray(log['force'], dtype=float).reshape(-1, 3)[touching]
+				np.add.at(f, np.asarray(log['id1']).reshape(-1)[touching], force_a)
+				np.add.at(f, np.asarray(log['id2']).reshape(-1)[touching], -force_a)
+		for I in O.interactions:
+			if not I.isReal:
+				continue
+			ph = I.phys
+			if ph.heldByEngine or (ph.isBonded and ph.intact) or not ph.inContact:
+				continue
+			fc = ph.normalForce + ph.shearForce
+			if I.id1 < self.n:
+				f[I.id1] -= (fc[0], fc[1], fc[2])
+			if I.id2 < self.n:
+				f[I.id2] += (fc[0], fc[1], fc[2])
+		return f
+
 	def _wallState(self):
 		planes = self._planes()
 		points = np.array([tuple(O.bodies[b].state.pos) for b in self.wallIds], dtype=float).reshape(-1, 3)
@@ -496,6 +524,8 @@ class SceneRecorder(object):
 			extra['net_force'] = np.array([tuple(O.forces.f(k)) for k in range(self.n)], dtype=float).reshape(-1, 3) \
 			    + self.mass[:, None] * self.gravity
 			extra['net_moment'] = np.array([tuple(O.forces.t(k)) for k in range(self.n)], dtype=float).reshape(-1, 3)
+		if 'radial_contact_force' in kinds:
+			extra['contact_force'] = self._contactForces(it)
 		values = sample(self.plan, it, it * self.dt, np.asarray(_w.TbbmBondEngine.bodyPositions(self.particleIds)),
 		                points, forces, counts, self.failure, **extra)
 		if not all(math.isfinite(v) for v in values):

@@ -6,6 +6,8 @@ Pure functions on the records' columns (arrays); the stage split by the scene's 
 * :func:`shear_curves` -- axial strain (platen gap, from the start of shearing), volumetric strain
   (the membrane's enclosed volume), the area-corrected axial stress and the deviator q;
 * :func:`membrane_correction` -- ASTM D4767's membrane share, 4 E_m t_m eps_a / D_c;
+* :func:`radial_contact_stress`, :func:`membrane_hoop_share` -- the grains' mean radial stress on the
+  membrane, and the part of the confining pressure the membrane's own hoop force carries;
 * :func:`mohr_coulomb` -- friction angle and cohesion from the peak states of several pressures;
 * :func:`confined_strength_ratio` -- Eurocode 2's f_ck,c / f_ck and Richart's f_cc / f_c.
 """
@@ -48,6 +50,31 @@ def membrane_correction(eps_a: float, young: float, thickness: float, diameter: 
     axial strain eps_a: 4 E_m t_m eps_a / D_c, D_c = D_0 sqrt((1 - eps_v)/(1 - eps_a)) the current diameter."""
     d_c = diameter * math.sqrt((1.0 - eps_v) / (1.0 - eps_a))
     return 4.0 * young * thickness * eps_a / d_c
+
+
+def radial_contact_stress(push: np.ndarray, gap: np.ndarray, radius) -> np.ndarray:
+    """Pa: the grains' mean radial contact stress on the membrane, their outward push on its nodes (N, the
+    radial_contact_force record) over the specimen's lateral surface 2 pi R H, R its radius and H the platen
+    gap (m)."""
+    return np.asarray(push, dtype=float) / (2.0 * math.pi * np.asarray(radius, dtype=float) * np.asarray(gap, dtype=float))
+
+
+def membrane_strains(volume: np.ndarray, gap: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The membrane's hoop and axial strains (-) from row 0 (the unloaded membrane): eps_z = H/H_0 - 1 from
+    the platen gap (its end rings ride on the platens), eps_theta = sqrt((V/V_0)/(H/H_0)) - 1 from its
+    enclosed volume V = A(R_m) H (a uniform radius R_m)."""
+    h_ratio = np.asarray(gap, dtype=float) / float(gap[0])
+    eps_theta = np.sqrt(np.asarray(volume, dtype=float) / float(volume[0]) / h_ratio) - 1.0
+    return eps_theta, h_ratio - 1.0
+
+
+def membrane_hoop_share(eps_theta, eps_z, young_thickness: float, poisson: float, radius) -> np.ndarray:
+    """Pa: the part of the confining pressure the membrane carries itself, -T / R, so that the grains feel
+    sigma_3 minus it: its hoop force per unit length T = E t / (1 - nu^2) (eps_theta + nu eps_z) (N/m, E t
+    and nu the lattice's) round a specimen of radius R (m). Positive when the lattice is shortened
+    hoopwise (it then pushes outward itself); negative when stretched (it confines the grains more)."""
+    hoop_force = young_thickness / (1.0 - poisson ** 2) * (np.asarray(eps_theta) + poisson * np.asarray(eps_z))
+    return -hoop_force / np.asarray(radius, dtype=float)
 
 
 def peak_state(curves: dict) -> dict:

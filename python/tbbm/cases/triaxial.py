@@ -160,6 +160,8 @@ def triaxial_data(confining: float, packing_file: str, diameter: float, height: 
             {"name": "platen_contacts", "kind": "wall_contacts", "walls": ["bottom", "top"]},
             # the force the top platen needs to carry the membrane's end ring: minus the membrane's axial force
             {"name": "membrane_axial", "kind": "reaction", "node_set": "membrane.end", "axis": "z"},
+            # the grains' outward push on the membrane: their mean radial stress on it
+            {"name": "membrane_radial", "kind": "radial_contact_force", "node_set": "membrane.all", "axis": "z"},
         ],
         "output": {"every": 2000, "record_every_time": isotropic_time / 100.0,
                    "snapshots": [isotropic_time + e / strain_rate for e in snapshot_strains]},
@@ -168,3 +170,4 @@ def triaxial_data(confining: float, packing_file: str, diameter: float, height: 
             "isotropic_time": isotropic_time, "strain_rate": strain_rate, "membrane_young": membrane["young"],
             "membrane_thickness": membrane["thickness"]}
     return data, info
+

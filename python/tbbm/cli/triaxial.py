@@ -3,7 +3,7 @@
     tbbm triaxial --material sand --confining 50e3 100e3 200e3 --size tiny --engine liggghts [--json]
 
 With --json stdout holds one JSON object (per pressure: confining_pa, isotropic_axial_stress_pa,
-peak_deviator_pa, axial_strain_at_peak, volumetric_strain_at_peak, membrane_share_pa, ...; over all:
+isotropic_radial_stress_pa, isotropic_hoop_share_pa, peak_deviator_pa, axial_strain_at_peak, volumetric_strain_at_peak, membrane_share_pa, ...; over all:
 friction_angle_deg, cohesion_pa) and nothing else. Exit status as tbbm.cli.main lists it.
 """
 from __future__ import annotations
@@ -32,7 +32,9 @@ def cmd_triaxial(args) -> int:
         print_json(args, report)
     else:
         for r in report["pressures"]:
+            radial = r.get("isotropic_radial_stress_pa")
             print(f"sigma_3 {r['confining_pa'] / 1e3:7.1f} kPa: isotropic platen {r['isotropic_axial_stress_pa'] / 1e3:7.2f} kPa, "
+                  + (f"grains on the membrane {radial / 1e3:7.2f} kPa, " if radial is not None else "") +
                   f"peak q {r['peak_deviator_pa'] / 1e3:8.2f} kPa at eps_a {r['axial_strain_at_peak']:.4f}, "
                   f"eps_v {r['volumetric_strain_at_peak']:+.4f}, membrane {r['membrane_share_pa']:.0f} Pa "
                   f"(ASTM {r['membrane_share_astm_pa']:.0f} Pa)")

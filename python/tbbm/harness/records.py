@@ -20,6 +20,17 @@ def radial_distance(pos: np.ndarray, center, axis: int) -> np.ndarray:
     return np.hypot(pos[:, a] - center[a], pos[:, b] - center[b])
 
 
+def radial_force(pos: np.ndarray, force: np.ndarray, axis: int) -> float:
+    """N: the sum of the forces (k, 3) on the points pos (k, 3) along each point's outward unit normal from
+    the line parallel to `axis` (0-2) through the points' centroid; a point on that line adds nothing."""
+    offset = pos - pos.mean(axis=0)
+    offset[:, axis] = 0.0
+    rho = np.sqrt(np.sum(offset * offset, axis=1))
+    on_line = rho == 0.0
+    rho[on_line] = 1.0
+    return float(np.sum(np.sum(offset * force, axis=1) / rho * ~on_line))
+
+
 def wall_gap(point_a, normal_a, point_b) -> float:
     """Gap (m) between two facing planes: (p_b - p_a) . n_a."""
     return float(np.dot(np.asarray(point_b) - np.asarray(point_a), normal_a))
@@ -126,6 +137,8 @@ def record_plan(scene, dt: float, strength: np.ndarray) -> dict:
             members = scene.node_sets[r["node_set"]]
             item.update(axis=axis, members=members.tolist(),
                         start=np.mean(pos0[members], axis=0).tolist())
+        elif r["kind"] == "radial_contact_force":
+            item.update(axis=axis, members=scene.node_sets[r["node_set"]].tolist())
         elif r["kind"] == "node_distance":
             item.update(low=scene.node_sets[r["node_sets"][0]].tolist(), high=scene.node_sets[r["node_sets"][1]].tolist())
         elif r["kind"] == "enclosed_volume":
@@ -147,13 +160,15 @@ def record_plan(scene, dt: float, strength: np.ndarray) -> dict:
 
 def sample(plan: dict, step: int, time: float, pos: np.ndarray, wall_point: np.ndarray, wall_force: np.ndarray,
            wall_contacts, failure: np.ndarray, rotation: np.ndarray | None = None, net_force: np.ndarray | None = None,
-           net_moment: np.ndarray | None = None) -> list:
+           net_moment: np.ndarray | None = None, contact_force: np.ndarray | None = None) -> list:
     """One row of records.csv. pos (n, 3) m now; wall_point (nw, 3) m; wall_force (nw, 3) N, the force ON
     each wall; wall_contacts (nw,) particles touching each wall; failure (nb,) per bond 0 intact,
     1 tensile, 2 compressive, 3 shear (bond order of the harness). Structures' records also read
     rotation (n, 3) rad, the rotation vectors from the start, and net_force (N) and net_moment (N m),
     (n, 3): the sum of the applied (gravity included) and internal loads on each particle in the step,
-    before damping (a support's reaction is minus that sum over its nodes)."""
+    before damping (a support's reaction is minus that sum over its nodes). radial_contact_force reads
+    contact_force (N, (n, 3)): each particle's load from its particle contacts in the step (walls and
+    bonds not in it)."""
     pos = np.asarray(pos, dtype=float)
     normals = [np.asarray(w["normal"]) for w in plan["walls"]]
     failure = np.asarray(failure, dtype=np.int64)
@@ -190,6 +205,8 @@ def sample(plan: dict, step: int, time: float, pos: np.ndarray, wall_point: np.n
         elif kind == "reaction":
             loads = net_force if it["axis"] < 3 else net_moment
             row.append(-float(np.sum(np.asarray(loads)[it["members"], it["axis"] % 3])))
+        elif kind == "radial_contact_force":
+            row.append(radial_force(pos[it["members"]], np.asarray(contact_force)[it["members"]], it["axis"]))
         elif kind == "node_distance":
             row.append(float(np.linalg.norm(np.mean(pos[it["high"]], axis=0) - np.mean(pos[it["low"]], axis=0))))
         elif kind == "enclosed_volume":

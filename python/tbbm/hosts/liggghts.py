@@ -276,6 +276,10 @@ def _stop_deck(plan: dict, bonds: bool) -> tuple[list[str], list[str], list[str]
 #: fix tbbm/leapfrog's per-atom columns a structure's records read: the orientation (w x y z) and the force and
 #: moment of the step before damping (its record's Q, FORCE and MOMENT entries, 1-based)
 STATE_COLUMNS = ["f_lf[1]", "f_lf[2]", "f_lf[3]", "f_lf[4]"] + [f"f_lf[{k}]" for k in range(15, 21)]
+#: fix tbbm/leapfrog's state file: tag x(3) v(3) omega(3) quaternion(4) force(3) moment(3) contact force(3)
+STATE_FILE_COLUMNS = 23
+#: the records' dump columns of fix tbbm/contacts (ID c): each atom's contact force of the step (N)
+CONTACT_COLUMNS = ["f_c[1]", "f_c[2]", "f_c[3]"]
 #: the [[sections]] keys fix bond/timoshenko's sections file takes (frame_rule is one per fix: the [bond]'s)
 SECTION_FILE_KEYS = ("young", "poisson", "shear_form_factor", "radius", "radius_multiplier", "tensile_strength",
                      "compressive_strength", "shear_strength")
@@ -346,6 +350,11 @@ def _pairs_text(scene: Scene, bonds, sectioned: bool) -> str:
 def _records_state(plan: dict) -> bool:
     """The records read rotations or reactions (so the dump carries fix tbbm/leapfrog's columns)."""
     return any(it["kind"] in ("node_rotation", "reaction") for it in plan["items"])
+
+
+def _records_contacts(plan: dict, effects: dict) -> bool:
+    """The records read the particle contacts' force (so the dump carries fix tbbm/contacts's columns)."""
+    return bool(effects["contacts"]) and any(it["kind"] == "radial_contact_force" for it in plan["items"])
 
 
 def input_names(name: str = "tbbm") -> dict:
@@ -563,7 +572,8 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
             if members:
                 # the positions the records read, at every record row, in full precision (structures: also the
                 # orientation and the load before damping, fix tbbm/leapfrog's columns, for rotations and reactions)
-                columns = ["id", "x", "y", "z"] + (STATE_COLUMNS if _records_state(plan) else [])
+                columns = (["id", "x", "y", "z"] + (STATE_COLUMNS if _records_state(plan) else [])
+                           + (CONTACT_COLUMNS if _records_contacts(plan, effects) else []))
                 d += _id_group("recorded", members)
                 d += [f"dump rp recorded custom {rec_every} positions.dump " + " ".join(columns),
                       'dump_modify rp format "%d' + " %.17g" * (len(columns) - 1) + '" sort id'
@@ -682,8 +692,8 @@ def _read_state(path: Path) -> tuple[dict, np.ndarray]:
     lines = path.read_text().splitlines()
     words = lines[0].lstrip("# ").split()
     info = {words[k]: words[k + 1] for k in range(0, len(words) - 1, 2)}
-    data = np.array([[float(x) for x in line.split()] for line in lines[2:] if line.strip()]).reshape(-1, 20)
-    return info, data
+    data = np.array([[float(x) for x in line.split()] for line in lines[2:] if line.strip()])
+    return info, data.reshape(-1, STATE_FILE_COLUMNS)
 
 
 def _read_bonds(path: Path) -> list[dict]:
@@ -955,6 +965,8 @@ def record_rows(scene: Scene, prep: _reference.Prepared, work: Path, steps: int,
     pos = scene.pos.copy()
     quat = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
     load = np.zeros((n, 6))  # force and moment of the step, before damping
+    contact = np.zeros((n, 3))  # the particle contacts' part of that force (row 0: no step yet, as the reference)
+    state_columns = 10 if _records_state(plan) else 0
     weight = scene.mass[:, None] * np.asarray(scene.simulation["gravity"], dtype=float)
     points = np.array([w["point"] for w in scene.walls], dtype=float).reshape(-1, 3)
     forces = np.zeros((len(scene.walls), 3))
@@ -964,14 +976,18 @@ def record_rows(scene: Scene, prep: _reference.Prepared, work: Path, steps: int,
         if step > 0:
             if step == steps:
                 pos, quat, load = final_state[:, 1:4], final_state[:, 10:14], final_state[:, 14:20]
+                contact = final_state[:, 20:23]
             elif step in dumped:
                 ids, columns = dumped[step]
                 pos = pos.copy()
                 pos[ids - 1] = columns[:, 0:3]
-                if columns.shape[1] > 3:
+                if state_columns:
                     quat, load = quat.copy(), load.copy()
                     quat[ids - 1] = columns[:, 3:7]
                     load[ids - 1] = columns[:, 7:13]
+                if columns.shape[1] > 3 + state_columns:
+                    contact = contact.copy()
+                    contact[ids - 1] = columns[:, 3 + state_columns:6 + state_columns]
             elif _record_members(plan):
                 raise RuntimeError(f"LIGGGHTS engine: positions.dump has no record row at step {step}")
             for k, table in enumerate(walls):
@@ -980,7 +996,7 @@ def record_rows(scene: Scene, prep: _reference.Prepared, work: Path, steps: int,
                 forces[k], contacts[k], points[k] = table[step]
         failure = np.where(fail_step <= step, code, 0)
         rows.append(sample(plan, step, step * dt, pos, points, forces, contacts, failure, rotation=rotation_vector(quat),
-                           net_force=load[:, 0:3] + weight, net_moment=load[:, 3:6]))
+                           net_force=load[:, 0:3] + weight, net_moment=load[:, 3:6], contact_force=contact))
     return rows, points, forces
 
 

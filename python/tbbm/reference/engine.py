@@ -247,7 +247,7 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
     start = wallclock.perf_counter()
     status, step = "completed", 0
     snapshots = set(prep.snapshots) if out is not None else set()
-    force = moment = np.zeros((n, 3))
+    force = moment = contact_force = np.zeros((n, 3))
 
     def row(step_no, unbalanced):
         stored = contacts.energy + sum(p.energy for p in planes)  # particle and platen contacts
@@ -262,7 +262,8 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
     def record(step_no):
         values = sample(plan, step_no, step_no * dt, pos, np.array([w["point"] for w in walls]).reshape(-1, 3),
                         wall_force, [p.contacts for p in planes], bonds.failure, rotation=rotation_vector(quat),
-                        net_force=force + scene.mass[:, None] * gravity, net_moment=moment)
+                        net_force=force + scene.mass[:, None] * gravity, net_moment=moment,
+                        contact_force=contact_force)
         if not all(math.isfinite(v) for v in values):
             raise NumericalError(f"non-finite record at step {step_no} (time {step_no * dt:.6g} s)")
         record_rows.append(values)
@@ -310,6 +311,7 @@ def run(scene: Scene, out: Path | None = None, prepared: Prepared | None = None,
                 force += fc
                 moment += mc
                 contact_loads = (fc, mc, contacts.energy - before)
+                contact_force = fc
             plane_loads = []
             for k, (wall, plane) in enumerate(zip(walls, planes)):
                 before = plane.energy

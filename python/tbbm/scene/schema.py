@@ -98,6 +98,10 @@ RECORD_KINDS = {
                  "applied and internal forces (moments) on the node set", ("node_set",), ("axis",)),
     "enclosed_volume": ("m^3: the volume inside a lattice member on a cylinder, its two end rings closed by fans to "
                         "their centroids (exact for the triangulated surface)", ("member",), ()),
+    "radial_contact_force": ("N: the particle contacts' push on a node set, outward: the sum over its particles of "
+                             "their contact forces' components along the outward normal of the line parallel to the "
+                             "axis through the node set's current centroid (walls and bonds excluded)",
+                             ("node_set",), ("axis",)),
 }
 
 SCHEMA: dict[str, list[Key]] = {
@@ -250,12 +254,13 @@ SCHEMA: dict[str, list[Key]] = {
         Key("walls", "strs2", None, "-", "[a, b], the walls of wall_gap and wall_strain (and of a two-wall mean force)"),
         Key("group", "str", None, "-", "the group of group_mean, lateral_strain, lateral_strain_fit"),
         Key("groups", "strs2", None, "-", "[low, high], the groups of group_strain"),
-        Key("axis", "record_axis", "z", "-", 'axis of group_mean, group_strain and the lateral strains (x, y, z); of '
-            'node_displacement also "norm"; of reaction also X, Y, Z (the moment)'),
+        Key("axis", "record_axis", "z", "-", 'axis of group_mean, group_strain, the lateral strains and '
+            'radial_contact_force (x, y, z); of node_displacement also "norm"; of reaction also X, Y, Z (the moment)'),
         Key("area", "float", None, "m^2", "the area wall_stress divides by (needed there)", _positive),
         Key("mode", "str", "all", "-", 'broken_bonds: "all", "tensile", "compressive" or "shear"',
             _one_of("all", *FAILURE_NAMES)),
-        Key("node_set", "str", None, "-", "the node set of node_displacement, node_rotation, reaction"),
+        Key("node_set", "str", None, "-", "the node set of node_displacement, node_rotation, reaction, "
+            "radial_contact_force"),
         Key("node_sets", "strs2", None, "-", "[a, b], the node sets of node_distance"),
         Key("member", "str", None, "-", "the lattice member (surface cylinder) of enclosed_volume"),
     ],
@@ -1174,6 +1179,10 @@ def scene_from_dict(data: dict, source: str = "", name: str = "scene") -> Scene:
     walls = _resolve_walls(data.get("walls", []), pos, radius, ends, node_sets, member_of, mass, blocked)
     loads = _resolve_loads(data.get("loads", []), node_sets, members, mass, sim["gravity"])
     records = _resolve_records(data.get("records", []), walls, groups, node_sets, members)
+    for idx, r in enumerate(records):
+        if r["kind"] == "radial_contact_force" and sim["contacts"] == "off":
+            raise SceneError(f"records[{idx}].kind", r["kind"], "reads the particle contacts: simulation.contacts "
+                             "is \"off\"")
     stop = _read_table("stop", data.get("stop", {}))
     _check_stop(stop, records)
     _check_output_records(output, records)

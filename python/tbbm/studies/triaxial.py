@@ -53,18 +53,31 @@ def analyse(run_dir: Path, info: dict) -> dict:
     # counted from the start of shearing as ASTM D4767's correction is (the isotropic stage's is not in q)
     axial = rows["membrane_axial"][start:]
     membrane_stress = -(axial - axial[0]) / area_c
+    # the grains' radial stress on the membrane and the membrane's own hoop share of sigma_3 (runs whose
+    # scenes predate the membrane_radial record have neither)
+    radial = hoop = None
+    if "membrane_radial" in rows.dtype.names:
+        eps_theta, eps_z = ana.membrane_strains(rows["volume"], rows["gap"])
+        radius_now = info["radius"] * (1.0 + eps_theta)
+        radial = ana.radial_contact_stress(rows["membrane_radial"], rows["gap"], radius_now)
+        hoop = ana.membrane_hoop_share(eps_theta, eps_z, info["section"]["Et"], info["section"]["nu"], radius_now)
     peak = ana.peak_state(curves)
     k = int(np.argmax(curves["q"]))
     astm = ana.membrane_correction(peak["eps_a"], info["membrane_young"], info["membrane_thickness"],
                                    2.0 * info["radius"], peak["eps_v"])
     with open(run_dir.parent / "curves.csv", "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["time_s", "eps_a", "eps_v", "sigma_1_pa", "q_pa", "membrane_stress_pa"])
-        for row in zip(curves["time"], curves["eps_a"], curves["eps_v"], curves["sigma_1"], curves["q"],
-                       membrane_stress):
+        w.writerow(["time_s", "eps_a", "eps_v", "sigma_1_pa", "q_pa", "membrane_stress_pa"]
+                   + (["radial_stress_pa", "hoop_share_pa"] if radial is not None else []))
+        columns = [curves["time"], curves["eps_a"], curves["eps_v"], curves["sigma_1"], curves["q"], membrane_stress]
+        if radial is not None:
+            columns += [radial[start:], hoop[start:]]
+        for row in zip(*columns):
             w.writerow([f"{v:.10g}" for v in row])
     return {"confining_pa": info["confining"], "isotropic_axial_stress_pa": iso["axial_stress_bottom"],
             "isotropic_top_stress_pa": iso["axial_stress_top"],
+            "isotropic_radial_stress_pa": float(radial[start]) if radial is not None else None,
+            "isotropic_hoop_share_pa": float(hoop[start]) if hoop is not None else None,
             "peak_deviator_pa": peak["q"], "axial_strain_at_peak": peak["eps_a"],
             "volumetric_strain_at_peak": peak["eps_v"], "sigma_1_at_peak_pa": peak["sigma_1"],
             "membrane_share_pa": float(membrane_stress[k]), "membrane_share_astm_pa": astm,
