@@ -185,3 +185,97 @@ def test_grains_outside_the_membrane_are_counted():
     grains = np.array([[0.015, 0.0, 0.02], [0.0, -0.015, 0.03], [0.025 * math.cos(0.05), 0.025 * math.sin(0.05), 0.026]])
     assert A.grains_outside(grains, nodes) == 1
     assert A.grains_outside(grains[:2], nodes) == 0
+
+
+def _barrel(rings: int, per_ring: int, height: float, radius: float, amplitude: float, centre=(3e-3, -2e-3)):
+    """Membrane-like nodes on r(z) = R_m (1 + a sin(pi z/H)): rings evenly spaced from z = 0 to H (the end
+    rings on the platens), every other ring turned half a step as in the lattice, the axis at `centre`."""
+    z = np.linspace(0.0, height, rings)
+    angle = 2 * math.pi * (np.arange(per_ring)[None, :] + 0.5 * (np.arange(rings)[:, None] % 2)) / per_ring
+    r = radius * (1 + amplitude * np.sin(math.pi * z / height))[:, None]
+    return np.column_stack([(centre[0] + r * np.cos(angle)).ravel(), (centre[1] + r * np.sin(angle)).ravel(),
+                            np.repeat(z, per_ring)])
+
+
+def test_membrane_profile_of_a_barrel():
+    R_m, H, a = 0.0185, 0.07, 0.04
+    nodes = _barrel(27, 41, H, R_m, a)
+    # one bin per ring (ring j at j/26 falls in bin j of 27): the bins' means are the rings' radii, R_m (1 + a)
+    # in the middle, R_m at the ends, so both hold to round-off once the shifted centroid line is taken out
+    prof = A.membrane_profile(nodes, 0.0, H, bins=27)
+    assert np.array_equal(prof["nodes"], np.full(27, 41))
+    assert prof["z_fraction"][13] == pytest.approx(0.5, abs=1e-15)
+    assert prof["radius_m"][13] == pytest.approx(R_m * (1 + a), rel=1e-12)
+    assert A.bulge_ratio(prof["radius_m"]) == pytest.approx(a, rel=1e-10)
+    # 9 bins of width w = 1/9: every ring in the middle bin has sin(pi z/H) between cos(pi w/2) and 1, so its
+    # mean radius is within R_m a (1 - cos(pi/18)) = 1.5 % of R_m a below R_m (1 + a); the end bins hold
+    # rings off the ends, larger than R_m, so the bulge reads less than a
+    coarse = A.membrane_profile(nodes, 0.0, H, bins=9)
+    assert coarse["nodes"].sum() == len(nodes)
+    assert abs(coarse["radius_m"][4] - R_m * (1 + a)) <= R_m * a * (1 - math.cos(math.pi / 18))
+    assert 0.0 < A.bulge_ratio(coarse["radius_m"]) < a
+
+
+def test_a_straight_membrane_does_not_bulge():
+    nodes = _barrel(27, 41, 0.07, 0.0185, 0.0)
+    nodes[:, 2] += 0.01  # platens at 10 and 80 mm
+    prof = A.membrane_profile(nodes, 0.01, 0.08, bins=10)
+    assert np.allclose(prof["radius_m"], 0.0185, rtol=1e-12, atol=0)
+    assert abs(A.bulge_ratio(prof["radius_m"])) < 1e-12
+
+
+def _synthetic_run(folder: Path, R_m: float, h0: float, amplitude: float):
+    """A run folder: records.csv whose gap is h0 through the isotropic stage (to 0.03 s), then closes at
+    1/s times h0, and two snapshots (3 grains, then a 10-ring membrane), a straight one at 0.03 s and a
+    barrel of amplitude a at 0.08 s (between two record rows: the gap interpolated, 0.95 h0)."""
+    folder.mkdir(parents=True)
+    t = np.array([0.0, 0.01, 0.02, 0.029, 0.03, 0.06, 0.1])
+    gap = h0 * (1 - np.maximum(t - 0.03, 0.0))
+    lines = ["step,time,stress_bottom,stress_top,gap,strain,volume,platen_contacts,membrane_axial"]
+    lines += [f"{k * 100},{tk!r},1e5,1e5,{g!r},0,1e-4,10,0" for k, (tk, g) in enumerate(zip(t, gap))]
+    (folder / "records.csv").write_text("\n".join(lines) + "\n")
+    (folder / "snapshots").mkdir()
+    grains = np.array([[0.0, 0.0, 0.01], [0.005, 0.0, 0.03], [0.0, -0.005, 0.05]])
+    for step, time_s, height, a in ((3000, 0.03, h0, 0.0), (8000, 0.08, 0.95 * h0, amplitude)):
+        positions = np.vstack([grains, _barrel(10, 41, height, R_m, a)])
+        body = "\n".join(",".join(f"{v!r}" for v in row) for row in positions)
+        (folder / "snapshots" / f"step_{step:09d}.csv").write_text(f"# step {step} time {time_s!r}\nx,y,z\n{body}\n")
+
+
+def test_bulge_profiles_of_a_synthetic_run(tmp_path):
+    from tbbm.studies.triaxial import analyse_bulge, bulge_profiles, write_results
+
+    R_m, h0, a = 0.0185, 0.07, 0.02
+    run_dir = tmp_path / "out" / "p100kPa" / "run"
+    _synthetic_run(run_dir, R_m, h0, a)
+    info = {"grains": 3, "isotropic_time": 0.03, "membrane": {"radius": R_m}}
+    first, second = bulge_profiles(run_dir, info)
+    assert first["axial_strain"] == pytest.approx(0.0, abs=1e-15)
+    assert np.allclose(first["radial_strain"], 0.0, rtol=0, atol=1e-12) and abs(first["bulge"]) < 1e-12
+    assert second["axial_strain"] == pytest.approx(0.05, rel=1e-12)
+    # ten rings in ten bins: bin j holds ring j, at z/gap = j/9
+    sines = np.sin(math.pi * np.arange(10) / 9)
+    assert np.allclose(second["radial_strain"], a * sines, rtol=0, atol=1e-12)
+    assert second["bulge"] == pytest.approx(a * sines.max(), rel=1e-10)
+    assert bulge_profiles(tmp_path, info) == []  # no snapshots folder
+    summary = analyse_bulge(run_dir, info)
+    assert [b["axial_strain"] for b in summary] == [first["axial_strain"], second["axial_strain"]]
+    rows = (run_dir.parent / "bulge.csv").read_text().splitlines()
+    assert rows[0] == "axial_strain,z_fraction,radius_m,radial_strain" and len(rows) == 1 + 2 * 10
+    # the results: the profile copied per pressure and bulge.png beside the other files
+    eps = np.linspace(0, 0.15, 10)
+    curve = ["time_s,eps_a,eps_v,sigma_1_pa,q_pa,membrane_stress_pa"]
+    curve += [f"{k * 1e-3},{e},0.0,{1e5 + 1e6 * e},{1e6 * e},0.0" for k, e in enumerate(eps)]
+    (run_dir.parent / "curves.csv").write_text("\n".join(curve) + "\n")
+    report = {"pressures": [{"confining_pa": 1e5, "sigma_1_at_peak_pa": 2.5e5, "bulge": summary}],
+              "friction_angle_deg": 30.0, "cohesion_pa": 0.0}
+    written = {w.name for w in write_results(report, tmp_path / "out", tmp_path / "dest")}
+    assert {"bulge_100kPa.csv", "bulge.png"} <= written
+    assert (tmp_path / "dest" / "bulge_100kPa.csv").read_text().splitlines() == rows
+
+
+def test_collect_names_a_missing_run_folder(tmp_path, capsys):
+    missing = tmp_path / "out" / "p50kPa" / "run"
+    assert tbbm_main(["triaxial", "--confining", "50000", "--out", str(tmp_path / "out"), "--collect"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("tbbm: error: --collect: no finished run in ") and str(missing) in err[0]

@@ -8,6 +8,8 @@ Pure functions on the records' columns (arrays); the stage split by the scene's 
 * :func:`membrane_correction` -- ASTM D4767's membrane share, 4 E_m t_m eps_a / D_c;
 * :func:`mohr_coulomb` -- friction angle and cohesion from the peak states of several pressures;
 * :func:`confined_strength_ratio` -- Eurocode 2's f_ck,c / f_ck and Richart's f_cc / f_c.
+* :func:`membrane_profile`, :func:`bulge_ratio` -- the membrane's mean radius per height bin and how much
+  it bulges (from the snapshots' node positions).
 """
 from __future__ import annotations
 
@@ -93,3 +95,29 @@ def grains_outside(grains: np.ndarray, membrane: np.ndarray) -> int:
     _, near = cKDTree(membrane).query(grains, k=3)
     rho_nodes = np.hypot(membrane[:, 0], membrane[:, 1])[near].mean(axis=1)
     return int(np.count_nonzero(np.hypot(grains[:, 0], grains[:, 1]) > rho_nodes))
+
+
+def membrane_profile(nodes: np.ndarray, bottom_z: float, top_z: float, bins: int = 10) -> dict:
+    """The membrane's radial profile: its nodes (k, 3) m binned by height between the platens at bottom_z and
+    top_z (m), `bins` equal bins of the current gap. Per bin: z_fraction, the bin's centre as a fraction of
+    the gap from the bottom platen (-); radius_m, the nodes' mean distance (m) from their own centroid line
+    (parallel to z through their mean x, y, so a specimen that drifts sideways does not read as a bulge);
+    nodes, how many nodes it holds (an empty bin's radius is NaN). The end rings, at the platens, fall in
+    the end bins."""
+    nodes = np.asarray(nodes, dtype=float)
+    fraction = (nodes[:, 2] - bottom_z) / (top_z - bottom_z)
+    which = np.clip(np.floor(fraction * bins).astype(int), 0, bins - 1)
+    distance = np.hypot(nodes[:, 0] - nodes[:, 0].mean(), nodes[:, 1] - nodes[:, 1].mean())
+    count = np.bincount(which, minlength=bins)
+    total = np.bincount(which, weights=distance, minlength=bins)
+    with np.errstate(invalid="ignore"):
+        radius = total / count
+    return {"z_fraction": (np.arange(bins) + 0.5) / bins, "radius_m": radius, "nodes": count}
+
+
+def bulge_ratio(radius: np.ndarray) -> float:
+    """How much a radial profile (mean radius per height bin, m, bottom to top) bulges: the largest bin's
+    radius over the mean of the two end bins' radii, minus 1 (-); 0 for a straight cylinder. The end bins
+    hold the end rings, which the platens carry, so they stand for the specimen's ends."""
+    radius = np.asarray(radius, dtype=float)
+    return float(np.nanmax(radius) / (0.5 * (radius[0] + radius[-1])) - 1.0)

@@ -1,6 +1,7 @@
 """`tbbm triaxial` (wired into tbbm.cli.main by ``add_subcommands``).
 
     tbbm triaxial --material sand --confining 50e3 100e3 200e3 --size tiny --engine liggghts [--json]
+    tbbm triaxial --confining 50e3 100e3 200e3 --size tiny --out OUT --collect [--dest DIR]   (the runs in OUT again)
 
 With --json stdout holds one JSON object (per pressure: confining_pa, isotropic_axial_stress_pa,
 peak_deviator_pa, axial_strain_at_peak, volumetric_strain_at_peak, membrane_share_pa, ...; over all:
@@ -21,8 +22,11 @@ def cmd_triaxial(args) -> int:
         print(f"tbbm: error: --confining = {bad[0]!r}: a confining pressure must be > 0 Pa", file=sys.stderr)
         return 2
     settings = {k: getattr(args, k) for k in ("isotropic_time", "strain_rate", "max_strain") if getattr(args, k)}
-    report = triaxial.run_triaxial(args.confining, size=args.size, engine=args.engine, threads=args.threads,
-                                   out=args.out, quiet=False, **settings)
+    if args.collect:
+        report = triaxial.collect_triaxial(args.confining, size=args.size, out=args.out, **settings)
+    else:
+        report = triaxial.run_triaxial(args.confining, size=args.size, engine=args.engine, threads=args.threads,
+                                       out=args.out, quiet=False, **settings)
     if args.dest:
         from pathlib import Path
 
@@ -36,6 +40,9 @@ def cmd_triaxial(args) -> int:
                   f"peak q {r['peak_deviator_pa'] / 1e3:8.2f} kPa at eps_a {r['axial_strain_at_peak']:.4f}, "
                   f"eps_v {r['volumetric_strain_at_peak']:+.4f}, membrane {r['membrane_share_pa']:.0f} Pa "
                   f"(ASTM {r['membrane_share_astm_pa']:.0f} Pa)")
+            if r.get("bulge"):
+                print("    membrane bulge " + ", ".join(f"{100 * b['bulge']:.2f} % at eps_a {b['axial_strain']:.3f}"
+                                                      for b in r["bulge"]))
         print(f"Mohr-Coulomb: phi = {report['friction_angle_deg']:.2f} deg, c = {report['cohesion_pa'] / 1e3:.2f} kPa")
     return 0
 
@@ -60,6 +67,9 @@ def add_subcommands(subparsers) -> None:
     t.add_argument("--out", help="output folder (default out/triaxial-sand-<size>)")
     t.add_argument("--dest", help="also write the results (CSV, curves, plots) here, e.g. validation/triaxial "
                                "(default: not written)")
+    t.add_argument("--collect", action="store_true",
+                   help="run nothing: analyse the runs already in OUT/p<kPa>kPa/run again (the same --size and "
+                        "stage options as they were run with) and, with --dest, write the results (default: run)")
     t.add_argument("--json", action="store_true",
                    help="print the summary as JSON on stdout, every other line on stderr (default: text)")
     t.set_defaults(func=cmd_triaxial)

@@ -1,7 +1,7 @@
 """`tbbm triaxial`: the drained triaxial test of a sand specimen inside a TBBM membrane, at one or several
 confining pressures: writes the scenes (tbbm.cases.triaxial.triaxial_data), runs them on an engine and
-analyses them (tbbm.analysis.triaxial). Results per pressure in OUT/p<kPa>/ (the run folder, curves.csv),
-the summary in OUT/triaxial.json.
+analyses them (tbbm.analysis.triaxial). Results per pressure in OUT/p<kPa>kPa/ (the run folder, curves.csv,
+bulge.csv), the summary in OUT/triaxial.json; collect_triaxial analyses runs already there again.
 """
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ import numpy as np
 from tbbm.analysis import triaxial as ana
 from tbbm.cases.structures import scene_text
 from tbbm.cases.triaxial import SAND, SAND_RADII, SAND_SIZES, triaxial_data
-from tbbm.harness.output import json_text
+from tbbm.harness.output import json_text, read_snapshots
 from tbbm.scene import packing as pk
 from tbbm.scene.schema import load_scene
 
@@ -74,6 +74,46 @@ def analyse(run_dir: Path, info: dict) -> dict:
                                                    info["confining"])}
 
 
+def bulge_profiles(run_dir: Path, info: dict, bins: int = 10) -> list[dict]:
+    """The membrane's radial profile at each snapshot of a run folder (tbbm.analysis.triaxial.membrane_profile),
+    in time order: axial_strain (-, from the platen gap at the start of shearing, as shear_curves counts it),
+    z_fraction (-), radius_m (m), radial_strain (radius / R_m - 1, R_m the nodes' initial radius), nodes per
+    bin and bulge (bulge_ratio, -). The bottom platen is fixed at z = 0, so the top one stands at the gap,
+    interpolated in the records' time at the snapshot's time. No snapshots folder: []."""
+    snapshots = read_snapshots(run_dir)
+    if not snapshots:
+        return []
+    rows = np.genfromtxt(run_dir / "records.csv", delimiter=",", names=True)
+    start = ana.isotropic_state(rows["time"], rows["stress_bottom"], rows["stress_top"], info["isotropic_time"])["row"]
+    gap_start = float(rows["gap"][start])
+    radius_start = info["membrane"]["radius"]
+    profiles = []
+    for _, t, positions in snapshots:
+        gap = float(np.interp(t, rows["time"], rows["gap"]))
+        prof = ana.membrane_profile(positions[info["grains"]:], 0.0, gap, bins)
+        profiles.append({"axial_strain": (gap_start - gap) / gap_start, "z_fraction": prof["z_fraction"].tolist(),
+                         "radius_m": prof["radius_m"].tolist(),
+                         "radial_strain": (prof["radius_m"] / radius_start - 1.0).tolist(),
+                         "nodes": prof["nodes"].tolist(), "bulge": ana.bulge_ratio(prof["radius_m"])})
+    return profiles
+
+
+def analyse_bulge(run_dir: Path, info: dict) -> list[dict]:
+    """bulge_profiles of a run folder written to bulge.csv beside its curves.csv (one row per snapshot and
+    height bin: axial_strain, z_fraction, radius_m, radial_strain); returns the compact summary, a list of
+    {axial_strain, bulge} per snapshot. No snapshots: nothing written, []."""
+    profiles = bulge_profiles(run_dir, info)
+    if not profiles:
+        return []
+    with open(run_dir.parent / "bulge.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["axial_strain", "z_fraction", "radius_m", "radial_strain"])
+        for p in profiles:
+            for z, radius, strain in zip(p["z_fraction"], p["radius_m"], p["radial_strain"]):
+                w.writerow([f"{v:.10g}" for v in (p["axial_strain"], z, radius, strain)])
+    return [{"axial_strain": p["axial_strain"], "bulge": p["bulge"]} for p in profiles]
+
+
 def run_triaxial(confining: list, size: str = "tiny", engine: str = "liggghts", threads: int = 1, out=None,
                  seed: int = 1, quiet: bool = False, **settings) -> dict:
     """The sand specimen of `size` at each confining pressure (Pa); settings go to triaxial_data
@@ -107,6 +147,7 @@ def run_triaxial(confining: list, size: str = "tiny", engine: str = "liggghts", 
         kwargs = {"yade": {"threads": threads}, "liggghts": {"np": threads}}.get(engine, {})
         summary = eng.run(scene, out=run_dir, prepared=prepared, progress=not quiet, **kwargs)
         r = analyse(run_dir, info)
+        r["bulge"] = analyse_bulge(run_dir, info)
         r.update(steps=summary["steps"], dt=summary["dt"], wall_seconds=summary.get("wall_seconds"))
         results.append(r)
     fit = ana.mohr_coulomb([r["confining_pa"] for r in results], [r["sigma_1_at_peak_pa"] for r in results])
@@ -115,6 +156,58 @@ def run_triaxial(confining: list, size: str = "tiny", engine: str = "liggghts", 
               "diameter_m": d, "height_m": h, "pressures": results,
               "friction_angle_deg": fit["friction_angle_deg"], "cohesion_pa": fit["cohesion_pa"],
               "out": str(out), "wall_seconds_total": time.time() - t0}
+    (out / "triaxial.json").write_text(json_text(report, indent=1))
+    return report
+
+
+def collect_triaxial(confining: list, size: str = "tiny", out=None, seed: int = 1, **settings) -> dict:
+    """run_triaxial's report rebuilt from the runs already in OUT/p<kPa>kPa/run, nothing run again: the
+    analysis (curves.csv, bulge.csv, triaxial.json) is written into OUT as a run writes it; steps, dt and
+    wall_seconds come from each run's summary.json, wall_seconds_total is the runs' sum. The settings
+    must be the runs' own: a run whose scene file says otherwise is refused (ValueError), as is a folder
+    without a finished run, before anything is analysed or written."""
+    import json
+    import tomllib
+
+    bad = [p for p in confining if not (p > 0 and math.isfinite(p))]
+    if bad:
+        raise ValueError(f"--confining {bad[0]!r}: a confining pressure must be > 0 Pa")
+    out = Path(out) if out else Path("out") / f"triaxial-sand-{size}"
+    runs = [(p, out / f"p{p / 1e3:g}kPa" / "run") for p in confining]
+    for p, run_dir in runs:
+        needed = ["records.csv", "summary.json", f"triaxial-sand-{size}-p{p / 1e3:g}kPa.toml"]
+        if not all((run_dir / name).is_file() for name in needed):
+            raise ValueError(f"--collect: no finished run in {run_dir} ({', '.join(needed)} expected): "
+                             "run `tbbm triaxial` without --collect first")
+    packing_path, meta = sand_packing(size, seed)
+    d, h = SAND_SIZES[size]
+    infos = []
+    for p, run_dir in runs:
+        data, info = triaxial_data(p, str(packing_path.resolve()), d, h, SAND_RADII[0], grains=SAND, **settings)
+        info["grains"] = int(meta["spheres"])
+        infos.append(info)
+        scene_path = run_dir / f"triaxial-sand-{size}-p{p / 1e3:g}kPa.toml"
+        # the stage times and the strain the analysis splits the records by must be the run's
+        ran = tomllib.loads(scene_path.read_text())["simulation"]
+        differ = [k for k, v in data["simulation"].items() if ran.get(k) != v]
+        if differ:
+            k = differ[0]
+            raise ValueError(f"--collect: {scene_path} has simulation.{k} = {ran.get(k)!r} where these settings give "
+                             f"{data['simulation'][k]!r}: pass the run's --isotropic-time, --strain-rate, --max-strain")
+    results, engines = [], []
+    for (_, run_dir), info in zip(runs, infos):
+        summary = json.loads((run_dir / "summary.json").read_text())
+        r = analyse(run_dir, info)
+        r["bulge"] = analyse_bulge(run_dir, info)
+        r.update(steps=summary["steps"], dt=summary["dt"], wall_seconds=summary.get("wall_seconds"))
+        results.append(r)
+        engines.append(summary.get("engine"))
+    fit = ana.mohr_coulomb([r["confining_pa"] for r in results], [r["sigma_1_at_peak_pa"] for r in results])
+    report = {"material": "sand", "size": size, "engine": ", ".join(dict.fromkeys(map(str, engines))),
+              "grains": meta["spheres"], "porosity": meta.get("porosity_reached"), "grain_material": SAND,
+              "radii_m": list(SAND_RADII), "diameter_m": d, "height_m": h, "pressures": results,
+              "friction_angle_deg": fit["friction_angle_deg"], "cohesion_pa": fit["cohesion_pa"],
+              "out": str(out), "wall_seconds_total": sum(r["wall_seconds"] or 0.0 for r in results)}
     (out / "triaxial.json").write_text(json_text(report, indent=1))
     return report
 
@@ -178,4 +271,27 @@ def write_results(report: dict, out: Path, dest: Path) -> list[Path]:
     fig.savefig(dest / "mohr.png", dpi=120)
     plt.close(fig)
     written.append(dest / "mohr.png")
+    # the membrane's radial profiles (analyse_bulge's bulge.csv, copied as bulge_<kPa>kPa.csv) and bulge.png,
+    # one panel per pressure that has snapshots, a line per snapshot
+    bulged = [(r, out / f"p{r['confining_pa'] / 1e3:g}kPa" / "bulge.csv") for r in report["pressures"]]
+    bulged = [(r, src) for r, src in bulged if r.get("bulge") and src.is_file()]
+    if bulged:
+        fig, axes = plt.subplots(1, len(bulged), figsize=(1.0 + 3.2 * len(bulged), 4.5), sharey=True, squeeze=False)
+        for ax, (r, src) in zip(axes[0], bulged):
+            kpa = f"{r['confining_pa'] / 1e3:g}"
+            shutil.copyfile(src, dest / f"bulge_{kpa}kPa.csv")
+            written.append(dest / f"bulge_{kpa}kPa.csv")
+            b = np.genfromtxt(src, delimiter=",", names=True)
+            for eps_a in np.unique(b["axial_strain"]):
+                at = b["axial_strain"] == eps_a
+                ax.plot(100 * b["radial_strain"][at], b["z_fraction"][at], "o-", ms=3,
+                        label=f"eps_a = {100 * eps_a:.1f} %")
+            ax.set(xlabel="radial strain of the membrane (%)", title=f"sigma_3 = {kpa} kPa")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+        axes[0][0].set(ylabel="height / platen gap (-)", ylim=(0.0, 1.0))
+        fig.tight_layout()
+        fig.savefig(dest / "bulge.png", dpi=120)
+        plt.close(fig)
+        written.append(dest / "bulge.png")
     return written
