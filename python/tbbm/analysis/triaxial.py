@@ -8,6 +8,8 @@ Pure functions on the records' columns (arrays); the stage split by the scene's 
 * :func:`membrane_correction` -- ASTM D4767's membrane share, 4 E_m t_m eps_a / D_c;
 * :func:`radial_contact_stress`, :func:`membrane_hoop_share` -- the grains' mean radial stress on the
   membrane, and the part of the confining pressure the membrane's own hoop force carries;
+* :func:`box_curves`, :func:`value_at_strain` -- the same curves between rigid lateral walls, and a
+  curve's value at a given axial strain;
 * :func:`mohr_coulomb` -- friction angle and cohesion from the peak states of several pressures;
 * :func:`confined_strength_ratio` -- Eurocode 2's f_ck,c / f_ck and Richart's f_cc / f_c.
 * :func:`membrane_profile`, :func:`bulge_ratio` -- the membrane's mean radius per height bin and how much
@@ -77,6 +79,39 @@ def membrane_hoop_share(eps_theta, eps_z, young_thickness: float, poisson: float
     hoopwise (it then pushes outward itself); negative when stretched (it confines the grains more)."""
     hoop_force = young_thickness / (1.0 - poisson ** 2) * (np.asarray(eps_theta) + poisson * np.asarray(eps_z))
     return -hoop_force / np.asarray(radius, dtype=float)
+
+
+def box_curves(time: np.ndarray, gap: np.ndarray, gap_x: np.ndarray, gap_y: np.ndarray, force_bottom: np.ndarray,
+               force_x: np.ndarray, force_y: np.ndarray, isotropic_time: float) -> dict:
+    """shear_curves of the rigid-wall prism (rows from the last isotropic row on): eps_a from the platen gap
+    h, eps_v = (V_0 - V)/V_0 with V = h g_x g_y the walls' box (-, compression positive), sigma_1 the bottom
+    platen's force over the current area g_x g_y, the lateral stress the walls hold, sigma_lat = the mean of
+    F_x / (g_y h) and F_y / (g_x h) (Pa), and q = sigma_1 - sigma_lat (Pa); forces in N, gaps in m."""
+    before = np.flatnonzero(time < isotropic_time)
+    if len(before) == 0:
+        raise ValueError("triaxial: no record row in the isotropic stage")
+    start = int(before[-1])
+    h, gx, gy = (np.asarray(a, dtype=float)[start:] for a in (gap, gap_x, gap_y))
+    volume = h * gx * gy
+    sigma_1 = np.asarray(force_bottom, dtype=float)[start:] / (gx * gy)
+    sigma_lat = 0.5 * (np.asarray(force_x, dtype=float)[start:] / (gy * h) + np.asarray(force_y, dtype=float)[start:] / (gx * h))
+    return {"row": start, "time": np.asarray(time)[start:], "eps_a": (h[0] - h) / h[0],
+            "eps_v": (volume[0] - volume) / volume[0], "sigma_1": sigma_1, "sigma_lat": sigma_lat,
+            "q": sigma_1 - sigma_lat}
+
+
+def value_at_strain(eps_a: np.ndarray, values: np.ndarray, strain: float) -> float:
+    """values at axial strain `strain` (-), linear between the rows around its first crossing; NaN if the
+    curve never reaches it."""
+    eps_a, values = np.asarray(eps_a, dtype=float), np.asarray(values, dtype=float)
+    above = np.flatnonzero(eps_a >= strain)
+    if len(above) == 0:
+        return math.nan
+    k = int(above[0])
+    if k == 0:
+        return float(values[0])
+    w = (strain - eps_a[k - 1]) / (eps_a[k] - eps_a[k - 1])
+    return float(values[k - 1] + w * (values[k] - values[k - 1]))
 
 
 def peak_state(curves: dict) -> dict:

@@ -171,3 +171,63 @@ def triaxial_data(confining: float, packing_file: str, diameter: float, height: 
             "membrane_thickness": membrane["thickness"]}
     return data, info
 
+
+# ----------------------------------------------------------------------------- the rigid-wall boundary
+
+def box_side(diameter: float) -> float:
+    """m: the side B of a square of the cylinder specimen's cross-section area, B = sqrt(pi) D / 2."""
+    return math.sqrt(math.pi) * 0.5 * diameter
+
+
+def box_triaxial_data(confining: float, packing_file: str, side: float, height: float, grains: dict = SAND,
+                      isotropic_time: float = 0.03, strain_rate: float = 1.0, max_strain: float = 0.15,
+                      dt_safety: float = 0.4, damping: float = 0.7, lateral_force_scale: float = 1.0) -> tuple[dict, dict]:
+    """Scene data of the same drained triaxial test between rigid walls: a square prism of side B (m,
+    axis z, base z = 0) of the grains in `packing_file`, a fixed bottom platen and a top one as in
+    triaxial_data (the force sigma_3 B^2 in the isotropic stage, then closing at strain_rate x H), and
+    four frictionless lateral walls, each force-driven through the whole run by sigma_3 B H times
+    lateral_force_scale (-): the walls then hold sigma_3 on the faces' initial area, and the analysis reads
+    the lateral stress they hold on the current area (tbbm.analysis.triaxial.box_curves). Returns
+    (data, info) as triaxial_data does."""
+    for key, v in (("confining", confining), ("isotropic_time", isotropic_time), ("strain_rate", strain_rate),
+                   ("max_strain", max_strain), ("side", side), ("lateral_force_scale", lateral_force_scale)):
+        if not (v > 0 and math.isfinite(v)):
+            raise ValueError(f"triaxial.{key} = {v!r}: must be > 0 and finite")
+    from tbbm.scene.packing import load_packing
+
+    mean_radius = float(np.mean(load_packing(packing_file)[1]))
+    area = side * side
+    lateral_force = confining * side * height * lateral_force_scale
+    platen = {"young": grains["young"], "poisson": grains["poisson"], "friction": grains["friction"],
+              "restitution": grains["restitution"]}
+    lateral = dict(platen, friction=0.0, force=lateral_force)
+    data = {
+        "simulation": {"duration": isotropic_time + 1.02 * max_strain / strain_rate, "dt": "auto",
+                       "dt_safety": dt_safety, "damping": damping, "damping_until": isotropic_time, "contacts": "on"},
+        "bond": {"pairs": []},  # unbonded grains
+        "particle_material": dict(grains),
+        "packing": {"file": packing_file, "seating": "none"},
+        "walls": [
+            {"name": "bottom", "normal": "+z", **platen},
+            {"name": "top", "normal": "-z", "force": confining * area, "force_until": isotropic_time,
+             "velocity": [0.0, 0.0, -strain_rate * height], **platen},
+            {"name": "xlo", "normal": "+x", **lateral}, {"name": "xhi", "normal": "-x", **lateral},
+            {"name": "ylo", "normal": "+y", **lateral}, {"name": "yhi", "normal": "-y", **lateral},
+        ],
+        "records": [
+            {"name": "stress_bottom", "kind": "wall_stress", "wall": "bottom", "area": area},
+            {"name": "stress_top", "kind": "wall_stress", "wall": "top", "area": area},
+            {"name": "gap", "kind": "wall_gap", "walls": ["bottom", "top"]},
+            {"name": "strain", "kind": "wall_strain", "walls": ["bottom", "top"]},
+            {"name": "gap_x", "kind": "wall_gap", "walls": ["xlo", "xhi"]},
+            {"name": "gap_y", "kind": "wall_gap", "walls": ["ylo", "yhi"]},
+            {"name": "force_x", "kind": "wall_force", "walls": ["xlo", "xhi"]},
+            {"name": "force_y", "kind": "wall_force", "walls": ["ylo", "yhi"]},
+            {"name": "platen_contacts", "kind": "wall_contacts", "walls": ["bottom", "top"]},
+        ],
+        "output": {"every": 2000, "record_every_time": isotropic_time / 100.0},
+    }
+    info = {"confining": confining, "area": area, "side": side, "density": grains["density"],
+            "mean_diameter": 2.0 * mean_radius, "height": height, "isotropic_time": isotropic_time,
+            "strain_rate": strain_rate, "lateral_force": lateral_force}
+    return data, info

@@ -22,7 +22,16 @@ def cmd_triaxial(args) -> int:
         print(f"tbbm: error: --confining = {bad[0]!r}: a confining pressure must be > 0 Pa", file=sys.stderr)
         return 2
     settings = {k: getattr(args, k) for k in ("isotropic_time", "strain_rate", "max_strain") if getattr(args, k)}
-    if args.collect:
+    if args.compare and not (args.boundary == "walls" and args.dest):
+        print(f"tbbm: error: --compare = {args.compare!r}: compares the rigid walls with a membrane series "
+              "into --dest (give --boundary walls and --dest)", file=sys.stderr)
+        return 2
+    if args.boundary == "walls":
+        from tbbm.studies import triaxial_walls
+
+        report = triaxial_walls.run_walls(args.confining, size=args.size, engine=args.engine, threads=args.threads,
+                                          out=args.out, quiet=False, collect=args.collect, **settings)
+    elif args.collect:
         report = triaxial.collect_triaxial(args.confining, size=args.size, out=args.out, **settings)
     else:
         report = triaxial.run_triaxial(args.confining, size=args.size, engine=args.engine, threads=args.threads,
@@ -31,17 +40,24 @@ def cmd_triaxial(args) -> int:
         from pathlib import Path
 
         written = triaxial.write_results(report, Path(report["out"]), Path(args.dest))
+        if args.compare:
+            written += triaxial_walls.compare_boundaries(Path(args.compare), report, Path(report["out"]),
+                                                         Path(args.dest))
         print(f"tbbm triaxial: written {', '.join(str(w) for w in written)}", file=sys.stderr)
     if args.json:
         print_json(args, report)
     else:
         for r in report["pressures"]:
             radial = r.get("isotropic_radial_stress_pa")
+            lateral = r.get("isotropic_lateral_stress_pa")
+            boundary = (f"membrane {r['membrane_share_pa']:.0f} Pa (ASTM {r['membrane_share_astm_pa']:.0f} Pa)"
+                        if "membrane_share_pa" in r else f"walls at the peak {r['lateral_stress_at_peak_pa'] / 1e3:.2f} kPa")
             print(f"sigma_3 {r['confining_pa'] / 1e3:7.1f} kPa: isotropic platen {r['isotropic_axial_stress_pa'] / 1e3:7.2f} kPa, "
-                  + (f"grains on the membrane {radial / 1e3:7.2f} kPa, " if radial is not None else "") +
+                  + (f"grains on the membrane {radial / 1e3:7.2f} kPa, " if radial is not None else "")
+                  + (f"lateral walls {lateral / 1e3:7.2f} kPa, " if lateral is not None else "")
+                  + f"q at 1 % {r['deviator_at_1pct_pa'] / 1e3:8.2f} kPa, "
                   f"peak q {r['peak_deviator_pa'] / 1e3:8.2f} kPa at eps_a {r['axial_strain_at_peak']:.4f}, "
-                  f"eps_v {r['volumetric_strain_at_peak']:+.4f}, membrane {r['membrane_share_pa']:.0f} Pa "
-                  f"(ASTM {r['membrane_share_astm_pa']:.0f} Pa)")
+                  f"eps_v {r['volumetric_strain_at_peak']:+.4f}, {boundary}")
             if r.get("bulge"):
                 print("    membrane bulge " + ", ".join(f"{100 * b['bulge']:.2f} % at eps_a {b['axial_strain']:.3f}"
                                                       for b in r["bulge"]))
@@ -69,6 +85,13 @@ def add_subcommands(subparsers) -> None:
     t.add_argument("--out", help="output folder (default out/triaxial-sand-<size>)")
     t.add_argument("--dest", help="also write the results (CSV, curves, plots) here, e.g. validation/triaxial "
                                "(default: not written)")
+    t.add_argument("--boundary", default="membrane", choices=["membrane", "walls"],
+                   help="the lateral boundary: the TBBM membrane round the cylinder, or rigid frictionless walls "
+                        "force-driven by sigma_3 round a square prism of the same area and grains "
+                        "(default: %(default)s)")
+    t.add_argument("--compare", help="with --boundary walls and --dest: the membrane series' results folder (a "
+                                  "--dest of the membrane runs, e.g. validation/triaxial/sand-tiny) to set beside "
+                                  "the walls' (default: none)")
     t.add_argument("--collect", action="store_true",
                    help="run nothing: analyse the runs already in OUT/p<kPa>kPa/run again (the same --size and "
                         "stage options as they were run with) and, with --dest, write the results (default: run)")

@@ -224,12 +224,7 @@ class _Overlaps:
         self._x_in = None            # no inner list yet
         self._moved_in = None        # max |x - x_in| of the current call (ensure_list)
         self._dist_x = None          # positions the inner distances belong to (set by forces)
-        # Spheres that can reach the side wall before the next rebuild: until then every sphere
-        # stays within skin/2 of x_ref (ensure_list) and s <= s_ref + 1e-12, so a sphere with
-        # hypot(x, y) + s r > R had hypot(x_ref, y_ref) + s_ref r > R - skin/2 (the 1e-9 mean
-        # radii cover rounding, ~1e-14 here).
-        rho_ref = np.hypot(x[:, 0], x[:, 1])
-        self._wall = np.flatnonzero(rho_ref + s * self.r > self.R - 0.5 * self.skin - 1e-9)
+        self._wall = self._wall_candidates(x, s)
         self._wall_s, self._wall_sr = None, None
 
     def ensure_list(self, x, s):
@@ -302,20 +297,11 @@ class _Overlaps:
         self._dist_x = x
         worst = float(ov.max(initial=0.0))
         sr = self._scaled_r(s)
-        # side wall, on the candidates only (the others have w <= 0):
-        #   rho = hypot(x, y); w = rho + s r - R; hit = w > 0
-        #   F[hit, :2] -= (w[hit] / rho[hit])[:, None] * x[hit, :2]
         cand = self._wall
         if self._wall_s != s:
             self._wall_sr, self._wall_s = sr[cand], s
-        xc = x[cand]
-        rho = np.hypot(xc[:, 0], xc[:, 1])
-        w = rho + self._wall_sr - self.R
-        hit = w > 0
-        w_hit = None
-        if hit.any():
-            w_hit = w[hit]
-            F[cand[hit], :2] -= (w_hit / rho[hit])[:, None] * xc[hit, :2]
+        w_hit = self._side_wall(x, F)
+        if w_hit is not None:
             worst = max(worst, float(w_hit.max()))
         lo = np.maximum(sr - x[:, 2], 0.0)
         hi = np.maximum(x[:, 2] + sr - self.H, 0.0)
@@ -323,6 +309,34 @@ class _Overlaps:
         worst = max(worst, float(lo.max(initial=0.0)), float(hi.max(initial=0.0)))
         self._energy, self._energy_terms = None, (ov, w_hit, lo, hi)
         return F, (self.energy() if energy else None), worst
+
+    def _side_wall(self, x, F):
+        """The side wall's push, added to F (n, 3) in place, on the candidates only (the others have
+        w <= 0): rho = hypot(x, y); w = rho + s r - R; hit = w > 0;
+        F[hit, :2] -= (w[hit] / rho[hit])[:, None] * x[hit, :2]. Returns the penetrations w[hit], or None."""
+        cand = self._wall
+        xc = x[cand]
+        rho = np.hypot(xc[:, 0], xc[:, 1])
+        w = rho + self._wall_sr - self.R
+        hit = w > 0
+        if not hit.any():
+            return None
+        w_hit = w[hit]
+        F[cand[hit], :2] -= (w_hit / rho[hit])[:, None] * xc[hit, :2]
+        return w_hit
+
+    def _wall_candidates(self, x, s):
+        """Spheres that can reach the side wall before the next rebuild: until then every sphere
+        stays within skin/2 of x_ref (ensure_list) and s <= s_ref + 1e-12, so a sphere with
+        hypot(x, y) + s r > R had hypot(x_ref, y_ref) + s_ref r > R - skin/2 (the 1e-9 mean
+        radii cover rounding, ~1e-14 here)."""
+        rho_ref = np.hypot(x[:, 0], x[:, 1])
+        return np.flatnonzero(rho_ref + s * self.r > self.R - 0.5 * self.skin - 1e-9)
+
+    def _wall_penetration(self, x):
+        """Per sphere at full size, its largest penetration of the side wall or the end plates."""
+        rho = np.hypot(x[:, 0], x[:, 1])
+        return np.maximum.reduce([rho + self.r - self.R, self.r - x[:, 2], x[:, 2] + self.r - self.H])
 
     def energy(self):
         """Energy of the last forces() call: the same expression as ever on the same vectors
@@ -356,8 +370,7 @@ class _Overlaps:
 
     def full_size_overlap(self, x):
         """Largest overlap at s = 1 (mean-radius units) over the Verlet list and walls."""
-        rho = np.hypot(x[:, 0], x[:, 1])
-        walls = np.maximum.reduce([rho + self.r - self.R, self.r - x[:, 2], x[:, 2] + self.r - self.H])
+        walls = self._wall_penetration(x)
         worst = -1.0
         if self._dist_x is x and self._s_in >= 1.0:
             # pairs outside the inner list are farther apart than s_in (r_i + r_j) >= r_i + r_j
@@ -366,6 +379,31 @@ class _Overlaps:
         if worst < 0.0:
             worst = float((self.sum_r - self._full_distances(x)).max(initial=-1.0))
         return max(worst, float(walls.max(initial=-1.0)))
+
+
+class _BoxOverlaps(_Overlaps):
+    """_Overlaps in a square prism |x|, |y| <= R (R its half side), 0 <= z <= H, instead of a cylinder."""
+
+    def _side_wall(self, x, F):
+        """The four side planes' push, added to F in place: w = |x_c| + s r - R per plane c of x, y."""
+        cand = self._wall
+        xc = x[cand]
+        hits = []
+        for c in (0, 1):
+            w = np.abs(xc[:, c]) + self._wall_sr - self.R
+            hit = w > 0
+            if hit.any():
+                F[cand[hit], c] -= np.sign(xc[hit, c]) * w[hit]
+                hits.append(w[hit])
+        return np.concatenate(hits) if hits else None
+
+    def _wall_candidates(self, x, s):
+        reach = np.maximum(np.abs(x[:, 0]), np.abs(x[:, 1])) + s * self.r
+        return np.flatnonzero(reach > self.R - 0.5 * self.skin - 1e-9)
+
+    def _wall_penetration(self, x):
+        return np.maximum.reduce([np.abs(x[:, 0]) + self.r - self.R, np.abs(x[:, 1]) + self.r - self.R,
+                                  self.r - x[:, 2], x[:, 2] + self.r - self.H])
 
 
 def _fire_relax(model: _Overlaps, x, s, max_iter, done: Callable[[float, np.ndarray, int], bool],
@@ -418,20 +456,76 @@ def cylinder_packing(diameter: float, height: float, r_min: float, r_max: float,
     inside the container.  When the requested porosity is below what the container allows
     (small cylinders: wall effect), spheres are removed at random until the packing relaxes
     and meta['porosity_reached'] says what was reached.  See the module docstring."""
+    container = {
+        "volume": cylinder_volume(diameter, height),
+        "points": lambda rng, radius: random_points_in_cylinder(rng, radius, diameter, height),
+        "model": lambda r, unit: _Overlaps(r, 0.5 * diameter / unit, height / unit),
+        "project": lambda pos, radius: project_inside(pos, radius, diameter, height),
+        "porosity": lambda pos, radius: packing_porosity(pos, radius, diameter, height),
+        "max_overlap": lambda pos, radius: max_overlap(pos, radius, diameter, height),
+        "meta": {"generator": "tbbm.scene.packing.cylinder_packing", "diameter": diameter, "height": height},
+    }
+    return _dense_packing(container, r_min, r_max, porosity, seed, progress, return_meta)
+
+
+def box_packing(side: float, height: float, r_min: float, r_max: float, porosity: float = 0.37, seed: int = 1,
+                progress: Callable[[str], None] | None = None, return_meta: bool = False):
+    """cylinder_packing's dense random packing in a square prism |x|, |y| <= side/2, 0 <= z <= height (m),
+    the same algorithm with four plane side walls."""
+    half = 0.5 * side
+
+    def points(rng, radius):
+        room = np.maximum(half - radius, 0.0)
+        xy = (2.0 * rng.random((len(radius), 2)) - 1.0) * room[:, None]
+        z = radius + rng.random(len(radius)) * np.maximum(height - 2.0 * radius, 0.0)
+        return np.column_stack([xy, z])
+
+    def project(pos, radius):
+        pos = pos.copy()
+        room = np.maximum(half - radius, 0.0)
+        for c in (0, 1):
+            pos[:, c] = np.clip(pos[:, c], -room, room)
+        pos[:, 2] = np.clip(pos[:, 2], radius, height - radius)
+        return pos
+
+    def worst(pos, radius):
+        pairs = contact_pairs(pos, radius)
+        pair = float(pair_overlaps(pos, radius, pairs).max()) if len(pairs) else 0.0
+        walls = np.maximum.reduce([np.abs(pos[:, 0]) + radius - half, np.abs(pos[:, 1]) + radius - half,
+                                   radius - pos[:, 2], pos[:, 2] + radius - height])
+        return max(pair, float(walls.max(initial=0.0)), 0.0)
+
+    container = {
+        "volume": side * side * height,
+        "points": points,
+        "model": lambda r, unit: _BoxOverlaps(r, half / unit, height / unit),
+        "project": project,
+        # every sphere lies inside the prism: its porosity is exact without cut volumes
+        "porosity": lambda pos, radius: 1.0 - float(np.sum(sphere_volumes(radius))) / (side * side * height),
+        "max_overlap": worst,
+        "meta": {"generator": "tbbm.scene.packing.box_packing", "side": side, "height": height},
+    }
+    return _dense_packing(container, r_min, r_max, porosity, seed, progress, return_meta)
+
+
+def _dense_packing(container: dict, r_min: float, r_max: float, porosity: float, seed: int,
+                   progress: Callable[[str], None] | None, return_meta: bool):
+    """The growth-and-relaxation of the module docstring in a container: a dict of its volume (m^3) and
+    functions points(rng, radius), model(radius in mean radii, mean radius), project(pos, radius),
+    porosity(pos, radius), max_overlap(pos, radius) and the meta entries naming it."""
     say = progress or (lambda msg: None)
     t_start = time.perf_counter()
     rng = np.random.default_rng(seed)
-    volume = cylinder_volume(diameter, height)
+    volume = container["volume"]
     radius = draw_radii(rng, (1.0 - porosity) * volume, r_min, r_max)
     n_drawn = len(radius)
-    pos = random_points_in_cylinder(rng, radius, diameter, height)
+    pos = container["points"](rng, radius)
 
     unit = float(radius.mean())
     r, x = radius / unit, pos / unit
-    R, H = 0.5 * diameter / unit, height / unit
     tol = OVERLAP_TOLERANCE * r_min / unit
     solid = float(sphere_volumes(radius).sum()) / volume
-    model = _Overlaps(r, R, H)
+    model = container["model"](r, unit)
 
     # growth schedule: from solid fraction 0.45 to full size (+ MARGIN)
     s_final = 1.0 + MARGIN
@@ -464,17 +558,16 @@ def cylinder_packing(diameter: float, height: float, r_min: float, r_max: float,
         keep[rng.choice(len(r), k, replace=False)] = False
         r, x = r[keep], x[keep]
         removed += k
-        model = _Overlaps(r, R, H)
+        model = container["model"](r, unit)
 
-    pos = project_inside(x * unit, r * unit, diameter, height)
+    pos = container["project"](x * unit, r * unit)
     radius = r * unit
     meta = {
-        "generator": "tbbm.scene.packing.cylinder_packing", "generator_version": GENERATOR_VERSION,
-        "diameter": diameter, "height": height, "r_min": r_min, "r_max": r_max,
+        **container["meta"], "generator_version": GENERATOR_VERSION, "r_min": r_min, "r_max": r_max,
         "porosity_target": porosity, "seed": seed, "spheres": int(len(radius)),
         "spheres_drawn": int(n_drawn), "spheres_removed": int(removed),
-        "porosity_reached": packing_porosity(pos, radius, diameter, height),
-        "max_overlap_over_r_min": max_overlap(pos, radius, diameter, height) / r_min,
+        "porosity_reached": container["porosity"](pos, radius),
+        "max_overlap_over_r_min": container["max_overlap"](pos, radius) / r_min,
         "overlap_tolerance_over_r_min": OVERLAP_TOLERANCE, "fire_iterations": int(iterations),
         "wall_seconds": time.perf_counter() - t_start,
     }
@@ -686,6 +779,20 @@ def cached_cylinder_packing(diameter, height, r_min, r_max, porosity=0.37, seed=
     save_packing(path, pos, radius, meta)
     meta = dict(meta, cache_hit=False)
     return pos, radius, meta, path
+
+
+def cached_box_packing(side, height, r_min, r_max, porosity=0.37, seed=1, cache_dir=None, progress=None):
+    """box_packing through the file cache of cached_cylinder_packing (the file named box_B..., as the
+    cylinder's by its parameters and GENERATOR_VERSION). Returns (pos m, radius m, meta, path)."""
+    folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    path = folder / ("box_B" + packing_file_name(side, height, r_min, r_max, porosity, seed).split("_D", 1)[1])
+    if path.exists():
+        pos, radius, meta = load_packing(path)
+        meta["cache_hit"] = True
+        return pos, radius, meta, path
+    pos, radius, meta = box_packing(side, height, r_min, r_max, porosity, seed, progress, return_meta=True)
+    save_packing(path, pos, radius, meta)
+    return pos, radius, dict(meta, cache_hit=False), path
 
 
 # ----------------------------------------------------------------------------- report

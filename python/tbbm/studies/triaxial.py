@@ -35,6 +35,15 @@ def sand_packing(size: str, seed: int = 1, quiet: bool = True) -> tuple[Path, di
     return path, meta
 
 
+#: the axial strains (-) at which the deviator is reported (the two boundaries are compared at 1 %)
+REPORT_STRAINS = (0.005, 0.01, 0.02, 0.05, 0.10, 0.15)
+
+
+def deviator_at_strains(curves: dict, strains=REPORT_STRAINS) -> dict:
+    """{f"{eps:g}": q (Pa) at that axial strain} of shear curves (NaN where the run did not reach it)."""
+    return {f"{e:g}": ana.value_at_strain(curves["eps_a"], curves["q"], e) for e in strains}
+
+
 def analyse(run_dir: Path, info: dict) -> dict:
     """One pressure's results from its run folder (the JSON entries `tbbm triaxial --json` prints)."""
     import json
@@ -63,6 +72,7 @@ def analyse(run_dir: Path, info: dict) -> dict:
         hoop = ana.membrane_hoop_share(eps_theta, eps_z, info["section"]["Et"], info["section"]["nu"], radius_now)
     peak = ana.peak_state(curves)
     k = int(np.argmax(curves["q"]))
+    at_strains = deviator_at_strains(curves)
     astm = ana.membrane_correction(peak["eps_a"], info["membrane_young"], info["membrane_thickness"],
                                    2.0 * info["radius"], peak["eps_v"])
     with open(run_dir.parent / "curves.csv", "w", newline="") as f:
@@ -78,6 +88,7 @@ def analyse(run_dir: Path, info: dict) -> dict:
             "isotropic_top_stress_pa": iso["axial_stress_top"],
             "isotropic_radial_stress_pa": float(radial[start]) if radial is not None else None,
             "isotropic_hoop_share_pa": float(hoop[start]) if hoop is not None else None,
+            "deviator_at_1pct_pa": at_strains["0.01"], "deviator_at_strains_pa": at_strains,
             "peak_deviator_pa": peak["q"], "axial_strain_at_peak": peak["eps_a"],
             "volumetric_strain_at_peak": peak["eps_v"], "sigma_1_at_peak_pa": peak["sigma_1"],
             "membrane_share_pa": float(membrane_stress[k]), "membrane_share_astm_pa": astm,
@@ -256,7 +267,7 @@ def write_results(report: dict, out: Path, dest: Path) -> list[Path]:
         c = np.genfromtxt(src, delimiter=",", names=True)
         ax_q.plot(100 * c["eps_a"], c["q_pa"] / 1e3, label=f"sigma_3 = {kpa} kPa")
         ax_v.plot(100 * c["eps_a"], 100 * c["eps_v"], label=f"sigma_3 = {kpa} kPa")
-    ax_q.set(xlabel="axial strain eps_a (%)", ylabel="deviator q (kPa)", title="sand, TBBM membrane")
+    ax_q.set(xlabel="axial strain eps_a (%)", ylabel="deviator q (kPa)", title="sand, " + ("rigid lateral walls" if report.get("boundary") == "walls" else "TBBM membrane"))
     ax_v.set(xlabel="axial strain eps_a (%)", ylabel="volumetric strain eps_v (%, compression +)")
     for ax in (ax_q, ax_v):
         ax.grid(alpha=0.3)
