@@ -279,3 +279,22 @@ def test_collect_names_a_missing_run_folder(tmp_path, capsys):
     assert tbbm_main(["triaxial", "--confining", "50000", "--out", str(tmp_path / "out"), "--collect"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("tbbm: error: --collect: no finished run in ") and str(missing) in err[0]
+
+
+def test_membrane_strains_and_hoop_share_of_a_uniform_cylinder():
+    # a cylinder whose radius grows by (1 + e) and height by (1 + z): the strains come back exactly (V = A(R) H
+    # with A proportional to R^2), and the hoop share is -E t / (1 - nu^2) (e + nu z) / R (round-off bounds)
+    e = np.array([0.0, -0.03, 0.01])
+    z = np.array([0.0, -0.002, -0.05])
+    radius, height = 0.0185, 0.07
+    volume = math.pi * (radius * (1 + e)) ** 2 * height * (1 + z)
+    eps_theta, eps_z = A.membrane_strains(volume, height * (1 + z))
+    assert eps_theta == pytest.approx(e, abs=1e-14) and eps_z == pytest.approx(z, abs=1e-15)
+    share = A.membrane_hoop_share(eps_theta, eps_z, 420.0, 0.33, 0.0175)
+    assert share == pytest.approx(-420.0 / (1 - 0.33 ** 2) * (e + 0.33 * z) / 0.0175, rel=1e-12, abs=1e-9)
+    assert share[1] > 0.0  # shortened hoopwise, the lattice pushes outward itself
+
+
+def test_radial_contact_stress_is_the_push_over_the_lateral_surface():
+    assert A.radial_contact_stress(np.array([770.0]), np.array([0.07]), 0.0175)[0] == pytest.approx(
+        770.0 / (2 * math.pi * 0.0175 * 0.07), rel=1e-15)
