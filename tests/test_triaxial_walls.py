@@ -15,6 +15,7 @@ from tbbm.reference import engine as reference
 from tbbm.scene import scene_from_dict
 from tbbm.scene import packing as P
 from tbbm.scene.packing import save_packing
+from tbbm.studies.triaxial import run_scene
 
 
 def test_the_prism_has_the_cylinder_area():
@@ -102,8 +103,10 @@ def test_cube_between_force_driven_walls_holds_sigma_3_at_rest(tmp_path):
     # (g_y h): sigma_3 over a face shrunk by the Hertz overlaps (0.55 % here)
     path, side = _cube_packing(tmp_path)
     data, info = T.box_triaxial_data(1e5, str(path), side, side, isotropic_time=0.01, max_strain=0.0005)
-    scene = scene_from_dict(data, source=str(tmp_path / "x.toml"))
-    reference.run(scene, out=tmp_path / "run", progress=False)
+    # through the studies' run_scene (the scene file written into the run folder, then run), as tbbm triaxial does
+    summary = run_scene(reference, "reference", 1, data, tmp_path / "run" / "cube.toml", "eight spheres between walls")
+    assert summary["steps"] * summary["dt"] >= data["simulation"]["duration"] - summary["dt"]
+    assert (tmp_path / "run" / "cube.toml").is_file()
     rows = np.genfromtxt(tmp_path / "run" / "records.csv", delimiter=",", names=True)
     c = A.box_curves(rows["time"], rows["gap"], rows["gap_x"], rows["gap_y"], rows["stress_bottom"] * info["area"],
                      rows["force_x"], rows["force_y"], info["isotropic_time"])

@@ -138,6 +138,22 @@ def analyse_bulge(run_dir: Path, info: dict) -> list[dict]:
     return [{"axial_strain": p["axial_strain"], "bulge": p["bulge"]} for p in profiles]
 
 
+def run_scene(eng, engine: str, threads: int, data: dict, scene_path: Path, title: str, describe=None) -> dict:
+    """Write scene data to scene_path (its folder is the run folder), run it on the engine module `eng`
+    (named `engine`; `threads` OpenMP threads of yade or MPI ranks of liggghts) and return the run's
+    summary; describe(scene), when given, is the start of the line printed before the run."""
+    run_dir = scene_path.parent
+    run_dir.mkdir(parents=True, exist_ok=True)
+    scene_path.write_text(scene_text(data, title))
+    scene = load_scene(scene_path)
+    prepared = eng.prepare(scene)
+    if describe is not None:
+        print(f"{describe(scene)}, dt = {prepared.dt:.4g} s, {prepared.steps} steps, {engine} -> {run_dir}",
+              file=sys.stderr, flush=True)
+    kwargs = {"yade": {"threads": threads}, "liggghts": {"np": threads}}.get(engine, {})
+    return eng.run(scene, out=run_dir, prepared=prepared, progress=describe is not None, **kwargs)
+
+
 def run_triaxial(confining: list, size: str = "tiny", engine: str = "liggghts", threads: int = 1, out=None,
                  seed: int = 1, quiet: bool = False, **settings) -> dict:
     """The sand specimen of `size` at each confining pressure (Pa); settings go to triaxial_data
@@ -158,18 +174,12 @@ def run_triaxial(confining: list, size: str = "tiny", engine: str = "liggghts", 
         data, info = triaxial_data(p, str(packing_path.resolve()), d, h, SAND_RADII[0], grains=SAND, **settings)
         info["grains"] = int(meta["spheres"])
         run_dir = out / f"p{p / 1e3:g}kPa" / "run"
-        run_dir.mkdir(parents=True, exist_ok=True)
-        scene_path = run_dir / f"triaxial-sand-{size}-p{p / 1e3:g}kPa.toml"
-        scene_path.write_text(scene_text(data, f"Drained triaxial test, sand, {size}, sigma_3 = {p:g} Pa "
-                                         "(written by tbbm.cases.triaxial.triaxial_data)"))
-        scene = load_scene(scene_path)
-        prepared = eng.prepare(scene)
-        if not quiet:
-            print(f"tbbm triaxial: sand {size}, sigma_3 = {p / 1e3:g} kPa: {meta['spheres']} grains, "
-                  f"{scene.n_particles - meta['spheres']} membrane nodes, dt = {prepared.dt:.4g} s, "
-                  f"{prepared.steps} steps, {engine} -> {run_dir}", file=sys.stderr, flush=True)
-        kwargs = {"yade": {"threads": threads}, "liggghts": {"np": threads}}.get(engine, {})
-        summary = eng.run(scene, out=run_dir, prepared=prepared, progress=not quiet, **kwargs)
+        summary = run_scene(eng, engine, threads, data, run_dir / f"triaxial-sand-{size}-p{p / 1e3:g}kPa.toml",
+                            f"Drained triaxial test, sand, {size}, sigma_3 = {p:g} Pa "
+                            "(written by tbbm.cases.triaxial.triaxial_data)",
+                            None if quiet else lambda scene: (
+                                f"tbbm triaxial: sand {size}, sigma_3 = {p / 1e3:g} kPa: {meta['spheres']} grains, "
+                                f"{scene.n_particles - meta['spheres']} membrane nodes"))
         r = analyse(run_dir, info)
         r["bulge"] = analyse_bulge(run_dir, info)
         r.update(steps=summary["steps"], dt=summary["dt"], wall_seconds=summary.get("wall_seconds"))

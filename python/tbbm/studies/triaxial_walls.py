@@ -17,12 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from tbbm.analysis import triaxial as ana
-from tbbm.cases.structures import scene_text
 from tbbm.cases.triaxial import SAND, SAND_RADII, SAND_SIZES, box_side, box_triaxial_data
 from tbbm.harness.output import json_text
 from tbbm.scene import packing as pk
-from tbbm.scene.schema import load_scene
-from tbbm.studies.triaxial import REPORT_STRAINS, SAND_POROSITY, deviator_at_strains
+from tbbm.studies.triaxial import REPORT_STRAINS, SAND_POROSITY, deviator_at_strains, run_scene
 
 
 def box_packing(size: str, seed: int = 1, quiet: bool = True) -> tuple[Path, dict]:
@@ -95,18 +93,12 @@ def run_walls(confining: list, size: str = "tiny", engine: str = "liggghts", thr
         if collect:
             summary = json.loads((run_dir / "summary.json").read_text())
         else:
-            run_dir.mkdir(parents=True, exist_ok=True)
-            scene_path = run_dir / f"triaxial-walls-sand-{size}-p{p / 1e3:g}kPa.toml"
-            scene_path.write_text(scene_text(data, f"Drained triaxial test between rigid walls, sand, {size}, "
-                                             f"sigma_3 = {p:g} Pa (written by tbbm.cases.triaxial.box_triaxial_data)"))
-            scene = load_scene(scene_path)
-            prepared = eng.prepare(scene)
-            if not quiet:
-                print(f"tbbm triaxial: sand {size} between rigid walls, sigma_3 = {p / 1e3:g} kPa: {meta['spheres']} "
-                      f"grains, B = {side * 1e3:.2f} mm, dt = {prepared.dt:.4g} s, {prepared.steps} steps, {engine} "
-                      f"-> {run_dir}", file=sys.stderr, flush=True)
-            kwargs = {"yade": {"threads": threads}, "liggghts": {"np": threads}}.get(engine, {})
-            summary = eng.run(scene, out=run_dir, prepared=prepared, progress=not quiet, **kwargs)
+            summary = run_scene(eng, engine, threads, data, run_dir / f"triaxial-walls-sand-{size}-p{p / 1e3:g}kPa.toml",
+                                f"Drained triaxial test between rigid walls, sand, {size}, sigma_3 = {p:g} Pa "
+                                "(written by tbbm.cases.triaxial.box_triaxial_data)",
+                                None if quiet else lambda scene: (
+                                    f"tbbm triaxial: sand {size} between rigid walls, sigma_3 = {p / 1e3:g} kPa: "
+                                    f"{meta['spheres']} grains, B = {side * 1e3:.2f} mm"))
         r = analyse_walls(run_dir, info)
         r.update(steps=summary["steps"], dt=summary["dt"], wall_seconds=summary.get("wall_seconds"))
         results.append(r)
