@@ -93,6 +93,18 @@ def test_bad_triaxial_parameters_are_named():
         T.triaxial_data(-1.0, PACKING, 0.022, 0.044, R_MIN)
     with pytest.raises(ValueError, match=r"membrane\.thickness = 0\.002"):
         T.triaxial_data(1e5, PACKING, 0.022, 0.044, R_MIN, membrane={**T.LATEX, "thickness": 2e-3})
+    with pytest.raises(ValueError, match=r"membrane\.node_radius_over_spacing = 0\.4"):
+        T.triaxial_data(1e5, PACKING, 0.022, 0.044, R_MIN, node_radius_over_spacing=0.4)
+
+
+def test_larger_membrane_nodes_close_the_lattice_and_sit_further_out():
+    # nodes of radius s/sqrt 3 reach their triangles' centres (no hole at rest); the lattice then stands
+    # a node radius off the specimen, and the pressure is scaled by R / R_m to act as sigma_3 on the specimen
+    data, info = T.triaxial_data(1e5, PACKING, 0.022, 0.044, R_MIN, node_radius_over_spacing=1 / math.sqrt(3))
+    s = info["membrane"]["spacing"]
+    assert info["membrane"]["node_radius"] == pytest.approx(s / math.sqrt(3), rel=1e-15)
+    assert info["membrane"]["radius"] == pytest.approx(0.011 + s / math.sqrt(3), rel=1e-15)
+    assert data["loads"][0]["value"] == pytest.approx(-1e5 * 0.011 / info["membrane"]["radius"], rel=1e-15)
 
 
 def test_cli_refuses_a_negative_pressure(capsys):

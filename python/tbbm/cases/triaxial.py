@@ -88,19 +88,22 @@ MEMBRANE_CONTACT = {"contact_young": 1e8, "contact_poisson": 0.45, "friction": 0
                     "restitution": 0.5}
 
 
-def membrane_geometry(specimen_radius: float, height: float, r_min: float) -> dict:
+def membrane_geometry(specimen_radius: float, height: float, r_min: float, node_radius_over_spacing: float = 0.5) -> dict:
     """The membrane lattice around a specimen of radius R (m) and height H (m) whose smallest grain has
-    radius r_min (m): spacing s = 3 r_min (the nodes of radius s/2 touch their neighbours, so the
-    largest hole, 0.155 s/2 = 0.23 r_min across, stops every grain), node centres on R_m = R + s/2 (the
-    nodes touch the outermost grains' surfaces). Returns spacing, node_radius, radius (R_m)."""
+    radius r_min (m): spacing s = 3 r_min, nodes of radius a = node_radius_over_spacing x s (0.5: they touch
+    their neighbours, so the largest hole, 0.155 s/2 = 0.23 r_min across, stops every grain at rest; 1/sqrt 3:
+    each node reaches its triangles' centres, no hole at rest), node centres on R_m = R + a (the nodes
+    touch the outermost grains' surfaces). Returns spacing, node_radius, radius (R_m)."""
     s = 3.0 * r_min
-    return {"spacing": s, "node_radius": 0.5 * s, "radius": specimen_radius + 0.5 * s}
+    a = node_radius_over_spacing * s
+    return {"spacing": s, "node_radius": a, "radius": specimen_radius + a}
 
 
 def triaxial_data(confining: float, packing_file: str, diameter: float, height: float, r_min: float,
                   grains: dict = SAND, membrane: dict = LATEX, isotropic_time: float = 0.03,
                   strain_rate: float = 1.0, max_strain: float = 0.15, dt_safety: float = 0.4,
-                  damping: float = 0.7, snapshot_strains=(0.0, 0.05, 0.10, 0.15)) -> tuple[dict, dict]:
+                  damping: float = 0.7, snapshot_strains=(0.0, 0.05, 0.10, 0.15),
+                  node_radius_over_spacing: float = 0.5) -> tuple[dict, dict]:
     """Scene data of a drained triaxial test on an unbonded packing (axis z, base z = 0) inside a TBBM
     membrane, and a dict of what the analysis needs (areas, radii, stage times, the membrane section).
 
@@ -116,8 +119,11 @@ def triaxial_data(confining: float, packing_file: str, diameter: float, height: 
                    ("max_strain", max_strain)):
         if not (v > 0 and math.isfinite(v)):
             raise ValueError(f"triaxial.{key} = {v!r}: must be > 0 and finite")
+    if not 0.5 <= node_radius_over_spacing <= 1.0:
+        raise ValueError(f"membrane.node_radius_over_spacing = {node_radius_over_spacing!r}: must be in [0.5, 1] "
+                         "(below 0.5 the nodes leave gaps between them)")
     R = 0.5 * diameter
-    geo = membrane_geometry(R, height, r_min)
+    geo = membrane_geometry(R, height, r_min, node_radius_over_spacing)
     from tbbm.scene.packing import load_packing
     mean_radius = float(np.mean(load_packing(packing_file)[1]))
     s = geo["spacing"]
