@@ -39,6 +39,7 @@ from tbbm.cli import main as cli
 from tbbm.hosts import liggghts as liggghts_engine
 from tbbm.scene import load_scene, scene_from_dict
 from tbbm.harness.output import read_summary
+from run_tables import read_table, relative_difference
 
 _available, _why = liggghts_engine.launcher_available()
 pytestmark = [pytest.mark.liggghts,
@@ -74,24 +75,6 @@ def _case48(steps: int):
     return scene_from_dict(data, source=str(CASE48), name=f"case48-tiny-{steps}")
 
 
-def _records(out: Path) -> tuple[list[str], np.ndarray]:
-    with open(out / "records.csv") as f:
-        columns = f.readline().strip().split(",")
-    return columns, np.atleast_2d(np.loadtxt(out / "records.csv", delimiter=",", skiprows=1))
-
-
-def _timeseries(out: Path) -> tuple[list[str], np.ndarray]:
-    with open(out / "timeseries.csv") as f:
-        columns = f.readline().strip().split(",")
-    return columns, np.atleast_2d(np.genfromtxt(out / "timeseries.csv", delimiter=",", skip_header=1))
-
-
-def _rel(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """|b - a| / |a| (0 where both are 0)."""
-    d = np.abs(b - a)
-    return np.where(a != 0, d / np.where(a != 0, np.abs(a), 1.0), d)
-
-
 @pytest.fixture(scope="module")
 def short(tmp_path_factory):
     """case48-tiny cut to 2550 steps (records every 125 steps, the last row at 2550 off the cadence):
@@ -116,13 +99,13 @@ def test_compression_files_have_the_reference_layout(short):
     scene, ref, lig, ref_out, lig_out = short
     for name in ("summary.json", "timeseries.csv", "records.csv"):
         assert (lig_out / name).is_file(), name
-    cr, rr = _records(ref_out)
-    cl, rl = _records(lig_out)
+    cr, rr = read_table(ref_out / "records.csv")
+    cl, rl = read_table(lig_out / "records.csv")
     assert cl == cr
     every = liggghts_engine.prepare(scene).records["every"]  # rows by strain: the cadence follows dt
     assert rl[:, 0].tolist() == rr[:, 0].tolist() == list(range(0, 2550, every)) + [2550] and 2550 % every
-    tr, sr = _timeseries(ref_out)
-    tl, sl = _timeseries(lig_out)
+    tr, sr = read_table(ref_out / "timeseries.csv")
+    tl, sl = read_table(lig_out / "timeseries.csv")
     assert tl == tr and sl[:, 0].tolist() == sr[:, 0].tolist()
     summary = read_summary(lig_out / "summary.json")
     assert set(read_summary(ref_out / "summary.json")) <= set(summary)
@@ -143,14 +126,14 @@ def test_compression_files_have_the_reference_layout(short):
 def test_compression_stress_equals_reference_up_to_first_failure(short):
     """Every row up to the first bond failure (and the other columns over the same rows) to 1e-9."""
     _, _, _, ref_out, lig_out = short
-    cols, rr = _records(ref_out)
-    _, rl = _records(lig_out)
+    cols, rr = read_table(ref_out / "records.csv")
+    _, rl = read_table(lig_out / "records.csv")
     broken = rr[:, cols.index("broken")]
     assert np.array_equal(broken, rl[:, cols.index("broken")])
     first = int(np.argmax(broken > 0))
     assert broken[-1] > 0 and first >= 4, "the cut run must reach the first failure, after a few elastic rows"
     s = cols.index("stress")
-    rel = _rel(rr[1:first + 1, s], rl[1:first + 1, s])
+    rel = relative_difference(rr[1:first + 1, s], rl[1:first + 1, s])
     k = int(np.argmax(rel))
     assert rel[k] <= STRESS_TOL_ELASTIC, f"stress row {k + 1}: {rl[k + 1, s]!r} vs {rr[k + 1, s]!r}"
     for c, name in enumerate(cols[2:], start=2):
@@ -167,8 +150,8 @@ def test_compression_energies_and_time_series_equal_reference(short):
     for key in ("kinetic", "bond", "contact", "dissipated", "external_work"):
         assert lig["energy"][key] == pytest.approx(ref["energy"][key], rel=1e-8, abs=1e-15), key
     assert ref["energy"]["external_work"] > 0 and ref["energy"]["dissipated"] > 0
-    cols, sr = _timeseries(ref_out)
-    _, sl = _timeseries(lig_out)
+    cols, sr = read_table(ref_out / "timeseries.csv")
+    _, sl = read_table(lig_out / "timeseries.csv")
     for c, name in enumerate(cols[2:], start=2):
         a, b = sr[1:, c], sl[1:, c]
         assert np.abs(b - a).max() <= 1e-7 * max(np.abs(a).max(), 1e-300), name
@@ -184,7 +167,7 @@ def test_compression_stops_in_the_deck(full):
     out, seconds = full
     summary = read_summary(out / "summary.json")
     prep = liggghts_engine.prepare(load_scene(CASE48))  # the whole scene: its records and its duration / dt
-    cols, rows = _records(out)
+    cols, rows = read_table(out / "records.csv")
     assert cols == prep.records["columns"]
     assert rows[-1, 0] == summary["steps"] and summary["steps"] % prep.records["every"] == 0
     watch = StopWatch(prep.records)
@@ -206,15 +189,15 @@ def test_compression_within_1_percent_up_to_0_4_fc(full, tmp_path):
     """The reference cut to 27000 steps (about 70 s) against the whole LIGGGHTS curve: every row up to
     0.4 fc' (fc' of the LIGGGHTS curve, reached at step 25,283 on the reference)."""
     out, _ = full
-    cols, rl = _records(out)
+    cols, rl = read_table(out / "records.csv")
     ref = reference.run(_case48(27000), out=tmp_path / "ref")
-    _, rr = _records(tmp_path / "ref")
+    _, rr = read_table(tmp_path / "ref" / "records.csv")
     s = cols.index("stress")
     fc = rl[:, s].max()
     k = int(np.argmax(rr[:, s] >= 0.4 * fc))
     assert k > 100 and rr[k, s] >= 0.4 * fc
     assert np.array_equal(rr[:k + 1, 0], rl[:k + 1, 0])
-    rel = _rel(rr[1:k + 1, s], rl[1:k + 1, s])
+    rel = relative_difference(rr[1:k + 1, s], rl[1:k + 1, s])
     worst = int(np.argmax(rel))
     print(f"\nMEASURED stress up to 0.4 fc' (row {k}): largest relative difference {rel[worst]:.3e} at row "
           f"{worst + 1}; reference {ref['wall_seconds']:.1f} s for 27000 steps")
@@ -229,8 +212,8 @@ def test_compression_mpi_two_ranks_equal_serial(full, tmp_path):
     log = (tmp_path / "liggghts" / "log.liggghts").read_text(errors="replace")
     assert "MPI processor grid" in log and " 1 by 1 by 1 " not in log
     assert int(log.split("bonds created")[1].split("),")[1].split()[0]) > 0  # bonds across the processors
-    cols, r1 = _records(out)
-    _, r2 = _records(tmp_path)
+    cols, r1 = read_table(out / "records.csv")
+    _, r2 = read_table(tmp_path / "records.csv")
     assert r2.shape == r1.shape
     for c, name in enumerate(cols):
         assert np.abs(r2[:, c] - r1[:, c]).max() <= MPI_TOL * max(np.abs(r1[:, c]).max(), 1e-300), name
@@ -274,15 +257,15 @@ def test_bouncing_sphere_equals_reference(tmp_path):
     lig = liggghts_engine.run(scene, out=tmp_path / "lig")
     assert lig["status"] == ref["status"] == "stopped" and lig["stop_reason"] == ref["stop_reason"] == "max_strain"
     assert lig["steps"] == ref["steps"] == 6000
-    cols, rr = _records(tmp_path / "ref")
-    cl, rl = _records(tmp_path / "lig")
+    cols, rr = read_table(tmp_path / "ref" / "records.csv")
+    cl, rl = read_table(tmp_path / "lig" / "records.csv")
     assert cl == cols and rl.shape == rr.shape
     assert rr[:, cols.index("touching")].max() == 1 and rr[-1, cols.index("touching")] == 0  # it bounced off
     assert rr[:, cols.index("force")].max() > 1.0
     for c, name in enumerate(cols):
         assert np.abs(rl[:, c] - rr[:, c]).max() <= 1e-12 * max(np.abs(rr[:, c]).max(), 1e-300), name
-    tc, tr = _timeseries(tmp_path / "ref")
-    tl_cols, tl = _timeseries(tmp_path / "lig")
+    tc, tr = read_table(tmp_path / "ref" / "timeseries.csv")
+    tl_cols, tl = read_table(tmp_path / "lig" / "timeseries.csv")
     assert tl_cols == tc and tl[:, 0].tolist() == tr[:, 0].tolist() == [0, 700, 1400, 2100, 2800, 3500, 4200,
                                                                         4900, 5600, 6000]
     for c, name in enumerate(tc[2:], start=2):
@@ -306,7 +289,7 @@ def test_stop_rule_reads_each_record_kind_in_the_deck(short, record, tmp_path):
     lateral strains, broken bonds, wall contacts, wall stress): with max_strain set between two rows of
     that record (as strain), the deck stops at the later row, where the harness's StopWatch fires too."""
     _, _, _, _, lig_out = short
-    cols, rows = _records(lig_out)
+    cols, rows = read_table(lig_out / "records.csv")
     col = rows[:, cols.index(record)]
     k = next(k for k in range(3, len(col) - 1) if col[k] > col[k - 1])  # the first rise after row 2
     data = tomllib.loads(CASE48.read_text())

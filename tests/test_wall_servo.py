@@ -14,15 +14,10 @@ from tbbm.hosts import EngineUnavailable
 from tbbm.hosts import yade as yade_engine
 from tbbm.reference import engine as reference
 from tbbm.scene import scene_from_dict
+from run_tables import read_table
 
 SCENE = Path(__file__).resolve().parents[1] / "scenes" / "triaxial" / "servo-column.toml"
 _yade, _yade_why = yade_engine.plugin_available()
-
-
-def _records(out: Path) -> tuple[list[str], np.ndarray]:
-    with open(out / "records.csv") as f:
-        columns = f.readline().strip().split(",")
-    return columns, np.atleast_2d(np.loadtxt(out / "records.csv", delimiter=",", skiprows=1))
 
 
 def _scene_data(**output):
@@ -38,7 +33,7 @@ def reference_run(tmp_path_factory):
     scene = scene_from_dict(_scene_data(record_every=200), source=str(SCENE), name=SCENE.stem)
     out = tmp_path_factory.mktemp("servo-reference")
     reference.run(scene, out=out, progress=False)
-    return scene, _records(out)
+    return scene, read_table(out / "records.csv")
 
 
 @pytest.mark.slow
@@ -77,7 +72,7 @@ def _assert_host_records(scene, columns, expected, got_columns, got):
 def test_yade_gives_the_reference_records(reference_run, tmp_path):
     scene, (columns, expected) = reference_run
     yade_engine.run(scene, out=tmp_path, progress=False)
-    _assert_host_records(scene, columns, expected, *_records(tmp_path))
+    _assert_host_records(scene, columns, expected, *read_table(tmp_path / "records.csv"))
 
 
 def test_yade_refuses_walls_that_touch_different_particles(tmp_path):

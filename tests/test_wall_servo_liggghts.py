@@ -30,6 +30,7 @@ import pytest
 import tbbm.reference.engine as reference
 from tbbm.hosts import liggghts as liggghts_engine
 from tbbm.scene import load_scene
+from run_tables import read_table, relative_difference
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "scenes" / "triaxial" / "servo-column.toml"
@@ -50,18 +51,6 @@ TOL = 1e-9
 #: tube_force while the top wall is driven: the chain's free nodes chatter under the damping, where the
 #: reference's own result moves by 1.8e-9 for a one-ulp change of one initial coordinate (measured: 3.7e-8)
 CHATTER_TOL = 1e-6
-
-
-def _records(out: Path) -> tuple[list[str], np.ndarray]:
-    with open(out / "records.csv") as f:
-        columns = f.readline().strip().split(",")
-    return columns, np.atleast_2d(np.loadtxt(out / "records.csv", delimiter=",", skiprows=1))
-
-
-def _rel(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """|b - a| / |a| (|b - a| where a is 0)."""
-    d = np.abs(b - a)
-    return np.where(a != 0, d / np.where(a != 0, np.abs(a), 1.0), d)
 
 
 @pytest.fixture(scope="module")
@@ -114,15 +103,15 @@ def test_records_equal_the_reference(runs, ranks):
     CHATTER_TOL while the top wall is driven, see the module's measurements), and the reference ends
     where the column carries the 20 N and the chain is shortened by the top wall's travel."""
     scene, base, _ = runs
-    cols, ref = _records(base / "ref")
-    got_cols, got = _records(base / ranks)
+    cols, ref = read_table(base / "ref" / "records.csv")
+    got_cols, got = read_table(base / ranks / "records.csv")
     assert got_cols == cols and got.shape == ref.shape
     assert got[:, 0].tolist() == ref[:, 0].tolist() == [0, 1000, 2000, 2123]
     driven_until = next(w["force_until"] for w in scene.walls if w["force"] is not None)
     for c, name in enumerate(cols):
         for r in range(len(ref)):
             tol = CHATTER_TOL if name == "tube_force" and ref[r, 1] < driven_until else TOL
-            assert _rel(ref[r, c], got[r, c]) <= tol, (name, int(ref[r, 0]), ref[r, c], got[r, c])
+            assert relative_difference(ref[r, c], got[r, c]) <= tol, (name, int(ref[r, 0]), ref[r, c], got[r, c])
     last = dict(zip(cols, ref[-1]))
     assert last["bottom_force"] == pytest.approx(20.0, rel=1e-9)
     assert last["gap"] == pytest.approx(0.029873585227519577, rel=1e-12)
@@ -138,7 +127,7 @@ def test_two_ranks_give_one_ranks_records_and_split_the_walls(runs):
     _, base, _ = runs
     stdout = (base / "np2" / "liggghts" / "liggghts_stdout.txt").read_text()
     assert "1 by 1 by 2 MPI processor grid" in stdout
-    assert np.array_equal(_records(base / "np1")[1], _records(base / "np2")[1])
+    assert np.array_equal(read_table(base / "np1" / "records.csv")[1], read_table(base / "np2" / "records.csv")[1])
 
 
 @needs_liggghts
