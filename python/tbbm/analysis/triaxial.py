@@ -87,10 +87,7 @@ def box_curves(time: np.ndarray, gap: np.ndarray, gap_x: np.ndarray, gap_y: np.n
     h, eps_v = (V_0 - V)/V_0 with V = h g_x g_y the walls' box (-, compression positive), sigma_1 the bottom
     platen's force over the current area g_x g_y, the lateral stress the walls hold, sigma_lat = the mean of
     F_x / (g_y h) and F_y / (g_x h) (Pa), and q = sigma_1 - sigma_lat (Pa); forces in N, gaps in m."""
-    before = np.flatnonzero(time < isotropic_time)
-    if len(before) == 0:
-        raise ValueError("triaxial: no record row in the isotropic stage")
-    start = int(before[-1])
+    start = isotropic_state(time, force_bottom, force_bottom, isotropic_time)["row"]
     h, gx, gy = (np.asarray(a, dtype=float)[start:] for a in (gap, gap_x, gap_y))
     volume = h * gx * gy
     sigma_1 = np.asarray(force_bottom, dtype=float)[start:] / (gx * gy)
