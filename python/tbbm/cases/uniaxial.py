@@ -83,6 +83,21 @@ STOP = {"drop": 0.7, "strain_factor": 1.5, "min_strain": 3e-4, "max_strain": 0.0
 RECORD_STRAIN = 1e-5
 
 
+def specimen_tables(p: dict) -> dict:
+    """The scene tables of the bonded specimen from Table 2 and 3 keys (TABLE2 with E_b, S_T): "bond" (the
+    [bond] section, bonds by eta), "particle_material" and "platen" (a wall's contact keys)."""
+    return {
+        "bond": {"young": p["E_b"], "poisson": p["nu_b"], "radius_multiplier": p["lambda"],
+                 "contact_radius_multiplier": p["eta"], "tensile_strength": p["S_T"],
+                 "compressive_strength": p["S_C_factor"] * p["S_T"], "shear_strength": p["S_S_factor"] * p["S_T"],
+                 "strength_cov": [p["cov_C"], p["cov_T"], p["cov_S"]], "strength_limit": p["strength_limit"]},
+        "particle_material": {"density": p["rho"], "young": p["E_p"], "poisson": p["nu_p"], "friction": p["mu_pp"],
+                              "rolling_friction": p["mu_r_pp"], "restitution": p["e_pp"]},
+        # the paper gives the platens no elastic constants: the particles' (as the YADE script did)
+        "platen": {"young": p["E_p"], "poisson": p["nu_p"], "friction": p["mu_pg"], "restitution": p["e_pg"]},
+    }
+
+
 def _toml(value) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
@@ -131,23 +146,16 @@ def uniaxial_scene_text(case=48, size: str = "tiny", packing_file: str | None = 
         packing = {"file": packing_file, "seating": "trim"}
     area = math.pi * diameter ** 2 / 4.0
     rate = float(p["strain_rate"])
-    # the paper gives the platens no elastic constants: the particles' (as the YADE script did)
-    platen = {"young": p["E_p"], "poisson": p["nu_p"], "friction": p["mu_pg"], "restitution": p["e_pg"]}
+    platen = specimen_tables(p)["platen"]
     lines = [f"# Uniaxial compression of the bonded concrete cylinder, case {case} (Brown, Chen & Ooi 2014, section 4):",
              f"# Table 2 with Table 3's E_b, S_T; {size} specimen{'' if packing_file is None else f' ({packing_file})'}, D = {diameter} m.",
              "# Written by tbbm.cases.uniaxial.uniaxial_scene_text; run: tbbm run THIS.toml --engine reference|yade|liggghts",
              ""]
     lines += _table("[simulation]", {"duration": rules["max_strain"] / rate, "dt": "auto", "dt_safety": p["xi"],
                                      "damping": p["damping"], "seed": seed, "contacts": "on"})
-    lines += _table("[bond]", {"young": p["E_b"], "poisson": p["nu_b"], "radius_multiplier": p["lambda"],
-                               "contact_radius_multiplier": p["eta"], "tensile_strength": p["S_T"],
-                               "compressive_strength": p["S_C_factor"] * p["S_T"],
-                               "shear_strength": p["S_S_factor"] * p["S_T"],
-                               "strength_cov": [p["cov_C"], p["cov_T"], p["cov_S"]],
-                               "strength_limit": p["strength_limit"]})
-    lines += _table("[particle_material]", {"density": p["rho"], "young": p["E_p"], "poisson": p["nu_p"],
-                                            "friction": p["mu_pp"], "rolling_friction": p["mu_r_pp"],
-                                            "restitution": p["e_pp"]})
+    tables = specimen_tables(p)
+    lines += _table("[bond]", tables["bond"])
+    lines += _table("[particle_material]", tables["particle_material"])
     lines += _table("[packing]", packing)
     lines += ["# the platens: touching the trimmed ends, each closing at half the strain rate"]
     lines += _table("[[walls]]", {"name": "bottom", "normal": "+z", "closing_rate": rate, **platen})
