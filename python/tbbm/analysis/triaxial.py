@@ -8,6 +8,7 @@ Pure functions on the records' columns (arrays); the stage split by the scene's 
 * :func:`membrane_correction` -- ASTM D4767's membrane share, 4 E_m t_m eps_a / D_c;
 * :func:`radial_contact_stress`, :func:`membrane_hoop_share` -- the grains' mean radial stress on the
   membrane, and the part of the confining pressure the membrane's own hoop force carries;
+  :func:`supported_pressure_share` -- the part its held end rings pass to their supports;
 * :func:`box_curves`, :func:`value_at_strain` -- the same curves between rigid lateral walls, and a
   curve's value at a given axial strain;
 * :func:`mohr_coulomb` -- friction angle and cohesion from the peak states of several pressures;
@@ -72,6 +73,19 @@ def membrane_strains(volume: np.ndarray, gap: np.ndarray) -> tuple[np.ndarray, n
     return eps_theta, h_ratio - 1.0
 
 
+def supported_pressure_share(positions: np.ndarray, triangles: np.ndarray, supported: np.ndarray) -> float:
+    """The share (-) of a follower pressure's total force on a lattice that its supported nodes take: each
+    triangle (rows of particle indices into positions (n, 3) m) gives a third of p times its area to each of
+    its nodes, so the share is sum_t A_t k_t / 3 over sum_t A_t, k_t the triangle's supported nodes. The
+    grains then carry the pressure on the rest: a membrane whose end rings are held radially passes this
+    share to their supports."""
+    tri = np.asarray(triangles, dtype=np.int64)
+    p = np.asarray(positions, dtype=float)
+    area = 0.5 * np.linalg.norm(np.cross(p[tri[:, 1]] - p[tri[:, 0]], p[tri[:, 2]] - p[tri[:, 0]]), axis=1)
+    held = np.isin(tri, np.asarray(supported, dtype=np.int64)).sum(axis=1)
+    return float(np.sum(area * held) / (3.0 * np.sum(area)))
+
+
 def membrane_hoop_share(eps_theta, eps_z, young_thickness: float, poisson: float, radius) -> np.ndarray:
     """Pa: the part of the confining pressure the membrane carries itself, -T / R, so that the grains feel
     sigma_3 minus it: its hoop force per unit length T = E t / (1 - nu^2) (eps_theta + nu eps_z) (N/m, E t
@@ -127,6 +141,8 @@ def mohr_coulomb(sigma_3: np.ndarray, sigma_1: np.ndarray) -> dict:
     else:
         N, b = (float(v) for v in np.polyfit(s3, s1, 1))
     sin_phi = (N - 1.0) / (N + 1.0)
+    if not (N > 0 and -1.0 <= sin_phi <= 1.0):  # peaks no Mohr-Coulomb line fits (sigma_1 falling with sigma_3)
+        return {"friction_angle_deg": math.nan, "cohesion_pa": math.nan, "N": N}
     return {"friction_angle_deg": math.degrees(math.asin(sin_phi)), "cohesion_pa": b / (2.0 * math.sqrt(N)),
             "N": N}
 

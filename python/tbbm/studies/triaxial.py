@@ -94,8 +94,9 @@ def analyse(run_dir: Path, info: dict) -> dict:
             "membrane_share_pa": float(membrane_stress[k]), "membrane_share_astm_pa": astm,
             "final_axial_strain": float(curves["eps_a"][-1]), "final_deviator_pa": float(curves["q"][-1]),
             "grains_outside_membrane": outside, "membrane_nodes": int(len(final) - grains),
-            "inertial_number": ana.inertial_number(info["strain_rate"], info["mean_diameter"], info["density"],
-                                                   info["confining"])}
+            # unconfined (a bonded specimen's fc(0)): no confining pressure to scale the inertial number by
+            "inertial_number": (ana.inertial_number(info["strain_rate"], info["mean_diameter"], info["density"],
+                                                    info["confining"]) if info["confining"] > 0 else None)}
 
 
 def bulge_profiles(run_dir: Path, info: dict, bins: int = 10) -> list[dict]:
@@ -136,6 +137,18 @@ def analyse_bulge(run_dir: Path, info: dict) -> list[dict]:
             for z, radius, strain in zip(p["z_fraction"], p["radius_m"], p["radial_strain"]):
                 w.writerow([f"{v:.10g}" for v in (p["axial_strain"], z, radius, strain)])
     return [{"axial_strain": p["axial_strain"], "bulge": p["bulge"]} for p in profiles]
+
+
+def finish_report(fields: dict, results: list, out: Path, wall_seconds_total: float,
+                  sigma_3_key: str = "confining_pa") -> dict:
+    """The report of a series: `fields` (material, size, engine, ...), the per-pressure results, Mohr-Coulomb
+    through the peaks (sigma_3 of each result's `sigma_3_key`, sigma_1 its sigma_1_at_peak_pa), the output
+    folder and the wall time; written to OUT/triaxial.json and returned."""
+    fit = ana.mohr_coulomb([r[sigma_3_key] for r in results], [r["sigma_1_at_peak_pa"] for r in results])
+    report = {**fields, "pressures": results, "friction_angle_deg": fit["friction_angle_deg"],
+              "cohesion_pa": fit["cohesion_pa"], "out": str(out), "wall_seconds_total": wall_seconds_total}
+    (out / "triaxial.json").write_text(json_text(report, indent=1))
+    return report
 
 
 def run_scene(eng, engine: str, threads: int, data: dict, scene_path: Path, title: str, describe=None) -> dict:
@@ -184,14 +197,10 @@ def run_triaxial(confining: list, size: str = "tiny", engine: str = "liggghts", 
         r["bulge"] = analyse_bulge(run_dir, info)
         r.update(steps=summary["steps"], dt=summary["dt"], wall_seconds=summary.get("wall_seconds"))
         results.append(r)
-    fit = ana.mohr_coulomb([r["confining_pa"] for r in results], [r["sigma_1_at_peak_pa"] for r in results])
-    report = {"material": "sand", "size": size, "engine": engine, "grains": meta["spheres"],
-              "porosity": meta.get("porosity_reached"), "grain_material": SAND, "radii_m": list(SAND_RADII),
-              "diameter_m": d, "height_m": h, "pressures": results,
-              "friction_angle_deg": fit["friction_angle_deg"], "cohesion_pa": fit["cohesion_pa"],
-              "out": str(out), "wall_seconds_total": time.time() - t0}
-    (out / "triaxial.json").write_text(json_text(report, indent=1))
-    return report
+    return finish_report({"material": "sand", "size": size, "engine": engine, "grains": meta["spheres"],
+                          "porosity": meta.get("porosity_reached"), "grain_material": SAND,
+                          "radii_m": list(SAND_RADII), "diameter_m": d, "height_m": h},
+                         results, out, time.time() - t0)
 
 
 def collect_triaxial(confining: list, size: str = "tiny", out=None, seed: int = 1, **settings) -> dict:
@@ -236,14 +245,10 @@ def collect_triaxial(confining: list, size: str = "tiny", out=None, seed: int = 
         r.update(steps=summary["steps"], dt=summary["dt"], wall_seconds=summary.get("wall_seconds"))
         results.append(r)
         engines.append(summary.get("engine"))
-    fit = ana.mohr_coulomb([r["confining_pa"] for r in results], [r["sigma_1_at_peak_pa"] for r in results])
-    report = {"material": "sand", "size": size, "engine": ", ".join(dict.fromkeys(map(str, engines))),
-              "grains": meta["spheres"], "porosity": meta.get("porosity_reached"), "grain_material": SAND,
-              "radii_m": list(SAND_RADII), "diameter_m": d, "height_m": h, "pressures": results,
-              "friction_angle_deg": fit["friction_angle_deg"], "cohesion_pa": fit["cohesion_pa"],
-              "out": str(out), "wall_seconds_total": sum(r["wall_seconds"] or 0.0 for r in results)}
-    (out / "triaxial.json").write_text(json_text(report, indent=1))
-    return report
+    return finish_report({"material": "sand", "size": size, "engine": ", ".join(dict.fromkeys(map(str, engines))),
+                          "grains": meta["spheres"], "porosity": meta.get("porosity_reached"), "grain_material": SAND,
+                          "radii_m": list(SAND_RADII), "diameter_m": d, "height_m": h},
+                         results, out, sum(r["wall_seconds"] or 0.0 for r in results))
 
 
 def write_results(report: dict, out: Path, dest: Path) -> list[Path]:
@@ -268,6 +273,8 @@ def write_results(report: dict, out: Path, dest: Path) -> list[Path]:
     written.append(dest / "triaxial.csv")
     (dest / "triaxial.json").write_text(json_text(report, indent=1))
     written.append(dest / "triaxial.json")
+    # stresses in kPa for sand, MPa for concrete
+    unit, scale = ("MPa", 1e6) if report.get("material") == "concrete" else ("kPa", 1e3)
     fig, (ax_q, ax_v) = plt.subplots(1, 2, figsize=(10, 4))
     for r in report["pressures"]:
         kpa = f"{r['confining_pa'] / 1e3:g}"
@@ -275,9 +282,11 @@ def write_results(report: dict, out: Path, dest: Path) -> list[Path]:
         shutil.copyfile(src, dest / f"curves_{kpa}kPa.csv")
         written.append(dest / f"curves_{kpa}kPa.csv")
         c = np.genfromtxt(src, delimiter=",", names=True)
-        ax_q.plot(100 * c["eps_a"], c["q_pa"] / 1e3, label=f"sigma_3 = {kpa} kPa")
-        ax_v.plot(100 * c["eps_a"], 100 * c["eps_v"], label=f"sigma_3 = {kpa} kPa")
-    ax_q.set(xlabel="axial strain eps_a (%)", ylabel="deviator q (kPa)", title="sand, " + ("rigid lateral walls" if report.get("boundary") == "walls" else "TBBM membrane"))
+        label = f"sigma_3 = {r['confining_pa'] / scale:.4g} {unit}"
+        ax_q.plot(100 * c["eps_a"], c["q_pa"] / scale, label=label)
+        ax_v.plot(100 * c["eps_a"], 100 * c["eps_v"], label=label)
+    ax_q.set(xlabel="axial strain eps_a (%)", ylabel=f"deviator q ({unit})",
+             title=f"{report.get('material', 'sand')}, " + ("rigid lateral walls" if report.get("boundary") == "walls" else "TBBM membrane"))
     ax_v.set(xlabel="axial strain eps_a (%)", ylabel="volumetric strain eps_v (%, compression +)")
     for ax in (ax_q, ax_v):
         ax.grid(alpha=0.3)
@@ -289,16 +298,16 @@ def write_results(report: dict, out: Path, dest: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(6, 4))
     top = 0.0
     for r in report["pressures"]:
-        s3, s1 = r["confining_pa"] / 1e3, r["sigma_1_at_peak_pa"] / 1e3
+        s3, s1 = r["confining_pa"] / scale, r["sigma_1_at_peak_pa"] / scale
         theta = np.linspace(0, math.pi, 200)
         centre, radius = 0.5 * (s1 + s3), 0.5 * (s1 - s3)
         ax.plot(centre + radius * np.cos(theta), radius * np.sin(theta))
         top = max(top, s1)
-    phi, c = math.radians(report["friction_angle_deg"]), report["cohesion_pa"] / 1e3
+    phi, c = math.radians(report["friction_angle_deg"]), report["cohesion_pa"] / scale
     sigma = np.linspace(0, top, 50)
     ax.plot(sigma, c + sigma * math.tan(phi), "k--",
-            label=f"phi = {report['friction_angle_deg']:.1f} deg, c = {c:.1f} kPa")
-    ax.set(xlabel="normal stress (kPa)", ylabel="shear stress (kPa)", title="Mohr circles at the peaks")
+            label=f"phi = {report['friction_angle_deg']:.1f} deg, c = {c:.1f} {unit}")
+    ax.set(xlabel=f"normal stress ({unit})", ylabel=f"shear stress ({unit})", title="Mohr circles at the peaks")
     ax.set_aspect("equal")
     ax.legend()
     fig.tight_layout()

@@ -18,9 +18,8 @@ import numpy as np
 
 from tbbm.analysis import triaxial as ana
 from tbbm.cases.triaxial import SAND, SAND_RADII, SAND_SIZES, box_side, box_triaxial_data
-from tbbm.harness.output import json_text
 from tbbm.scene import packing as pk
-from tbbm.studies.triaxial import REPORT_STRAINS, SAND_POROSITY, deviator_at_strains, run_scene
+from tbbm.studies.triaxial import REPORT_STRAINS, SAND_POROSITY, deviator_at_strains, finish_report, run_scene
 
 
 def box_packing(size: str, seed: int = 1, quiet: bool = True) -> tuple[Path, dict]:
@@ -103,15 +102,11 @@ def run_walls(confining: list, size: str = "tiny", engine: str = "liggghts", thr
         r.update(steps=summary["steps"], dt=summary["dt"], wall_seconds=summary.get("wall_seconds"))
         results.append(r)
     # Mohr-Coulomb through the peaks with the lateral stress the walls held there
-    fit = ana.mohr_coulomb([r["lateral_stress_at_peak_pa"] for r in results], [r["sigma_1_at_peak_pa"] for r in results])
-    report = {"material": "sand", "boundary": "walls", "size": size, "engine": engine, "grains": meta["spheres"],
-              "porosity": meta.get("porosity_reached"), "grain_material": SAND, "radii_m": list(SAND_RADII),
-              "side_m": side, "height_m": h, "pressures": results,
-              "friction_angle_deg": fit["friction_angle_deg"], "cohesion_pa": fit["cohesion_pa"],
-              "out": str(out), "wall_seconds_total": (sum(r["wall_seconds"] or 0.0 for r in results) if collect
-                                                      else time.time() - t0)}
-    (out / "triaxial.json").write_text(json_text(report, indent=1))
-    return report
+    return finish_report({"material": "sand", "boundary": "walls", "size": size, "engine": engine,
+                          "grains": meta["spheres"], "porosity": meta.get("porosity_reached"), "grain_material": SAND,
+                          "radii_m": list(SAND_RADII), "side_m": side, "height_m": h},
+                         results, out, sum(r["wall_seconds"] or 0.0 for r in results) if collect else time.time() - t0,
+                         sigma_3_key="lateral_stress_at_peak_pa")
 
 
 def compare_boundaries(membrane_dir: Path, walls_report: dict, walls_out: Path, dest: Path) -> list[Path]:
