@@ -237,3 +237,107 @@ def box_triaxial_data(confining: float, packing_file: str, side: float, height: 
             "mean_diameter": 2.0 * mean_radius, "height": height, "isotropic_time": isotropic_time,
             "strain_rate": strain_rate, "lateral_force": lateral_force}
     return data, info
+
+
+# ----------------------------------------------------------------------------- the bonded concrete cylinder
+
+#: the concrete test's stages: a short damped isotropic stage (the bonded specimen is elastic there: its
+#: axial oscillation against the force-driven platen has a period of about 0.2 ms at medium size) and
+#: shearing at the uniaxial test's strain rate and damping, so fc(0) is the uniaxial test's reading
+CONCRETE_STAGES = {"isotropic_time": 2e-3, "strain_rate": 1.0, "damping": 0.5, "xi": 0.8, "max_strain": 0.02}
+
+
+#: Pa: a lower bound of the bonded specimen's platen stress over platen strain in the isotropic stage (the
+#: tiny case-48 cylinder: 5.8 GPa at 3 MPa, its seating included)
+ISOTROPIC_MODULUS_BOUND = 2e9
+
+
+def specimen_indices_between(packing_pos: np.ndarray, packing_radius: np.ndarray, z_bottom: float, z_top: float,
+                             between) -> list:
+    """Indices of the specimen's particles (centres (n, 3) m) strictly between two fractions of the height
+    z_bottom..z_top: a gauge group of grains only (a region group would also take the membrane's nodes)."""
+    f = (packing_pos[:, 2] - z_bottom) / (z_top - z_bottom)
+    return np.flatnonzero((f > between[0]) & (f < between[1])).tolist()
+
+
+def concrete_triaxial_data(confining: float, size: str = "medium", case=48, packing_seed: int = 1, seed: int = 1,
+                           membrane: dict = LATEX, isotropic_time: float = CONCRETE_STAGES["isotropic_time"],
+                           strain_rate: float = CONCRETE_STAGES["strain_rate"],
+                           damping: float = CONCRETE_STAGES["damping"], xi: float = CONCRETE_STAGES["xi"],
+                           max_strain: float = CONCRETE_STAGES["max_strain"], snapshot_strains=()) -> tuple[dict, dict]:
+    """Scene data of the triaxial test of the paper's bonded concrete cylinder (tbbm.cases.uniaxial: Tables
+    2-3 of `case`, the `size` cylinder trimmed flat, truncated strengths) inside triaxial_data's membrane,
+    platens and records, at a confining pressure sigma_2 >= 0 (Pa; 0: the same specimen unconfined, its
+    fc(0)). Differences from the sand's scene: the grains are bonded by eta (the membrane has its own
+    [[sections]], unbreakable); the platens are the uniaxial test's (the particles' elastic constants, mu
+    1.0); damping acts through the whole run and dt is xi times the critical step, as in the uniaxial test;
+    the run stops by the uniaxial test's peak rules on the bottom platen's stress (beyond 1e-3 of strain
+    past a bound on the isotropic stage's strain, or at max_strain); broken bonds and the grains' gauge strain are recorded. Returns (data, info)."""
+    from tbbm.cases import uniaxial as ux
+    from tbbm.scene import packing as pk
+    from tbbm.scene.specimen import seat_packing
+
+    if not (confining >= 0 and math.isfinite(confining)):
+        raise ValueError(f"triaxial.confining = {confining!r}: must be >= 0 Pa and finite")
+    if size not in pk.SPECIMEN_SIZES:
+        raise ValueError(f"--size {size!r}: unknown concrete size (known: {', '.join(pk.SPECIMEN_SIZES)})")
+    d, h = pk.SPECIMEN_SIZES[size]
+    pos, rad, meta, path = pk.cached_cylinder_packing(d, h, *pk.PAPER_RADII, porosity=0.37, seed=packing_seed)
+    pos, rad, seat = seat_packing(pos, rad, {k: v for k, v in meta.items() if k != "cache_hit"}, "trim")
+    # triaxial_data writes the membrane, platens, stages and records; a placeholder pressure when unconfined
+    data, info = triaxial_data(confining if confining > 0 else 1.0, str(path), d, h, pk.PAPER_RADII[0],
+                               membrane=membrane, isotropic_time=isotropic_time, strain_rate=strain_rate,
+                               max_strain=max_strain, dt_safety=xi, damping=damping,
+                               snapshot_strains=snapshot_strains)
+    info["confining"] = confining
+    p = dict(ux.TABLE2, **ux.case_parameters(case))
+    sec = info["section"]
+    unbreakable = {"tensile_strength": "inf", "compressive_strength": "inf", "shear_strength": "inf",
+                   "strength_cov": [0.0, 0.0, 0.0]}
+    data["sections"] = [
+        {"name": "membrane", "young": sec["young"], "poisson": sec["poisson"], "shear_form_factor": FS,
+         "radius": sec["radius"], **unbreakable},
+        {"name": "edge", "young": sec["edge_young"], "poisson": sec["poisson"], "shear_form_factor": FS,
+         "radius": sec["radius"], **unbreakable}]
+    # the membrane's nodes take the concrete's own contact material, so the platens may touch them as well
+    # as the grains (walls meet one contact material): the nodes beside the end rings then rest on the
+    # platens instead of being pressed past them into the gap at the specimen's trimmed edge
+    member = data["members"][0]
+    for key in MEMBRANE_CONTACT:
+        member.pop(key)
+    member["section"] = "membrane"
+    tables = ux.specimen_tables(p)
+    data["bond"] = tables["bond"]
+    data["particle_material"] = tables["particle_material"]
+    data["packing"] = {"cylinder": size, "seed": packing_seed, "porosity": 0.37, "seating": "trim"}
+    data["simulation"].update(damping=damping, seed=seed)
+    del data["simulation"]["damping_until"]
+    for wall in data["walls"]:
+        wall.update(tables["platen"], touches="all")
+    top = data["walls"][1]
+    top["force"] = confining * info["area"]
+    if confining == 0:  # unconfined: no pressure; the isotropic stage only waits, the platen at rest on the ends
+        data["loads"] = []
+    # the end rings sealed onto the platens' rims, as a cell's O-rings hold them: fixed radially too (the
+    # pressure, 10-30 times the sand's, otherwise pushes them inward under the specimen's trimmed edge)
+    data["supports"] = [{"node_set": f"membrane.{end}", "fixed": "xy"} for end in ("start", "end")]
+    z_bottom, z_top = seat["z_bottom"], seat["z_top"]
+    data["groups"] = [{"name": name, "indices": specimen_indices_between(pos, rad, z_bottom, z_top, between)}
+                      for name, between in (("gauge_low", (0.2, 0.3)), ("gauge_high", (0.7, 0.8)))]
+    data["records"] += [
+        {"name": "strain_gauge", "kind": "group_strain", "groups": ["gauge_low", "gauge_high"]},
+        {"name": "broken", "kind": "broken_bonds"},
+        {"name": "broken_tensile", "kind": "broken_bonds", "mode": "tensile"},
+        {"name": "broken_compressive", "kind": "broken_bonds", "mode": "compressive"},
+        {"name": "broken_shear", "kind": "broken_bonds", "mode": "shear"},
+    ]
+    data["output"]["record_every_time"] = ux.RECORD_STRAIN / strain_rate
+    # the peak rules read the platen strain from the start, and the force-driven platen lands on the specimen
+    # as a step load (its stress overshoots sigma_2 before the damping settles it): they wait for 1e-3 of
+    # strain beyond a bound on the isotropic stage's own, sigma_2 / ISOTROPIC_MODULUS_BOUND
+    data["stop"] = {"stress": "stress_bottom", "strain": "strain", "drop": ux.STOP["drop"],
+                    "strain_factor": ux.STOP["strain_factor"],
+                    "min_strain": 1e-3 + confining / ISOTROPIC_MODULUS_BOUND, "max_strain": max_strain}
+    info.update(grains=int(len(rad)), density=p["rho"], case=case, size=size, packing=str(path),
+                bonds_expected=None, table=p)
+    return data, info
