@@ -159,3 +159,29 @@ def test_supported_share_of_a_flat_strip():
     held = [0, 1, 2, 3, 8, 9, 10, 11]
     assert A.supported_pressure_share(pos, np.array(tri), held) == pytest.approx(0.5, rel=1e-15)
     assert A.supported_pressure_share(pos, np.array(tri), []) == 0.0
+
+
+@pytest.mark.slow
+@pytest.mark.liggghts
+@pytest.mark.skipif(not _liggghts, reason=_liggghts_why or "no launcher")
+def test_committed_tiny_series_reproduces_its_unconfined_row(tmp_path):
+    # validation/triaxial/concrete-48-tiny/ was run with `tbbm triaxial --material concrete --size tiny
+    # --engine liggghts --threads 2`: its unconfined run again (2 ranks, the same scene) gives the stored
+    # fc(0), strain and broken bonds; a run is deterministic for a given build and rank count, so the bound
+    # 1e-9 only allows for the JSON's 17 digits (any change of the scene or the law moves fc(0) by far more)
+    import json
+
+    from tbbm.cases.structures import scene_text
+    from tbbm.scene.schema import load_scene
+
+    stored = json.loads((Path(__file__).resolve().parents[1] / "validation" / "triaxial" / "concrete-48-tiny"
+                         / "triaxial.json").read_text())
+    row = stored["pressures"][0]
+    assert row["confining_pa"] == 0.0
+    data, info = T.concrete_triaxial_data(0.0, size="tiny", **{k: v for k, v in stored["stages"].items()})
+    (tmp_path / "scene.toml").write_text(scene_text(data, "tiny concrete, unconfined"))
+    liggghts_engine.run(load_scene(tmp_path / "scene.toml"), out=tmp_path, progress=False, np=2)
+    r = TC.analyse_concrete(tmp_path, info)
+    assert r["fck_c_pa"] == pytest.approx(row["fck_c_pa"], rel=1e-9)
+    assert r["axial_strain_at_fck_c"] == pytest.approx(row["axial_strain_at_fck_c"], rel=1e-9)
+    assert r["broken_at_fck_c"] == row["broken_at_fck_c"] and r["broken_final"] == row["broken_final"]
