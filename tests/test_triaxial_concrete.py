@@ -122,7 +122,7 @@ def test_isotropic_stage_of_the_bonded_cylinder(host, tiny_concrete, tmp_path):
     # the tiny cylinder (case 48) under sigma_2 = 3 MPa for the isotropic stage (2 ms, damped) and 0.4 % of
     # shearing on YADE and LIGGGHTS: both platens carry sigma_2 A within 2 % at the end of the stage (measured 0.8 %)
     # and the grains' radial stress on the membrane is sigma_2 less its hoop share, less the end rings'
-    # share (held radially, 1/15 of the lattice's pressure here), within 5 % (the goals; measured
+    # share (held radially, 1/15 of the lattice's pressure here), within 5 % (the equilibrium goals; measured
     # 1.1 %); the isotropic stage breaks only the weakest bonds (the truncated draw at cov 0.8 leaves
     # strengths near 0; measured 2.0 % of them), the shearing then loads the specimen far beyond sigma_2
     from tbbm.cases.structures import scene_text

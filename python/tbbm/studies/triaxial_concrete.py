@@ -19,7 +19,7 @@ from tbbm.analysis import triaxial as ana
 from tbbm.cases.triaxial import CONCRETE_STAGES, concrete_triaxial_data
 from tbbm.studies.triaxial import analyse, analyse_bulge, finish_report, run_scene, write_results
 
-#: the issue's pressures, as ratios sigma_2 / fc(0) (-)
+#: the default pressures, as ratios sigma_2 / fc(0) (-): Eurocode 2's two branches meet at 0.05
 CONCRETE_RATIOS = (0.0, 0.05, 0.1, 0.2)
 #: a confined strength "meets" Eurocode 2 within this relative distance of its ratio (or between it and Richart's)
 EUROCODE_TOLERANCE = 0.10
