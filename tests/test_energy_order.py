@@ -21,19 +21,10 @@ import numpy as np
 import pytest
 
 import tbbm.reference.engine as reference
-from tbbm.hosts import liggghts as liggghts_engine
-from tbbm.hosts import yade as yade_engine
+from engines import MODULES, engine_params
 from tbbm.scene import scene_from_dict
 
-_yade_ok, _yade_why = yade_engine.plugin_available()
-_lig_ok, _lig_why = liggghts_engine.launcher_available()
-ENGINES = [
-    pytest.param(reference, id="reference"),
-    pytest.param(yade_engine, id="yade", marks=[pytest.mark.yade, pytest.mark.skipif(
-        not _yade_ok, reason=_yade_why or "YADE plugin not built (make -C yade_plugin)")]),
-    pytest.param(liggghts_engine, id="liggghts", marks=[pytest.mark.liggghts, pytest.mark.skipif(
-        not _lig_ok, reason=_lig_why or "LIGGGHTS launcher not built (make -C liggghts_style)")]),
-]
+ENGINES = engine_params()
 
 RADIUS, YOUNG, DENSITY = 0.01, 1e9, 2500.0
 # the spin, fixed in s^-1 for both steps: 0.01 x 2 / dt_crit of this chain (the critical step does not
@@ -80,7 +71,7 @@ def test_energy_excursion_is_second_order_in_dt(engine):
         assert summary["energy"]["dissipated"] == 0.0 and summary["energy"]["external_work"] == 0.0
         runs[xi] = excursion(summary)
     ratio = runs[0.2] / runs[0.1]
-    name = {reference: "reference", yade_engine: "yade", liggghts_engine: "liggghts"}[engine]
+    name = {module: key for key, module in MODULES.items()}[engine]
     print(f"\nMEASURED energy excursion [{name}]: dt_safety 0.2 {runs[0.2]:.4g} J, 0.1 {runs[0.1]:.4g} J, "
           f"ratio {ratio:.4g}")
     assert ratio >= 3.2  # second order gives 4x; 3.2x leaves room for the higher-order terms

@@ -14,23 +14,13 @@ import numpy as np
 import pytest
 
 import tbbm.reference.engine as reference
+from engines import MODULES, engine_params
 from tbbm.cli import main as cli
 from tbbm.cases import hard_cases as hc
-from tbbm.hosts import liggghts as liggghts_engine
-from tbbm.hosts import yade as yade_engine
 from tbbm.harness.output import NumericalError
 from tbbm.scene import SceneError, scene_from_dict
 
-_yade_ok, _yade_why = yade_engine.plugin_available()
-_lig_ok, _lig_why = liggghts_engine.launcher_available()
-ENGINES = [
-    pytest.param("reference", id="reference"),
-    pytest.param("yade", id="yade", marks=[pytest.mark.yade, pytest.mark.skipif(
-        not _yade_ok, reason=_yade_why or "YADE plugin not built (make -C yade_plugin)")]),
-    pytest.param("liggghts", id="liggghts", marks=[pytest.mark.liggghts, pytest.mark.skipif(
-        not _lig_ok, reason=_lig_why or "LIGGGHTS launcher not built (make -C liggghts_style)")]),
-]
-MODULES = {"reference": reference, "yade": yade_engine, "liggghts": liggghts_engine}
+ENGINES = engine_params(modules=False)
 NAMES = {module: name for name, module in MODULES.items()}
 
 

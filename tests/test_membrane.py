@@ -6,17 +6,14 @@ import math
 import numpy as np
 import pytest
 
+from engines import HOSTS, engine_params
 from tbbm.cases import triaxial as T
 from tbbm.harness.records import closed_surface, enclosed_volume, record_plan, sample
-from tbbm.hosts import liggghts as liggghts_engine
-from tbbm.hosts import yade as yade_engine
 from tbbm.reference import engine as reference
 from tbbm.reference.loads import follower_pressure_forces, surface_area
 from tbbm.scene import SceneError, scene_from_dict
 from tbbm.scene.members import triangular_lattice_cylinder
 
-_yade, _yade_why = yade_engine.plugin_available()
-_liggghts, _liggghts_why = liggghts_engine.launcher_available()
 
 
 def _prism(n: int, radius: float, height: float):
@@ -142,11 +139,7 @@ def test_an_empty_membrane_under_internal_pressure_has_the_thin_shell_hoop_strai
     assert v1 / v0 == pytest.approx((1 + eps_h) ** 2 * (1 - sec["nu"] * eps_h), abs=5e-5)  # end rings: ~1e-5
 
 
-@pytest.mark.parametrize("host", [
-    pytest.param(yade_engine, marks=[pytest.mark.yade, pytest.mark.skipif(not _yade, reason=_yade_why or "no plugin")]),
-    pytest.param(liggghts_engine, marks=[pytest.mark.liggghts,
-                                         pytest.mark.skipif(not _liggghts, reason=_liggghts_why or "no launcher")]),
-])
+@pytest.mark.parametrize("host", engine_params(*HOSTS))
 def test_every_engine_gives_the_reference_membrane(host, reference_membrane, tmp_path):
     # the same static state (4,800 steps to the 1e-9 unbalanced ratio): hoop strain and volume to 1e-9
     # (measured 4e-11 and 8e-11 apart: the damped paths differ in the last bits)

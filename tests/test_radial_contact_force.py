@@ -15,9 +15,8 @@ import numpy as np
 import pytest
 
 import tbbm.reference.engine as reference
+from engines import engine_params
 from tbbm.cases.structures import scene_text
-from tbbm.hosts import liggghts as liggghts_engine
-from tbbm.hosts import yade as yade_engine
 from tbbm.reference.contacts import effective_moduli
 from tbbm.scene import load_scene, scene_from_dict
 from tbbm.scene.schema import SceneError
@@ -27,15 +26,7 @@ CENTRE = np.array([0.3, -0.2, 0.1])
 MAT = {"density": 2650.0, "young": 1e9, "poisson": 0.25, "friction": 0.5, "rolling_friction": 0.0,
        "restitution": 0.5}
 
-_yade, _yade_why = yade_engine.plugin_available()
-_liggghts, _liggghts_why = liggghts_engine.launcher_available()
-ENGINES = [
-    pytest.param(reference, id="reference"),
-    pytest.param(yade_engine, id="yade", marks=[pytest.mark.yade,
-                                                pytest.mark.skipif(not _yade, reason=_yade_why or "no plugin")]),
-    pytest.param(liggghts_engine, id="liggghts", marks=[
-        pytest.mark.liggghts, pytest.mark.skipif(not _liggghts, reason=_liggghts_why or "no launcher")]),
-]
+ENGINES = engine_params()
 
 
 def ring_data(contacts: str = "on", axis: str = "z", start_angle: float = 0.0) -> dict:

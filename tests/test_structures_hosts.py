@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from tbbm.cases import structures as S
+from engines import HOSTS as HOST_NAMES, engine_marks, engine_params
 from tbbm.hosts import liggghts as liggghts_engine
 from tbbm.hosts import yade as yade_engine
 from tbbm.reference import engine as reference
@@ -34,15 +35,9 @@ TIGHT_STATIC = 1e-13
 # path to second order in the rotations; the two damped paths differ, and the plate's small membrane
 # forces (1e-6 of its bending shear) end 1.2e-9 of the largest bond load apart: bond loads to 1e-8.
 BOND_FORCES = 1e-8
-_yade, _yade_why = yade_engine.plugin_available()
-_liggghts, _liggghts_why = liggghts_engine.launcher_available()
 #: host -> (engine module, the seed of its random parameters: each host draws its own values)
 HOSTS = {"yade": (yade_engine, 20140311), "liggghts": (liggghts_engine, 20140312)}
-host_param = pytest.mark.parametrize("host", [
-    pytest.param("yade", marks=[pytest.mark.yade, pytest.mark.skipif(not _yade, reason=_yade_why or "YADE plugin not built")]),
-    pytest.param("liggghts", marks=[pytest.mark.liggghts,
-                                    pytest.mark.skipif(not _liggghts, reason=_liggghts_why or "LIGGGHTS launcher not built")]),
-])
+host_param = pytest.mark.parametrize("host", engine_params(*HOST_NAMES, modules=False))
 
 
 def check(result, host):
@@ -188,10 +183,10 @@ def test_ramped_follower_line_load_work_balances(tmp_path, host):
 # --- hinges ---------------------------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("host,options", [
-    pytest.param("yade", {"route": "engine"}, marks=[pytest.mark.yade, pytest.mark.skipif(not _yade, reason=_yade_why or "no plugin")]),
-    pytest.param("yade", {"route": "law2"}, marks=[pytest.mark.yade, pytest.mark.skipif(not _yade, reason=_yade_why or "no plugin")]),
-    pytest.param("liggghts", {"np": 1}, marks=[pytest.mark.liggghts, pytest.mark.skipif(not _liggghts, reason=_liggghts_why or "no launcher")]),
-    pytest.param("liggghts", {"np": 2}, marks=[pytest.mark.liggghts, pytest.mark.skipif(not _liggghts, reason=_liggghts_why or "no launcher")]),
+    pytest.param("yade", {"route": "engine"}, marks=engine_marks("yade")),
+    pytest.param("yade", {"route": "law2"}, marks=engine_marks("yade")),
+    pytest.param("liggghts", {"np": 1}, marks=engine_marks("liggghts")),
+    pytest.param("liggghts", {"np": 2}, marks=engine_marks("liggghts")),
 ])
 def test_hinged_cantilevers_agree_across_engines(tmp_path, host, options):
     """The hinge scene of test_structures (two facing cantilevers joined by a bond whose moment about z is

@@ -15,19 +15,13 @@ from tbbm.analysis import triaxial as A
 from tbbm.cases import triaxial as T
 from tbbm.cases import uniaxial as U
 from tbbm.cli.main import main as tbbm_main
-from tbbm.hosts import liggghts as liggghts_engine
+from engines import HOSTS as HOST_NAMES, engine_params
 from tbbm.hosts import yade as yade_engine
 from tbbm.reference.bond import bond_pairs_by_distance
 from tbbm.scene import SceneError, scene_from_dict
 from tbbm.studies import triaxial_concrete as TC
 
-_yade, _yade_why = yade_engine.plugin_available()
-_liggghts, _liggghts_why = liggghts_engine.launcher_available()
-HOSTS = [
-    pytest.param(yade_engine, marks=[pytest.mark.yade, pytest.mark.skipif(not _yade, reason=_yade_why or "no plugin")]),
-    pytest.param(liggghts_engine, marks=[pytest.mark.liggghts,
-                                         pytest.mark.skipif(not _liggghts, reason=_liggghts_why or "no launcher")]),
-]
+HOSTS = engine_params(*HOST_NAMES)
 
 
 @pytest.fixture(scope="module")
@@ -162,9 +156,8 @@ def test_supported_share_of_a_flat_strip():
 
 
 @pytest.mark.slow
-@pytest.mark.liggghts
-@pytest.mark.skipif(not _liggghts, reason=_liggghts_why or "no launcher")
-def test_committed_tiny_series_reproduces_its_unconfined_row(tmp_path):
+@pytest.mark.parametrize("host", engine_params("liggghts"))
+def test_committed_tiny_series_reproduces_its_unconfined_row(host, tmp_path):
     # validation/triaxial/concrete-48-tiny/ was run with `tbbm triaxial --material concrete --size tiny
     # --engine liggghts --threads 2`: its unconfined run again (2 ranks, the same scene) gives the stored
     # fc(0), strain and broken bonds; a run is deterministic for a given build and rank count, so the bound
@@ -180,7 +173,7 @@ def test_committed_tiny_series_reproduces_its_unconfined_row(tmp_path):
     assert row["confining_pa"] == 0.0
     data, info = T.concrete_triaxial_data(0.0, size="tiny", **{k: v for k, v in stored["stages"].items()})
     (tmp_path / "scene.toml").write_text(scene_text(data, "tiny concrete, unconfined"))
-    liggghts_engine.run(load_scene(tmp_path / "scene.toml"), out=tmp_path, progress=False, np=2)
+    host.run(load_scene(tmp_path / "scene.toml"), out=tmp_path, progress=False, np=2)
     r = TC.analyse_concrete(tmp_path, info)
     assert r["fck_c_pa"] == pytest.approx(row["fck_c_pa"], rel=1e-9)
     assert r["axial_strain_at_fck_c"] == pytest.approx(row["axial_strain_at_fck_c"], rel=1e-9)

@@ -11,19 +11,13 @@ import pytest
 
 from tbbm.cases.structures import scene_text
 from tbbm.cases.triaxial import SAND_RADII, SAND_SIZES, triaxial_data
-from tbbm.hosts import liggghts as liggghts_engine
+from engines import HOSTS as HOST_NAMES, engine_params
 from tbbm.hosts import yade as yade_engine
 from tbbm.reference import engine as reference
 from tbbm.scene.schema import load_scene
 from tbbm.studies import triaxial as study
 
-_yade, _yade_why = yade_engine.plugin_available()
-_liggghts, _liggghts_why = liggghts_engine.launcher_available()
-HOSTS = [
-    pytest.param(yade_engine, marks=[pytest.mark.yade, pytest.mark.skipif(not _yade, reason=_yade_why or "no plugin")]),
-    pytest.param(liggghts_engine, marks=[pytest.mark.liggghts,
-                                         pytest.mark.skipif(not _liggghts, reason=_liggghts_why or "no launcher")]),
-]
+HOSTS = engine_params(*HOST_NAMES)
 SIGMA_3 = 1e5
 
 
