@@ -104,7 +104,7 @@ def test_cube_between_force_driven_walls_holds_sigma_3_at_rest(tmp_path):
     path, side = _cube_packing(tmp_path)
     data, info = T.box_triaxial_data(1e5, str(path), side, side, isotropic_time=0.01, max_strain=0.0005)
     # through the studies' run_scene (the scene file written into the run folder, then run), as tbbm triaxial does
-    summary = run_scene(reference, "reference", 1, data, tmp_path / "run" / "cube.toml", "eight spheres between walls")
+    summary, _ = run_scene(reference, "reference", 1, data, tmp_path / "run" / "cube.toml", "eight spheres between walls")
     assert summary["steps"] * summary["dt"] >= data["simulation"]["duration"] - summary["dt"]
     assert (tmp_path / "run" / "cube.toml").is_file()
     rows = np.genfromtxt(tmp_path / "run" / "records.csv", delimiter=",", names=True)

@@ -151,10 +151,11 @@ def finish_report(fields: dict, results: list, out: Path, wall_seconds_total: fl
     return report
 
 
-def run_scene(eng, engine: str, threads: int, data: dict, scene_path: Path, title: str, describe=None) -> dict:
+def run_scene(eng, engine: str, threads: int, data: dict, scene_path: Path, title: str, describe=None) -> tuple:
     """Write scene data to scene_path (its folder is the run folder), run it on the engine module `eng`
     (named `engine`; `threads` OpenMP threads of yade or MPI ranks of liggghts) and return the run's
-    summary; describe(scene), when given, is the start of the line printed before the run."""
+    summary and the loaded scene (for an analysis that needs it, without loading it again);
+    describe(scene), when given, is the start of the line printed before the run."""
     run_dir = scene_path.parent
     run_dir.mkdir(parents=True, exist_ok=True)
     scene_path.write_text(scene_text(data, title))
@@ -164,7 +165,7 @@ def run_scene(eng, engine: str, threads: int, data: dict, scene_path: Path, titl
         print(f"{describe(scene)}, dt = {prepared.dt:.4g} s, {prepared.steps} steps, {engine} -> {run_dir}",
               file=sys.stderr, flush=True)
     kwargs = {"yade": {"threads": threads}, "liggghts": {"np": threads}}.get(engine, {})
-    return eng.run(scene, out=run_dir, prepared=prepared, progress=describe is not None, **kwargs)
+    return eng.run(scene, out=run_dir, prepared=prepared, progress=describe is not None, **kwargs), scene
 
 
 def run_triaxial(confining: list, size: str = "tiny", engine: str = "liggghts", threads: int = 1, out=None,
@@ -187,7 +188,7 @@ def run_triaxial(confining: list, size: str = "tiny", engine: str = "liggghts", 
         data, info = triaxial_data(p, str(packing_path.resolve()), d, h, SAND_RADII[0], grains=SAND, **settings)
         info["grains"] = int(meta["spheres"])
         run_dir = out / f"p{p / 1e3:g}kPa" / "run"
-        summary = run_scene(eng, engine, threads, data, run_dir / f"triaxial-sand-{size}-p{p / 1e3:g}kPa.toml",
+        summary, _ = run_scene(eng, engine, threads, data, run_dir / f"triaxial-sand-{size}-p{p / 1e3:g}kPa.toml",
                             f"Drained triaxial test, sand, {size}, sigma_3 = {p:g} Pa "
                             "(written by tbbm.cases.triaxial.triaxial_data)",
                             None if quiet else lambda scene: (

@@ -30,13 +30,13 @@ def run_label(confining: float) -> str:
     return f"p{confining / 1e3:g}kPa"
 
 
-def analyse_concrete(run_dir: Path, info: dict) -> dict:
+def analyse_concrete(run_dir: Path, info: dict, scene=None) -> dict:
     """One pressure's results of a concrete run folder: analyse's (the deviator, eps_v, the membrane) and the
     strength as the uniaxial test reads it: fck_c_pa, the bottom platen's peak stress over the initial area
     (Pa; it includes sigma_2); axial_strain_at_fck_c, the platen strain at that row from the start of
     shearing (-); gauge_strain_at_fck_c, the grains' gauge groups' strain from the start of shearing (-);
     isotropic_axial_strain, the platens' strain in the isotropic stage (-); broken bonds by mode at that
-    peak and at the end of the run."""
+    peak and at the end of the run. `scene`: the run's loaded scene (default: its scene file, loaded here)."""
     import json
 
     from tbbm.scene.schema import load_scene
@@ -44,7 +44,8 @@ def analyse_concrete(run_dir: Path, info: dict) -> dict:
     r = analyse(run_dir, info)
     # the end rings are held radially (sealed onto the platens' rims): their supports, not the grains, take
     # their share of the pressure, so the grains' radial stress is compared with (sigma_2 - hoop) (1 - share)
-    scene = load_scene(next(run_dir.glob("*.toml")))
+    if scene is None:
+        scene = load_scene(next(run_dir.glob("*.toml")))
     held = np.concatenate([scene.node_sets["membrane.start"], scene.node_sets["membrane.end"]])
     triangles = [load["triangles"] for load in scene.loads if load["kind"] == "pressure"]
     share = ana.supported_pressure_share(scene.pos, triangles[0], held) if triangles else 0.0
@@ -106,33 +107,31 @@ def run_concrete(confining=None, ratios=None, size: str = "medium", case=48, eng
     eng = get_engine(engine)
     results = []
 
-    def run_one(p: float) -> dict:
+    def run_one(p: float) -> tuple:
         data, info = concrete_triaxial_data(p, size=size, case=case, **settings)
         run_dir = out / run_label(p) / "run"
-        summary = run_scene(eng, engine, threads, data, run_dir / f"triaxial-concrete-{case}-{size}-{run_label(p)}.toml",
+        summary, scene = run_scene(eng, engine, threads, data, run_dir / f"triaxial-concrete-{case}-{size}-{run_label(p)}.toml",
                             f"Triaxial test, concrete case {case}, {size}, sigma_2 = {p:g} Pa "
                             "(written by tbbm.cases.triaxial.concrete_triaxial_data)",
                             None if quiet else lambda scene: (
                                 f"tbbm triaxial: concrete case {case} {size}, sigma_2 = {p / 1e6:.4g} MPa: "
                                 f"{info['grains']} particles, {scene.n_particles - info['grains']} membrane nodes"))
-        r = analyse_concrete(run_dir, info)
+        r = analyse_concrete(run_dir, info, scene)
         r["bulge"] = analyse_bulge(run_dir, info)
         r.update(steps=summary["steps"], dt=summary["dt"], wall_seconds=summary.get("wall_seconds"))
         if not quiet:
             print(f"tbbm triaxial: sigma_2 = {p / 1e6:.4g} MPa: peak platen stress {r['fck_c_pa'] / 1e6:.3f} MPa at "
                   f"strain {r['axial_strain_at_fck_c']:.5f} ({r['steps']} steps, {r['wall_seconds'] or 0:.0f} s)",
                   file=sys.stderr, flush=True)
-        return r
+        return r, scene
 
-    results.append(run_one(0.0))
-    fck = results[0]["fck_c_pa"]
-    from tbbm.scene.schema import load_scene
-
-    first = load_scene(next((out / run_label(0.0) / "run").glob("*.toml")))
+    first_result, first = run_one(0.0)
+    results.append(first_result)
+    fck = first_result["fck_c_pa"]
     bonds = int(np.count_nonzero(first.bond_section == 0))  # the specimen's own bonds, not the membrane's
     pressures = [v for v in given if v > 0] if confining is not None else [v * fck for v in given if v > 0]
     for p in pressures:
-        results.append(run_one(p))
+        results.append(run_one(p)[0])
     compare_with_anchors(results)
     r0 = results[0]
     fields = {"material": "concrete", "case": case, "size": size, "engine": engine,

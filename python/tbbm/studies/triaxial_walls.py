@@ -92,7 +92,7 @@ def run_walls(confining: list, size: str = "tiny", engine: str = "liggghts", thr
         if collect:
             summary = json.loads((run_dir / "summary.json").read_text())
         else:
-            summary = run_scene(eng, engine, threads, data, run_dir / f"triaxial-walls-sand-{size}-p{p / 1e3:g}kPa.toml",
+            summary, _ = run_scene(eng, engine, threads, data, run_dir / f"triaxial-walls-sand-{size}-p{p / 1e3:g}kPa.toml",
                                 f"Drained triaxial test between rigid walls, sand, {size}, sigma_3 = {p:g} Pa "
                                 "(written by tbbm.cases.triaxial.box_triaxial_data)",
                                 None if quiet else lambda scene: (
