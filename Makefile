@@ -9,7 +9,7 @@
 # ~/.cache/tbbm (keyed by version); the venv sees Debian's numpy/yade (--system-site-packages).
 
 SHELL   := /bin/bash
-PY_PKGS := python3-venv python3-numpy python3-scipy python3-pandas python3-matplotlib python3-meshio python3-pytest python3-setuptools
+PY_PKGS := python3-venv python3-numpy python3-scipy python3-pandas python3-matplotlib python3-meshio python3-pytest python3-pytest-xdist python3-setuptools
 VENV    := .venv
 ENSURE  := yade_plugin/scripts/ensure-deps.sh
 # The builds below run as many compile jobs as the machine has cores (JOBS=1 for one at a time);
@@ -52,8 +52,10 @@ test: setup yade liggghts
 	@$(MAKE) --no-print-directory -C core test
 	@echo "== test: YADE check scripts (yade_plugin/checks, 1 and 2 threads)"
 	@$(MAKE) --no-print-directory -C yade_plugin check
-	@echo "== test: pytest"
-	@$(VENV)/bin/python -m pytest -q
+	@echo "== test: pytest, the one-core tests on $(JOBS) workers (pytest-xdist; a test file stays on one worker)"
+	@$(VENV)/bin/python -m pytest -q -n $(JOBS) --dist loadfile -m "not two_cores"
+	@echo "== test: pytest, the tests that run two threads or MPI ranks, one at a time"
+	@$(VENV)/bin/python -m pytest -q -m two_cores
 
 test-python: setup
 	@$(VENV)/bin/python -m pytest -q -m "not yade"

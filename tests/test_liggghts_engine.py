@@ -34,6 +34,7 @@ def _assert_same_state(a, b, atol=0.0):
 
 # ------------------------------------------------------------------------------------------ tests
 
+@pytest.mark.two_cores
 def test_mpi_two_ranks_equal_serial(tmp_path):
     """np=2 with the chain split along x (processors 2 1 1): bonds cross the processor boundary
     (the fix reports how many) and the result is bit-identical to the serial run."""
@@ -48,6 +49,7 @@ def test_mpi_two_ranks_equal_serial(tmp_path):
     assert parallel["liggghts_np"] == 2
 
 
+@pytest.mark.two_cores
 def test_breakage_matches_reference_and_mpi():
     """Bonds by eta (the fix's own search, bond_by="eta"), strengths drawn from (seed, ids) as the
     reference does (id_offset -1), bonds breaking over the run: the same bonds break in the same
@@ -68,6 +70,7 @@ def test_breakage_matches_reference_and_mpi():
     assert np.abs(array_of(lig, "particles", "pos") - pos_ref).max() <= 1e-12 * np.abs(pos_ref).max()
 
 
+@pytest.mark.two_cores
 def test_restart_round_trip_equals_uninterrupted_run():
     """write_restart at step 200, `clear`, read_restart, re-defined fixes (same IDs), continue to
     400: bond tables (per-atom restart data), the integrator's quaternions, masses and energy

@@ -204,6 +204,7 @@ def test_compression_within_1_percent_up_to_0_4_fc(full, tmp_path):
     assert rel[worst] <= STRESS_TOL_04
 
 
+@pytest.mark.two_cores
 def test_compression_mpi_two_ranks_equal_serial(full, tmp_path):
     out, _ = full
     t0 = time.perf_counter()

@@ -165,6 +165,7 @@ def test_reference_progress_streams_through_a_pipe(tmp_path):
 @pytest.mark.liggghts
 @pytest.mark.skipif(not liggghts_engine.launcher_available()[0], reason=liggghts_engine.launcher_available()[1]
                     or "LIGGGHTS launcher not built (make -C liggghts_style)")
+@pytest.mark.two_cores
 def test_liggghts_progress_streams_through_a_pipe_on_two_ranks(tmp_path):
     """LIGGGHTS under mpirun on 2 ranks, the compression test stopped at strain 0.004: 5-6 s on a quiet
     2-core machine (at 0.0015 it took 2.1 s there, two progress lines: too short to show the stream);

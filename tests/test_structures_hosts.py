@@ -186,7 +186,7 @@ def test_ramped_follower_line_load_work_balances(tmp_path, host):
     pytest.param("yade", {"route": "engine"}, marks=engine_marks("yade")),
     pytest.param("yade", {"route": "law2"}, marks=engine_marks("yade")),
     pytest.param("liggghts", {"np": 1}, marks=engine_marks("liggghts")),
-    pytest.param("liggghts", {"np": 2}, marks=engine_marks("liggghts")),
+    pytest.param("liggghts", {"np": 2}, marks=[*engine_marks("liggghts"), pytest.mark.two_cores]),
 ])
 def test_hinged_cantilevers_agree_across_engines(tmp_path, host, options):
     """The hinge scene of test_structures (two facing cantilevers joined by a bond whose moment about z is

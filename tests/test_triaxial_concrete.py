@@ -112,6 +112,7 @@ def test_triaxial_command_names_bad_input(argv, message, capsys):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("host", HOSTS)
+@pytest.mark.two_cores
 def test_isotropic_stage_of_the_bonded_cylinder(host, tiny_concrete, tmp_path):
     # the tiny cylinder (case 48) under sigma_2 = 3 MPa for the isotropic stage (2 ms, damped) and 0.4 % of
     # shearing on YADE and LIGGGHTS: both platens carry sigma_2 A within 2 % at the end of the stage (measured 0.8 %)
@@ -157,6 +158,7 @@ def test_supported_share_of_a_flat_strip():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("host", engine_params("liggghts"))
+@pytest.mark.two_cores
 def test_committed_tiny_series_reproduces_its_unconfined_row(host, tmp_path):
     # validation/triaxial/concrete-48-tiny/ was run with `tbbm triaxial --material concrete --size tiny
     # --engine liggghts --threads 2`: its unconfined run again (2 ranks, the same scene) gives the stored

@@ -49,6 +49,7 @@ def _scene(data, folder: Path, **simulation):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("host", HOSTS)
+@pytest.mark.two_cores
 def test_isotropic_stage_balances_the_confining_pressure(host, tiny_sand, tmp_path):
     # at the end of the isotropic stage (0.03 s, damped) both platens carry sigma_3 A within 2 % (the issue's
     # goal; measured 0.3 % on the fixed platen): the force-driven top one by its own law, the fixed bottom one

@@ -16,6 +16,7 @@ _available, _why = yade_engine.plugin_available()
 pytestmark = [pytest.mark.yade, pytest.mark.skipif(not _available, reason=_why or "YADE plugin not built")]
 
 
+@pytest.mark.two_cores
 def test_tutorial_script_runs_and_writes_its_files(tmp_path):
     out = tmp_path / "out"
     proc = subprocess.run([str(yade_engine.WRAPPER), "-j2", str(ROOT / "scripts" / "yade_tutorial.py"), str(out)],

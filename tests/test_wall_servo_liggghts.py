@@ -36,6 +36,8 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "scenes" / "triaxial" / "servo-column.toml"
 
 _available, _why = liggghts_engine.launcher_available()
+# the module's runs include one on 2 ranks: the file runs in the two-core pass of make test
+pytestmark = pytest.mark.two_cores
 
 
 def needs_liggghts(test):

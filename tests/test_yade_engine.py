@@ -78,6 +78,7 @@ def test_one_critical_time_step(damping):
     assert crit == pytest.approx(plain / math.sqrt(1.0 + damping), rel=1e-14)
 
 
+@pytest.mark.two_cores
 def test_one_and_two_threads_agree():
     """1 and 2 OpenMP threads on the breaking cluster (bonds, failures, contacts). Tolerance
     1e-12 relative: the plugin's forces go through YADE's per-thread force buffers, summed in
@@ -157,6 +158,7 @@ def test_engine_and_law2_routes_agree_on_the_breaking_cluster():
         assert np.abs(a - b).max() <= 1e-12 * np.abs(a).max(), key
 
 
+@pytest.mark.two_cores
 def test_engine_route_is_bit_identical_on_one_and_two_threads():
     """Bonds alone (contacts off, so YADE's InteractionLoop adds nothing): the engine sums each
     body's bond loads in bond order whatever the thread split, so 1 and 2 threads give the same
