@@ -21,6 +21,7 @@
 #include "fix_tbbm_plane.h"
 #include "tbbm_timer.h"
 #include "tbbm_parse.h"
+#include "tbbm/structural_loads.hpp"
 
 #include <algorithm>
 #include <cerrno>
@@ -67,7 +68,7 @@ std::string keyword_of(const std::string &key) {
 }  // namespace
 
 FixTbbmPlane::FixTbbmPlane(LAMMPS *lmp, int narg, char **arg)
-    : Fix(lmp, narg, arg), driven_(false), force_(0.0), mass_(NAN), force_until_(INFINITY), alpha_(0.0),
+    : Fix(lmp, narg, arg), driven_(false), force_(0.0), mass_(NAN), force_until_(INFINITY), force_ramp_(0.0), alpha_(0.0),
       damping_until_(INFINITY), speed_(0.0), carrybit_(0), axis_(-1), state_(NULL), eval_step_(-1),
       total_step_(-2), stored_(0.0), estar_(0.0), shear_coef_(0.0), every_(0), fp_(NULL), row_step_(-1), restarted_(0), skin_arg_(-1.0), skin_(0.0),
       margin_(0.0), listed_(false), at_build_(false), measured_(false), ncalls_(-1), nlocal_(-1), rebuilds_(0) {
@@ -156,7 +157,8 @@ void FixTbbmPlane::parse(int narg, char **arg) {
       else if (k == "friction") material_.friction = v;
       else material_.restitution = v;
       iarg += 2;
-    } else if (k == "force" || k == "mass" || k == "force_until" || k == "damping" || k == "damping_until") {
+    } else if (k == "force" || k == "mass" || k == "force_until" || k == "force_ramp" || k == "damping" ||
+               k == "damping_until") {
       need(1);
       const std::string text(arg[iarg + 1]);
       const bool inf = k == "force_until" || k == "damping_until";  // inf: never switched off
@@ -173,6 +175,9 @@ void FixTbbmPlane::parse(int narg, char **arg) {
       } else if (k == "damping") {
         if (!(v >= 0 && v < 1)) illegal("damping " + text + " must be in [0, 1)");
         alpha_ = v;
+      } else if (k == "force_ramp") {
+        if (!(v >= 0)) illegal("force_ramp " + text + " must be >= 0 (s)");
+        force_ramp_ = v;
       } else {
         if (!(v >= 0)) illegal(k + " " + text + " must be >= 0 (s)");
         (k == "force_until" ? force_until_ : damping_until_) = v;
@@ -324,7 +329,8 @@ void FixTbbmPlane::evaluate(bool stepping) {
 
 /* ----------------------------------------------------------------------
    the velocity of this step's move of a force-driven plane (the reference engine's
-   wall_velocity_step, its operations in its order): R = F - P with the particles' push
+   wall_velocity_step, its operations in its order): R = F min(1, t / force_ramp) - P (F from the
+   first step when force_ramp is 0) with the particles' push
    P = -(f . n) of this step, Cundall's damping R (1 - alpha sign(R u')) at u' = u + dt R / (2 M),
    u += dt R / M; from force_until on the velocity keyword's
 ------------------------------------------------------------------------- */
@@ -340,7 +346,7 @@ void FixTbbmPlane::drive() {
   MPI_Allreduce(local_, total_, 5, MPI_DOUBLE, MPI_SUM, world);
   total_step_ = eval_step_;
   const double push = -(total_[0] * normal_[0] + total_[1] * normal_[1] + total_[2] * normal_[2]);
-  double resultant = force_ - push;
+  double resultant = force_ * tbbm::rampFactor(t, force_ramp_) - push;
   const double alpha = tbbm::dampingAt(alpha_, t, damping_until_);
   if (alpha > 0) {
     const double predicted = speed_ + 0.5 * dt * resultant / mass_;

@@ -69,6 +69,7 @@ class FixTbbmPlane : public Fix {
   // force-driven (keyword force): a rigid body of mass_ free along normal_, pushed by force_ and the particles
   bool driven_;
   double force_, mass_, force_until_;  // N, kg, s
+  double force_ramp_;    // s, the force grows from 0 to force_ over this time (0: at once)
   double alpha_, damping_until_;       // the damping of the plane's resultant, until that time (s)
   double speed_;         // m/s along normal_, of the driven motion (0 at the start)
   // carried atoms (keyword carry): their velocity component along the axis of normal_ is the plane's

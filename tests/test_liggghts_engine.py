@@ -146,6 +146,8 @@ _PLANE = "point 0 0 0 normal 0 0 1 young 1e9 poisson 0.3 particle_young 1e9 part
     ("fix p all tbbm/plane point 0 0 0 normal 0 0", "Illegal fix tbbm/plane command: normal needs 3 values"),
     (f"fix p all tbbm/plane {_PLANE.replace('point 0 0 0 ', '')}", "Illegal fix tbbm/plane command: point is required"),
     (f"fix p all tbbm/plane {_PLANE.replace('normal 0 0 1', 'normal 0 0 0')}", "Illegal fix tbbm/plane command: normal 0 0 0 has no direction"),
+    (f"fix p all tbbm/plane {_PLANE} force 1 mass 1 force_ramp -1", "Illegal fix tbbm/plane command: force_ramp -1 must be >= 0 (s)"),
+    (f"fix p all tbbm/plane {_PLANE} force_ramp 0.01", "Illegal fix tbbm/plane command: force_ramp needs force"),
     (f"fix p all tbbm/plane {_PLANE} restitution 0",
      "Illegal fix tbbm/plane command: restitution 0 (plane.restitution = 0: must be in (0, 1])"),
     (f"fix p all tbbm/plane {_PLANE.replace('poisson 0.3 particle', 'poisson 0.5 particle')}",

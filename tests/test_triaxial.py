@@ -61,6 +61,7 @@ def _servo_scene(**wall):
     ("force", -1.0, "walls[1].force = -1.0: must be >= 0"),
     ("mass", 0.0, "walls[1].mass = 0.0: must be > 0"),
     ("force_until", -1.0, "walls[1].force_until = -1.0: must be >= 0"),
+    ("force_ramp", -1.0, "walls[1].force_ramp = -1.0: must be >= 0"),
     ("touches", "members", "walls[1].touches = 'members'"),
 ])
 def test_bad_wall_keys_are_named(key, value, message):
@@ -116,7 +117,7 @@ def test_cli_refuses_a_negative_pressure(capsys):
 def test_force_driven_wall_follows_newton_from_rest():
     # with no contact the particles' push is 0: the wall accelerates at F/M along its normal, undamped,
     # u_k = k dt F/M exactly as the leap-frog sums it, and from force_until on it takes its prescribed velocity
-    wall = {"force": 3.0, "mass": 2.0, "force_until": 4.5e-6, "velocity": [0.0, 0.0, -0.25], "normal": np.array([0, 0, -1.0]),
+    wall = {"force": 3.0, "mass": 2.0, "force_until": 4.5e-6, "force_ramp": 0.0, "velocity": [0.0, 0.0, -0.25], "normal": np.array([0, 0, -1.0]),
             "prescribed": np.array([0.0, 0.0, -0.25]), "speed": 0.0}
     dt = 1e-6
     for k in range(1, 6):
@@ -129,6 +130,28 @@ def test_force_driven_wall_follows_newton_from_rest():
     damped = dict(wall, speed=0.0)
     reference.wall_velocity_step(damped, np.zeros(3), 0.0, dt, 0.5)
     assert damped["speed"] == pytest.approx(0.5 * dt * 1.5, rel=1e-12)
+
+
+def test_ramped_force_drives_a_wall_as_the_sum_of_its_ramp():
+    # F t / T at each step's start t = (j - 1) dt, no contact, undamped: after k steps the speed is
+    # dt / M sum_{j<k} F j dt / T = F dt^2 k (k - 1) / (2 M T) until T, then it gains F dt / M a step; exact
+    # sums of at most 12 terms: 1e-12 leaves the round-off room
+    F, M, T, dt = 3.0, 2.0, 8e-6, 1e-6
+    wall = {"force": F, "mass": M, "force_until": math.inf, "force_ramp": T, "velocity": [0.0, 0.0, 0.0],
+            "normal": np.array([0, 0, 1.0]), "prescribed": np.zeros(3), "speed": 0.0}
+    for k in range(1, 13):
+        reference.wall_velocity_step(wall, np.zeros(3), (k - 1) * dt, dt, 0.0)
+        ramped = min(k, 9)  # the steps that started at t <= T
+        want = F * dt * dt * ramped * (ramped - 1) / (2 * M * T) + (k - ramped) * F * dt / M
+        assert wall["speed"] == pytest.approx(want, rel=1e-12), k
+
+
+def test_force_ramp_needs_a_force():
+    data = {"particles": [{"pos": [0, 0, 0], "radius": 0.01}], "particle_material": {"density": 2500.0},
+            "simulation": {"steps": 1}, "walls": [{"name": "w", "normal": "+z", "force_ramp": 0.01}]}
+    with pytest.raises(SceneError) as err:
+        scene_from_dict(data)
+    assert err.value.key == "walls[0].force_ramp" and "give the wall `force`" in str(err.value)
 
 
 def test_mohr_coulomb_recovers_its_line():

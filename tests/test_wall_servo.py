@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from engines import HOSTS, engine_params
 from tbbm.hosts import EngineUnavailable
 from tbbm.hosts import yade as yade_engine
 from tbbm.reference import engine as reference
@@ -18,27 +19,43 @@ from run_tables import read_table
 
 SCENE = Path(__file__).resolve().parents[1] / "scenes" / "triaxial" / "servo-column.toml"
 _yade, _yade_why = yade_engine.plugin_available()
+#: the ramped variant's force_ramp (s): the top wall's 20 N grows over a fifth of the run, past the first rows
+RAMP = 0.004
 
 
-def _scene_data(**output):
+def _scene_data(force_ramp=0.0, **output):
     data = tomllib.loads(SCENE.read_text())
     data["output"].update(output)
+    if force_ramp:
+        next(w for w in data["walls"] if "force" in w)["force_ramp"] = force_ramp
     return data
 
 
-@pytest.fixture(scope="module")
-def reference_run(tmp_path_factory):
-    """The scene with a records row every 200 steps (rows while the top wall is still moving fast, where a
-    host's step off in the servo or the carried velocities shows), run on the reference."""
-    scene = scene_from_dict(_scene_data(record_every=200), source=str(SCENE), name=SCENE.stem)
+def _reference_run(tmp_path_factory, force_ramp: float):
+    """The scene (force_ramp on its top wall) with a records row every 200 steps (rows while the top wall is
+    still moving fast, where a host's step off in the servo or the carried velocities shows), run on the
+    reference: (scene, (columns, rows))."""
+    scene = scene_from_dict(_scene_data(force_ramp, record_every=200), source=str(SCENE), name=SCENE.stem)
     out = tmp_path_factory.mktemp("servo-reference")
     reference.run(scene, out=out, progress=False)
     return scene, read_table(out / "records.csv")
 
 
+@pytest.fixture(scope="module")
+def reference_run(tmp_path_factory):
+    return _reference_run(tmp_path_factory, 0.0)
+
+
+@pytest.fixture(scope="module")
+def ramped_reference_run(tmp_path_factory):
+    return _reference_run(tmp_path_factory, RAMP)
+
+
 @pytest.mark.slow
-def test_the_reference_comes_to_the_static_state_of_the_closed_forms(reference_run):
-    _scene, (columns, rows) = reference_run
+@pytest.mark.parametrize("run", ["reference_run", "ramped_reference_run"])
+def test_the_reference_comes_to_the_static_state_of_the_closed_forms(run, request):
+    # the static state does not depend on how the force came: the same closed forms with the force ramped
+    _scene, (columns, rows) = request.getfixturevalue(run)
     end = dict(zip(columns, rows[-1]))
     # damped to rest: the bottom wall carries the 20 N (the chain's ends move with the walls, not against them)
     assert end["bottom_force"] == pytest.approx(20.0, rel=1e-6)
@@ -72,6 +89,28 @@ def _assert_host_records(scene, columns, expected, got_columns, got):
 def test_yade_gives_the_reference_records(reference_run, tmp_path):
     scene, (columns, expected) = reference_run
     yade_engine.run(scene, out=tmp_path, progress=False)
+    _assert_host_records(scene, columns, expected, *read_table(tmp_path / "records.csv"))
+
+
+@pytest.mark.slow
+def test_a_ramped_force_reaches_the_wall_by_its_ramp(ramped_reference_run, reference_run):
+    # the first row (step 200, t = 1.9e-3 s: 47 % of the ramp): the step-loaded column carries the whole 20 N
+    # already (measured 20.2 N, its overshoot), the ramped one less than the ramped force F t / T, which it
+    # follows from rest with a lag (measured 8.3 N against 9.4 N); at rest both carry F
+    _scene, (columns, ramped) = ramped_reference_run
+    _scene, (_columns, step) = reference_run
+    k, t = columns.index("bottom_force"), ramped[1, columns.index("time")]
+    assert t < RAMP and step[1, k] > 0.99 * 20.0
+    assert 0.5 * 20.0 * t / RAMP < ramped[1, k] < 20.0 * t / RAMP
+    assert ramped[-1, k] == pytest.approx(step[-1, k], rel=1e-6)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("host", engine_params(*HOSTS))
+def test_every_host_gives_the_reference_records_with_a_ramped_force(host, ramped_reference_run, tmp_path):
+    # force_ramp on each host is the reference's F min(1, t / T) at the step's start (the core's rampFactor)
+    scene, (columns, expected) = ramped_reference_run
+    host.run(scene, out=tmp_path, progress=False)
     _assert_host_records(scene, columns, expected, *read_table(tmp_path / "records.csv"))
 
 

@@ -41,15 +41,16 @@
 #    outside the first lists touch (a criterion missing a sphere's approach would miss their
 #    contacts), and the lists are rebuilt (rebuilds > 1). The same with the spheres at rest and
 #    the walls coming at them at 2 m/s (a criterion missing the walls' travel would miss contacts).
-# g. A force-driven ceiling (force, wallMass, damping, forceUntil, thenVel) pressing a sphere onto a floor
+# g. A force-driven ceiling (force, wallMass, damping, forceUntil, thenVel; and again with its force
+#    ramped from 0 over forceRamp) pressing a sphere onto a floor
 #    that moves sideways, carrying a sphere along its axis, while the floor carries another: each step
 #    the ceiling's vel is the formula of the force attribute evaluated here in the same operations on
 #    the step's wallForce (bit for bit), then thenVel from forceUntil on; the carried spheres' velocity
 #    along the axis is their wall's and they travel as far as it (an ulp of the coordinates per step:
 #    the same vel dt added to other positions); work grows by -F_w . v dt with the new velocity (bit for bit); the
 #    sphere comes to rest under the force (its push F to 1e-9, damped); O.save / O.load mid-servo
-#    continues bit for bit (the speed is saved); bad force, wallMass, forceUntil, thenVel, damping,
-#    carried and carriedBy input is refused with ValueError naming the attribute.
+#    continues bit for bit (the speed is saved); bad force, wallMass, forceUntil, forceRamp, thenVel,
+#    damping, carried and carriedBy input is refused with ValueError naming the attribute.
 # Run:  yade_plugin/tbbm-yade [-j2] yade_plugin/checks/checkTbbmPlaneEngine.py
 from __future__ import print_function
 import hashlib
@@ -411,9 +412,10 @@ def candidateLists():
 SERVO_F, SERVO_M, SERVO_ALPHA, SERVO_DT = 50.0, 2e-3, 0.6, 2e-7
 SERVO_STEPS = 8000  # steps the force drives the ceiling; then it moves with thenVel
 SERVO_UNTIL = SERVO_STEPS * SERVO_DT  # = O.iter O.dt at the first step after them, the engine's t
+SERVO_RAMP = 2000 * SERVO_DT  # the ramped variant's forceRamp: full force a quarter of the way through
 
 
-def servoScene():
+def servoScene(ramp=0.0):
 	O.reset()
 	pm = O.materials.append(FrictMat(young=Ep, poisson=nup, density=rho, frictionAngle=0.5))
 	r = 5e-3
@@ -428,14 +430,14 @@ def servoScene():
 	O.bodies[down].state.blockedDOFs = 'z'
 	eng = planeEngine([floor, ceil], mu=0.5, e=0.5, ids=[s], force=[float('nan'), SERVO_F], wallMass=[float('nan'), SERVO_M],
 	                  forceUntil=[float('inf'), SERVO_UNTIL], thenVel=[Vector3.Zero, Vector3(0, 0, 0.002)], damping=SERVO_ALPHA,
-	                  carried=[up, down], carriedBy=[1, 0], label='planes')
+	                  carried=[up, down], carriedBy=[1, 0], label='planes', **({'forceRamp': [0.0, ramp]} if ramp > 0 else {}))
 	O.engines = [ForceResetter(), eng, NewtonIntegrator(damping=SERVO_ALPHA, gravity=(0, 0, 0))]
 	O.dt = SERVO_DT
 	return eng, floor, ceil, s, up, down
 
 
-def servo():
-	eng, floor, ceil, s, up, down = servoScene()
+def servo(ramp=0.0):
+	eng, floor, ceil, s, up, down = servoScene(ramp)
 	sign = lambda x: (x > 0) - (x < 0)
 	u, dt = 0.0, SERVO_DT
 	z0 = {b: O.bodies[b].state.pos[2] for b in (ceil, up, down)}
@@ -446,7 +448,8 @@ def servo():
 		O.step()
 		f = eng.wallForce(1)
 		if t < SERVO_UNTIL:
-			r = SERVO_F - (-(f[0] * 0.0 + f[1] * 0.0 + f[2] * -1.0))
+			driving = SERVO_F * min(1.0, max(0.0, t / ramp)) if ramp > 0 else SERVO_F  # the core's rampFactor
+			r = driving - (-(f[0] * 0.0 + f[1] * 0.0 + f[2] * -1.0))
 			predicted = u + 0.5 * dt * r / SERVO_M
 			r = r * (1.0 - SERVO_ALPHA * sign(r * predicted))
 			u = u + dt * r / SERVO_M
@@ -472,8 +475,9 @@ def servo():
 			push = -f[2] * -1.0
 			check(abs(push - SERVO_F) <= 1e-9 * SERVO_F,  # measured 5e-12: damped to rest
 			      'the sphere pushes %r on the ceiling at rest, the force is %r' % (push, SERVO_F))
-	print('checkTbbmPlaneEngine g: force-driven ceiling: vel and speed are the formula bit for bit each step, at rest under %g N '
-	      '(push %.12g N), then thenVel; carried spheres with their walls (worst %.2g m); work with the new velocity' % (SERVO_F, push, worst))
+	print('checkTbbmPlaneEngine g: force-driven ceiling%s: vel and speed are the formula bit for bit each step, at rest under %g N '
+	      '(push %.12g N), then thenVel; carried spheres with their walls (worst %.2g m); work with the new velocity'
+	      % (' (force ramped over %g s)' % ramp if ramp > 0 else '', SERVO_F, push, worst))
 
 
 def servoSaveLoad():
@@ -509,6 +513,8 @@ def servoBadInput():
 	raises('no wallMass', lambda: stepWith(wallMass=[]), 'wallMass', '0 entries')
 	raises('wallMass 0', lambda: stepWith(wallMass=[nan, 0.0]), 'wallMass[1]', '> 0')
 	raises('forceUntil NaN', lambda: stepWith(forceUntil=[nan, 1.0]), 'forceUntil[0]')
+	raises('a negative forceRamp', lambda: stepWith(forceRamp=[0.0, -1e-3]), 'forceRamp[1]', '>= 0')
+	raises('one forceRamp for two walls', lambda: stepWith(forceRamp=[1e-3]), 'forceRamp', '1 entries')
 	raises('one thenVel for two walls', lambda: stepWith(thenVel=[Vector3.Zero]), 'thenVel', '1 entries')
 	raises('a NaN thenVel', lambda: stepWith(thenVel=[Vector3.Zero, Vector3(0, nan, 0)]), 'thenVel[1]', 'finite')
 	raises('damping 1', lambda: stepWith(damping=1.0), 'damping', '[0, 1)')
@@ -520,7 +526,8 @@ def servoBadInput():
 	O.bodies[ceil].state.blockedDOFs = 'xyXYZ'
 	raises('a force-driven wall free along its axis', lambda: stepWith(), 'force[1]', 'free')
 	check(O.iter == 0, 'bad servo input ran a step')
-	print('checkTbbmPlaneEngine g: bad force, wallMass, forceUntil, thenVel, damping, carried and carriedBy refused with ValueError naming the attribute')
+	print('checkTbbmPlaneEngine g: bad force, wallMass, forceUntil, forceRamp, thenVel, damping, carried and carriedBy refused with ValueError '
+	      'naming the attribute')
 
 
 if sys.argv[1:] == ['fingerprint']:  # the 1-thread run of b for the comparison below
@@ -547,6 +554,7 @@ badInput()
 helper()
 candidateLists()
 servo()
+servo(SERVO_RAMP)
 servoSaveLoad()
 servoBadInput()
 print('checkTbbmPlaneEngine: OK')

@@ -5,6 +5,8 @@
 #include "TbbmNumpy.hpp"
 #include "TbbmPlaneEngine.hpp"
 
+#include <tbbm/structural_loads.hpp>
+
 #include <core/Body.hpp>
 #include <core/InteractionLoop.hpp>
 #include <core/Omega.hpp>
@@ -102,6 +104,7 @@ void TbbmPlaneEngine::checkMotion() const
 	};
 	size("force", force.size(), "every wall prescribed");
 	size("forceUntil", forceUntil.size(), "inf for every wall");
+	size("forceRamp", forceRamp.size(), "0 for every wall");
 	size("thenVel", thenVel.size(), "0 for every wall");
 	size("speed", speed.size(), "0 for every wall");
 	bool driven = false;
@@ -120,6 +123,9 @@ void TbbmPlaneEngine::checkMotion() const
 	}
 	for (std::size_t k = 0; k < forceUntil.size(); ++k)
 		if (!(double(forceUntil[k]) >= 0)) bad("forceUntil", k, double(forceUntil[k]), "must be >= 0 (inf: the whole run)");
+	for (std::size_t k = 0; k < forceRamp.size(); ++k)
+		if (!(double(forceRamp[k]) >= 0) || !std::isfinite(double(forceRamp[k])))
+			bad("forceRamp", k, double(forceRamp[k]), "must be >= 0 and finite (0: the whole force at once)");
 	for (std::size_t k = 0; k < thenVel.size(); ++k)
 		for (int c = 0; c < 3; ++c)
 			if (!std::isfinite(double(thenVel[k][c]))) bad("thenVel", k, double(thenVel[k][c]), "must be finite");
@@ -607,7 +613,8 @@ void TbbmPlaneEngine::moveWalls(double dt, std::vector<tbbm::Vec3>& moving)
 				const Vector3r& f    = wallForces[k];
 				const double    push = -(double(f[0]) * n[0] + double(f[1]) * n[1] + double(f[2]) * n[2]);
 				const double    mass = double(wallMass[k]);
-				double          r    = double(force[k]) - push;
+				const double    ramp = forceRamp.empty() ? 0.0 : double(forceRamp[k]);
+				double          r    = double(force[k]) * tbbm::rampFactor(t, ramp) - push;
 				double          u    = double(speed[k]);
 				if (double(damping) > 0 && t < double(dampingUntil)) {
 					const double predicted = u + 0.5 * dt * r / mass;

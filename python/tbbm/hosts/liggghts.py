@@ -547,6 +547,8 @@ def write_inputs(scene: Scene, prep: _reference.Prepared, work: Path, processors
                 # are; `velocity` is then the prescribed velocity after force_until
                 line += (f" force {_g(w['force'])} mass {_g(w['mass'])} force_until {_g(w['force_until'])} "
                          f"damping {_g(sim['damping'])} damping_until {_g(sim['damping_until'])}")
+                if w["force_ramp"] > 0:
+                    line += f" force_ramp {_g(w['force_ramp'])}"
             carried = w.get("carried")
             if carried is not None and len(carried):  # their component along the normal is blocked
                 d += _id_group(f"carry{k}", carried)

@@ -145,6 +145,8 @@ def _plane_engine(scene: Scene, alpha: float) -> str:
         parts.append(f"force=[{', '.join(_r(w['force'] if d else math.nan) for w, d in zip(walls, driven))}]")
         parts.append(f"wallMass=[{', '.join(_r(w['mass'] if d else math.nan) for w, d in zip(walls, driven))}]")
         parts.append(f"forceUntil=[{', '.join(_r(w['force_until'] if d else math.inf) for w, d in zip(walls, driven))}]")
+        if any(w["force_ramp"] > 0 for w in walls):
+            parts.append(f"forceRamp=[{', '.join(_r(w['force_ramp']) for w in walls)}]")
         parts.append(f"thenVel=[{', '.join(_vec(w['velocity'] if d else (0.0, 0.0, 0.0)) for w, d in zip(walls, driven))}]")
         parts.append(f"damping={_r(alpha)}, dampingUntil={_r(scene.simulation['damping_until'])}")
     carried = [(int(i), k) for k, w in enumerate(walls) for i in w.get("carried", ())]

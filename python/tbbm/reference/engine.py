@@ -14,7 +14,7 @@ from tbbm.harness.output import NumericalError, TimeSeries, rotation_vector, sna
 from tbbm.scene import Scene, SceneError
 from tbbm.reference.bond import (FAILURE_MODES, BondState, bond_energy, bond_energy_modes, bond_step, bond_stresses,
                                  apply_releases, create_section_bonds)
-from tbbm.reference.loads import structural_loads
+from tbbm.reference.loads import ramp_factor, structural_loads
 from tbbm.reference.contacts import (ContactState, PlaneState, candidate_pairs, contact_step, pair_material_table,
                                      plane_contact_step)
 from tbbm.harness.progress import engine_progress, watched_columns
@@ -161,8 +161,9 @@ def snapshot_bonds(bonds: BondState) -> dict:
 
 def wall_velocity_step(wall: dict, force_on_wall: np.ndarray, t: float, dt: float, alpha: float) -> None:
     """The velocity a wall moves with in this step (m/s), in place. A force-driven wall (`force` F until
-    `force_until`) is a rigid body of mass M free along its normal n: with the particles' push
-    P = -(f_w . n) of this step and R = F - P, Cundall's damping R (1 - alpha sign(R u')) at the
+    `force_until`, ramped from 0 over `force_ramp`: F ramp_factor(t, force_ramp), t the step's start) is a
+    rigid body of mass M free along its normal n: with the particles' push P = -(f_w . n) of this step and
+    R = F - P, Cundall's damping R (1 - alpha sign(R u')) at the
     predicted speed u' = u + dt R / (2 M), its speed u += dt R / M; after force_until, and for every
     other wall, the prescribed velocity."""
     if wall.get("force") is None:
@@ -171,7 +172,7 @@ def wall_velocity_step(wall: dict, force_on_wall: np.ndarray, t: float, dt: floa
         wall["velocity"] = wall["prescribed"]
         return
     push = -float(np.dot(force_on_wall, wall["normal"]))
-    resultant = wall["force"] - push
+    resultant = wall["force"] * ramp_factor(t, wall["force_ramp"]) - push
     if alpha > 0:
         predicted = wall["speed"] + 0.5 * dt * resultant / wall["mass"]
         resultant = resultant * (1.0 - alpha * float(np.sign(resultant * predicted)))

@@ -228,6 +228,9 @@ SCHEMA: dict[str, list[Key]] = {
         Key("mass", "float", None, "kg", "mass of a force-driven wall (default: the particles' total mass)", _positive),
         Key("force_until", "float", INF, "s", "the force drives the wall until this time, then its prescribed "
             "velocity does", _non_negative),
+        Key("force_ramp", "float", 0.0, "s", "the driving force grows linearly from 0 at the start to `force` at this "
+            "time (a load that is not a step: the wall meets the particles without the overshoot of a sudden "
+            "force); 0: the whole force from the first step", _non_negative),
         Key("carries", "strs", [], "-",
             "node sets moving with the wall along its normal (sealed to it: that component blocked and given the "
             "wall's velocity every step); they touch no wall"),
@@ -625,6 +628,8 @@ def _read_walls(tables: list) -> list:
         if w["name"] in names:
             raise SceneError(f"walls[{idx}].name", w["name"], "repeats a wall name")
         names.add(w["name"])
+        if w["force_ramp"] > 0 and w["force"] is None:
+            raise SceneError(f"walls[{idx}].force_ramp", w["force_ramp"], "ramps a force: give the wall `force`")
         axis, _ = DIRECTIONS[w["normal"]]
         walls.append({**w, "axis": axis, "direction": w["normal"], "label": f"walls[{idx}]"})
     return walls
