@@ -51,6 +51,8 @@ def test_concrete_scene_bonds_the_grains_and_keeps_the_membrane_whole(tiny_concr
     bottom, top = scene.walls
     assert bottom["friction"] == U.TABLE2["mu_pg"] and top["young"] == U.TABLE2["E_p"]
     assert top["force"] == pytest.approx(3e6 * info["area"], rel=1e-15)
+    # the platen's force and the membrane's pressure grow together over a third of the isotropic stage
+    assert top["force_ramp"] == scene.loads[0]["ramp"] == pytest.approx(info["isotropic_time"] / 3.0, rel=1e-15)
     # gauge groups of grains only, between 20-30 % and 70-80 % of the height
     for name in ("gauge_low", "gauge_high"):
         idx = scene.groups[name]

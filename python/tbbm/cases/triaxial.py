@@ -246,10 +246,9 @@ def box_triaxial_data(confining: float, packing_file: str, side: float, height: 
 #: shearing at the uniaxial test's strain rate and damping, so fc(0) is the uniaxial test's reading
 CONCRETE_STAGES = {"isotropic_time": 2e-3, "strain_rate": 1.0, "damping": 0.5, "xi": 0.8, "max_strain": 0.02}
 
-
-#: Pa: a lower bound of the bonded specimen's platen stress over platen strain in the isotropic stage (the
-#: tiny case-48 cylinder: 5.8 GPa at 3 MPa, its seating included)
-ISOTROPIC_MODULUS_BOUND = 2e9
+#: the peak rules act only beyond this platen strain from the start (-): past the isotropic stage's own
+#: (sigma_2 / E at most 0.2 fc(0) / Ec, 4e-4 for case 48) and the seating
+CONCRETE_MIN_STRAIN = 1e-3
 
 
 def specimen_indices_between(packing_pos: np.ndarray, packing_radius: np.ndarray, z_bottom: float, z_top: float,
@@ -271,8 +270,10 @@ def concrete_triaxial_data(confining: float, size: str = "medium", case=48, pack
     fc(0)). Differences from the sand's scene: the grains are bonded by eta (the membrane has its own
     [[sections]], unbreakable); the platens are the uniaxial test's (the particles' elastic constants, mu
     1.0); damping acts through the whole run and dt is xi times the critical step, as in the uniaxial test;
-    the run stops by the uniaxial test's peak rules on the bottom platen's stress (beyond 1e-3 of strain
-    past a bound on the isotropic stage's strain, or at max_strain); broken bonds and the grains' gauge strain are recorded. Returns (data, info)."""
+    the top platen's force grows with the membrane's pressure (both ramped over a third of the isotropic
+    stage: a hydrostatic load path, no step load); the run stops by the uniaxial test's peak rules on the
+    bottom platen's stress (beyond CONCRETE_MIN_STRAIN, or at max_strain); broken bonds and the grains'
+    gauge strain are recorded. Returns (data, info)."""
     from tbbm.cases import uniaxial as ux
     from tbbm.scene import packing as pk
     from tbbm.scene.specimen import seat_packing
@@ -315,7 +316,10 @@ def concrete_triaxial_data(confining: float, size: str = "medium", case=48, pack
     for wall in data["walls"]:
         wall.update(tables["platen"], touches="all")
     top = data["walls"][1]
-    top["force"] = confining * info["area"]
+    # the platen's force ramped as the pressure is: landing as a step load its stress overshot sigma_2 (twice
+    # it undamped) and the peak rules, reading the stress from the start, stopped a run at 0.2 fc(0) in the
+    # isotropic stage
+    top.update(force=confining * info["area"], force_ramp=isotropic_time / 3.0)
     if confining == 0:  # unconfined: no pressure; the isotropic stage only waits, the platen at rest on the ends
         data["loads"] = []
     # the end rings sealed onto the platens' rims, as a cell's O-rings hold them: fixed radially too (the
@@ -332,12 +336,9 @@ def concrete_triaxial_data(confining: float, size: str = "medium", case=48, pack
         {"name": "broken_shear", "kind": "broken_bonds", "mode": "shear"},
     ]
     data["output"]["record_every_time"] = ux.RECORD_STRAIN / strain_rate
-    # the peak rules read the platen strain from the start, and the force-driven platen lands on the specimen
-    # as a step load (its stress overshoots sigma_2 before the damping settles it): they wait for 1e-3 of
-    # strain beyond a bound on the isotropic stage's own, sigma_2 / ISOTROPIC_MODULUS_BOUND
     data["stop"] = {"stress": "stress_bottom", "strain": "strain", "drop": ux.STOP["drop"],
-                    "strain_factor": ux.STOP["strain_factor"],
-                    "min_strain": 1e-3 + confining / ISOTROPIC_MODULUS_BOUND, "max_strain": max_strain}
+                    "strain_factor": ux.STOP["strain_factor"], "min_strain": CONCRETE_MIN_STRAIN,
+                    "max_strain": max_strain}
     info.update(grains=int(len(rad)), density=p["rho"], case=case, size=size, packing=str(path),
                 bonds_expected=None, table=p)
     return data, info
