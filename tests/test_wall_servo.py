@@ -18,7 +18,6 @@ from tbbm.scene import scene_from_dict
 from run_tables import read_table
 
 SCENE = Path(__file__).resolve().parents[1] / "scenes" / "triaxial" / "servo-column.toml"
-_yade, _yade_why = yade_engine.plugin_available()
 #: the ramped variant's force_ramp (s): the top wall's 20 N grows over a fifth of the run, past the first rows
 RAMP = 0.004
 
@@ -84,11 +83,10 @@ def _assert_host_records(scene, columns, expected, got_columns, got):
 
 
 @pytest.mark.slow
-@pytest.mark.yade
-@pytest.mark.skipif(not _yade, reason=_yade_why or "YADE plugin not built (make -C yade_plugin)")
-def test_yade_gives_the_reference_records(reference_run, tmp_path):
+@pytest.mark.parametrize("host", engine_params("yade"))
+def test_yade_gives_the_reference_records(host, reference_run, tmp_path):
     scene, (columns, expected) = reference_run
-    yade_engine.run(scene, out=tmp_path, progress=False)
+    host.run(scene, out=tmp_path, progress=False)
     _assert_host_records(scene, columns, expected, *read_table(tmp_path / "records.csv"))
 
 
