@@ -84,7 +84,8 @@ nParticles = 4
 # active effects (what the scene calls for): bonds, damping, external_loads
 activeEffects = {'bonds': True, 'breakage': False, 'contacts': False, 'rolling_friction': False, 'damping': True, 'gravity': False, 'external_loads': True, 'walls': False}
 O.engines = [
-    PyRunner(command='recorder.beforeIntegrator()', iterPeriod=1, initRun=True, label='halfStep'),  # v(n-1/2), for the kinetic energy at the whole step
+    PyRunner(command='recorder.beforeIntegrator()', iterPeriod=200, firstIterRun=199, label='halfStep'),  # v(n-1/2) every 200 steps, for the kinetic energy at the whole step
+    PyRunner(command='recorder.beforeIntegrator()', iterPeriod=1, firstIterRun=11904575661, nDo=1),  # and in the last step
     ForceResetter(),
     TbbmStructuralLoad(kind='dead', ids=[1], force=[(0.015707963267948967, 0.0, 0.0)], ramp=0.0, label='load0'),  # frame.point1: force (dead: fixed direction)
     TbbmBondEngine(contacts=False, label='bonds'),  # every bond, one pass; right before the integrator

@@ -79,7 +79,9 @@ O.bodies[walls[-1]].state.vel = (0.0, 0.0, -0.022)
 # active effects (what the scene calls for): bonds, breakage, contacts, rolling_friction, damping, walls
 activeEffects = {'bonds': True, 'breakage': True, 'contacts': True, 'rolling_friction': True, 'damping': True, 'gravity': False, 'external_loads': False, 'walls': True}
 O.engines = [
-    PyRunner(command='recorder.beforeIntegrator()', iterPeriod=1, initRun=True, label='halfStep'),  # v(n-1/2), for the kinetic energy at the whole step
+    PyRunner(command='recorder.beforeIntegrator()', iterPeriod=100000, firstIterRun=99999, label='halfStep'),  # v(n-1/2) every 100000 steps, for the kinetic energy at the whole step
+    PyRunner(command='recorder.beforeIntegrator()', iterPeriod=131, firstIterRun=130),  # v(n-1/2) every 131 steps, for the kinetic energy at the whole step
+    PyRunner(command='recorder.beforeIntegrator()', iterPeriod=1, firstIterRun=262031, nDo=1),  # and in the last step
     ForceResetter(),
     InsertionSortCollider([Bo1_Sphere_Aabb()]),
     InteractionLoop([Ig2_Sphere_Sphere_TbbmGeom()], [Ip2_TimoshenkoBondMat_TimoshenkoBondMat_TimoshenkoBondPhys(setBonds=False, label='ip2')], [Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam(contacts=True, label='law')]),  # pairs without an intact bond

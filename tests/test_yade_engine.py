@@ -62,6 +62,23 @@ def test_loads_gravity_damping_match_reference():
     assert yade["energy"]["kinetic"] == pytest.approx(ref["energy"]["kinetic"], rel=1e-10)
 
 
+def test_rows_off_the_period_get_the_whole_step_kinetic_energy(tmp_path):
+    """The script keeps v(n-1/2) only in the steps that end in a row (every 7th) and in the last one
+    (31, off the period), so no Python runs before the integrator in the other steps; each row's
+    kinetic energy is still that of the whole-step velocities: the reference's to 1e-10 relative
+    (round-off; a row that missed them would take v(n+1/2): 3e-3 off here, measured)."""
+    scene = scene_from_dict(chain_data(steps=31, output={"every": 7}))
+    text = yade_engine.export(scene, tmp_path)[0].read_text()
+    runners = [line.strip() for line in text.splitlines() if "recorder.beforeIntegrator()" in line and "PyRunner" in line]
+    assert len(runners) == 2, runners
+    assert "iterPeriod=7, firstIterRun=6" in runners[0] and "firstIterRun=30, nDo=1" in runners[1]
+    ref, got = reference.run(scene), yade_engine.run(scene)
+    rows_ref, rows_got = ref["_timeseries"], got["_timeseries"]
+    assert rows_got.column("step").tolist() == rows_ref.column("step").tolist() == [0, 7, 14, 21, 28, 31]
+    a, b = rows_ref.column("kinetic_energy"), rows_got.column("kinetic_energy")
+    assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max()
+
+
 @pytest.mark.parametrize("damping", [0.0, 0.5])
 def test_one_critical_time_step(damping):
     """The plugin's criticalTimeStep (core) and the harness's (NumPy) on the same scene: bonds,

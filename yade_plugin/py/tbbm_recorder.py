@@ -229,9 +229,9 @@ class SceneRecorder(object):
 	# ------------------------------------------------------------------ state
 	def beforeIntegrator(self):
 		"""Keep the velocities v(n-1/2), w(n-1/2) the step starts with, for the whole-step kinetic energy of its
-		row: called by a PyRunner at the start of every step (the first engine: anywhere before NewtonIntegrator
-		would do); it reads the bodies only in the steps that can end in a row (rows, records, where a stop
-		rule may end the run, and the last step)."""
+		row: called by PyRunners at the start of the steps that end in a row or a record and of the last step
+		(the first engines: anywhere before NewtonIntegrator would do; the exported scripts' periods); called
+		in other steps too (a script's own runner every step), it reads the bodies only in those."""
 		it = O.iter + 1
 		if it % self.rowEvery and it != self.steps and not (self.plan and it % int(self.plan['every']) == 0):
 			return

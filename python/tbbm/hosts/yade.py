@@ -168,6 +168,23 @@ def _runner_args(first: int, period: int | None = None) -> str:
     return ", ".join(f"{k}={v!r}" for k, v in args.items())
 
 
+def _half_step_runners(steps: int, row_every: int, record_every: int | None) -> list:
+    """The PyRunners that keep v(n-1/2) (recorder.beforeIntegrator) in the steps that end in a timeseries
+    row or a record, and in the last step: only there is a whole-step kinetic energy needed, and a runner
+    that ran every step cost a Python call per step (76 us of a 167 us step of the 3-particle beam)."""
+    periods = [row_every]
+    if record_every and record_every % row_every:
+        periods.append(record_every)
+    lines = []
+    for k, period in enumerate(periods):
+        label = ", label='halfStep'" if k == 0 else ""
+        lines.append(f"PyRunner(command='recorder.beforeIntegrator()', {_runner_args(period, period)}{label}),  "
+                     f"# v(n-1/2) every {period} steps, for the kinetic energy at the whole step")
+    if steps % row_every and not (record_every and steps % record_every == 0):
+        lines.append(f"PyRunner(command='recorder.beforeIntegrator()', {_runner_args(steps)}),  # and in the last step")
+    return lines
+
+
 def _project_path(path: str) -> str:
     """A scene path as the project names it (relative to the checkout when inside it): an exported
     script names no machine's folders."""
@@ -429,8 +446,8 @@ def export(scene: Scene, out: Path, prepared: _reference.Prepared | None = None,
             f"setBonds={route == 'law2'}, label='ip2')], "
             f"[Law2_ScGeom_TimoshenkoBondPhys_TimoshenkoBeam(contacts={contacts}, label='law')])")
     # first, where the velocities are still v(n-1/2) (and not between the bond engine and the integrator)
-    engines = [f"PyRunner(command='recorder.beforeIntegrator()', {_runner_args(1, 1)}, label='halfStep'),  "
-               "# v(n-1/2), for the kinetic energy at the whole step", "ForceResetter()"]
+    engines = _half_step_runners(steps, int(scene.output["every"]), int(prep.records["every"]) if prep.records else None)
+    engines.append("ForceResetter()")
     if contacts:
         engines.append("InsertionSortCollider([Bo1_Sphere_Aabb()]" + (f", avoidSelfInteractionMask={avoid}" if avoid else "")
                        + ")")
