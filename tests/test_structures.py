@@ -251,6 +251,23 @@ def test_deep_cantilever(slenderness):
     check(S.deep_cantilever(reference, slenderness=slenderness))
 
 
+def test_tip_load_deflection_curve_is_the_chains_at_every_node():
+    """The closed-form deflection curve the vibration case starts from, P x^2 (3L - x)/(6 EI) + f_s P x/(GA):
+    at the tip it is timoshenko_cantilever_tip_ratio's P L^3/(3 EI) x ratio (1e-12, two closed forms), and
+    at every node of the deep cantilever (10 bonds, L/d = 5, at rest under the tip load on the reference)
+    the chain's own deflection within 1e-6 of the tip's (the static stop's tolerance; measured 1.8e-9)."""
+    from tbbm.analysis import structures as cf
+    L, d = 1.0, 0.2
+    p = S.circle_props(0.5 * d)
+    P = 1e-5 * p["EI"] / L ** 2
+    tip = cf.timoshenko_cantilever_tip_load_deflection(L, L, P, p["EI"], p["GA_fs"])
+    assert tip == pytest.approx(cf.timoshenko_cantilever_tip_ratio(5.0, S.NU, S.FS) * P * L ** 3 / (3.0 * p["EI"]), rel=1e-12)
+    scene = scene_from_dict(S.cantilever_data(L, d, 10, tip_force=[0.0, -P, 0.0]))
+    got = np.array([q["pos"][1] for q in reference.run(scene, progress=False)["particles"]])
+    want = -cf.timoshenko_cantilever_tip_load_deflection(scene.pos[:, 0], L, P, p["EI"], p["GA_fs"])
+    assert np.abs(got - want).max() <= 1e-6 * tip
+
+
 @pytest.mark.slow
 def test_deep_cantilever_slender():
     check(S.deep_cantilever(reference, slenderness=20.0))

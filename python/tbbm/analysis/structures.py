@@ -215,6 +215,16 @@ def timoshenko_cantilever_tip_ratio(slenderness: float, nu: float, shear_form_fa
     return 1.0 + 3.0 * shear_form_factor * ei_over_ga_l2
 
 
+def timoshenko_cantilever_tip_load_deflection(x, L: float, P: float, EI: float, GA_over_fs: float):
+    """Deflection (m, in the load's direction) at x (m, from the clamped end) of a Timoshenko cantilever
+    of length L (m) under a tip load P (N): w = P x^2 (3 L - x)/(6 E I) + f_s P x/(G A), the bending part
+    and the shear part (GA_over_fs = G A / f_s, N); at x = L the tip deflection of
+    timoshenko_cantilever_tip_ratio. Source: Timoshenko (1955), Strength of Materials, Part I, as there.
+    A chain of TBBM bonds (exact Timoshenko beam elements) has these deflections at its nodes."""
+    x = np.asarray(x, dtype=float)
+    return P * x * x * (3.0 * L - x) / (6.0 * EI) + P * x / GA_over_fs
+
+
 # ---------------------------------------------------------------------------------------------
 # 4. Portal frame under a horizontal force
 # ---------------------------------------------------------------------------------------------

@@ -302,8 +302,9 @@ def cantilever_vibration(engine, slenderness: float = 20.0, bonds: int = 20, per
     Mass model: node k carries the mass rho A h and the rotary inertia rho I h of its length of beam
     (h the bond length; half of each at the free tip; I the section's second moment, so the particle's
     moment of inertia is the slice's about the bending axis: rotary inertia included as in Timoshenko's
-    beam). Started from rest in the static deflected shape of a tip load (mostly the first mode), free,
-    undamped; the frequency from the zero crossings of the tip deflection over `periods` periods (the time
+    beam). Started straight with a velocity field in the shape of a tip load's static deflection (its
+    closed form, timoshenko_cantilever_tip_load_deflection: mostly the first mode), free, undamped; the
+    frequency from the zero crossings of the tip deflection over `periods` periods (the time
     series every 10 steps: some 800 rows a period at L/d = 20, where a linearly interpolated crossing of a
     sine errs by far less than the goal)."""
     from tbbm.cases.verify import oscillation_frequency
@@ -314,14 +315,16 @@ def cantilever_vibration(engine, slenderness: float = 20.0, bonds: int = 20, per
     h = L / bonds
     f_ref = cf.timoshenko_cantilever_frequency(L, E, G, rho, p["A"], p["I"], 1.0 / FS)
     P = 1e-5 * p["EI"] / L ** 2
-    static = scene_from_dict(cantilever_data(L, d, bonds, tip_force=[0.0, -P, 0.0]), name="vibration-start")
-    from tbbm.reference import engine as reference
-    shape = np.array([q["pos"] for q in reference.run(static, progress=False)["particles"]]) - static.pos
     data = cantilever_data(L, d, bonds)
     data["members"][0].update(node_mass=rho * p["A"] * h, node_inertia=rho * p["I"] * h)
     data["simulation"] = {"duration": periods / f_ref, "dt_safety": 0.5}
     data["output"] = {"every": 10, "track": [bonds]}
+    data["records"] = []  # the static case's tip records: nothing here reads them
     scene = scene_from_dict(data, name="cantilever-vibration")
+    # the nodes' static deflection under the tip load P in -y (exact at a chain's nodes, as the deep
+    # cantilever's tip shows to 2e-9)
+    shape = np.zeros_like(scene.pos)
+    shape[:, 1] = -cf.timoshenko_cantilever_tip_load_deflection(scene.pos[:, 0], L, P, p["EI"], p["GA_fs"])
     scene.mass[-1] *= 0.5  # the free tip carries half a bond length of beam
     scene.inertia[-1] *= 0.5
     # bonds are created stress-free at the start positions, so the first-mode content comes as a
@@ -538,7 +541,7 @@ def format_result(r: dict) -> str:
 
 
 #: the structure cases of `tbbm demo`, per engine that runs structures: every case on YADE and on LIGGGHTS
-#: (seconds each; YADE's vibration a minute: a record row every step); on the NumPy reference the quick ones
+#: (seconds each); on the NumPy reference the quick ones
 #: (about 1 ms a step: the others take minutes each)
 DEMO_CASES = {
     "yade": [(c, {}) for c in CASES] + [("plate", {"shape": "circle-clamped"}), ("plate", {"shape": "circle-ss"})],

@@ -98,6 +98,12 @@ def deflection_from_summary(summary: dict, n_particles: int) -> float:
     return -summary["particles"][n_particles // 2]["pos"][1]
 
 
+# Rows of the vibration case: every 10th step samples the 9.39 Hz oscillation about 370 times a period
+# (dt 2.9e-5 s), where the zero crossings' linear interpolation errs by O((omega h)^3): the frequency
+# moved by less than 1e-7 against a row every step on each engine (measured), a tenth of the cost.
+VIBRATION_ROW_EVERY = 10
+
+
 def verify_beam_static(engine, n_particles: int, load_scale: float = 1.0, out=None) -> dict:
     """Static mid-span deflection of the paper's beam by damped dynamics (non-viscous, alpha 0.8).
 
@@ -118,7 +124,7 @@ def verify_beam_static(engine, n_particles: int, load_scale: float = 1.0, out=No
 
 
 def verify_beam_vibration(engine, out=None, release_mm: float = 10.0, hold_time: float = 1.0,
-                          free_time: float = 0.6) -> dict:
+                          free_time: float = 0.6, every: int = VIBRATION_ROW_EVERY) -> dict:
     """Free vibration of the 3-particle beam with a 1000 kg centre released from `release_mm`.
 
     Phase 1 (0..hold_time): a mid-span load that deflects the beam by release_mm (from eq 35)
@@ -128,7 +134,7 @@ def verify_beam_vibration(engine, out=None, release_mm: float = 10.0, hold_time:
     """
     load = release_mm * 1e-3 / beam_theory_deflection() * BEAM["load"]
     scene = beam_scene(3, load=load, central_mass=1000.0, end_inertia=1.0, damping=0.8, dt_safety=0.9,
-                       load_until=hold_time, damping_until=hold_time, duration=hold_time + free_time, every=1)
+                       load_until=hold_time, damping_until=hold_time, duration=hold_time + free_time, every=every)
     summary = engine.run(scene, out=out)
     series = summary["_timeseries"]
     t, y = series.column("time"), series.column("y_1")
