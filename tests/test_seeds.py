@@ -32,6 +32,14 @@ def test_spread_groups_strength_seeds_and_packings_apart(tmp_path):
     assert (tmp_path / "seeds-medium.png").is_file()
 
 
+def test_the_runs_are_the_two_spreads_not_the_cross_product():
+    """5 strength seeds and 3 packings: 5 runs on packing 1 and 2 more packings at strength seed 1, each
+    pair once: the 7 rows the spreads read (the cross product would run 8 that neither reads)."""
+    pairs = seeds.seed_pairs(range(1, 6), range(1, 4))
+    assert pairs == [(1, 1), (2, 1), (3, 1), (4, 1), (5, 1), (1, 2), (1, 3)]
+    assert seeds.seed_pairs([4], [2]) == [(4, 2)]
+
+
 @pytest.mark.yade
 @pytest.mark.skipif(not COMMITTED.is_file(), reason="no committed seed table")
 def test_a_committed_tiny_row_reproduces(tmp_path):

@@ -53,20 +53,28 @@ def packing_for(size: str, packing_seed: int) -> Path | None:
 
 def run_seeds(runs: Path, cases, strength_seeds, packing_seeds=(1,), size: str = "paper", engine: str = "yade",
               threads: int = 2, quiet: bool = True, **overrides) -> list[dict]:
-    """Run every (case, strength seed, packing seed) that has no summary.json yet with SEED_RUN_SETTINGS
-    (and overrides); returns the rows of all of them."""
+    """Run the (case, strength seed, packing seed) pairs of seed_pairs that have no summary.json yet with
+    SEED_RUN_SETTINGS (and overrides); returns the rows of all of them."""
     from tbbm.studies.uniaxial import run_uniaxial
 
     rows = []
     for case in cases:
-        for p in packing_seeds:
-            for s in strength_seeds:
-                out = run_folder(runs, case, size, s, p)
-                if not (out / "summary.json").is_file():
-                    run_uniaxial(case, size=size, engine=engine, threads=threads, out=out, packing=packing_for(size, p),
-                                 seed=s, quiet=quiet, plots=False, **{**SEED_RUN_SETTINGS, **overrides})
-                rows.append(seed_row(case, size, s, p, out, engine, threads))
+        for s, p in seed_pairs(strength_seeds, packing_seeds):
+            out = run_folder(runs, case, size, s, p)
+            if not (out / "summary.json").is_file():
+                run_uniaxial(case, size=size, engine=engine, threads=threads, out=out, packing=packing_for(size, p),
+                             seed=s, quiet=quiet, plots=False, **{**SEED_RUN_SETTINGS, **overrides})
+            rows.append(seed_row(case, size, s, p, out, engine, threads))
     return rows
+
+
+def seed_pairs(strength_seeds, packing_seeds) -> list[tuple[int, int]]:
+    """The (strength seed, packing seed) pairs the two spreads of `spread` read: every strength seed on the
+    first packing seed, then every other packing seed at the first strength seed (not the whole cross
+    product: its other runs belong to neither spread)."""
+    strength_seeds, packing_seeds = list(strength_seeds), list(packing_seeds)
+    pairs = [(s, packing_seeds[0]) for s in strength_seeds]
+    return pairs + [(strength_seeds[0], p) for p in packing_seeds[1:]]
 
 
 def seed_row(case: int, size: str, strength_seed: int, packing_seed: int, folder: Path, engine: str = "yade",
