@@ -13,6 +13,8 @@
 # 3. Bonded pairs cost the InteractionLoop nothing: no interaction holds an engine bond, intact or broken
 #    (the engine computes a broken bond's contact itself).
 # 4. Bad input raises ValueError naming the attribute or body before any step.
+# Also: the bulk accessors of the bodies' state (bodyPositions, ...Velocities, ...Orientations, ...Loads)
+#    give bit for bit what the Python look-ups give.
 # Run:  yade_plugin/tbbm-yade [-j2] yade_plugin/checks/checkTbbmBondEngine.py
 from __future__ import print_function
 import math
@@ -118,6 +120,25 @@ check(np.all(np.isfinite(a['failurePosition'][kb])) and abs(a['failureTime'][kb]
 vtk = os.path.join(tempfile.mkdtemp(), 'bonds.vtk')
 check(tbbm_yade.exportBondsVtk(engine, vtk) == nb_law2, 'VTK export line count')
 check(open(vtk).read().count('\n2 ') == nb_law2, 'VTK file lines')
+
+# ---------------------------------------------------------------- the bodies' state in one call
+# bodyPositions/Velocities/Orientations/Loads give what the Python look-ups give, bit for bit
+ids = list(range(len(O.bodies)))
+p, vw = TbbmBondEngine.bodyPositions(ids), TbbmBondEngine.bodyVelocities(ids)
+q, ft = TbbmBondEngine.bodyOrientations(ids), TbbmBondEngine.bodyLoads(ids)
+check(q.shape == (len(ids), 4) and ft.shape == (len(ids), 6), 'bulk accessor shapes')
+for k in ids:
+	s_ = O.bodies[k].state
+	check(tuple(p[k]) == tuple(s_.pos) and tuple(vw[k]) == tuple(s_.vel) + tuple(s_.angVel), 'body %d: position or velocity' % k)
+	check(tuple(q[k]) == (s_.ori[3], s_.ori[0], s_.ori[1], s_.ori[2]), 'body %d: orientation %r against %r' % (k, tuple(q[k]), s_.ori))
+	check(tuple(ft[k]) == tuple(O.forces.f(k, sync=True)) + tuple(O.forces.t(k, sync=True)), 'body %d: loads' % k)
+check(np.any(ft != 0) and np.any(q[:, 1:] != 0), 'the bulk accessors read a state at rest')
+for fn in (TbbmBondEngine.bodyOrientations, TbbmBondEngine.bodyLoads):
+	try:
+		fn([len(O.bodies) + 3])
+		check(False, 'a missing body was read')
+	except ValueError as err:
+		check('body %d' % (len(O.bodies) + 3) in str(err), 'message %r names no body' % str(err))
 
 # ---------------------------------------------------------------- 2. save / load
 

@@ -252,13 +252,18 @@ class SceneRecorder(object):
 		return kinetic_energy(self.mass, self.inertia, v, w)
 
 	def _bodiesState(self):
-		n = self.n
-		p = np.array([tuple(O.bodies[k].state.pos) for k in range(n)], dtype=float).reshape(-1, 3)
-		v = np.array([tuple(O.bodies[k].state.vel) for k in range(n)], dtype=float).reshape(-1, 3)
-		w = np.array([tuple(O.bodies[k].state.angVel) for k in range(n)], dtype=float).reshape(-1, 3)
-		q = np.array([(o[3], o[0], o[1], o[2]) for o in (O.bodies[k].state.ori for k in range(n))],
-		             dtype=float).reshape(-1, 4)
-		return p, v, w, q
+		# one C++ call per quantity: a Python look-up per body (O.bodies[k].state...) cost about 18 us each
+		ids = self.particleIds
+		p = np.asarray(_w.TbbmBondEngine.bodyPositions(ids), dtype=float).reshape(-1, 3)
+		vw = np.asarray(_w.TbbmBondEngine.bodyVelocities(ids), dtype=float).reshape(-1, 6)
+		q = np.asarray(_w.TbbmBondEngine.bodyOrientations(ids), dtype=float).reshape(-1, 4)  # w x y z
+		return p, vw[:, :3].copy(), vw[:, 3:].copy(), q
+
+	def _loads(self):
+		"""(n, 3) force and (n, 3) torque on each particle, the summed loads (O.forces.f and O.forces.t after the
+		integrator's sync) [N, N m]."""
+		ft = np.asarray(_w.TbbmBondEngine.bodyLoads(self.particleIds), dtype=float).reshape(-1, 6)
+		return ft[:, :3].copy(), ft[:, 3:].copy()
 
 	def _engineOrder(self, engine):
 		"""The engine's index of each of the scene's bonds (bonds keep their index once made): looked up once."""
@@ -416,9 +421,8 @@ class SceneRecorder(object):
 			scale_count += int(np.count_nonzero(np.any(f_ext != 0, axis=1)))
 			F = self.lastTable['localForces'][self.lastTable['intact']]
 			moment_scale = float(np.sum(np.sqrt(np.sum(F[:, 3:6] ** 2, axis=1)))) + float(np.sum(np.sqrt(np.sum(m_ext * m_ext, axis=1))))
-			net = np.array([tuple(O.forces.f(k)) for k in range(self.n)], dtype=float).reshape(-1, 3) \
-			    + self.mass[:, None] * self.gravity
-			moment = np.array([tuple(O.forces.t(k)) for k in range(self.n)], dtype=float).reshape(-1, 3)
+			net, moment = self._loads()
+			net = net + self.mass[:, None] * self.gravity
 			return unbalanced_load_ratio(net, moment, self.freeT, self.freeR, scale_sum, moment_scale, scale_count,
 			                             self.meanLength)
 		t_last = (it - 1) * self.dt  # the loads of the last step count in the force scale
@@ -426,8 +430,7 @@ class SceneRecorder(object):
 			if t_last < self.loadUntil[k] and self.fExt[k].any():
 				scale_sum += float(np.linalg.norm(self.fExt[k]))
 				scale_count += 1
-		net = np.array([tuple(O.forces.f(k)) for k in range(self.n)], dtype=float).reshape(-1, 3) \
-		    + self.mass[:, None] * self.gravity
+		net = self._loads()[0] + self.mass[:, None] * self.gravity
 		return unbalanced_force_ratio(net, self.freeT, scale_sum, scale_count)
 
 	@staticmethod
@@ -521,9 +524,9 @@ class SceneRecorder(object):
 		if 'node_rotation' in kinds:
 			extra['rotation'] = rotation_vector(self._bodiesState()[3])
 		if 'reaction' in kinds:  # applied and internal loads of the step, before damping
-			extra['net_force'] = np.array([tuple(O.forces.f(k)) for k in range(self.n)], dtype=float).reshape(-1, 3) \
-			    + self.mass[:, None] * self.gravity
-			extra['net_moment'] = np.array([tuple(O.forces.t(k)) for k in range(self.n)], dtype=float).reshape(-1, 3)
+			net, moment = self._loads()
+			extra['net_force'] = net + self.mass[:, None] * self.gravity
+			extra['net_moment'] = moment
 		if 'radial_contact_force' in kinds:
 			extra['contact_force'] = self._contactForces(it)
 		values = sample(self.plan, it, it * self.dt, np.asarray(_w.TbbmBondEngine.bodyPositions(self.particleIds)),

@@ -1094,7 +1094,7 @@ boost::python::dict TbbmBondEngine::pyFailureLog(long start) const
 }
 
 namespace {
-	// Rows of `width` doubles per body id, written by fill(state, row); a missing body is refused by name.
+	// Rows of `width` doubles per body id, written by fill(id, state, row); a missing body is refused by name.
 	template <class Fill> boost::python::object bodyRows(const boost::python::object& ids, int width, const char* caller, Fill fill)
 	{
 		namespace py = boost::python;
@@ -1105,7 +1105,7 @@ namespace {
 			const long id = py::extract<long>(ids[r]);
 			if (id < 0 || std::size_t(id) >= bodies.size() || !bodies[Body::id_t(id)])
 				refuse(std::string(caller) + ": body " + std::to_string(id) + " does not exist");
-			fill(*bodies[Body::id_t(id)]->state, out.data() + std::size_t(width) * std::size_t(r));
+			fill(Body::id_t(id), *bodies[Body::id_t(id)]->state, out.data() + std::size_t(width) * std::size_t(r));
 		}
 		return tbbm_numpy::array(out.data(), std::size_t(n), std::size_t(width), "float64");
 	}
@@ -1113,7 +1113,7 @@ namespace {
 
 boost::python::object TbbmBondEngine::pyBodyPositions(const boost::python::object& ids)
 {
-	return bodyRows(ids, 3, "bodyPositions", [](const State& s, double* row) {
+	return bodyRows(ids, 3, "bodyPositions", [](Body::id_t, const State& s, double* row) {
 		for (int c = 0; c < 3; ++c)
 			row[c] = double(s.pos[c]);
 	});
@@ -1121,10 +1121,36 @@ boost::python::object TbbmBondEngine::pyBodyPositions(const boost::python::objec
 
 boost::python::object TbbmBondEngine::pyBodyVelocities(const boost::python::object& ids)
 {
-	return bodyRows(ids, 6, "bodyVelocities", [](const State& s, double* row) {
+	return bodyRows(ids, 6, "bodyVelocities", [](Body::id_t, const State& s, double* row) {
 		for (int c = 0; c < 3; ++c) {
 			row[c]     = double(s.vel[c]);
 			row[3 + c] = double(s.angVel[c]);
+		}
+	});
+}
+
+boost::python::object TbbmBondEngine::pyBodyOrientations(const boost::python::object& ids)
+{
+	return bodyRows(ids, 4, "bodyOrientations", [](Body::id_t, const State& s, double* row) {
+		row[0] = double(s.ori.w());
+		row[1] = double(s.ori.x());
+		row[2] = double(s.ori.y());
+		row[3] = double(s.ori.z());
+	});
+}
+
+boost::python::object TbbmBondEngine::pyBodyLoads(const boost::python::object& ids)
+{
+	// what O.forces.f(id, sync=True) and O.forces.t(id, sync=True) return: the summed loads (the sync is
+	// a no-op after the integrator's, where the recorder reads them; getForceSingle, sum of the threads'
+	// parts only, misses the loads the bond engine writes straight into the sums)
+	ForceContainer& forces = Omega::instance().getScene()->forces;
+	forces.sync();
+	return bodyRows(ids, 6, "bodyLoads", [&forces](Body::id_t id, const State&, double* row) {
+		const Vector3r f = forces.getForce(id), t = forces.getTorque(id);
+		for (int c = 0; c < 3; ++c) {
+			row[c]     = double(f[c]);
+			row[3 + c] = double(t[c]);
 		}
 	});
 }

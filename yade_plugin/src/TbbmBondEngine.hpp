@@ -113,6 +113,8 @@ public:
 	boost::python::dict  pyFailureLog(long start) const;
 	static boost::python::object pyBodyPositions(const boost::python::object& ids);
 	static boost::python::object pyBodyVelocities(const boost::python::object& ids);
+	static boost::python::object pyBodyOrientations(const boost::python::object& ids);
+	static boost::python::object pyBodyLoads(const boost::python::object& ids);
 	void                 pyResetTiming();
 	virtual ~TbbmBondEngine() {};
 
@@ -194,6 +196,10 @@ public:
 		     "Current positions of the bodies with the given ids as a numpy (n,3) array [m] (one call instead of n Python look-ups).").staticmethod("bodyPositions")
 		.def("bodyVelocities", &TbbmBondEngine::pyBodyVelocities, (boost::python::arg("ids")),
 		     "Current velocities and angular velocities of the bodies with the given ids as a numpy (n,6) array [m/s, rad/s] (vx vy vz wx wy wz; one call instead of 2n Python look-ups).").staticmethod("bodyVelocities")
+		.def("bodyOrientations", &TbbmBondEngine::pyBodyOrientations, (boost::python::arg("ids")),
+		     "Current orientations of the bodies with the given ids as a numpy (n,4) array [-] (w x y z, unit quaternions; one call instead of n Python look-ups).").staticmethod("bodyOrientations")
+		.def("bodyLoads", &TbbmBondEngine::pyBodyLoads, (boost::python::arg("ids")),
+		     "Force and torque on the bodies with the given ids as a numpy (n,6) array [N, N m] (fx fy fz tx ty tz: what O.forces.f(id, sync=True) and O.forces.t(id, sync=True) return; one call instead of 2n).").staticmethod("bodyLoads")
 		.def("timing", &TbbmBondEngine::pyTiming, "Wall seconds spent by this engine since resetTiming(), by phase: gather (body states; one thread meanwhile sums the other engines' forces, see sync), bonds (the core's kernel and the contacts of broken bonds), sum (each body's loads summed and added to the force container), bookkeeping (failures), pairs (holding and releasing far potential interactions), sync (the force container's sync of the other engines' forces, part of gather, or of sum when it runs before the gather); steps, directForces (steps whose loads went straight to the summed forces), heldPairs (pairs held now), released (pairs put back since resetTiming()).")
 		.def("resetTiming", &TbbmBondEngine::pyResetTiming, "Zero the counters of timing().")
 		.def("memory", &TbbmBondEngine::pyMemory, "Bytes per bond: saved state (properties and ids), step buffers (loads, incidence), body buffers per bond.")
