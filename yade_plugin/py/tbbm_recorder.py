@@ -628,8 +628,9 @@ class SceneRecorder(object):
 		e = self.last
 		p, v, w, q = e['p'], e['v'], e['w'], e['q']
 		rot = rotation_vector(q)
+		force, moment = self._loads()
 		particles = [{'pos': p[k].tolist(), 'rotation': rot[k].tolist(), 'velocity': v[k].tolist(),
-		              'angular_velocity': w[k].tolist(), 'force': list(O.forces.f(k)), 'moment': list(O.forces.t(k))}
+		              'angular_velocity': w[k].tolist(), 'force': force[k].tolist(), 'moment': moment[k].tolist()}
 		             for k in range(self.n)]
 		table = self.bondTable()
 		bonds = []
